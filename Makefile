@@ -1,0 +1,33 @@
+# neckid: two commands take a fresh clone to a trained, deployed model and to a
+# green test run. Everything installs into .venv from pyproject.toml, pinned by
+# constraints.txt.
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+.PHONY: all setup demo test bench clean
+
+all: test
+
+$(STAMP): pyproject.toml constraints.txt
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -c constraints.txt -e ".[all]"
+	touch $(STAMP)
+
+setup: $(STAMP)
+
+## demo: the main job on the embedded default neck (see README)
+demo: $(STAMP)
+	$(BIN)/neckid demo --out runs/demo
+
+## test: the whole test suite (what CI runs)
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+bench: $(STAMP)
+	$(BIN)/neckid bench kinematics
+
+clean:
+	rm -rf $(VENV) runs .pytest_cache .hypothesis

@@ -1,0 +1,18 @@
+# The soft neck mounted in the humanoid TEO (Section 3.5; reference section 10):
+# anchor radius and link length from the group's code for the TEO neck.
+name: teo
+kind: soft-link
+description: Soft neck of the humanoid robot TEO (Section 3.5), Maxon RE16 + GP16A 24:1.
+length_m: 0.1085
+base_radius_m: 0.052
+platform_radius_m: 0.052
+winch_radius_m: 0.0075
+cable_angles_deg: [90, 210, 330]
+workspace:
+  inclination_min_deg: 0
+  inclination_max_deg: 40
+link:
+  youngs_modulus_pa: 12.0e6
+  density_kg_m3: 1040.0
+  outer_diameter_m: 0.025
+  inner_diameter_m: 0.0

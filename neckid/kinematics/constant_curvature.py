@@ -1,0 +1,345 @@
+"""Constant-curvature kinematics of the soft-link neck (thesis Section 4.2).
+
+All functions are vectorised over arrays of poses and work in SI units: angles
+in rad, lengths in m. Poses are (alpha, beta): inclination and orientation.
+
+Two inverse forms, equal to machine precision when a = b (reference section 3):
+
+* Equation 4.11, the general form: L_i = || P_o + R B_i - A_i || with the arc
+  offsets s0, t0 of Equations 4.24/4.25. Deviation from the printed thesis: P_o is
+  (s0 cos beta, s0 sin beta, t0), not (s0 cos alpha, s0 sin alpha, t0) (Eq. 4.9).
+* The chord form, Equations 4.36 to 4.39: L_i = 2 sin(alpha/2) (L0/alpha - a cos(beta - phi_i)).
+
+Motor angles follow Equation 4.26 with the rest length in place of L0:
+theta_i = (L_rest - L_i) / r (positive winds cable i in). L_rest = L0 when a = b.
+
+Direct kinematics (Section 4.2.2). Deviation: the printed Equation 4.32 has the
+numerator L2 - 2 L1 - L3 (it must be L2 + L3 - 2 L1), loses the quadrant with
+arctan, and Equation 4.41 divides by cos(beta), undefined at 90 and 270 deg. Here,
+with z = sum_i L_i exp(j phi_i): beta = arg(-z), sin(alpha/2) = |z| / (3 a), valid
+everywhere; a != b is solved by Gauss-Newton on Equation 4.11.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from neckid.kinematics.rotation import rotation_matrix
+from neckid.necks.geometry import NeckGeometry
+
+__all__ = [
+    "arc_offsets",
+    "anchor_points",
+    "rest_cable_length",
+    "cable_lengths",
+    "cable_lengths_chord",
+    "motor_angles",
+    "motor_angles_scalar",
+    "motor_angles_from_lengths",
+    "lengths_from_motor_angles",
+    "ForwardResult",
+    "forward_kinematics",
+    "forward_from_motor_angles",
+    "forward_kinematics_newton",
+]
+
+# Below this inclination (rad) the arc offsets use their Taylor series: the closed
+# forms divide by alpha, and their cancellation error grows as alpha shrinks.
+_SERIES_BELOW = 1e-3
+
+
+def arc_offsets(alpha: ArrayLike, length: float) -> tuple[np.ndarray, np.ndarray]:
+    """Arc offsets (s0, t0) of a constant-curvature link (Equations 4.24, 4.25).
+
+    s0 = L0 (1 - cos a) / a and t0 = L0 sin(a) / a, written as
+    s0 = 2 L0 sin^2(a/2) / a so the cancellation in 1 - cos a is avoided. Near
+    a = 0 both use their series (s0 -> L0 a / 2, t0 -> L0), never dividing by a.
+
+    Args:
+        alpha: inclination, rad.
+        length: L0, m.
+
+    Returns:
+        (s0, t0) in m, each of alpha's shape.
+    """
+    a = np.asarray(alpha, float)
+    a2 = a * a
+    small = np.abs(a) < _SERIES_BELOW
+    safe = np.where(small, 1.0, a)
+    s_closed = 2.0 * np.sin(0.5 * safe) ** 2 / safe
+    t_closed = np.sin(safe) / safe
+    s_series = a * (0.5 - a2 / 24.0 + a2 * a2 / 720.0)
+    t_series = 1.0 - a2 / 6.0 + a2 * a2 / 120.0
+    s0 = length * np.where(small, s_series, s_closed)
+    t0 = length * np.where(small, t_series, t_closed)
+    return s0, t0
+
+
+def anchor_points(radius: float, cable_angles: ArrayLike) -> np.ndarray:
+    """Points on a circle of ``radius`` at ``cable_angles`` (rad): shape (3, 3), rows i.
+
+    With angles 90/210/330 deg these are the columns of Equations 4.1/4.2.
+    """
+    phi = np.asarray(cable_angles, float)
+    return np.stack([radius * np.cos(phi), radius * np.sin(phi), np.zeros_like(phi)], axis=-1)
+
+
+def rest_cable_length(geometry: NeckGeometry) -> float:
+    """Cable length at the rest pose alpha = 0: sqrt(L0^2 + (b - a)^2), m (= L0 if a = b)."""
+    return math.hypot(geometry.length_m, geometry.platform_radius_m - geometry.base_radius_m)
+
+
+def cable_lengths(alpha: ArrayLike, beta: ArrayLike, geometry: NeckGeometry) -> np.ndarray:
+    """Cable lengths by Equation 4.11 (corrected P_o), valid for any a and b.
+
+    Args:
+        alpha, beta: inclination and orientation, rad, broadcastable shape S.
+        geometry: the neck.
+
+    Returns:
+        Array of shape S + (3,), m.
+    """
+    a, b = np.broadcast_arrays(np.asarray(alpha, float), np.asarray(beta, float))
+    s0, t0 = arc_offsets(a, geometry.length_m)
+    P = np.stack([s0 * np.cos(b), s0 * np.sin(b), t0], axis=-1)  # S + (3,)
+    R = rotation_matrix(a, b)  # S + (3, 3)
+    phi = np.asarray(geometry.cable_angles_rad)
+    A = anchor_points(geometry.base_radius_m, phi)
+    B = anchor_points(geometry.platform_radius_m, phi)
+    RB = np.einsum("...jk,ik->...ij", R, B)  # S + (3 cables, 3 coords)
+    return np.linalg.norm(P[..., None, :] + RB - A, axis=-1)
+
+
+def cable_lengths_chord(
+    alpha: ArrayLike, beta: ArrayLike, length: float, radius: float, cable_angles: ArrayLike
+) -> np.ndarray:
+    """Cable lengths by the chord form, Equations 4.36 to 4.39 (exact when a = b).
+
+    L_i = 2 sin(alpha/2) (L0/alpha - a cos(beta - phi_i)), written as
+    L0 sinc(alpha/2) - 2 a sin(alpha/2) cos(beta - phi_i) so it is finite at 0.
+
+    Returns:
+        Array of shape S + (3,), m.
+    """
+    a, b = np.broadcast_arrays(np.asarray(alpha, float), np.asarray(beta, float))
+    phi = np.asarray(cable_angles, float)
+    half = 0.5 * a
+    sinc = np.sinc(half / np.pi)  # sin(x)/x, equal to 1 at x = 0
+    h = np.sin(half)
+    return length * sinc[..., None] - 2.0 * radius * h[..., None] * np.cos(b[..., None] - phi)
+
+
+def motor_angles_from_lengths(lengths: ArrayLike, rest_length: float, winch_radius: float) -> np.ndarray:
+    """theta_i = (L_rest - L_i) / r, rad (Equation 4.26)."""
+    return (rest_length - np.asarray(lengths, float)) / winch_radius
+
+
+def lengths_from_motor_angles(theta: ArrayLike, rest_length: float, winch_radius: float) -> np.ndarray:
+    """L_i = L_rest - r theta_i, m (inverse of Equation 4.26)."""
+    return rest_length - winch_radius * np.asarray(theta, float)
+
+
+def _chord_coefficients(geometry: NeckGeometry) -> tuple[float, float, np.ndarray, np.ndarray]:
+    phi = np.asarray(geometry.cable_angles_rad)
+    r = geometry.winch_radius_m
+    return geometry.length_m / r, 2.0 * geometry.base_radius_m / r, np.cos(phi), np.sin(phi)
+
+
+def motor_angles(
+    alpha: ArrayLike, beta: ArrayLike, geometry: NeckGeometry, out: np.ndarray | None = None
+) -> np.ndarray:
+    """Motor angles of the CC model for a = b, the fast vectorised path, rad.
+
+    theta_i = [L0 (1 - sinc(alpha/2)) + 2 a sin(alpha/2) cos(beta - phi_i)] / r,
+    which is the chord form (4.36) put into Equation 4.26. It computes the
+    difference from the rest length directly, so small motor angles keep their
+    full relative precision (the DK then round-trips at tiny inclinations).
+
+    Speed: cos(beta - phi_i) = cos(beta) cos(phi_i) + sin(beta) sin(phi_i) leaves
+    one sine/cosine pair per pose, and both it and sin(alpha/2) come from
+    tangent half-angle identities (tan is vectorised in numpy; sin/cos are not):
+    cos b = (1 - t^2)/(1 + t^2), sin b = 2 t/(1 + t^2), t = tan(b/2).
+
+    Args:
+        alpha, beta: 1-D arrays of equal length n, rad.
+        geometry: a neck with a == b.
+        out: optional (n, 3) float array to write into.
+
+    Returns:
+        Array of shape (n, 3).
+    """
+    if not geometry.symmetric:
+        raise ValueError("motor_angles: needs a == b; use cable_lengths (Eq. 4.11) otherwise")
+    a = np.asarray(alpha, float)
+    b = np.asarray(beta, float)
+    k_len, k_rad, cphi, sphi = _chord_coefficients(geometry)
+    # sin(alpha/2) and sinc(alpha/2) from tau = tan(alpha/4).
+    tau = np.tan(0.25 * a)
+    tau2 = tau * tau
+    h = (2.0 * tau) / (1.0 + tau2)                      # sin(alpha/2)
+    x = 0.5 * a
+    ratio = np.divide(h, x, out=np.ones_like(h), where=x != 0.0)  # sinc(alpha/2)
+    mean = k_len * (1.0 - ratio)
+    t = np.tan(0.5 * b)
+    t2 = t * t
+    inv = (k_rad * h) / (1.0 + t2)
+    u = inv * (1.0 - t2)                                 # (2a/r) h cos b
+    v = inv * (2.0 * t)                                  # (2a/r) h sin b
+    if out is None:
+        out = np.empty((a.shape[0], 3))
+    for i in range(3):
+        col = out[:, i]
+        np.multiply(u, cphi[i], out=col)
+        col += v * sphi[i]
+        col += mean
+    return out
+
+
+def motor_angles_scalar(alpha: float, beta: float, geometry: NeckGeometry) -> tuple[float, float, float]:
+    """The same as :func:`motor_angles` for one pose, with the ``math`` module (low latency)."""
+    k_len, k_rad, cphi, sphi = _chord_coefficients_cached(geometry)
+    h = math.sin(0.5 * alpha)
+    mean = k_len * (1.0 - (h / (0.5 * alpha) if alpha != 0.0 else 1.0))
+    u = k_rad * h * math.cos(beta)
+    v = k_rad * h * math.sin(beta)
+    return (mean + u * cphi[0] + v * sphi[0],
+            mean + u * cphi[1] + v * sphi[1],
+            mean + u * cphi[2] + v * sphi[2])
+
+
+_COEFF_CACHE: dict[NeckGeometry, tuple[float, float, tuple[float, ...], tuple[float, ...]]] = {}
+
+
+def _chord_coefficients_cached(geometry: NeckGeometry):
+    c = _COEFF_CACHE.get(geometry)
+    if c is None:
+        k_len, k_rad, cphi, sphi = _chord_coefficients(geometry)
+        c = (k_len, k_rad, tuple(cphi.tolist()), tuple(sphi.tolist()))
+        _COEFF_CACHE[geometry] = c
+    return c
+
+
+class ForwardResult(NamedTuple):
+    """Pose from cable lengths or motor angles.
+
+    Attributes:
+        inclination: alpha, rad.
+        orientation: beta in [0, 2 pi), rad; NaN where alpha == 0 (undefined).
+        residual: how far the input is from any constant-curvature pose, m of
+            cable length (the mean-length identity of reference section 3 for the
+            closed form; the RMS fit residual of Equation 4.11 for Newton).
+    """
+
+    inclination: np.ndarray
+    orientation: np.ndarray
+    residual: np.ndarray
+
+
+def _pose_from_z(zx: np.ndarray, zy: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray]:
+    mag = np.hypot(zx, zy)
+    s = np.minimum(mag * scale, 1.0)
+    alpha = 2.0 * np.arcsin(s)
+    beta = np.where(mag > 0.0, np.mod(np.arctan2(zy, zx), 2.0 * np.pi), np.nan)
+    return alpha, beta
+
+
+def forward_from_motor_angles(theta: ArrayLike, geometry: NeckGeometry) -> ForwardResult:
+    """Direct kinematics from motor angles (rad), a = b, closed form.
+
+    With w = sum_i theta_i exp(j phi_i) = (3 a / r) sin(alpha/2) exp(j beta): the
+    constant part of theta_i cancels in the sum, so the pose comes from the
+    differences and keeps full precision at small inclinations.
+
+    Args:
+        theta: array (..., 3), rad.
+
+    Returns:
+        :class:`ForwardResult`; the residual is in m of cable length.
+    """
+    if not geometry.symmetric:
+        raise ValueError("forward_from_motor_angles: needs a == b; use forward_kinematics_newton")
+    th = np.asarray(theta, float)
+    if th.shape[-1] != 3:
+        raise ValueError(f"theta: expected shape (..., 3), got {th.shape}")
+    phi = np.asarray(geometry.cable_angles_rad)
+    zx = th @ np.cos(phi)
+    zy = th @ np.sin(phi)
+    r, a_r, L0 = geometry.winch_radius_m, geometry.base_radius_m, geometry.length_m
+    alpha, beta = _pose_from_z(zx, zy, r / (3.0 * a_r))
+    # Mean identity: mean(theta) = L0 (1 - sinc(alpha/2)) / r.
+    expected = L0 * (1.0 - np.sinc(0.5 * alpha / np.pi)) / r
+    residual = r * (th.mean(axis=-1) - expected)
+    return ForwardResult(alpha, beta, residual)
+
+
+def forward_kinematics(lengths: ArrayLike, geometry: NeckGeometry) -> ForwardResult:
+    """Direct kinematics from cable lengths (m), any a and b.
+
+    For a = b the closed form of reference section 3 (beta = arg(-z),
+    sin(alpha/2) = |z|/(3a)); otherwise :func:`forward_kinematics_newton`.
+    """
+    L = np.asarray(lengths, float)
+    if L.shape[-1] != 3:
+        raise ValueError(f"lengths: expected shape (..., 3), got {L.shape}")
+    if not geometry.symmetric:
+        return forward_kinematics_newton(L, geometry)
+    theta = motor_angles_from_lengths(L, rest_cable_length(geometry), geometry.winch_radius_m)
+    return forward_from_motor_angles(theta, geometry)
+
+
+def forward_kinematics_newton(
+    lengths: ArrayLike, geometry: NeckGeometry, tol: float = 1e-15, max_iter: int = 50
+) -> ForwardResult:
+    """Direct kinematics by Gauss-Newton on Equation 4.11 (any a, b).
+
+    Three equations, two unknowns: the least-squares pose. The unknowns are the
+    tilt vector (u, v) = alpha (cos beta, sin beta), which is smooth through
+    alpha = 0 where (alpha, beta) is singular. The start is the closed form with
+    the mean anchor radius; the Jacobian is a central difference.
+
+    Returns:
+        :class:`ForwardResult`; the residual is the RMS length misfit, m.
+    """
+    L = np.asarray(lengths, float)
+    shape = L.shape[:-1]
+    L = L.reshape(-1, 3)
+    mean_r = 0.5 * (geometry.base_radius_m + geometry.platform_radius_m)
+    phi = np.asarray(geometry.cable_angles_rad)
+    zx = -(L @ np.cos(phi))
+    zy = -(L @ np.sin(phi))
+    a0, b0 = _pose_from_z(zx, zy, 1.0 / (3.0 * mean_r))
+    b0 = np.nan_to_num(b0)
+    uv = np.stack([a0 * np.cos(b0), a0 * np.sin(b0)], axis=-1)
+
+    def lengths_of(uv_: np.ndarray) -> np.ndarray:
+        al = np.hypot(uv_[:, 0], uv_[:, 1])
+        be = np.arctan2(uv_[:, 1], uv_[:, 0])
+        return cable_lengths(al, be, geometry)
+
+    step = 1e-7
+    active = np.ones(len(L), bool)
+    for _ in range(max_iter):
+        idx = np.nonzero(active)[0]
+        if idx.size == 0:
+            break
+        x = uv[idx]
+        res = lengths_of(x) - L[idx]  # (m, 3)
+        J = np.empty((idx.size, 3, 2))
+        for k in range(2):
+            d = np.zeros(2)
+            d[k] = step
+            J[:, :, k] = (lengths_of(x + d) - lengths_of(x - d)) / (2 * step)
+        JtJ = np.einsum("nik,nil->nkl", J, J)
+        Jtr = np.einsum("nik,ni->nk", J, res)
+        delta = np.linalg.solve(JtJ, Jtr[..., None])[..., 0]
+        uv[idx] = x - delta
+        active[idx] = np.max(np.abs(delta), axis=-1) > tol
+    alpha = np.hypot(uv[:, 0], uv[:, 1])
+    beta = np.where(alpha > 0, np.mod(np.arctan2(uv[:, 1], uv[:, 0]), 2 * np.pi), np.nan)
+    res = lengths_of(uv) - L
+    rms = np.sqrt(np.mean(res * res, axis=-1))
+    return ForwardResult(alpha.reshape(shape), beta.reshape(shape), rms.reshape(shape))
