@@ -45,6 +45,10 @@ class AnalyticalIK(InverseKinematics):
         """L_rest of Equation 4.26: the cable length that reads as motor angle 0."""
         raise NotImplementedError
 
+    def forward(self, theta_rad: ArrayLike, payload_kg: ArrayLike | None = None) -> cc.ForwardResult:
+        """Direct kinematics of this model: motor angles (..., 3) rad to the pose (rad)."""
+        raise NotImplementedError
+
 
 class ConstantCurvatureIK(AnalyticalIK):
     """Constant-curvature IK of a soft-link neck (thesis Section 4.2).
@@ -93,6 +97,13 @@ class ConstantCurvatureIK(AnalyticalIK):
             return cc.cable_lengths_chord(alpha, beta, g.length_m, g.base_radius_m, g.cable_angles_rad)
         return cc.cable_lengths(alpha, beta, self.geometry)
 
+    def forward(self, theta_rad, payload_kg=None):
+        """DK: the closed form from motor angles when a = b, Gauss-Newton otherwise."""
+        if self.geometry.symmetric:
+            return cc.forward_from_motor_angles(theta_rad, self.geometry)
+        L = cc.lengths_from_motor_angles(theta_rad, self._rest, self.geometry.winch_radius_m)
+        return cc.forward_kinematics_newton(L, self.geometry)
+
     def _describe_extra(self) -> dict[str, Any]:
         return {"method": self.method, "rest_length_m": self._rest}
 
@@ -120,6 +131,10 @@ class RoutedTendonIK(AnalyticalIK):
 
     def _cable_lengths(self, alpha, beta, payload):
         return routed.routed_lengths(alpha, beta, self.geometry)
+
+    def forward(self, theta_rad, payload_kg=None):
+        """DK in closed form (see :func:`neckid.kinematics.routed.routed_forward`)."""
+        return routed.routed_forward(theta_rad, self.geometry)
 
 
 class SpringIK(AnalyticalIK):
@@ -161,6 +176,18 @@ class SpringIK(AnalyticalIK):
         poses = validate_poses(inclination_deg, orientation_deg, payload_kg,
                                self.workspace, self.payload_max_kg)
         return self._spring.spring_static(*poses, self.geometry).tensions
+
+    def forward(self, theta_rad, payload_kg=None):
+        """DK by Gauss-Newton on the static model's cable lengths at the given payload."""
+        th = np.asarray(theta_rad, float)
+        flat = th.reshape(-1, 3)
+        pay = np.broadcast_to(np.asarray(0.0 if payload_kg is None else payload_kg, float),
+                              (flat.shape[0],))
+        L = cc.lengths_from_motor_angles(flat, self._rest, self.geometry.winch_radius_m)
+        res = cc.forward_newton(
+            L, lambda a, b, idx: self._cable_lengths(a, b, pay[idx]), self.geometry)
+        shape = th.shape[:-1]
+        return cc.ForwardResult(*(x.reshape(shape) for x in res))
 
     def _describe_extra(self) -> dict[str, Any]:
         return {"rest_length_m": self._rest}

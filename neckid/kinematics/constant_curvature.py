@@ -45,6 +45,7 @@ __all__ = [
     "forward_kinematics",
     "forward_from_motor_angles",
     "forward_kinematics_newton",
+    "forward_newton",
 ]
 
 # Below this inclination (rad) the arc offsets use their Taylor series: the closed
@@ -296,10 +297,34 @@ def forward_kinematics_newton(
 ) -> ForwardResult:
     """Direct kinematics by Gauss-Newton on Equation 4.11 (any a, b).
 
-    Three equations, two unknowns: the least-squares pose. The unknowns are the
-    tilt vector (u, v) = alpha (cos beta, sin beta), which is smooth through
-    alpha = 0 where (alpha, beta) is singular. The start is the closed form with
-    the mean anchor radius; the Jacobian is a central difference.
+    Three equations, two unknowns: the least-squares pose. See
+    :func:`forward_newton` for the method.
+
+    Returns:
+        :class:`ForwardResult`; the residual is the RMS length misfit, m.
+    """
+    return forward_newton(lengths, lambda a, b, idx: cable_lengths(a, b, geometry), geometry,
+                          tol=tol, max_iter=max_iter)
+
+
+def forward_newton(
+    lengths: ArrayLike,
+    lengths_fn,
+    geometry: NeckGeometry,
+    tol: float = 1e-15,
+    max_iter: int = 50,
+) -> ForwardResult:
+    """Invert any smooth cable-length model by Gauss-Newton.
+
+    ``lengths_fn(alpha, beta, index) -> (m, 3)`` gives the model's lengths for the
+    poses of rows ``index`` of the input (so per-pose parameters such as the
+    payload can be looked up).
+
+    The unknowns are the tilt vector (u, v) = alpha (cos beta, sin beta), which is
+    smooth through alpha = 0 where (alpha, beta) is singular. The start is the
+    closed form of the CC model with the mean anchor radius; the Jacobian is a
+    central difference. Used for a != b (Eq. 4.11) and for the spring neck, whose
+    lengths come from its static model.
 
     Returns:
         :class:`ForwardResult`; the residual is the RMS length misfit, m.
@@ -315,10 +340,10 @@ def forward_kinematics_newton(
     b0 = np.nan_to_num(b0)
     uv = np.stack([a0 * np.cos(b0), a0 * np.sin(b0)], axis=-1)
 
-    def lengths_of(uv_: np.ndarray) -> np.ndarray:
+    def lengths_of(uv_: np.ndarray, idx: np.ndarray) -> np.ndarray:
         al = np.hypot(uv_[:, 0], uv_[:, 1])
         be = np.arctan2(uv_[:, 1], uv_[:, 0])
-        return cable_lengths(al, be, geometry)
+        return np.asarray(lengths_fn(al, be, idx), float)
 
     step = 1e-7
     active = np.ones(len(L), bool)
@@ -327,12 +352,12 @@ def forward_kinematics_newton(
         if idx.size == 0:
             break
         x = uv[idx]
-        res = lengths_of(x) - L[idx]  # (m, 3)
+        res = lengths_of(x, idx) - L[idx]  # (m, 3)
         J = np.empty((idx.size, 3, 2))
         for k in range(2):
             d = np.zeros(2)
             d[k] = step
-            J[:, :, k] = (lengths_of(x + d) - lengths_of(x - d)) / (2 * step)
+            J[:, :, k] = (lengths_of(x + d, idx) - lengths_of(x - d, idx)) / (2 * step)
         JtJ = np.einsum("nik,nil->nkl", J, J)
         Jtr = np.einsum("nik,ni->nk", J, res)
         delta = np.linalg.solve(JtJ, Jtr[..., None])[..., 0]
@@ -340,6 +365,6 @@ def forward_kinematics_newton(
         active[idx] = np.max(np.abs(delta), axis=-1) > tol
     alpha = np.hypot(uv[:, 0], uv[:, 1])
     beta = np.where(alpha > 0, np.mod(np.arctan2(uv[:, 1], uv[:, 0]), 2 * np.pi), np.nan)
-    res = lengths_of(uv) - L
+    res = lengths_of(uv, np.arange(len(L))) - L
     rms = np.sqrt(np.mean(res * res, axis=-1))
     return ForwardResult(alpha.reshape(shape), beta.reshape(shape), rms.reshape(shape))
