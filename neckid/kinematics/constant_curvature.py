@@ -267,13 +267,20 @@ def forward_from_motor_angles(theta: ArrayLike, geometry: NeckGeometry) -> Forwa
     if th.shape[-1] != 3:
         raise ValueError(f"theta: expected shape (..., 3), got {th.shape}")
     phi = np.asarray(geometry.cable_angles_rad)
-    zx = th @ np.cos(phi)
-    zy = th @ np.sin(phi)
+    c, s = np.cos(phi), np.sin(phi)
+    t1, t2, t3 = th[..., 0], th[..., 1], th[..., 2]
+    zx = t1 * c[0] + t2 * c[1] + t3 * c[2]
+    zy = t1 * s[0] + t2 * s[1] + t3 * s[2]
     r, a_r, L0 = geometry.winch_radius_m, geometry.base_radius_m, geometry.length_m
-    alpha, beta = _pose_from_z(zx, zy, r / (3.0 * a_r))
-    # Mean identity: mean(theta) = L0 (1 - sinc(alpha/2)) / r.
-    expected = L0 * (1.0 - np.sinc(0.5 * alpha / np.pi)) / r
-    residual = r * (th.mean(axis=-1) - expected)
+    half_sin = np.minimum(np.hypot(zx, zy) * (r / (3.0 * a_r)), 1.0)  # sin(alpha/2)
+    half = np.arcsin(half_sin)
+    alpha = 2.0 * half
+    beta = np.arctan2(zy, zx)
+    beta += np.where(beta < 0.0, 2.0 * np.pi, np.where(half_sin > 0.0, 0.0, np.nan))
+    # Mean identity: mean(theta) = L0 (1 - sinc(alpha/2)) / r, with sinc(alpha/2) =
+    # sin(alpha/2) / (alpha/2) from the values above (no further trigonometry).
+    sinc = np.divide(half_sin, half, out=np.ones_like(half), where=half > 0.0)
+    residual = r * ((t1 + t2 + t3) * (1.0 / 3.0)) - L0 * (1.0 - sinc)
     return ForwardResult(alpha, beta, residual)
 
 
