@@ -1,0 +1,80 @@
+"""The virtual neck: a physics-based digital twin (issue 3).
+
+:class:`VirtualNeck` holds one as-built neck (geometry, config, seeded
+manufacturing offsets) and offers the two ways to run it:
+
+* :meth:`VirtualNeck.settle`: the batched quasi-static forward map, motor
+  angles and payload to the settled pose, tensions and shape;
+* :meth:`VirtualNeck.simulator`: a time-stepped simulation with drives,
+  encoders and IMU (:class:`neckid.twin.simulator.NeckSimulator`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from neckid.necks.geometry import NeckGeometry
+from neckid.necks.presets import get_neck
+from neckid.twin.config import TwinConfig, load_twin_config
+from neckid.twin.imperfections import AsBuilt, as_built
+from neckid.twin.statics import (
+    SettleResult,
+    rod_params,
+    settle,
+    validate_motor_angles,
+    validate_payload,
+)
+
+__all__ = ["VirtualNeck"]
+
+
+class VirtualNeck:
+    """One virtual neck.
+
+    Args:
+        geometry: a :class:`NeckGeometry` or a preset name (kinds soft-link, spring).
+        config: the twin's config; None loads ``configs/twin/<neck name>.yaml``
+            (built-in defaults when there is none).
+        seed: seeds the manufacturing offsets and, through :meth:`simulator`,
+            the IMU noise. Same seed, same numbers.
+    """
+
+    def __init__(self, geometry: NeckGeometry | str, config: TwinConfig | None = None,
+                 seed: int = 0) -> None:
+        self.geometry = get_neck(geometry)
+        self.config = config if config is not None else load_twin_config(self.geometry.name)
+        self.seed = int(seed)
+        rng = np.random.default_rng([self.seed, 0])
+        self.built: AsBuilt = as_built(self.geometry, self.config.imperfections,
+                                       self.config.cables, rng)
+        self.rod = rod_params(self.geometry, self.config)
+
+    def __repr__(self) -> str:
+        return f"VirtualNeck({self.geometry.name!r}, seed={self.seed})"
+
+    def settle(self, motor_angles_rad: ArrayLike, payload_kg: ArrayLike = 0.0, *,
+               warm_start: SettleResult | tuple[np.ndarray, np.ndarray] | None = None,
+               keep_shape: bool = False, check_tension: bool = True,
+               free_length_offsets_m: np.ndarray | None = None) -> SettleResult:
+        """Settled pose for motor angles (3,) or (n, 3), rad, and payloads (scalar or (n,)), kg.
+
+        Raises:
+            InputError: NaN/inf, an angle beyond the drive's position limit, a
+                command that would stretch a cable past ``cables.max_tension_n``
+                (or wind it in past its length), a negative or too large payload.
+        """
+        theta = validate_motor_angles(motor_angles_rad, self.config.drive.position_limit_rad)
+        pay = validate_payload(payload_kg, theta.shape[0], self.config.loads.max_payload_kg)
+        ws = None
+        if warm_start is not None:
+            ws = ((warm_start.base_force_n, warm_start.base_moment_n_m)
+                  if isinstance(warm_start, SettleResult) else warm_start)
+        return settle(self.geometry, self.config, self.built, self.rod, theta, pay,
+                      free_length_offsets_m, ws, keep_shape, check_tension)
+
+    def simulator(self, payload_kg: float = 0.0, dt_s: float | None = None):
+        """A time-stepped simulation of this neck, seeded from the neck's seed."""
+        from neckid.twin.simulator import NeckSimulator
+
+        return NeckSimulator(self, payload_kg=payload_kg, dt_s=dt_s)

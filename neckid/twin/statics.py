@@ -1,0 +1,254 @@
+"""The neck's quasi-static forward map: motor angles and payload to the settled pose.
+
+Combines the rod (:mod:`neckid.twin.rod`), the cable and gravity loads
+(:mod:`neckid.twin.loads`) and the as-built geometry
+(:mod:`neckid.twin.imperfections`). Motor angle theta_i sets the free length of
+cable i, l_free_i = l_zero_i - r_i theta_i (thesis Eq. 4.26 read the other way:
+positive theta_i winds cable i in); the settled pose is the equilibrium of the rod
+clamped at the base and loaded by the platform.
+
+Rigidities from the geometry:
+
+* soft link (NinjaFlex, thesis Table 3.6): B = E I, C = G J with
+  G = E / (2 (1 + nu)), A = E A_s of the equivalent tube; self-weight rho A_s g.
+* spring (thesis Eq. 3.4, Table 3.1): bending beta_0 = 2 E G I L0 / (pi N_a R (E + 2G)),
+  shear gamma_0 = E I L0 / (pi N_a R^3), compression alpha_0 = k L0 with
+  k = G d^4 / (8 D^3 N_a) (Eq. 3.22), torsion E I L0 / (pi D N_a), I = pi d^4 / 64
+  the wire's. Deviation: Eq. 3.4 prints d/2 where Timoshenko's formula has the
+  coil radius R = D/2; with R it gives beta_0 = 0.0505 N m^2, the value of
+  Table 3.2 (with d/2 it would give 0.50). The rigidities fall with compression
+  as in Eq. 3.3 (``soften_with_compression``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from neckid.errors import ConfigError, InputError
+from neckid.kinematics.constant_curvature import forward_from_motor_angles
+from neckid.necks.geometry import NeckGeometry
+from neckid.twin.config import TwinConfig
+from neckid.twin.imperfections import AsBuilt
+from neckid.twin.loads import cable_state, platform_wrench
+from neckid.twin.rod import RodParams, solve_rod
+
+__all__ = ["SettleResult", "rod_params", "platform_mass_kg", "settle",
+           "validate_motor_angles", "validate_payload"]
+
+_STEEL_DENSITY = 7850.0  # kg/m^3, ASTM A228 music wire
+
+
+def rod_params(geometry: NeckGeometry, config: TwinConfig) -> RodParams:
+    """The backbone's :class:`RodParams` for a neck (see the module docstring)."""
+    rc = config.rod
+    L0 = geometry.length_m
+    if geometry.kind == "soft-link":
+        link = geometry.link
+        if link is None:
+            raise ConfigError(f"neck {geometry.name!r}: a soft-link neck needs a link block")
+        do, di = link.outer_diameter_m, link.inner_diameter_m
+        I = math.pi * (do**4 - di**4) / 64.0
+        area = math.pi * (do**2 - di**2) / 4.0
+        E = link.youngs_modulus_pa
+        G = E / (2.0 * (1.0 + rc.poisson_ratio))
+        return RodParams(L0, rc.n_segments, E * I * rc.bending_scale,
+                         G * 2.0 * I * rc.bending_scale, E * area * rc.axial_scale,
+                         math.inf, link.density_kg_m3 * area, False)
+    if geometry.kind == "spring":
+        sp = geometry.spring
+        d, D, Na = sp.wire_diameter_m, sp.coil_diameter_m, sp.active_coils
+        E, G = sp.elastic_modulus_pa, sp.shear_modulus_pa
+        R = 0.5 * D
+        I = math.pi * d**4 / 64.0
+        beta0 = 2.0 * E * G * I * L0 / (math.pi * Na * R * (E + 2.0 * G))
+        gamma0 = E * I * L0 / (math.pi * Na * R**3)
+        k = G * d**4 / (8.0 * D**3 * Na)
+        torsion = E * I * L0 / (math.pi * D * Na)
+        mass = _STEEL_DENSITY * math.pi * d * d / 4.0 * math.pi * D * Na
+        return RodParams(L0, rc.n_segments, beta0 * rc.bending_scale, torsion * rc.bending_scale,
+                         k * L0 * rc.axial_scale, gamma0 * rc.bending_scale, mass / L0, True)
+    raise ConfigError(
+        f"neck {geometry.name!r}: the virtual neck models straight cables (kinds soft-link, "
+        f"spring), got kind {geometry.kind!r}"
+    )
+
+
+def platform_mass_kg(geometry: NeckGeometry, config: TwinConfig) -> float:
+    """The spring preset states its platform mass (m_0 of Eq. 3.9); others use the config."""
+    if geometry.spring is not None:
+        return geometry.spring.platform_mass_kg
+    return config.loads.platform_mass_kg
+
+
+class SettleResult(NamedTuple):
+    """The settled neck for a batch of n commands (SI units).
+
+    Attributes:
+        inclination_rad, orientation_rad: (n,) platform pose; orientation in
+            [0, 2 pi), NaN where the inclination is exactly 0.
+        twist_rad: (n,) rotation of the platform about its own axis (psi; 0 in
+            the thesis's model, small here).
+        position_m: (n, 3) platform centre.
+        rotation: (n, 3, 3) platform rotation.
+        tensions_n: (n, 3) cable tensions (0 for a slack cable).
+        cable_lengths_m, free_lengths_m: (n, 3) geometric and unstretched lengths.
+        shape_m: (n, N + 1, 3) the link's centre line, or None.
+        base_force_n, base_moment_n_m: (n, 3) clamp reaction (the warm start of a next solve).
+        residual: (n,) scaled equilibrium residual; converged: (n,) bool.
+        iterations: (n,) Newton iterations.
+    """
+
+    inclination_rad: np.ndarray
+    orientation_rad: np.ndarray
+    twist_rad: np.ndarray
+    position_m: np.ndarray
+    rotation: np.ndarray
+    tensions_n: np.ndarray
+    cable_lengths_m: np.ndarray
+    free_lengths_m: np.ndarray
+    shape_m: np.ndarray | None
+    base_force_n: np.ndarray
+    base_moment_n_m: np.ndarray
+    residual: np.ndarray
+    converged: np.ndarray
+    iterations: np.ndarray
+
+
+def validate_motor_angles(theta: ArrayLike, limit_rad: float) -> np.ndarray:
+    """Motor angles as an (n, 3) float array, finite and within +-limit_rad."""
+    try:
+        th = np.array(theta, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"motor angles: expected numbers, got {theta!r}") from None
+    if th.ndim == 1:
+        th = th[None, :]
+    if th.ndim != 2 or th.shape[1] != 3:
+        raise InputError(f"motor angles: expected shape (3,) or (n, 3), got {np.shape(theta)}")
+    bad = ~np.isfinite(th)
+    if bad.any():
+        i, j = np.argwhere(bad)[0]
+        raise InputError(f"motor angle {j + 1} = {th[i, j]!r} (command {i}): must be a finite number")
+    over = np.abs(th) > limit_rad
+    if over.any():
+        i, j = np.argwhere(over)[0]
+        raise InputError(
+            f"motor angle {j + 1} = {th[i, j]!r} rad (command {i}): beyond the drive's "
+            f"position limit of +-{limit_rad} rad"
+        )
+    return th
+
+
+def validate_payload(payload_kg: ArrayLike, n: int, max_kg: float) -> np.ndarray:
+    """Payload as an (n,) array, finite, >= 0 and <= max_kg."""
+    try:
+        p = np.array(payload_kg, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise InputError(f"payload_kg: expected numbers, got {payload_kg!r}") from None
+    if p.size not in (1, n):
+        raise InputError(f"payload_kg has {p.size} values, the commands {n}: must match")
+    if not np.isfinite(p).all():
+        raise InputError(f"payload_kg={p[~np.isfinite(p)][0]!r}: must be a finite number")
+    if p.size and p.min() < 0.0:
+        raise InputError(f"payload_kg={p.min()!r}: must be >= 0")
+    if p.size and p.max() > max_kg:
+        raise InputError(f"payload_kg={p.max()!r}: above the virtual neck's maximum {max_kg} kg")
+    return np.broadcast_to(p, (n,)).copy()
+
+
+def settle(geometry: NeckGeometry, config: TwinConfig, built: AsBuilt, params: RodParams,
+           theta: np.ndarray, payload: np.ndarray, free_length_offsets: np.ndarray | None = None,
+           warm_start: tuple[np.ndarray, np.ndarray] | None = None,
+           keep_shape: bool = False, check_tension: bool = True) -> SettleResult:
+    """Solve the statics for validated motor angles (n, 3) and payloads (n,).
+
+    Args:
+        free_length_offsets: (n, 3) extra free length per cable (the friction
+            play of the simulator), m; None for none.
+        warm_start: (base force, base moment), each (n, 3); else a start from the
+            constant-curvature pose of the commanded angles.
+        check_tension: raise :class:`InputError` when a settled tension exceeds
+            ``cables.max_tension_n``.
+    """
+    n = theta.shape[0]
+    free = built.zero_free_lengths_m[None, :] - theta * built.winch_radii_m[None, :]
+    if free_length_offsets is not None:
+        free = free + free_length_offsets
+    if (free <= 0.0).any():
+        i, j = np.argwhere(free <= 0.0)[0]
+        raise InputError(
+            f"motor angle {j + 1} = {theta[i, j]!r} rad (command {i}): winds cable {j + 1} "
+            "in past its whole length"
+        )
+    g = np.array([0.0, 0.0, -config.loads.gravity_m_s2])
+    mp = platform_mass_kg(geometry, config)
+    cp = np.array([0.0, 0.0, config.loads.platform_com_height_m])
+    off = config.loads.payload_com_offset_m
+    cl = np.array([off[0], off[1], config.loads.payload_com_height_m])
+    k = config.cables.stiffness_n_m
+    A, B = built.base_anchors_m, built.platform_anchors_m
+
+    def tip_load(p: np.ndarray, R: np.ndarray, idx: np.ndarray):
+        cs = cable_state(p, R, A, B, free[idx], k)
+        return platform_wrench(p, R, cs, g, mp, cp, payload[idx], cl)
+
+    if warm_start is None:
+        cc = forward_from_motor_angles(theta, _nominal(geometry))
+        beta = np.nan_to_num(cc.orientation)
+        # Start at half the commanded CC bend: the rod never reaches the full bend.
+        mag = 0.5 * params.moment_scale_n_m * cc.inclination
+        m0 = np.stack([-np.sin(beta) * mag, np.cos(beta) * mag, np.zeros(n)], axis=1)
+        total = (mp + payload + params.mass_per_length_kg_m * params.length_m)
+        n0 = total[:, None] * g[None, :]
+        warm_start = (n0, m0)
+    sol = solve_rod(params, tip_load, n, g, warm_start, tol=config.solver.tol,
+                    max_iter=config.solver.max_iter, keep_shape=keep_shape)
+    p, R = sol.shape.tip_position_m, sol.shape.tip_rotation
+    cs = cable_state(p, R, A, B, free, k)
+    nx, ny, nz = R[:, 0, 2], R[:, 1, 2], R[:, 2, 2]
+    hor = np.hypot(nx, ny)
+    alpha = np.arctan2(hor, nz)
+    beta = np.where(hor > 0.0, np.mod(np.arctan2(ny, nx), 2.0 * np.pi), np.nan)
+    # Twist: the platform's x axis against the twist-free R(alpha, beta) x axis.
+    twist = _twist(R, alpha, np.nan_to_num(beta))
+    if check_tension:
+        over = cs.tensions_n > config.cables.max_tension_n
+        if over.any():
+            i, j = np.argwhere(over)[0]
+            raise InputError(
+                f"motor angles {theta[i].tolist()} rad (command {i}): cable {j + 1} would be "
+                f"stretched to {cs.tensions_n[i, j]:.1f} N, past its limit of "
+                f"{config.cables.max_tension_n} N"
+            )
+    shape = sol.shape.positions_m if keep_shape else None
+    return SettleResult(alpha, beta, twist, p, R, cs.tensions_n, cs.lengths_m, free, shape,
+                        sol.base_force_n, sol.base_moment_n_m, sol.residual, sol.converged,
+                        sol.iterations)
+
+
+def _twist(R: np.ndarray, alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:
+    from neckid.kinematics.rotation import rotation_matrix
+
+    R0 = rotation_matrix(alpha, beta)
+    Rz = np.einsum("nji,njk->nik", R0, R)  # R0^T R = Rz(psi) up to round-off
+    return np.arctan2(Rz[:, 1, 0], Rz[:, 0, 0])
+
+
+_NOMINAL: dict[NeckGeometry, NeckGeometry] = {}
+
+
+def _nominal(geometry: NeckGeometry) -> NeckGeometry:
+    """A symmetric (a = b) stand-in for the closed-form CC start when a != b."""
+    if geometry.symmetric:
+        return geometry
+    g = _NOMINAL.get(geometry)
+    if g is None:
+        import dataclasses
+
+        r = 0.5 * (geometry.base_radius_m + geometry.platform_radius_m)
+        g = dataclasses.replace(geometry, base_radius_m=r, platform_radius_m=r)
+        _NOMINAL[geometry] = g
+    return g
