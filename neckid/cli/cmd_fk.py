@@ -44,13 +44,13 @@ def forward_pose(neck: str, lengths=None, motor_angles=None, payload: float | No
         raise InputError(f"{name}: expected 3 values, got {arr.size}")
     for k, v in enumerate(arr):
         if not math.isfinite(v):
-            raise InputError(f"{name}[{k}]={v!r}: must be a finite number")
+            raise InputError(f"{name}[{k}]={float(v)!r}: must be a finite number")
     if payload is not None and (not math.isfinite(payload) or payload < 0):
         raise InputError(f"payload_kg={payload!r}: must be a finite number >= 0")
     if lengths is not None:
         if arr.min() <= 0:
             k = int(np.argmin(arr))
-            raise InputError(f"cable_lengths_m[{k}]={arr[k]!r}: must be > 0")
+            raise InputError(f"cable_lengths_m[{k}]={float(arr[k])!r}: must be > 0")
         theta = motor_angles_from_lengths(arr, ik.rest_length_m, g.winch_radius_m)
     else:
         theta = arr
@@ -58,7 +58,7 @@ def forward_pose(neck: str, lengths=None, motor_angles=None, payload: float | No
         if lengths_m.min() <= 0:
             k = int(np.argmin(lengths_m))
             raise InputError(
-                f"motor_angles_rad[{k}]={arr[k]!r}: winds in more than the whole cable "
+                f"motor_angles_rad[{k}]={float(arr[k])!r}: winds in more than the whole cable "
                 f"(limit {ik.rest_length_m / g.winch_radius_m:.4g} rad)"
             )
     res = ik.forward(theta[None, :], None if payload is None else np.array([payload]))

@@ -85,7 +85,7 @@ def _as_1d(name: str, value: ArrayLike) -> np.ndarray:
 def _check_finite(name: str, arr: np.ndarray) -> None:
     if not np.isfinite(arr).all():
         i = int(np.flatnonzero(~np.isfinite(arr))[0])
-        raise InputError(f"{name}={arr[i]!r} (index {i}): must be a finite number")
+        raise InputError(f"{name}={float(arr[i])!r} (index {i}): must be a finite number")
 
 
 def validate_poses(
@@ -116,11 +116,11 @@ def validate_poses(
         i_min, i_max = int(np.argmin(inc)), int(np.argmax(inc))
         if inc[i_min] < lo:
             raise InputError(
-                f"inclination_deg={inc[i_min]!r} (index {i_min}): below the workspace minimum {lo} deg"
+                f"inclination_deg={float(inc[i_min])!r} (index {i_min}): below the workspace minimum {lo} deg"
             )
         if inc[i_max] > hi:
             raise InputError(
-                f"inclination_deg={inc[i_max]!r} (index {i_max}): above the workspace maximum {hi} deg"
+                f"inclination_deg={float(inc[i_max])!r} (index {i_max}): above the workspace maximum {hi} deg"
             )
     if payload_kg is None:
         pay = np.zeros(n)
@@ -131,11 +131,11 @@ def validate_poses(
             raise InputError(f"payload_kg has {pay.size} values, the poses {n}: must match")
         if pay.size and pay.min() < 0.0:
             i = int(np.argmin(pay))
-            raise InputError(f"payload_kg={pay[i]!r} (index {i}): must be >= 0")
+            raise InputError(f"payload_kg={float(pay[i])!r} (index {i}): must be >= 0")
         if pay.size and pay.max() > payload_max_kg:
             i = int(np.argmax(pay))
             raise InputError(
-                f"payload_kg={pay[i]!r} (index {i}): above the model's maximum {payload_max_kg} kg"
+                f"payload_kg={float(pay[i])!r} (index {i}): above the model's maximum {payload_max_kg} kg"
             )
         pay = np.broadcast_to(pay, (n,))
     inc_rad = np.broadcast_to(inc * _DEG, (n,))
