@@ -1,0 +1,181 @@
+"""The torch MLP of thesis Chapter 5, with its encoding and scaling inside.
+
+:class:`NeckMLP` maps raw inputs in dataset units (e.g. inclination and
+orientation in deg) to raw outputs (motor angles in rad): it encodes the
+orientation (raw degrees or sin/cos), standardises with the training data's
+mean and scale (buffers, saved with the weights), runs the hidden layers
+(tanh, ELU, logistic or ReLU; Equations 5.1-5.3) and a linear output layer, and
+undoes the output scaling. Training works on the scaled tensors through
+:meth:`NeckMLP.forward_scaled`.
+
+Initialisation follows scikit-learn's MLPRegressor (Glorot uniform, bound
+sqrt(6 / (fan_in + fan_out)), sqrt(2 / ...) for logistic), so the torch and
+sklearn backends start from the same distribution.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+import torch
+from torch import nn
+
+from neckid.errors import ConfigError
+from neckid.models.config_train import ModelConfig
+from neckid.models.features import (
+    ACTIVATIONS,
+    encoded_input_names,
+    encoded_output_names,
+    output_names,
+)
+
+__all__ = ["ACTIVATION_MODULES", "NeckMLP", "architecture_from_config", "build_model"]
+
+#: Hidden-layer activations (thesis Section 5.2.2); ELU with alpha = 1 (Eq. 5.2).
+ACTIVATION_MODULES: dict[str, type[nn.Module]] = {
+    "tanh": nn.Tanh, "elu": nn.ELU, "logistic": nn.Sigmoid, "relu": nn.ReLU,
+}
+_DTYPES = {"float64": torch.float64, "float32": torch.float32}
+
+
+def architecture_from_config(model: ModelConfig) -> dict[str, Any]:
+    """The architecture a model folder records: names, encoding, sizes, activation."""
+    inputs = tuple(model.inputs or ())
+    return {
+        "direction": model.direction,
+        "inputs": list(inputs),
+        "outputs": list(output_names(model.direction)),
+        "orientation_encoding": model.orientation_encoding,
+        "encoded_inputs": list(encoded_input_names(inputs, model.orientation_encoding)),
+        "encoded_outputs": list(encoded_output_names(model.direction, model.orientation_encoding)),
+        "hidden": list(model.hidden_sizes),
+        "activation": model.activation,
+        "family": model.family,
+        "depth": model.depth,
+    }
+
+
+class NeckMLP(nn.Module):
+    """An MLP with its feature encoding and standardisation stored inside.
+
+    Args:
+        architecture: as from :func:`architecture_from_config` (keys ``inputs``,
+            ``outputs``, ``direction``, ``orientation_encoding``, ``encoded_inputs``,
+            ``encoded_outputs``, ``hidden``, ``activation``).
+        dtype: ``torch.float64`` (default; the numpy server computes in float64)
+            or ``torch.float32``.
+    """
+
+    def __init__(self, architecture: Mapping[str, Any], dtype: torch.dtype = torch.float64) -> None:
+        super().__init__()
+        act = architecture["activation"]
+        if act not in ACTIVATIONS:
+            raise ConfigError(f"activation: expected one of {', '.join(ACTIVATIONS)}; got {act!r}")
+        self.architecture = dict(architecture)
+        n_in = len(architecture["encoded_inputs"])
+        n_out = len(architecture["encoded_outputs"])
+        sizes = [n_in, *architecture["hidden"], n_out]
+        self.layers = nn.ModuleList(
+            nn.Linear(a, b, dtype=dtype) for a, b in zip(sizes[:-1], sizes[1:]))
+        self.act = ACTIVATION_MODULES[act]()
+        self.register_buffer("x_mean", torch.zeros(n_in, dtype=dtype))
+        self.register_buffer("x_scale", torch.ones(n_in, dtype=dtype))
+        self.register_buffer("y_mean", torch.zeros(n_out, dtype=dtype))
+        self.register_buffer("y_scale", torch.ones(n_out, dtype=dtype))
+        self._orientation_col = (list(architecture["inputs"]).index("orientation_deg")
+                                 if "orientation_deg" in architecture["inputs"] else None)
+
+    # -- initialisation and scaling ----------------------------------------------------------
+    def reset_parameters(self, generator: torch.Generator | None = None) -> None:
+        """Glorot-uniform weights and biases as scikit-learn's MLPRegressor draws them."""
+        factor = 2.0 if self.architecture["activation"] == "logistic" else 6.0
+        with torch.no_grad():
+            for layer in self.layers:
+                bound = math.sqrt(factor / (layer.in_features + layer.out_features))
+                layer.weight.uniform_(-bound, bound, generator=generator)
+                layer.bias.uniform_(-bound, bound, generator=generator)
+
+    def set_scaling(self, x_mean: np.ndarray, x_scale: np.ndarray,
+                    y_mean: np.ndarray, y_scale: np.ndarray) -> None:
+        """Store the standardisation of the encoded inputs and outputs (from training data)."""
+        for name, value in (("x_mean", x_mean), ("x_scale", x_scale),
+                            ("y_mean", y_mean), ("y_scale", y_scale)):
+            buf = getattr(self, name)
+            buf.copy_(torch.as_tensor(np.asarray(value, dtype=np.float64), dtype=buf.dtype))
+
+    def scaling(self) -> dict[str, list[float]]:
+        return {k: getattr(self, k).detach().cpu().double().tolist()
+                for k in ("x_mean", "x_scale", "y_mean", "y_scale")}
+
+    @property
+    def n_params(self) -> int:
+        return int(sum(p.numel() for p in self.parameters()))
+
+    # -- forward passes ---------------------------------------------------------------------------
+    def forward_scaled(self, z: torch.Tensor) -> torch.Tensor:
+        """Standardised features (n, k_in) to standardised outputs (n, k_out)."""
+        last = len(self.layers) - 1
+        for i, layer in enumerate(self.layers):
+            z = layer(z)
+            if i < last:
+                z = self.act(z)
+        return z
+
+    def encode(self, x: torch.Tensor) -> torch.Tensor:
+        """Raw inputs (n, len(inputs)) to encoded, unscaled features."""
+        j = self._orientation_col
+        if j is None:
+            return x
+        ori = x[:, j]
+        if self.architecture["orientation_encoding"] == "sincos":
+            r = torch.deg2rad(ori)
+            return torch.cat([x[:, :j], torch.sin(r)[:, None], torch.cos(r)[:, None],
+                              x[:, j + 1:]], dim=1)
+        return torch.cat([x[:, :j], torch.remainder(ori, 360.0)[:, None], x[:, j + 1:]], dim=1)
+
+    def decode(self, t: torch.Tensor) -> torch.Tensor:
+        if (self.architecture["direction"] == "forward"
+                and self.architecture["orientation_encoding"] == "sincos"):
+            ori = torch.remainder(torch.rad2deg(torch.atan2(t[:, 1], t[:, 2])), 360.0)
+            return torch.stack([t[:, 0], ori], dim=1)
+        return t
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Raw inputs (n, len(inputs)) in dataset units to raw outputs (n, len(outputs))."""
+        z = (self.encode(x) - self.x_mean) / self.x_scale
+        return self.decode(self.forward_scaled(z) * self.y_scale + self.y_mean)
+
+    def numpy_layers(self) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """Weights (n_out, n_in) and biases as float64 numpy arrays."""
+        ws = [layer.weight.detach().cpu().double().numpy().copy() for layer in self.layers]
+        bs = [layer.bias.detach().cpu().double().numpy().copy() for layer in self.layers]
+        return ws, bs
+
+    @classmethod
+    def from_numpy(cls, architecture: Mapping[str, Any], weights: Sequence[np.ndarray],
+                   biases: Sequence[np.ndarray], scaling: Mapping[str, Any],
+                   dtype: torch.dtype = torch.float64) -> "NeckMLP":
+        """Rebuild a module from numpy weights and scaling (e.g. from a model folder)."""
+        model = cls(architecture, dtype=dtype)
+        with torch.no_grad():
+            for layer, w, b in zip(model.layers, weights, biases):
+                if tuple(layer.weight.shape) != tuple(np.shape(w)):
+                    raise ConfigError(
+                        f"weights: layer of shape {tuple(np.shape(w))}, the architecture needs "
+                        f"{tuple(layer.weight.shape)}")
+                layer.weight.copy_(torch.as_tensor(np.asarray(w, dtype=np.float64)))
+                layer.bias.copy_(torch.as_tensor(np.asarray(b, dtype=np.float64)))
+        model.set_scaling(scaling["x_mean"], scaling["x_scale"], scaling["y_mean"], scaling["y_scale"])
+        return model
+
+
+def build_model(model: ModelConfig, dtype: str = "float64",
+                generator: torch.Generator | None = None) -> NeckMLP:
+    """An initialised :class:`NeckMLP` for a model config (scaling still identity)."""
+    if model.kind != "mlp":
+        raise ConfigError(f"model.kind: build_model builds 'mlp', got {model.kind!r}")
+    net = NeckMLP(architecture_from_config(model), dtype=_DTYPES[dtype])
+    net.reset_parameters(generator)
+    return net

@@ -1,0 +1,479 @@
+"""Training: a dataset and a :class:`TrainConfig` to a trained model and its history.
+
+Thesis Section 5.3.2/5.4: inputs are the measured pose (deg), outputs the
+measured motor angles (rad), 70 % training and 30 % validation. The validation
+set is the dataset's own grouped split (whole poses, never straddling), used for
+early stopping and for the reported metrics.
+
+The loop works on whole tensors (no DataLoader, no per-sample Python): a
+shuffled index per epoch and slices of it, or one full-batch step per epoch.
+The loss is the MSE on the standardised outputs plus sklearn's L2 term
+(``weight_decay`` = sklearn's ``alpha``, see :class:`TrainerConfig`).
+Deviations from sklearn's MLPRegressor: the ``adaptive`` schedule applies to
+Adam as well as SGD (sklearn ignores ``learning_rate`` for Adam), and training
+runs for ``epochs`` unless early stopping on the grouped validation set stops it
+(sklearn also stops when the *training* loss stalls for 10 epochs).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterator
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from tqdm.auto import tqdm
+
+from neckid.errors import ConfigError, NeckidError
+from neckid.models.checkpoint import checkpoint_exists, load_checkpoint, save_checkpoint
+from neckid.models.config_train import TrainConfig, TrainerConfig
+from neckid.models.features import encode_inputs, encode_outputs, fit_scaling, output_names
+from neckid.models.model_mlp import NeckMLP, build_model
+
+__all__ = [
+    "TrainResult",
+    "TrainingDiverged",
+    "resolve_device",
+    "dataset_arrays",
+    "evaluate",
+    "fit_tensors",
+    "train",
+]
+
+
+class TrainingDiverged(NeckidError):
+    """The training loss became NaN or infinite (names the epoch)."""
+
+
+@dataclass
+class TrainResult:
+    """What :func:`train` returns.
+
+    Attributes:
+        model: the trained :class:`NeckMLP` (on the CPU, eval mode).
+        config: the resolved config of the run.
+        history: one dict per epoch: ``epoch`` (1-based), ``train_loss`` and
+            ``val_loss`` (MSE on standardised outputs), ``lr``, ``elapsed_s``.
+        metrics: on the grouped validation set, raw units: ``mse``, ``r2``,
+            ``rmse_deg`` (motor angles for inverse models, the pose for forward
+            ones), ``rmse_per_output``, plus ``train_time_s``, ``n_params``,
+            ``epochs_run``, ``best_epoch``, ``n_train``, ``n_val``, ``device``,
+            ``num_threads``.
+        dataset_manifest_hash: the dataset's :attr:`Dataset.manifest_hash`.
+        neck: the dataset's neck name (from its manifest), if it has one.
+    """
+
+    model: NeckMLP
+    config: TrainConfig
+    history: list[dict[str, float]]
+    metrics: dict[str, Any]
+    dataset_manifest_hash: str | None = None
+    neck: str | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def history_frame(self):
+        import pandas as pd
+
+        return pd.DataFrame(self.history, columns=["epoch", "train_loss", "val_loss", "lr", "elapsed_s"])
+
+
+# -- environment ------------------------------------------------------------------------------
+def resolve_device(name: str) -> torch.device:
+    """``auto``: CUDA when present, else the CPU; ``cuda`` without CUDA is an error."""
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise ConfigError("trainer.device: 'cuda' requested but torch sees no CUDA device")
+    return torch.device(name)
+
+
+def _auto_threads(n_batch: int, n_params: int) -> int:
+    # Small nets: intra-op threads cost more than they give (measured on 2 cores).
+    work = n_batch * n_params
+    cores = os.cpu_count() or 1
+    return 1 if work < 4_000_000 else max(1, min(cores, 8))
+
+
+@contextlib.contextmanager
+def _torch_env(threads: int, deterministic: bool, device: torch.device) -> Iterator[None]:
+    """Thread count and deterministic algorithms for the run; restored afterwards."""
+    old_threads = torch.get_num_threads()
+    old_det = torch.are_deterministic_algorithms_enabled()
+    if deterministic and device.type == "cuda":
+        os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")
+    torch.set_num_threads(threads)
+    torch.use_deterministic_algorithms(deterministic)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(old_threads)
+        torch.use_deterministic_algorithms(old_det)
+
+
+# -- data --------------------------------------------------------------------------------------
+def _columns(config: TrainConfig) -> tuple[list[str], list[str]]:
+    m, d = config.model, config.data
+    pose = (["inclination_deg", "orientation_deg"] if d.pose_source == "measured"
+            else ["cmd_inclination_deg", "cmd_orientation_deg"])
+    motors = ([f"theta{i}_rad" for i in (1, 2, 3)] if d.motor_source == "measured"
+              else [f"cmd_theta{i}_rad" for i in (1, 2, 3)])
+    pay = ["payload_kg"] if m.payload_input else []
+    if m.direction == "inverse":
+        return pose + pay, motors
+    return motors + pay, pose
+
+
+def dataset_arrays(config: TrainConfig, dataset) -> dict[str, np.ndarray]:
+    """Raw ``x_train``, ``y_train``, ``x_val``, ``y_val`` (float64) from a dataset's split."""
+    xcols, ycols = _columns(config)
+    out: dict[str, np.ndarray] = {}
+    for split in ("train", "val"):
+        frame = dataset.subset(split)
+        out[f"x_{split}"] = frame[xcols].to_numpy(dtype=np.float64)
+        out[f"y_{split}"] = frame[ycols].to_numpy(dtype=np.float64)
+    if len(out["x_train"]) == 0:
+        raise ConfigError("dataset: no samples with split 'train'")
+    if len(out["x_val"]) == 0:
+        raise ConfigError("dataset: no samples with split 'val' (the grouped validation set "
+                          "is needed for early stopping and the metrics)")
+    return out
+
+
+# -- metrics ----------------------------------------------------------------------------------
+def evaluate(model: NeckMLP, x: np.ndarray, y: np.ndarray) -> dict[str, Any]:
+    """MSE, R^2 and RMSE in degrees of a model on raw inputs ``x`` and targets ``y``.
+
+    Inverse models: errors of the motor angles (rad; ``rmse_deg`` converts).
+    Forward models: errors of inclination and orientation (deg; the orientation
+    error is wrapped to [-180, 180)).
+    """
+    from sklearn.metrics import r2_score
+
+    direction = model.architecture["direction"]
+    p = predict_numpy(model, x)
+    err = p - y
+    if direction == "forward":
+        err[:, 1] = np.mod(err[:, 1] + 180.0, 360.0) - 180.0
+    per = np.sqrt(np.mean(err ** 2, axis=0))
+    to_deg = 180.0 / math.pi if direction == "inverse" else 1.0
+    return {
+        "mse": float(np.mean(err ** 2)),
+        "r2": float(r2_score(y, y + err)) if len(y) > 1 else float("nan"),
+        "rmse_deg": float(np.sqrt(np.mean(err ** 2)) * to_deg),
+        "rmse_per_output": dict(zip(output_names(direction), (per * to_deg).tolist())),
+    }
+
+
+def predict_numpy(model: NeckMLP, x: np.ndarray) -> np.ndarray:
+    """The torch model on raw numpy inputs, float64 numpy outputs."""
+    p = next(model.parameters())
+    with torch.no_grad():
+        out = model(torch.as_tensor(np.asarray(x, dtype=np.float64), dtype=p.dtype, device=p.device))
+    return out.double().cpu().numpy()
+
+
+# -- the loop ---------------------------------------------------------------------------------
+def _set_lr(optimizer: torch.optim.Optimizer, lr: float) -> None:
+    for g in optimizer.param_groups:
+        g["lr"] = lr
+
+
+def _make_optimizer(model: NeckMLP, tc: TrainerConfig) -> torch.optim.Optimizer:
+    if tc.optimizer == "adam":
+        return torch.optim.Adam(model.parameters(), lr=tc.learning_rate, foreach=True)
+    return torch.optim.SGD(model.parameters(), lr=tc.learning_rate, momentum=tc.momentum,
+                           foreach=True)
+
+
+def fit_tensors(
+    model: NeckMLP,
+    z_train: torch.Tensor,
+    t_train: torch.Tensor,
+    z_val: torch.Tensor | None,
+    t_val: torch.Tensor | None,
+    tc: TrainerConfig,
+    *,
+    name: str = "train",
+    progress: bool | None = None,
+    checkpoint_dir: str | Path | None = None,
+    resume: bool = False,
+    stop_after: int | None = None,
+    checkpoint_meta: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """Train ``model`` in place on standardised tensors; returns the loop's record.
+
+    Args:
+        z_train, t_train: standardised features and targets, on the model's device.
+        z_val, t_val: the validation set (None: no early stopping, NaN val loss).
+        tc: the trainer section (optimizer, schedule, epochs, batch, early stopping).
+        progress: a tqdm bar on stderr (None: when stderr is a terminal).
+        checkpoint_dir: where checkpoints go (every ``tc.checkpoint_every`` epochs,
+            and when the loop ends or stops).
+        resume: continue from the checkpoint in ``checkpoint_dir`` if there is one.
+        stop_after: end this call after this many epochs in total (a checkpoint is
+            written), as an interruption would; a later ``resume=True`` call goes on.
+        checkpoint_meta: JSON data stored in (and compared on resume with) the checkpoint.
+
+    Returns:
+        ``history``, ``best_epoch``, ``epochs_run``, ``train_time_s``, ``finished``.
+
+    Raises:
+        TrainingDiverged: the training or validation loss became NaN or inf.
+    """
+    n = int(z_train.shape[0])
+    bs = n if tc.batch_size == "full" else min(int(tc.batch_size), n)
+    weights = [layer.weight for layer in model.layers]
+    optimizer = _make_optimizer(model, tc)
+    gen = torch.Generator(device="cpu")
+    gen.manual_seed(int(tc.seed) + 1)
+    es = tc.early_stopping
+    use_val = z_val is not None and len(z_val) > 0
+    st: dict[str, Any] = {
+        "epoch": 0, "history": [], "lr": tc.learning_rate, "plateau_best": math.inf,
+        "plateau_count": 0, "best_val": math.inf, "best_epoch": 0, "es_count": 0,
+        "train_time_s": 0.0, "finished": False,
+    }
+    best_state: dict[str, torch.Tensor] | None = None
+    meta = dict(checkpoint_meta or {})
+
+    if resume and checkpoint_dir is not None and checkpoint_exists(checkpoint_dir):
+        ck = load_checkpoint(checkpoint_dir)
+        saved_meta = ck["state"].get("meta", {})
+        for key in meta:
+            if key != "epochs" and saved_meta.get(key) != meta[key]:
+                raise ConfigError(f"resume: the checkpoint in {checkpoint_dir} was written for a "
+                                  f"different {key} (saved {saved_meta.get(key)!r:.80}, now {meta[key]!r:.80})")
+        model.load_state_dict({k: v.to(z_train.device) for k, v in ck["model_state"].items()})
+        optimizer.load_state_dict(ck["optimizer_state"])
+        gen.set_state(ck["rng_state"])
+        best_state = ck["best_state"]
+        st.update({k: ck["state"][k] for k in st if k in ck["state"]})
+        st["finished"] = False
+
+    def save() -> None:
+        if checkpoint_dir is None:
+            return
+        save_checkpoint(checkpoint_dir, model_state=model.state_dict(), best_state=best_state,
+                        optimizer_state=optimizer.state_dict(), rng_state=gen.get_state(),
+                        state=dict(st, meta=meta))
+
+    show = sys.stderr.isatty() if progress is None else progress
+    bar = tqdm(total=tc.epochs, initial=st["epoch"], desc=name, unit="epoch", disable=not show,
+               leave=False, file=sys.stderr)
+    end = tc.epochs if stop_after is None else min(tc.epochs, stop_after)
+    stopped_early = False
+    try:
+        while st["epoch"] < end:
+            epoch = st["epoch"]
+            t0 = time.perf_counter()
+            if tc.lr_schedule == "cosine":
+                st["lr"] = tc.learning_rate * 0.5 * (1.0 + math.cos(math.pi * epoch / tc.epochs))
+            _set_lr(optimizer, st["lr"])
+            model.train()
+            if bs >= n:
+                order = None
+            else:
+                order = torch.randperm(n, generator=gen).to(z_train.device)
+            total = torch.zeros((), dtype=z_train.dtype, device=z_train.device)
+            for s in range(0, n, bs):
+                if order is None:
+                    zb, tb = z_train, t_train
+                else:
+                    idx = order[s:s + bs]
+                    zb, tb = z_train[idx], t_train[idx]
+                optimizer.zero_grad(set_to_none=True)
+                mse = F.mse_loss(model.forward_scaled(zb), tb)
+                loss = mse
+                if tc.weight_decay > 0.0:
+                    loss = mse + (tc.weight_decay / zb.shape[0]) * sum((w * w).sum() for w in weights)
+                loss.backward()
+                optimizer.step()
+                total += mse.detach() * zb.shape[0]
+            train_loss = float(total) / n
+            val_loss = math.nan
+            if use_val:
+                model.eval()
+                with torch.no_grad():
+                    val_loss = float(F.mse_loss(model.forward_scaled(z_val), t_val))
+            st["train_time_s"] += time.perf_counter() - t0
+            if not (math.isfinite(train_loss) and (math.isfinite(val_loss) or not use_val)):
+                raise TrainingDiverged(
+                    f"{name}: the loss became {train_loss if not math.isfinite(train_loss) else val_loss} "
+                    f"at epoch {epoch + 1} (learning_rate {st['lr']:g}, optimizer {tc.optimizer}); "
+                    f"lower trainer.learning_rate or check the data")
+            st["epoch"] = epoch + 1
+            st["history"].append({"epoch": epoch + 1, "train_loss": train_loss, "val_loss": val_loss,
+                                  "lr": st["lr"], "elapsed_s": st["train_time_s"]})
+            # sklearn's 'adaptive': divide by 5 after lr_patience epochs without improvement
+            if tc.lr_schedule == "adaptive":
+                if train_loss > st["plateau_best"] - tc.lr_min_delta:
+                    st["plateau_count"] += 1
+                else:
+                    st["plateau_count"] = 0
+                st["plateau_best"] = min(st["plateau_best"], train_loss)
+                if st["plateau_count"] > tc.lr_patience:
+                    st["lr"] = max(st["lr"] * tc.lr_factor, tc.min_lr)
+                    st["plateau_count"] = 0
+            if use_val:
+                if val_loss < st["best_val"] - es.min_delta:
+                    st["best_val"], st["best_epoch"], st["es_count"] = val_loss, epoch + 1, 0
+                    if es.enabled:
+                        best_state = {k: v.detach().clone() for k, v in model.state_dict().items()}
+                else:
+                    st["es_count"] += 1
+            bar.update(1)
+            if show:
+                bar.set_postfix(train=f"{train_loss:.3g}", val=f"{val_loss:.3g}", refresh=False)
+            if es.enabled and use_val and st["es_count"] >= es.patience:
+                stopped_early = True
+                break
+            if (checkpoint_dir is not None and tc.checkpoint_every
+                    and st["epoch"] % tc.checkpoint_every == 0 and st["epoch"] < end):
+                save()
+    finally:
+        bar.close()
+    st["finished"] = stopped_early or st["epoch"] >= tc.epochs
+    if st["finished"] and es.enabled and best_state is not None:
+        model.load_state_dict(best_state)
+    save()
+    model.eval()
+    return {"history": st["history"], "best_epoch": st["best_epoch"], "epochs_run": st["epoch"],
+            "train_time_s": st["train_time_s"], "finished": st["finished"],
+            "stopped_early": stopped_early}
+
+
+def _meta(config: TrainConfig, manifest_hash: str | None) -> dict[str, Any]:
+    d = config.to_dict()
+    d["trainer"] = dict(d["trainer"], epochs=None)
+    return {"config": d, "dataset_manifest_hash": manifest_hash, "epochs": config.trainer.epochs}
+
+
+def train(
+    config: TrainConfig,
+    dataset,
+    *,
+    progress: bool | None = None,
+    checkpoint_dir: str | Path | None = None,
+    resume: bool = False,
+    stop_after: int | None = None,
+) -> TrainResult:
+    """Train the model a config describes on a dataset's grouped train split.
+
+    Args:
+        config: a :class:`TrainConfig` (backend torch or sklearn).
+        dataset: a :class:`neckid.datasets.Dataset` with "train" and "val" rows.
+        progress: show a tqdm progress bar (None: when stderr is a terminal).
+        checkpoint_dir: write resumable checkpoints there (torch backend).
+        resume: continue from the checkpoint in ``checkpoint_dir``; the result is
+            the same as that of an uninterrupted run.
+        stop_after: stop after this many epochs (simulates an interruption).
+
+    Returns:
+        A :class:`TrainResult`; ``metrics`` are on the grouped validation set.
+
+    Raises:
+        ConfigError: the dataset lacks a split or a column; a checkpoint of another run.
+        TrainingDiverged: NaN or inf loss (names the epoch).
+    """
+    if config.model.kind != "mlp":
+        raise ConfigError(f"model.kind: train() trains 'mlp'; {config.model.kind!r} has its own trainer")
+    arrays = dataset_arrays(config, dataset)
+    m, tc = config.model, config.trainer
+    zx = encode_inputs(arrays["x_train"], m.inputs, m.orientation_encoding)
+    ty = encode_outputs(arrays["y_train"], m.direction, m.orientation_encoding)
+    x_mean, x_scale = fit_scaling(zx)
+    y_mean, y_scale = fit_scaling(ty)
+    zv = encode_inputs(arrays["x_val"], m.inputs, m.orientation_encoding)
+    tv = encode_outputs(arrays["y_val"], m.direction, m.orientation_encoding)
+    manifest_hash = getattr(dataset, "manifest_hash", None)
+    neck = getattr(dataset, "neck", None)
+    device = resolve_device(tc.device) if config.backend == "torch" else torch.device("cpu")
+
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(tc.seed)
+        init_gen = torch.Generator().manual_seed(tc.seed)
+        model = build_model(m, dtype=tc.dtype, generator=init_gen)
+    model.set_scaling(x_mean, x_scale, y_mean, y_scale)
+    n_batch = len(zx) if tc.batch_size == "full" else min(int(tc.batch_size), len(zx))
+    threads = tc.num_threads or _auto_threads(n_batch, model.n_params)
+
+    if config.backend == "sklearn":
+        loop = _fit_sklearn(model, (zx - x_mean) / x_scale, (ty - y_mean) / y_scale,
+                            (zv - x_mean) / x_scale, (tv - y_mean) / y_scale, config)
+    else:
+        dt = next(model.parameters()).dtype
+        model = model.to(device)
+
+        def tens(a: np.ndarray) -> torch.Tensor:
+            return torch.as_tensor(a, dtype=dt).to(device)
+
+        with _torch_env(threads, tc.deterministic, device):
+            loop = fit_tensors(
+                model, tens((zx - x_mean) / x_scale), tens((ty - y_mean) / y_scale),
+                tens((zv - x_mean) / x_scale), tens((tv - y_mean) / y_scale), tc,
+                name=config.name, progress=progress, checkpoint_dir=checkpoint_dir,
+                resume=resume, stop_after=stop_after, checkpoint_meta=_meta(config, manifest_hash))
+        model = model.cpu()
+    model.eval()
+    metrics = evaluate(model, arrays["x_val"], arrays["y_val"])
+    metrics.update(
+        train_time_s=loop["train_time_s"], n_params=model.n_params, epochs_run=loop["epochs_run"],
+        best_epoch=loop["best_epoch"], n_train=len(zx), n_val=len(zv), device=str(device),
+        num_threads=threads, finished=loop["finished"],
+    )
+    return TrainResult(model=model, config=config, history=loop["history"], metrics=metrics,
+                       dataset_manifest_hash=manifest_hash, neck=neck,
+                       extra={"stopped_early": loop.get("stopped_early", False)})
+
+
+def _fit_sklearn(model: NeckMLP, z: np.ndarray, t: np.ndarray, zv: np.ndarray, tv: np.ndarray,
+                 config: TrainConfig) -> dict[str, Any]:
+    """Train with scikit-learn's MLPRegressor (thesis Table 5.3's tool) on the same
+    scaled data; its weights are copied into ``model``.
+
+    Mapping: optimizer -> solver, weight_decay -> alpha, lr_schedule -> learning_rate,
+    epochs -> max_iter, lr_min_delta -> tol, lr_patience -> n_iter_no_change.
+    Deviation: sklearn's own early stopping holds out a random 10 % of the training
+    rows (not the grouped validation set); the reported metrics still use the
+    grouped validation set.
+    """
+    import warnings
+
+    from sklearn.exceptions import ConvergenceWarning
+    from sklearn.neural_network import MLPRegressor
+
+    tc, es = config.trainer, config.trainer.early_stopping
+    reg = MLPRegressor(
+        hidden_layer_sizes=tuple(model.architecture["hidden"]),
+        activation=model.architecture["activation"], solver=tc.optimizer, alpha=tc.weight_decay,
+        batch_size=len(z) if tc.batch_size == "full" else int(tc.batch_size),
+        learning_rate=tc.lr_schedule, learning_rate_init=tc.learning_rate, max_iter=tc.epochs,
+        momentum=tc.momentum, early_stopping=es.enabled, tol=tc.lr_min_delta,
+        n_iter_no_change=es.patience if es.enabled else tc.lr_patience,
+        random_state=tc.seed, shuffle=True,
+    )
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        reg.fit(z, t)
+    elapsed = time.perf_counter() - t0
+    with torch.no_grad():
+        for layer, w, b in zip(model.layers, reg.coefs_, reg.intercepts_):
+            layer.weight.copy_(torch.as_tensor(w.T))
+            layer.bias.copy_(torch.as_tensor(b))
+    pv = reg.predict(zv).reshape(len(zv), -1)
+    val = float(np.mean((pv - tv) ** 2))
+    hist = [{"epoch": i + 1, "train_loss": 2.0 * float(v), "val_loss": math.nan,
+             "lr": tc.learning_rate, "elapsed_s": math.nan} for i, v in enumerate(reg.loss_curve_)]
+    if hist:
+        hist[-1]["val_loss"], hist[-1]["elapsed_s"] = val, elapsed
+    return {"history": hist, "best_epoch": len(hist), "epochs_run": int(reg.n_iter_),
+            "train_time_s": elapsed, "finished": True}
+
