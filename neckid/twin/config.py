@@ -171,13 +171,15 @@ class DriveConfig(_Section):
     inertia_kg_m2: float = 6e-6
     position_limit_rad: float = 8.0
     velocity_window_s: float = 0.01
+    position_window_counts: int = 2
     _name = "drive"
     _limits = {"velocity_pole_rad_s": (0.0, True), "encoder_lines": "int",
                "gear_ratio": (0.0, True), "profile_velocity_rad_s": (0.0, True),
                "profile_acceleration_rad_s2": (0.0, True), "max_velocity_rad_s": (0.0, True),
                "position_gain_1_s": (0.0, True), "torque_constant_n_m_a": (0.0, True),
                "current_limit_a": (0.0, True), "inertia_kg_m2": (0.0, True),
-               "position_limit_rad": (0.0, True), "velocity_window_s": (0.0, True)}
+               "position_limit_rad": (0.0, True), "velocity_window_s": (0.0, True),
+               "position_window_counts": "int"}
 
     @property
     def counts_per_rad(self) -> float:
@@ -227,7 +229,7 @@ class SimulationConfig(_Section):
     dt_s: float = 1e-3
     statics_rate_hz: float = 100.0
     resolve_tolerance_rad: float = 1e-4
-    chunk_s: float = 0.2
+    chunk_s: float = 0.5
     _name = "simulation"
     _limits = {"dt_s": (0.0, True, 0.01), "statics_rate_hz": (1.0, False, 1000.0),
                "resolve_tolerance_rad": (0.0,), "chunk_s": (0.0, True)}

@@ -154,6 +154,18 @@ def so3_exp_and_v(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return E, ve
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (n, 3) arrays (np.cross's axis handling costs more
+    than the product itself at these sizes)."""
+    out = np.empty_like(a)
+    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
+    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
+    out[:, 0] = a1 * b2 - a2 * b1
+    out[:, 1] = a2 * b0 - a0 * b2
+    out[:, 2] = a0 * b1 - a1 * b0
+    return out
+
+
 def integrate_rod(params: RodParams, n0: np.ndarray, m0: np.ndarray,
                   gravity_m_s2: np.ndarray | None = None, keep_shape: bool = False) -> RodShape:
     """Integrate the rod from the clamp, given the base wrench (see the module docstring).
@@ -196,7 +208,7 @@ def integrate_rod(params: RodParams, n0: np.ndarray, m0: np.ndarray,
         v[:, 2] = 1.0 + nb_[:, 2] * inv_a
         t = np.einsum("bij,bj->bi", R, v)
         # Midpoint moment: m(s + h/2) = m(s) - (h/2) p' x n.
-        m_mid = m - (0.5 * h) * np.cross(t, n_mid)
+        m_mid = m - (0.5 * h) * _cross(t, n_mid)
         mb = np.einsum("bji,bj->bi", R, m_mid)
         scale = v[:, 2:3] if soften else 1.0
         phi = np.empty_like(mb)
@@ -212,7 +224,7 @@ def integrate_rod(params: RodParams, n0: np.ndarray, m0: np.ndarray,
         if inv_s:
             local[:, :2] += v[:, :2]
         dp = h * np.einsum("bij,bj->bi", R, local)
-        m = m - np.cross(dp, n_mid)
+        m = m - _cross(dp, n_mid)
         p = p + dp
         R = np.matmul(R, E)
         if keep_shape:

@@ -1,0 +1,252 @@
+"""Time-stepped simulation of the virtual neck: drives, cables, quasi-static neck, IMU.
+
+The drives (:mod:`neckid.twin.drive`) run at the fixed step ``dt_s`` (1 kHz by
+default). The neck itself is quasi-static: its settling time is that of the soft
+link's elastic response, far below the drives' and the IMU filter's, so instead
+of integrating its dynamics the simulator re-solves the statics
+(:func:`neckid.twin.statics.settle`, warm-started from the last solution) at
+``statics_rate_hz`` (100 Hz) while a motor moves by more than
+``resolve_tolerance_rad``, and holds the last solution while the motors rest.
+
+The work is done in chunks of ``chunk_s`` (0.5 s): the drives step through the
+chunk with the cable load torque of the last solved statics (a lag of at most one
+chunk in the load the current limit sees), then all the statics instants of the
+chunk are solved in one batch and the IMU samples its instants from them (zero
+order hold). When the drives are idle the chunk is skipped in closed form.
+
+Friction and hysteresis of the cable path: a play operator of width ``play_m``
+per cable between the winch and the cable, theta_eff follows theta once the
+difference exceeds half the band (in cable length), so a cable reached from
+winding in ends a little longer than the same angle reached by paying out.
+
+Seeds: the IMU noise comes from ``numpy.random.default_rng([seed, 1])``, the
+manufacturing offsets from ``[seed, 0]`` (see :class:`~neckid.twin.neck.VirtualNeck`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from neckid.errors import InputError
+from neckid.twin.drive import Drives
+from neckid.twin.imu import ImuModel, ImuSample
+from neckid.twin.statics import SettleResult, validate_motor_angles, validate_payload
+
+__all__ = ["NeckSimulator"]
+
+
+class _Warm(NamedTuple):
+    base_force_n: np.ndarray
+    base_moment_n_m: np.ndarray
+
+
+class NeckSimulator:
+    """A running virtual neck (use :meth:`VirtualNeck.simulator` to make one)."""
+
+    def __init__(self, neck, payload_kg: float = 0.0, dt_s: float | None = None) -> None:
+        cfg = neck.config
+        self.neck = neck
+        self.config = cfg
+        dt = cfg.simulation.dt_s if dt_s is None else dt_s
+        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and 0.0 < dt <= 0.01):
+            raise InputError(f"dt_s={dt!r}: must be in (0, 0.01] s")
+        self.dt_s = float(dt)
+        self._rng = np.random.default_rng([neck.seed, 1])
+        self.drives = Drives(cfg.drive, neck.built.winch_radii_m, self.dt_s)
+        self.imu = ImuModel(cfg.imu, self._rng)
+        self._payload = float(validate_payload(payload_kg, 1, cfg.loads.max_payload_kg)[0])
+        self._step = 0
+        self._imu_k = 0
+        self._statics_every = max(1, round(1.0 / (cfg.simulation.statics_rate_hz * self.dt_s)))
+        self._half_play = 0.5 * cfg.cables.play_m / neck.built.winch_radii_m  # rad, per cable
+        self._theta_eff = np.zeros(3)
+        self._state = self._solve(np.zeros((1, 3)), np.zeros((1, 3)), None, check=True)
+        self._solved_eff = self._theta_eff.copy()
+        self._emit_imu_until(0)
+        self._pending: list[ImuSample] = []
+        self._move = None
+
+    # -- properties -------------------------------------------------------------------
+    @property
+    def time_s(self) -> float:
+        return self._step * self.dt_s
+
+    @property
+    def imu_rate_hz(self) -> float:
+        return self.config.imu.rate_hz
+
+    @property
+    def payload_kg(self) -> float:
+        return self._payload
+
+    @property
+    def state(self) -> SettleResult:
+        """The current settled statics (batch of one)."""
+        return self._state
+
+    # -- statics ----------------------------------------------------------------------
+    def _solve(self, theta: np.ndarray, offsets: np.ndarray, warm, check: bool,
+               payload: float | None = None) -> SettleResult:
+        p = self._payload if payload is None else payload
+        ws = None
+        if isinstance(warm, _Warm):
+            ws = (warm.base_force_n, warm.base_moment_n_m)
+        elif warm is not None:
+            n = theta.shape[0]
+            ws = (np.broadcast_to(warm.base_force_n[-1:], (n, 3)),
+                  np.broadcast_to(warm.base_moment_n_m[-1:], (n, 3)))
+        return self.neck.settle(theta, np.full(theta.shape[0], p), warm_start=ws,
+                                check_tension=check, free_length_offsets_m=offsets)
+
+    def _warm(self, theta: np.ndarray):
+        """Warm start for the statics at angles (n, 3): the base wrench interpolated
+        between the solutions at the start and at the target of the current move."""
+        if self._move is None:
+            return self._state
+        th0, th1, s0, s1 = self._move
+        d = th1 - th0
+        j = int(np.argmax(np.abs(d)))
+        if abs(d[j]) < 1e-9:
+            return self._state
+        f = np.clip((theta[:, j] - th0[j]) / d[j], 0.0, 1.0)[:, None]
+        force = (1 - f) * s0.base_force_n[-1] + f * s1.base_force_n[-1]
+        moment = (1 - f) * s0.base_moment_n_m[-1] + f * s1.base_moment_n_m[-1]
+        return _Warm(force, moment)
+
+    def _offsets(self, theta: np.ndarray) -> np.ndarray:
+        """Free-length offsets of the cable-path play for a sequence of angles (n, 3)."""
+        out = np.empty_like(theta)
+        eff = self._theta_eff
+        h = self._half_play
+        r = self.neck.built.winch_radii_m
+        for k in range(theta.shape[0]):
+            eff = np.clip(eff, theta[k] - h, theta[k] + h)
+            out[k] = r * (theta[k] - eff)
+        self._theta_eff = eff
+        return out
+
+    # -- commands ---------------------------------------------------------------------
+    def command(self, motor_targets_rad: ArrayLike) -> None:
+        """Set the three drives' profile-position targets, rad.
+
+        Raises:
+            InputError: NaN/inf, beyond the position limit, a target whose settled
+                statics would stretch a cable past its limit, or whose holding
+                torque exceeds the drive's current limit. Nothing moves then.
+        """
+        th = validate_motor_angles(motor_targets_rad, self.config.drive.position_limit_rad)
+        if th.shape[0] != 1:
+            raise InputError(f"motor targets: expected 3 numbers, got shape {np.shape(motor_targets_rad)}")
+        res = self._solve(th, np.zeros((1, 3)), self._state, check=True)
+        dc = self.config.drive
+        torque = res.tensions_n[0] * self.neck.built.winch_radii_m
+        tmax = dc.torque_constant_n_m_a * dc.current_limit_a
+        if (torque > tmax).any():
+            j = int(np.argmax(torque))
+            raise InputError(
+                f"motor target {j + 1} = {th[0, j]!r} rad: holding it needs {torque[j]:.3f} N m, "
+                f"above the drive's torque limit of {tmax:.3f} N m"
+            )
+        self.drives.set_targets(th[0])
+        # Warm starts along the move: interpolate the base wrench between here and there.
+        self._move = (np.array(self.drives.theta), th[0].copy(), self._state, res)
+
+    def set_payload(self, kg: float) -> None:
+        """Change the payload (kg) now; the neck re-settles at once (quasi-static)."""
+        p = float(validate_payload(kg, 1, self.config.loads.max_payload_kg)[0])
+        th = np.array(self.drives.theta)[None, :]
+        off = self.neck.built.winch_radii_m * (th[0] - self._theta_eff)
+        self._state = self._solve(th, off[None, :], self._state, check=True, payload=p)
+        self._payload = p
+
+    # -- time -------------------------------------------------------------------------
+    def advance(self, duration_s: float) -> None:
+        """Integrate for ``duration_s`` (rounded to whole steps)."""
+        if not (isinstance(duration_s, (int, float)) and math.isfinite(duration_s)
+                and duration_s >= 0.0):
+            raise InputError(f"duration_s={duration_s!r}: must be a finite number >= 0")
+        total = round(duration_s / self.dt_s)
+        chunk = max(1, round(self.config.simulation.chunk_s / self.dt_s))
+        tol = self.config.simulation.resolve_tolerance_rad
+        done = 0
+        while done < total:
+            steps = min(chunk, total - done)
+            start = self._step
+            tensions = self._state.tensions_n[-1]
+            if self.drives.idle:
+                self.drives.hold(tensions)
+                self._step += steps
+                self._emit_imu_until(self._step)
+            else:
+                every = self._statics_every
+                rec = self.drives.step(steps, tensions, every)
+                rec_steps = [start + every * (k + 1) for k in range(len(rec))]
+                if not rec_steps or rec_steps[-1] != start + steps:
+                    rec.append(tuple(self.drives.theta))
+                    rec_steps.append(start + steps)
+                theta = np.array(rec)
+                offsets = self._offsets(theta)
+                eff = theta - offsets / self.neck.built.winch_radii_m
+                moved = np.abs(eff - self._solved_eff).max() > tol
+                if moved:
+                    res = self._solve(theta, offsets, self._warm(theta), check=False)
+                    self._solved_eff = eff[-1].copy()
+                    self._emit_imu_until(start + steps, np.array(rec_steps), res.rotation)
+                    self._state = SettleResult(*(None if f is None else f[-1:] for f in res))
+                    self._step = start + steps
+                else:
+                    self._step = start + steps
+                    self._emit_imu_until(self._step)
+            done += steps
+
+    def _emit_imu_until(self, step: int, rec_steps: np.ndarray | None = None,
+                        rotations: np.ndarray | None = None) -> None:
+        """IMU samples at every IMU instant up to (and at) ``step``."""
+        period = 1.0 / self.imu_rate_hz
+        t_end = step * self.dt_s + 1e-9
+        k_end = int(math.floor(t_end / period))
+        if k_end < self._imu_k:
+            return
+        ks = np.arange(self._imu_k, k_end + 1)
+        times = ks * period
+        if rotations is None:
+            dirs = np.broadcast_to(self.imu.sensed_direction(self._state.rotation)[-1], (ks.size, 3))
+        else:
+            # Zero-order hold: the last statics solved at or before each IMU instant.
+            rec_t = rec_steps * self.dt_s
+            idx = np.searchsorted(rec_t, times + 1e-9, side="right") - 1
+            all_dirs = self.imu.sensed_direction(rotations)
+            prev = self.imu.sensed_direction(self._state.rotation)[-1]
+            dirs = np.where((idx >= 0)[:, None], all_dirs[np.maximum(idx, 0)], prev)
+        samples = self.imu.sample(times, np.ascontiguousarray(dirs))
+        if hasattr(self, "_pending"):
+            self._pending.extend(samples)
+        self._imu_k = k_end + 1
+
+    # -- sensors ----------------------------------------------------------------------
+    def read_encoders(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(position rad (3,), velocity rad/s (3,), current A (3,)) as the drives see them:
+        whole encoder counts, velocity from counts over the drive's window."""
+        return self.drives.read()
+
+    def read_imu(self) -> ImuSample:
+        """The latest IMU sample (at or before :attr:`time_s`)."""
+        return self.imu.last
+
+    def imu_samples(self) -> list[ImuSample]:
+        """All IMU samples since the previous call (for a recorder at the IMU rate)."""
+        out, self._pending = self._pending, []
+        return out
+
+    def true_pose(self) -> tuple[float, float]:
+        """Ground truth (inclination rad, orientation rad) of the platform now."""
+        s = self._state
+        return float(s.inclination_rad[-1]), float(s.orientation_rad[-1])
+
+    def true_motor_angles(self) -> np.ndarray:
+        """The motors' true (unquantised) output angles, rad (for tests)."""
+        return np.array(self.drives.theta)
