@@ -1,0 +1,425 @@
+"""Many scikit-learn ``MLPRegressor`` fits at once: batched networks in torch.
+
+The thesis's hyper-parameter search (Section 5.4.3, Table 5.3) is scikit-learn's
+``GridSearchCV`` over ``MLPRegressor``: 16 configurations x k folds, each a
+separate, small, single-threaded numpy training. This module trains all the
+networks that share an architecture, a solver and a training-set size as *one*
+stack: the weights of G networks are (G, fan_in, fan_out) tensors, one
+``torch.bmm`` runs every network's batch, and one update step moves all of them.
+Nothing is shared between the networks but the arithmetic.
+
+What is reproduced from ``MLPRegressor`` (read from scikit-learn's
+``_multilayer_perceptron.py`` and ``_stochastic_optimizers.py``; re-implemented):
+
+* Glorot-uniform init, bound sqrt(6 / (fan_in + fan_out)) (sqrt(2 / ...) for
+  ``logistic``), coefficients then intercepts, layer by layer, drawn from
+  ``numpy.random.RandomState(random_state)``; the same generator then shuffles the
+  sample order each epoch (``sample_idx = sample_idx[rs.shuffle(arange(n))]``), so in
+  float64 the fits match scikit-learn's to rounding.
+* Identity output, squared loss 0.5 * mean((y - p)^2) over samples and outputs, plus
+  the L2 term 0.5 * alpha * ||W||^2 / batch_size per batch; gradients
+  (a^T delta + alpha W) / batch_size with delta = p - y (as scikit-learn: the gradient
+  is that of the per-sample sum over outputs).
+* ``batch_size="auto"`` = min(200, n); ``gen_batches`` (last batch smaller).
+* adam (beta 0.9/0.999, eps 1e-8, bias correction folded into the step size) and
+  sgd with momentum 0.9 and Nesterov's update; ``learning_rate`` ``constant``,
+  ``invscaling`` (sgd) and ``adaptive`` (sgd: divide by 5 when the training loss
+  stalls, stop below 1e-6). For adam, ``adaptive`` is the same as ``constant``
+  (scikit-learn's Adam optimizer ignores the schedule): so it is here.
+* Stopping: the epoch's mean training loss must improve by ``tol`` (1e-4) within
+  ``n_iter_no_change`` (10) epochs, at most ``max_iter`` (200) epochs. A stopped
+  network's parameters are frozen while the rest of its stack keeps training.
+* Scores: R^2 averaged uniformly over the outputs (``MLPRegressor.score``).
+
+Not reproduced: ``early_stopping=True`` (the validation split), ``lbfgs``,
+sample weights. ``dtype=torch.float32`` is the fast default for searches (the
+same algorithm in single precision: scores agree with float64 to a few 1e-4);
+``float64`` reproduces scikit-learn's numbers.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+
+__all__ = [
+    "MLPSpec",
+    "FittedMLP",
+    "FitJob",
+    "fit_batched",
+    "fit_many",
+    "group_key",
+    "predict_mlp",
+    "r2_uniform",
+]
+
+ACTIVATIONS = ("identity", "logistic", "tanh", "relu")
+SOLVERS = ("sgd", "adam")
+SCHEDULES = ("constant", "invscaling", "adaptive")
+
+
+@dataclass(frozen=True)
+class MLPSpec:
+    """The ``MLPRegressor`` parameters this path honours (scikit-learn names and defaults)."""
+
+    hidden_layer_sizes: tuple[int, ...] = (100,)
+    activation: str = "relu"
+    solver: str = "adam"
+    alpha: float = 0.0001
+    batch_size: int | str = "auto"
+    learning_rate: str = "constant"
+    learning_rate_init: float = 0.001
+    power_t: float = 0.5
+    max_iter: int = 200
+    shuffle: bool = True
+    random_state: int = 0
+    tol: float = 1e-4
+    momentum: float = 0.9
+    nesterovs_momentum: bool = True
+    n_iter_no_change: int = 10
+    beta_1: float = 0.9
+    beta_2: float = 0.999
+    epsilon: float = 1e-8
+
+    def __post_init__(self) -> None:
+        hls = self.hidden_layer_sizes
+        hls = (int(hls),) if isinstance(hls, (int, np.integer)) else tuple(int(h) for h in hls)
+        if not hls or min(hls) <= 0:
+            raise ValueError(f"hidden_layer_sizes: positive sizes expected, got {self.hidden_layer_sizes!r}")
+        object.__setattr__(self, "hidden_layer_sizes", hls)
+        if self.activation not in ACTIVATIONS:
+            raise ValueError(f"activation: one of {ACTIVATIONS}, got {self.activation!r}")
+        if self.solver not in SOLVERS:
+            raise ValueError(f"solver: one of {SOLVERS} (lbfgs is not batched), got {self.solver!r}")
+        if self.learning_rate not in SCHEDULES:
+            raise ValueError(f"learning_rate: one of {SCHEDULES}, got {self.learning_rate!r}")
+        if self.random_state is None:
+            raise ValueError("random_state: an int is required (searches are seeded)")
+
+    @classmethod
+    def from_params(cls, params: dict[str, Any]) -> "MLPSpec":
+        """From ``MLPRegressor`` keyword arguments; unknown keys are an error."""
+        known = set(cls.__dataclass_fields__)
+        unknown = sorted(set(params) - known)
+        if unknown:
+            raise ValueError(f"MLPRegressor parameter(s) not supported by the fast path: {unknown}")
+        return cls(**params)
+
+    def to_params(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["hidden_layer_sizes"] = list(self.hidden_layer_sizes)
+        return d
+
+
+@dataclass
+class FittedMLP:
+    """One trained network: scikit-learn's ``coefs_``/``intercepts_`` layout (fan_in, fan_out)."""
+
+    spec: MLPSpec
+    coefs: list[np.ndarray]
+    intercepts: list[np.ndarray]
+    loss_curve: list[float]
+    n_iter: int
+    fit_time_s: float = 0.0
+
+    def predict(self, X: np.ndarray) -> np.ndarray:
+        return predict_mlp(self.coefs, self.intercepts, self.spec.activation, X)
+
+
+@dataclass(frozen=True)
+class FitJob:
+    """One network to train: its spec and the rows of (X, Y) it trains on."""
+
+    spec: MLPSpec
+    train_idx: np.ndarray
+    tag: Any = None
+    test_idx: np.ndarray | None = field(default=None, compare=False)
+
+
+def group_key(spec: MLPSpec, n_train: int) -> tuple:
+    """Jobs with equal keys share one stack: same shapes, optimizer constants and batch schedule."""
+    bs = min(200, n_train) if spec.batch_size == "auto" else int(np.clip(spec.batch_size, 1, n_train))
+    opt = ((spec.learning_rate_init, spec.beta_1, spec.beta_2, spec.epsilon) if spec.solver == "adam"
+           else (spec.momentum, spec.nesterovs_momentum))
+    return (spec.hidden_layer_sizes, spec.activation, spec.solver, n_train, bs, spec.max_iter,
+            spec.shuffle, opt)
+
+
+def _act_np(name: str, z: np.ndarray) -> np.ndarray:
+    if name == "logistic":
+        return 1.0 / (1.0 + np.exp(-z))
+    if name == "tanh":
+        return np.tanh(z)
+    if name == "relu":
+        return np.maximum(z, 0.0)
+    return z
+
+
+def predict_mlp(coefs: Sequence[np.ndarray], intercepts: Sequence[np.ndarray], activation: str,
+                X: np.ndarray) -> np.ndarray:
+    """Forward pass of a scikit-learn-layout MLP (identity output), numpy."""
+    a = np.asarray(X, float)
+    last = len(coefs) - 1
+    for i, (W, b) in enumerate(zip(coefs, intercepts)):
+        a = a @ W + b
+        if i != last:
+            a = _act_np(activation, a)
+    return a
+
+
+def r2_uniform(y_true: np.ndarray, y_pred: np.ndarray) -> float:
+    """R^2 averaged uniformly over outputs (``sklearn.metrics.r2_score`` default)."""
+    y_true = np.asarray(y_true, float)
+    y_pred = np.asarray(y_pred, float)
+    ss_res = ((y_true - y_pred) ** 2).sum(axis=0)
+    ss_tot = ((y_true - y_true.mean(axis=0)) ** 2).sum(axis=0)
+    ok = ss_tot != 0
+    r2 = np.where(ok, 1.0 - ss_res / np.where(ok, ss_tot, 1.0), np.where(ss_res == 0, 1.0, 0.0))
+    return float(r2.mean())
+
+
+def _glorot(rs: np.random.RandomState, fan_in: int, fan_out: int, activation: str):
+    factor = 2.0 if activation == "logistic" else 6.0
+    bound = math.sqrt(factor / (fan_in + fan_out))
+    W = rs.uniform(-bound, bound, (fan_in, fan_out))
+    b = rs.uniform(-bound, bound, fan_out)
+    return W, b
+
+
+def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: Any = None,
+                progress: Any = None) -> list[FittedMLP]:
+    """Train jobs that share :func:`group_key` as one stack of networks.
+
+    Networks that stop (the ``tol``/``n_iter_no_change`` rule) leave the stack, so
+    the work done is the sum of the epochs each network runs, as in scikit-learn.
+
+    Args:
+        X: inputs, shape (n, n_features); Y: targets, shape (n, n_outputs).
+        jobs: networks to train; all must have the same :func:`group_key`.
+        dtype: torch dtype (default float32).
+        progress: optional callable ``progress(n_epochs)`` called once per epoch.
+
+    Returns:
+        One :class:`FittedMLP` per job, in order.
+    """
+    import time
+
+    import torch
+
+    t0 = time.perf_counter()
+    dtype = torch.float32 if dtype is None else dtype
+    if not jobs:
+        return []
+    n_train = len(jobs[0].train_idx)
+    key = group_key(jobs[0].spec, n_train)
+    for j in jobs:
+        if group_key(j.spec, len(j.train_idx)) != key:
+            raise ValueError("fit_batched: jobs differ in architecture/solver/size; use fit_many")
+    hidden, activation, solver, n, bs, max_iter, do_shuffle, _ = key
+    spec0 = jobs[0].spec
+    X = np.asarray(X, float)
+    Y = np.asarray(Y, float)
+    if Y.ndim == 1:
+        Y = Y[:, None]
+    G = len(jobs)
+    units = [X.shape[1], *hidden, Y.shape[1]]
+    L = len(units) - 1
+    n_out = units[-1]
+    flush = torch.set_flush_denormal(True)  # denormals in saturated units slow the CPU 10x
+
+    # Init exactly as MLPRegressor: one RandomState per network, init then shuffles.
+    states = [np.random.RandomState(j.spec.random_state) for j in jobs]
+    Ws = [np.empty((G, units[i], units[i + 1])) for i in range(L)]
+    Bs = [np.empty((G, 1, units[i + 1])) for i in range(L)]
+    for g, rs in enumerate(states):
+        for i in range(L):
+            Ws[i][g], Bs[i][g, 0] = _glorot(rs, units[i], units[i + 1], activation)
+    W = [torch.tensor(w, dtype=dtype) for w in Ws]
+    B = [torch.tensor(b, dtype=dtype) for b in Bs]
+    Xt = torch.tensor(X, dtype=dtype)
+    Yt = torch.tensor(Y, dtype=dtype)
+    train_idx = np.stack([np.asarray(j.train_idx, dtype=np.int64) for j in jobs])  # (G, n)
+    sample_idx = np.tile(np.arange(n, dtype=np.int64), (G, 1))
+
+    alive = np.arange(G)                        # job index of each row of the stack
+    alpha = np.array([j.spec.alpha for j in jobs], float)
+    lr_init = np.array([j.spec.learning_rate_init for j in jobs], float)
+    lr = lr_init.copy()
+    schedule = [j.spec.learning_rate for j in jobs]
+    tol = np.array([j.spec.tol for j in jobs])
+    patience = np.array([j.spec.n_iter_no_change for j in jobs])
+    best_loss = np.full(G, np.inf)
+    no_improve = np.zeros(G, int)
+    n_iter = np.zeros(G, int)
+    curves: list[list[float]] = [[] for _ in range(G)]
+    result_W: list[list[np.ndarray] | None] = [None] * G
+    result_B: list[list[np.ndarray] | None] = [None] * G
+    if solver == "adam":
+        b1, b2, eps = spec0.beta_1, spec0.beta_2, spec0.epsilon
+        M = [torch.zeros_like(p) for p in W + B]
+        V = [torch.zeros_like(p) for p in W + B]
+        step_t = 0
+    else:
+        mom, nesterov = spec0.momentum, spec0.nesterovs_momentum
+        VEL = [torch.zeros_like(p) for p in W + B]
+    batches = [(s, min(s + bs, n)) for s in range(0, (n // bs) * bs, bs)]
+    if (n // bs) * bs < n:
+        batches.append(((n // bs) * bs, n))
+    t_samples = 0
+
+    def column(values: np.ndarray) -> torch.Tensor:
+        return torch.tensor(values[alive], dtype=dtype).view(-1, 1, 1)
+
+    alpha_col = column(alpha)
+    lr_col = column(lr)
+
+    def harvest(rows: np.ndarray) -> None:
+        for r in rows:
+            g = alive[r]
+            result_W[g] = [W[i][r].double().numpy().copy() for i in range(L)]
+            result_B[g] = [B[i][r, 0].double().numpy().copy() for i in range(L)]
+
+    try:
+        with torch.no_grad():
+            for epoch in range(max_iter):
+                if do_shuffle:
+                    for g in alive:
+                        perm = np.arange(n)
+                        states[g].shuffle(perm)
+                        sample_idx[g] = sample_idx[g][perm]
+                order = torch.from_numpy(
+                    np.take_along_axis(train_idx[alive], sample_idx[alive], axis=1))
+                Ga = len(alive)
+                ssq = torch.zeros(Ga, dtype=torch.float64)
+                l2acc = torch.zeros(Ga, dtype=torch.float64)
+                for s, e in batches:
+                    nb = e - s
+                    idx = order[:, s:e]
+                    a = Xt[idx]                       # (Ga, nb, n_in)
+                    acts = [a]
+                    for i in range(L):
+                        a = torch.baddbmm(B[i], a, W[i])
+                        if i != L - 1:
+                            if activation == "logistic":
+                                a.sigmoid_()
+                            elif activation == "tanh":
+                                a.tanh_()
+                            elif activation == "relu":
+                                a.relu_()
+                        acts.append(a)
+                    delta = a.sub_(Yt[idx])           # the output is not needed any more
+                    ssq += delta.square().sum(dim=(1, 2)).double()
+                    l2 = W[0].square().sum(dim=(1, 2))
+                    for w in W[1:]:
+                        l2 = l2 + w.square().sum(dim=(1, 2))
+                    l2acc += l2.double()
+                    grads: list[torch.Tensor] = [None] * (2 * L)  # type: ignore[list-item]
+                    inv = 1.0 / nb
+                    for i in range(L - 1, -1, -1):
+                        # (a^T delta + alpha W) / nb
+                        grads[i] = torch.baddbmm(W[i] * (alpha_col * inv), acts[i].transpose(1, 2),
+                                                 delta, alpha=inv)
+                        grads[L + i] = delta.sum(dim=1, keepdim=True).mul_(inv)
+                        if i > 0:
+                            delta = torch.bmm(delta, W[i].transpose(1, 2))
+                            z = acts[i]
+                            if activation == "logistic":
+                                delta.mul_(z)
+                                delta.addcmul_(delta, z, value=-1.0)
+                            elif activation == "tanh":
+                                delta.addcmul_(delta, z * z, value=-1.0)
+                            elif activation == "relu":
+                                delta.mul_(z > 0)
+                    params = W + B
+                    if solver == "adam":
+                        step_t += 1
+                        step = spec0.learning_rate_init * math.sqrt(1.0 - b2 ** step_t) / (1.0 - b1 ** step_t)
+                        for p, gr, mi, vi in zip(params, grads, M, V):
+                            mi.mul_(b1).add_(gr, alpha=1.0 - b1)
+                            vi.mul_(b2).addcmul_(gr, gr, value=1.0 - b2)
+                            p.addcdiv_(mi, vi.sqrt().add_(eps), value=-step)
+                    else:
+                        for k, (p, gr) in enumerate(zip(params, grads)):
+                            gl = gr * lr_col
+                            vel = VEL[k].mul_(mom).sub_(gl)
+                            if nesterov:
+                                p.add_(vel * mom - gl)
+                            else:
+                                p.add_(vel)
+                t_samples += n
+                loss = ((0.5 / n_out) * ssq + 0.5 * torch.from_numpy(alpha[alive]) * l2acc).numpy() / n
+                stop_rows = []
+                lr_changed = False
+                for r, g in enumerate(alive):
+                    curves[g].append(float(loss[r]))
+                    n_iter[g] += 1
+                    if loss[r] > best_loss[g] - tol[g]:
+                        no_improve[g] += 1
+                    else:
+                        no_improve[g] = 0
+                    if loss[r] < best_loss[g]:
+                        best_loss[g] = loss[r]
+                    if solver == "sgd" and schedule[g] == "invscaling":
+                        lr[g] = lr_init[g] / (t_samples + 1) ** jobs[g].spec.power_t
+                        lr_changed = True
+                    if no_improve[g] > patience[g]:
+                        if solver == "sgd" and schedule[g] == "adaptive" and lr[g] > 1e-6:
+                            lr[g] /= 5.0
+                            no_improve[g] = 0
+                            lr_changed = True
+                        else:
+                            stop_rows.append(r)
+                if progress is not None:
+                    progress(1)
+                if epoch == max_iter - 1:
+                    break
+                if stop_rows:
+                    harvest(np.array(stop_rows))
+                    keep = np.setdiff1d(np.arange(len(alive)), stop_rows)
+                    if keep.size == 0:
+                        alive = alive[:0]
+                        break
+                    kt = torch.from_numpy(keep)
+                    W = [w[kt].contiguous() for w in W]
+                    B = [b[kt].contiguous() for b in B]
+                    if solver == "adam":
+                        M = [m[kt].contiguous() for m in M]
+                        V = [v[kt].contiguous() for v in V]
+                    else:
+                        VEL = [v[kt].contiguous() for v in VEL]
+                    alive = alive[keep]
+                    alpha_col = column(alpha)
+                    lr_changed = True
+                if lr_changed:
+                    lr_col = column(lr)
+            harvest(np.arange(len(alive)))
+    finally:
+        torch.set_flush_denormal(False) if flush else None
+    elapsed = time.perf_counter() - t0
+    return [FittedMLP(spec=job.spec, coefs=result_W[g], intercepts=result_B[g],  # type: ignore[arg-type]
+                      loss_curve=curves[g], n_iter=int(n_iter[g]), fit_time_s=elapsed / G)
+            for g, job in enumerate(jobs)]
+
+
+def fit_many(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: Any = None,
+             progress: Any = None) -> list[FittedMLP]:
+    """Train any jobs: grouped by :func:`group_key` and each group stacked (serially here).
+
+    Parallelism across groups is the runner's job (:mod:`neckid.search.runners`).
+    """
+    groups: dict[tuple, list[int]] = {}
+    for i, j in enumerate(jobs):
+        groups.setdefault(group_key(j.spec, len(j.train_idx)), []).append(i)
+    out: list[FittedMLP | None] = [None] * len(jobs)
+    for idxs in groups.values():
+        for i, fitted in zip(idxs, fit_batched(X, Y, [jobs[i] for i in idxs], dtype=dtype,
+                                               progress=progress)):
+            out[i] = fitted
+    return out  # type: ignore[return-value]
+
+
+def spec_with(spec: MLPSpec, **changes: Any) -> MLPSpec:
+    return replace(spec, **changes)

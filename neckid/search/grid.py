@@ -1,0 +1,560 @@
+"""Grid search from a config: GridSearchCV semantics, three engines, one result table.
+
+A grid config (``configs/grid/*.yaml``) is expanded into a *list of configs*
+(:func:`expand_grid`); every config is trained on every fold and scored on the
+held-out fold; the result is one row per config with its per-fold scores, mean,
+std, rank, time and seed (:class:`GridResult`, written as CSV and JSON with the
+resolved grid config beside them).
+
+Engines:
+
+``sklearn-mlp``
+    scikit-learn ``MLPRegressor`` per (config, fold), the thesis's own tool
+    (Section 5.4.3, Table 5.3); tasks spread over the cores by the runner.
+``fast-mlp``
+    the same ``MLPRegressor`` semantics, all the networks that share an
+    architecture and solver trained as one batched stack
+    (:mod:`neckid.search.fast`); identical specs are trained once (with Adam,
+    scikit-learn ignores ``learning_rate``, so ``adaptive`` and ``constant`` are the
+    same fit: computed once, reported for both). In float64 it reproduces
+    ``sklearn-mlp`` to rounding.
+``train``
+    :func:`neckid.models.train` on variants of a :class:`~neckid.models.TrainConfig`
+    (dotted grid keys such as ``model.family``): the family study of Section 5.4.2
+    (Figures 5.10/5.11) and neckid's own searches; histories are kept for the plots.
+
+YAML schema::
+
+    name: thesis-table-5-3
+    description: ...
+    engine: fast-mlp              # sklearn-mlp | fast-mlp | train
+    estimator: {activation: logistic, random_state: 0}   # MLPRegressor base params
+    base: configs/train/x.yaml    # engine train: a train config (path or mapping)
+    inputs: [inclination_deg, orientation_deg]           # mlp engines (payload_kg optional)
+    orientation_encoding: raw     # raw | sincos (mlp engines)
+    grid: {hidden_layer_sizes: [[5, 5], [100]], solver: [sgd, adam]}   # or a list of such
+    cv: {strategy: kfold, n_splits: 5, seed: 0}          # see neckid.search.folds
+    rows: all                     # all | train: the rows the folds are made from
+    scoring: r2                   # r2 | neg_mean_squared_error (the rank uses it)
+    refit: false                  # refit the best config on all rows (mlp engines)
+    dtype: float32                # fast-mlp precision
+    runner: {backend: local, n_jobs: -1}                  # see neckid.search.runners
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import json
+import math
+import time
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+import yaml
+
+from neckid.errors import ConfigError
+from neckid.search.fast import FitJob, MLPSpec, fit_batched, group_key, r2_uniform
+from neckid.search.folds import STRATEGIES, fold_note, make_folds
+from neckid.search.runners import RunnerConfig, run_tasks
+
+__all__ = [
+    "ENGINES",
+    "CVConfig",
+    "GridConfig",
+    "GridResult",
+    "load_grid_config",
+    "grid_config_from_dict",
+    "expand_grid",
+    "run_grid",
+]
+
+ENGINES = ("sklearn-mlp", "fast-mlp", "train")
+SCORINGS = ("r2", "neg_mean_squared_error")
+MOTOR_COLUMNS = ("theta1_rad", "theta2_rad", "theta3_rad")
+_DEG = 180.0 / math.pi
+
+
+@dataclass(frozen=True)
+class CVConfig:
+    strategy: str = "group-shuffled"
+    n_splits: int = 5
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.strategy not in STRATEGIES:
+            raise ConfigError(f"cv.strategy: expected one of {', '.join(STRATEGIES)}, got {self.strategy!r}")
+        if self.strategy != "split" and (isinstance(self.n_splits, bool)
+                                         or not isinstance(self.n_splits, int) or self.n_splits < 2):
+            raise ConfigError(f"cv.n_splits: an integer >= 2, got {self.n_splits!r}")
+
+
+@dataclass(frozen=True)
+class GridConfig:
+    """A validated grid config (see the module docstring for the YAML schema)."""
+
+    name: str
+    engine: str
+    grid: tuple[Mapping[str, tuple[Any, ...]], ...]
+    description: str = ""
+    estimator: Mapping[str, Any] = field(default_factory=dict)
+    base: Mapping[str, Any] | None = None
+    inputs: tuple[str, ...] = ("inclination_deg", "orientation_deg")
+    orientation_encoding: str = "raw"
+    cv: CVConfig = field(default_factory=CVConfig)
+    rows: str = "all"
+    scoring: str = "r2"
+    refit: bool = False
+    dtype: str = "float32"
+    runner: RunnerConfig = field(default_factory=RunnerConfig)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ConfigError(f"name: a non-empty string, got {self.name!r}")
+        if self.engine not in ENGINES:
+            raise ConfigError(f"engine: expected one of {', '.join(ENGINES)}, got {self.engine!r}")
+        if self.scoring not in SCORINGS:
+            raise ConfigError(f"scoring: expected one of {', '.join(SCORINGS)}, got {self.scoring!r}")
+        if self.rows not in ("all", "train"):
+            raise ConfigError(f"rows: expected all or train, got {self.rows!r}")
+        if self.orientation_encoding not in ("raw", "sincos"):
+            raise ConfigError(f"orientation_encoding: raw or sincos, got {self.orientation_encoding!r}")
+        if self.dtype not in ("float32", "float64"):
+            raise ConfigError(f"dtype: float32 or float64, got {self.dtype!r}")
+        bad = [i for i in self.inputs if i not in ("inclination_deg", "orientation_deg", "payload_kg")]
+        if bad or tuple(self.inputs[:2]) != ("inclination_deg", "orientation_deg"):
+            raise ConfigError(f"inputs: inclination_deg, orientation_deg[, payload_kg], got {list(self.inputs)}")
+        if self.engine == "train" and self.base is None:
+            raise ConfigError("base: engine 'train' needs a base train config (path or mapping)")
+        if not self.grid:
+            raise ConfigError("grid: at least one parameter grid is required")
+
+    def to_dict(self) -> dict[str, Any]:
+        d: dict[str, Any] = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name == "grid":
+                v = [{k: [list(x) if isinstance(x, tuple) else x for x in vals] for k, vals in g.items()}
+                     for g in v]
+            elif f.name in ("cv", "runner"):
+                v = {g.name: getattr(v, g.name) for g in fields(v)}
+            elif f.name == "inputs":
+                v = list(v)
+            elif isinstance(v, Mapping):
+                v = _plain(v)
+            d[f.name] = v
+        return d
+
+
+def _plain(v: Any) -> Any:
+    if isinstance(v, Mapping):
+        return {k: _plain(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    if isinstance(v, np.generic):
+        return v.item()
+    return v
+
+
+def grid_config_from_dict(data: Mapping[str, Any], *, base_dir: Path | None = None) -> GridConfig:
+    """Validate a parsed grid YAML; ``base`` given as a path is read relative to ``base_dir``."""
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"grid config: expected a mapping, got {data!r}")
+    known = {f.name for f in fields(GridConfig)}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise ConfigError(f"{unknown[0]}: unknown key (known: {', '.join(sorted(known))})")
+    d = dict(data)
+    grid = d.get("grid")
+    grids = grid if isinstance(grid, list) else [grid]
+    clean = []
+    for g in grids:
+        if not isinstance(g, Mapping) or not g:
+            raise ConfigError(f"grid: expected a mapping of parameter -> list of values, got {g!r}")
+        one = {}
+        for k, vals in g.items():
+            if not isinstance(vals, list) or not vals:
+                raise ConfigError(f"grid.{k}: expected a non-empty list of values, got {vals!r}")
+            one[str(k)] = tuple(tuple(v) if isinstance(v, list) else v for v in vals)
+        clean.append(one)
+    d["grid"] = tuple(clean)
+    for key, cls in (("cv", CVConfig), ("runner", RunnerConfig)):
+        sub = d.get(key) or {}
+        if not isinstance(sub, Mapping):
+            raise ConfigError(f"{key}: expected a mapping, got {sub!r}")
+        names = {f.name for f in fields(cls)}
+        bad = sorted(set(sub) - names)
+        if bad:
+            raise ConfigError(f"{key}.{bad[0]}: unknown key (known: {', '.join(sorted(names))})")
+        d[key] = cls(**sub)
+    base = d.get("base")
+    if isinstance(base, str):
+        path = Path(base)
+        if not path.is_absolute() and base_dir is not None and not path.is_file():
+            path = base_dir / base
+        if not path.is_file():
+            from neckid.necks.presets import configs_dir
+
+            path = configs_dir().parent / base
+        try:
+            d["base"] = yaml.safe_load(path.read_text())
+        except OSError as exc:
+            raise ConfigError(f"base: cannot read {base!r} ({exc.strerror})") from None
+    if "inputs" in d:
+        d["inputs"] = tuple(d["inputs"])
+    d.setdefault("estimator", {})
+    return GridConfig(**d)
+
+
+def load_grid_config(path: str | Path) -> GridConfig:
+    """Read and validate ``configs/grid/NAME.yaml``; errors name the file and the key."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML ({exc})") from None
+    try:
+        return grid_config_from_dict(data, base_dir=path.parent)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
+
+
+def expand_grid(config: GridConfig) -> list[dict[str, Any]]:
+    """The list of parameter settings, in ``ParameterGrid`` order (keys sorted)."""
+    out = []
+    for g in config.grid:
+        keys = sorted(g)
+        for values in itertools.product(*(g[k] for k in keys)):
+            out.append(dict(zip(keys, values)))
+    return out
+
+
+def _set_dotted(d: dict[str, Any], key: str, value: Any) -> None:
+    parts = key.split(".")
+    cur = d
+    for p in parts[:-1]:
+        cur = cur.setdefault(p, {})
+    cur[parts[-1]] = list(value) if isinstance(value, tuple) else value
+
+
+def train_config_for(config: GridConfig, params: Mapping[str, Any], index: int) -> dict[str, Any]:
+    """The train-config mapping of one grid point (engine ``train``)."""
+    d = copy.deepcopy(dict(config.base or {}))
+    for k, v in params.items():
+        _set_dotted(d, k, v)
+    model = d.get("model", {})
+    if "hidden" in params.get("model", {}) or any(k == "model.hidden" for k in params):
+        model.pop("family", None), model.pop("depth", None)
+    if any(k in ("model.family", "model.depth") for k in params):
+        model.pop("hidden", None)
+    label = ",".join(f"{k.split('.')[-1]}={_label(v)}" for k, v in params.items())
+    d["name"] = f"{config.name}[{index}]"
+    d["description"] = label
+    return d
+
+
+def _label(v: Any) -> str:
+    if isinstance(v, (list, tuple)):
+        return "(" + ",".join(map(str, v)) + ")"
+    return str(v)
+
+
+# -- data -------------------------------------------------------------------------------------
+def _arrays(config: GridConfig, dataset) -> tuple[pd.DataFrame, np.ndarray, np.ndarray]:
+    frame = dataset.frame if config.rows == "all" else dataset.subset("train")
+    frame = frame.reset_index(drop=True)
+    from neckid.models.features import encode_inputs
+
+    X = encode_inputs(frame[list(config.inputs)].to_numpy(float), config.inputs,
+                      config.orientation_encoding)
+    Y = frame[list(MOTOR_COLUMNS)].to_numpy(float)
+    return frame, X, Y
+
+
+def _scores(y: np.ndarray, p: np.ndarray) -> dict[str, float]:
+    err = p - y
+    mse = float(np.mean(err ** 2))
+    return {"r2": r2_uniform(y, p), "mse": mse, "rmse_deg": math.sqrt(mse) * _DEG}
+
+
+# -- engine tasks (module level: picklable for joblib and Dask) ---------------------------------
+def _task_sklearn(payload: dict[str, Any]) -> dict[str, Any]:
+    import warnings
+
+    from sklearn.exceptions import ConvergenceWarning
+    from sklearn.neural_network import MLPRegressor
+
+    X, Y, tr, te, params = (payload[k] for k in ("X", "Y", "train", "test", "params"))
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        est = MLPRegressor(**params).fit(X[tr], Y[tr])
+    fit_time = time.perf_counter() - t0
+    return {**_scores(Y[te], est.predict(X[te])), "fit_time_s": fit_time,
+            "n_iter": int(est.n_iter_), "loss_curve": list(map(float, est.loss_curve_))}
+
+
+def _task_fast(payload: dict[str, Any]) -> dict[str, Any]:
+    import torch
+
+    X, Y, jobs = payload["X"], payload["Y"], payload["jobs"]
+    dtype = torch.float64 if payload["dtype"] == "float64" else torch.float32
+    fitted = fit_batched(X, Y, jobs, dtype=dtype)
+    out = []
+    for job, f in zip(jobs, fitted):
+        out.append({**_scores(Y[job.test_idx], f.predict(X[job.test_idx])),
+                    "fit_time_s": f.fit_time_s, "n_iter": f.n_iter, "loss_curve": f.loss_curve})
+    return {"results": out}
+
+
+def _task_train(payload: dict[str, Any]) -> dict[str, Any]:
+    from neckid.datasets.schema import Dataset
+    from neckid.models.config_train import train_config_from_dict
+    from neckid.models.trainer import train
+
+    frame, tr, te = payload["frame"], payload["train"], payload["test"]
+    sub = frame.iloc[np.concatenate([tr, te])].copy()
+    sub["split"] = ["train"] * len(tr) + ["val"] * len(te)
+    ds = Dataset(sub, {"neck": payload.get("neck")})
+    cfg = train_config_from_dict(payload["config"])
+    t0 = time.perf_counter()
+    res = train(cfg, ds, progress=False)
+    m = res.metrics
+    return {"r2": float(m["r2"]), "mse": float(m["mse"]), "rmse_deg": float(m["rmse_deg"]),
+            "fit_time_s": time.perf_counter() - t0, "n_iter": int(m.get("epochs_run", 0)),
+            "n_params": int(m.get("n_params", 0)), "history": res.history}
+
+
+def _canonical_spec(spec: MLPSpec) -> MLPSpec:
+    """The spec with the settings its solver ignores set to defaults (for de-duplication)."""
+    from dataclasses import replace
+
+    if spec.solver == "adam":
+        return replace(spec, learning_rate="constant", power_t=0.5, momentum=0.9,
+                       nesterovs_momentum=True)
+    return replace(spec, beta_1=0.9, beta_2=0.999, epsilon=1e-8)
+
+
+# -- the result -------------------------------------------------------------------------------
+@dataclass
+class GridResult:
+    """One row per config: params, per-fold scores, mean/std/rank, time, seed."""
+
+    config: GridConfig
+    table: pd.DataFrame
+    folds_note: str
+    wall_time_s: float
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def best_index(self) -> int:
+        return int(self.table["rank_test_score"].idxmin())
+
+    @property
+    def best_params(self) -> dict[str, Any]:
+        return dict(self.table.loc[self.best_index, "params"])
+
+    @property
+    def best_score(self) -> float:
+        return float(self.table.loc[self.best_index, "mean_test_score"])
+
+    def to_json(self) -> dict[str, Any]:
+        rows = []
+        for r in self.table.to_dict(orient="records"):
+            rows.append({k: _plain(v) for k, v in r.items()})
+        return {"name": self.config.name, "engine": self.config.engine,
+                "scoring": self.config.scoring, "cv": self.config.to_dict()["cv"],
+                "folds_note": self.folds_note, "wall_time_s": self.wall_time_s,
+                "best_index": self.best_index, "best_params": _plain(self.best_params),
+                "best_score": self.best_score, "rows": rows, **_plain(self.extra)}
+
+    def save(self, out: str | Path) -> Path:
+        """Write ``results.csv``, ``results.json``, ``grid.resolved.yaml`` (and histories)."""
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        flat = self.table.copy()
+        flat["params"] = flat["params"].map(lambda p: json.dumps(_plain(p), sort_keys=True))
+        flat = flat.drop(columns=[c for c in ("histories",) if c in flat.columns])
+        flat.to_csv(out / "results.csv", index=False)
+        data = self.to_json()
+        histories = {}
+        for r in data["rows"]:
+            h = r.pop("histories", None)
+            if h is not None:
+                histories[r["label"]] = h
+        (out / "results.json").write_text(json.dumps(data, indent=2, allow_nan=False,
+                                                     default=_json_default) + "\n")
+        if histories:
+            (out / "histories.json").write_text(json.dumps(histories, default=_json_default) + "\n")
+        (out / "grid.resolved.yaml").write_text(
+            f"# resolved grid config of run {self.config.name!r}; folds: {self.folds_note}\n"
+            + yaml.safe_dump(self.config.to_dict(), sort_keys=False))
+        return out
+
+
+def _json_default(o: Any) -> Any:
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(type(o))
+
+
+def run_grid(config: GridConfig, dataset, *, progress: bool | None = None,
+             keep_curves: bool = True) -> GridResult:
+    """Run every config of a grid on every fold; GridSearchCV's table and ranking.
+
+    Args:
+        config: the grid config.
+        dataset: a :class:`neckid.datasets.Dataset` (rows in their stored order:
+            that order is what ``cv.strategy: kfold`` splits, as GridSearchCV would).
+        progress: tqdm bar (None: when stderr is a terminal).
+        keep_curves: keep per-fold loss curves / histories in the table.
+    """
+    import sys
+
+    from tqdm.auto import tqdm
+
+    t0 = time.perf_counter()
+    frame, X, Y = _arrays(config, dataset)
+    folds = make_folds(config.cv.strategy, config.cv.n_splits, groups=frame["pose_id"].to_numpy(),
+                       split=frame["split"].to_numpy(), seed=config.cv.seed)
+    settings = expand_grid(config)
+    n_folds = len(folds)
+    show = sys.stderr.isatty() if progress is None else progress
+    per: list[list[dict[str, Any]]] = [[{} for _ in range(n_folds)] for _ in settings]
+    seeds: list[int] = []
+
+    if config.engine in ("sklearn-mlp", "fast-mlp"):
+        base = dict(config.estimator)
+        base.setdefault("random_state", 0)
+        specs = []
+        for s in settings:
+            params = {**base, **s}
+            if "hidden_layer_sizes" in params:
+                params["hidden_layer_sizes"] = tuple(np.atleast_1d(params["hidden_layer_sizes"]).tolist())
+            specs.append(params)
+        seeds = [int(p["random_state"]) for p in specs]
+        if config.engine == "sklearn-mlp":
+            payloads, where = [], []
+            for i, p in enumerate(specs):
+                for k, (tr, te) in enumerate(folds):
+                    payloads.append({"X": X, "Y": Y, "train": tr, "test": te, "params": p})
+                    where.append((i, k))
+            bar = tqdm(total=len(payloads), desc=f"grid {config.name}", disable=not show)
+            results = run_tasks(_task_sklearn, payloads, config.runner, progress=bar)
+            bar.close()
+            for (i, k), r in zip(where, results):
+                per[i][k] = r
+        else:
+            mlp_specs = [MLPSpec.from_params(p) for p in specs]
+            unique: dict[tuple, int] = {}
+            jobs: list[FitJob] = []
+            owners: list[list[tuple[int, int]]] = []
+            for i, spec in enumerate(mlp_specs):
+                for k, (tr, te) in enumerate(folds):
+                    key = (_canonical_spec(spec), k)
+                    if key not in unique:
+                        unique[key] = len(jobs)
+                        jobs.append(FitJob(spec, tr, tag=(i, k), test_idx=te))
+                        owners.append([])
+                    owners[unique[key]].append((i, k))
+            groups: dict[tuple, list[int]] = {}
+            for j, job in enumerate(jobs):
+                groups.setdefault(group_key(job.spec, len(job.train_idx)), []).append(j)
+            payloads, costs, members = [], [], []
+            for key, idxs in groups.items():
+                units = [X.shape[1], *key[0], Y.shape[1]]
+                n_par = sum(a * b + b for a, b in zip(units[:-1], units[1:]))
+                payloads.append({"X": X, "Y": Y, "jobs": [jobs[j] for j in idxs], "dtype": config.dtype})
+                costs.append(len(idxs) * (n_par + 2000) * key[3] * key[5])
+                members.append(idxs)
+            bar = tqdm(total=len(payloads), desc=f"grid {config.name} (batched)", disable=not show)
+            results = run_tasks(_task_fast, payloads, config.runner, costs=costs, progress=bar)
+            bar.close()
+            for idxs, res in zip(members, results):
+                for j, r in zip(idxs, res["results"]):
+                    for (i, k) in owners[j]:
+                        per[i][k] = dict(r, shared_with=len(owners[j]))
+    else:
+        cfgs = [train_config_for(config, s, i) for i, s in enumerate(settings)]
+        from neckid.models.config_train import train_config_from_dict
+
+        for c in cfgs:
+            train_config_from_dict(c)  # validate before any training starts
+        seeds = [int(c.get("trainer", {}).get("seed", 0)) for c in cfgs]
+        payloads, where = [], []
+        for i, c in enumerate(cfgs):
+            for k, (tr, te) in enumerate(folds):
+                payloads.append({"frame": frame, "train": tr, "test": te, "config": c,
+                                 "neck": getattr(dataset, "neck", None)})
+                where.append((i, k))
+        bar = tqdm(total=len(payloads), desc=f"grid {config.name}", disable=not show)
+        results = run_tasks(_task_train, payloads, config.runner, progress=bar)
+        bar.close()
+        for (i, k), r in zip(where, results):
+            per[i][k] = r
+
+    rows = []
+    for i, s in enumerate(settings):
+        fr = per[i]
+        score_key = "r2" if config.scoring == "r2" else "mse"
+        sign = 1.0 if config.scoring == "r2" else -1.0
+        split_scores = [sign * r[score_key] for r in fr]
+        row: dict[str, Any] = {"label": ",".join(f"{k}={_label(v)}" for k, v in s.items()),
+                               "params": s}
+        for k, sc in enumerate(split_scores):
+            row[f"split{k}_test_score"] = sc
+        row.update(
+            mean_test_score=float(np.mean(split_scores)),
+            std_test_score=float(np.std(split_scores)),
+            mean_r2=float(np.mean([r["r2"] for r in fr])),
+            mean_mse=float(np.mean([r["mse"] for r in fr])),
+            mean_rmse_deg=float(np.mean([r["rmse_deg"] for r in fr])),
+            mean_fit_time_s=float(np.mean([r["fit_time_s"] for r in fr])),
+            mean_n_iter=float(np.mean([r["n_iter"] for r in fr])),
+            seed=seeds[i] if seeds else 0,
+        )
+        if "n_params" in fr[0]:
+            row["n_params"] = fr[0]["n_params"]
+        if keep_curves:
+            if "history" in fr[0]:
+                row["histories"] = [r["history"] for r in fr]
+            elif "loss_curve" in fr[0]:
+                row["histories"] = [[{"epoch": e + 1, "train_loss": v} for e, v in enumerate(r["loss_curve"])]
+                                    for r in fr]
+        rows.append(row)
+    table = pd.DataFrame(rows)
+    scores = table["mean_test_score"].to_numpy()
+    # GridSearchCV's rank: 1 = best, ties share the smaller rank.
+    ranks = np.empty(len(scores), int)
+    for i in range(len(scores)):
+        ranks[i] = 1 + int((scores > scores[i]).sum())
+    table["rank_test_score"] = ranks
+    result = GridResult(config, table, fold_note(config.cv.strategy), time.perf_counter() - t0,
+                        extra={"n_samples": int(len(frame)), "n_folds": n_folds,
+                               "n_configs": len(settings)})
+    if config.refit and config.engine != "train":
+        result.extra["refit"] = _refit(config, result, X, Y)
+    return result
+
+
+def _refit(config: GridConfig, result: GridResult, X: np.ndarray, Y: np.ndarray) -> dict[str, Any]:
+    """GridSearchCV's ``refit=True``: the best config trained on all rows."""
+    params = {**dict(config.estimator), **result.best_params}
+    params.setdefault("random_state", 0)
+    params["hidden_layer_sizes"] = tuple(np.atleast_1d(params["hidden_layer_sizes"]).tolist())
+    t0 = time.perf_counter()
+    rows = np.arange(len(X))
+    if config.engine == "sklearn-mlp":
+        r = _task_sklearn({"X": X, "Y": Y, "train": rows, "test": rows, "params": params})
+    else:
+        job = FitJob(MLPSpec.from_params(params), rows, test_idx=rows)
+        r = _task_fast({"X": X, "Y": Y, "jobs": [job], "dtype": config.dtype})["results"][0]
+    return {"params": _plain(params), "train_r2": r["r2"], "train_rmse_deg": r["rmse_deg"],
+            "n_iter": r["n_iter"], "time_s": time.perf_counter() - t0}
