@@ -69,18 +69,25 @@ Model and assumptions (:func:`spring_static`)
   the greatest t0. The low cable is the one most opposite to the direction the
   cables must pull the platform: the bending direction beta, unless the weight
   alone would bend the neck further than commanded (a heavy payload on this
-  soft spring: with beta0 = 0.05 N m^2, from about 1.5 kg at 40 deg), when the
-  far-side cables hold it back. At beta = phi_i only cable i pulls. Should that
-  choice need a tension below the minimum, the other two choices are tried and
-  the feasible one with the least total tension kept.
+  soft spring: with beta0 = 0.05 N m^2, above about 1.75 kg at 40 deg, where
+  the weight alone holds the pose), when the far-side cables hold it back. The
+  tensions pass continuously through zero at that switch. At beta = phi_i only
+  cable i pulls. Should that choice need a tension below the minimum, the other
+  two choices are tried and the feasible one with the least total tension kept.
+* Stability is not assessed. The free spring's Euler load,
+  pi^2 beta_s / (4 L^2) = pi^2 beta0 / (4 L0 L), is about 13 N: with more than
+  about 1.2 kg of payload (plus the platform) the unpretensioned spring is past
+  it. The equilibrium computed here still exists (the cables hold it), but the
+  least-effort one, with a slack cable, may be unstable; ``min_tension_n``
+  pretensions all three cables.
 * Out-of-plane offset: the platform position is solved in 3-D (X, Y, t0), and
   ``u0`` reports its offset perpendicular to the bending plane. The thesis
   assumes planar bending (u0 = 0, Section 4.1.1); for a = b this model gives
   u0 = 0 to rounding (< 1e-12 m at every pose tried) without imposing it, so the
   lengths are Equation 4.11 with the corrected P_o = (s0 cos b, s0 sin b, t0).
   For a != b the full position (X, Y, t0) is used.
-* No solid-length or buckling check: the spring closes at about Na d = 45 mm,
-  reached only with several kg and full tilt (t0 = 51 mm at 5 kg, 40 deg).
+* No solid-length check: the spring closes at about Na d = 45 mm, approached
+  only with several kg and full tilt (t0 = 51 mm at 5 kg, 40 deg).
 * alpha = 0: nothing is singular (the unknowns are Cartesian): with
   ``min_tension_n = 0`` the tensions are 0, the spring stands straight,
   compressed by the weight alone, and beta is irrelevant. Tensions and lengths
@@ -101,19 +108,20 @@ Table 3.2 (beta0 0.0505, K 1982.5)      8.505      -51.89 N, -85.9 %
 Eq. 3.4 as printed (beta0 0.50)        92.46       +32.07 N, +53.1 %
 ====================================  ==========  ===================
 
-Neither of the thesis's bending stiffnesses reproduces its number: T1 is
-nearly proportional to beta0 (pure bending: T1 a ~ beta0 theta / L0, the L/L0 of
-3.3 cancels), and 60.392 N needs beta0 = 0.334 N m^2 here. A literal
-transcription of 3.10 to 3.13 (theta_x ~ y' instead of tan theta_x, the
-vertical extent taken as L), tried while writing this module and not kept,
-gives 68.5 to 71 N with beta0 = 0.50 (+13 to +17 %) and 4.5 to 8.9 N with
-0.0505, for m0 from 0 to 0.5 kg. So the thesis's tension was computed with a
-bending stiffness of order 0.3 to 0.5 N m^2, i.e. with the misprinted Equation
-3.4 (wire radius), not with the 0.0505 its Table 3.2 prints; the motors sized
-from it (Section 3.3.2) have a large margin for the spring as specified. The
-fitted line 3.23 is a fit of a convex curve: at 40 deg it gives 48.65 N, not
-60.392 N. This module's curve is fitted by T1 = 0.201 theta - 0.391 (N, deg,
-0..40 deg in 1 deg steps).
+Neither of the thesis's bending stiffnesses reproduces its number. T1 grows
+roughly in proportion to beta0 (pure bending gives T1 a ~ beta0 theta / L0, the
+L/L0 of 3.3 cancelling; here x 11 for x 10), and 60.392 N needs
+beta0 = 0.334 N m^2 in this model. A literal transcription of 3.10 to 3.13
+(the vertical extent of the spring taken as L, z_y by 3.14), tried while
+writing this module and not kept, gives for m0 = 0 to 0.5 kg: 67 to 71 N with
+beta0 = 0.50 or 0.505 and theta_x ~ y' as printed (+12 to +18 %), 81 to 88 N
+with tan(theta_x), and 4.5 to 8.9 N with Table 3.2's 0.0505. So the thesis's
+tension was computed with a bending stiffness of order 0.3 to 0.5 N m^2, most
+likely the misprinted Equation 3.4 (wire radius), not the 0.0505 its Table 3.2
+prints; the motors sized from it (Section 3.3.2) then have a large margin for
+the spring as specified. The fitted line 3.23 is a fit of a convex curve: at
+40 deg it gives 48.65 N, not 60.392 N. This module's curve is fitted by
+T1 = 0.201 theta - 0.391 (N, deg, 0..40 deg in 1 deg steps).
 
 All quantities SI: rad, m, kg, N.
 """
@@ -265,8 +273,9 @@ class SpringState(NamedTuple):
 # Below this |w^2 z^2| the beam-column shape functions use their series: the
 # closed forms divide by w^2 and lose all precision as the axial load vanishes.
 _SERIES_BELOW = 1e-3
-# Gauss-Legendre nodes for the arc length; the slope is a smooth trigonometric
-# function of z (w t0 < pi in the workspace), so 8 nodes are exact to ~1e-12.
+# Gauss-Legendre nodes for the arc length. The slope is a smooth trigonometric
+# function of z (w t0 < 2.9 over the workspace up to 5 kg), so 8 nodes give the
+# cable lengths within 2e-10 m of a 24-node rule.
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
 
 
@@ -518,7 +527,8 @@ def spring_static(
     both horizontal directions with the boundary conditions 4.17, and the arc-
     length condition L = L0 - F2/K (3.19, 3.20), by Newton's method vectorised
     over the poses. The redundancy is resolved by least effort (module
-    docstring): the cable most opposite to beta carries ``min_tension_n``.
+    docstring): the cable most opposite to the needed pull (normally the one
+    most opposite to beta) carries ``min_tension_n``.
 
     Args:
         alpha_rad: inclination, rad, shape (n,) (or scalar), 0 <= alpha < pi/2.
@@ -535,8 +545,8 @@ def spring_static(
         max_iter: Newton iteration limit.
 
     Returns:
-        :class:`SpringState`; ``converged`` is False (and a warning-free NaN-free
-        best effort returned) where Newton did not reach ``tol``.
+        :class:`SpringState`. Where no feasible equilibrium was found
+        (``converged`` False) the fields hold Newton's last, finite iterate.
 
     Raises:
         InputError: a neck without spring parameters, alpha outside [0, pi/2), a
@@ -624,9 +634,9 @@ def spring_static(
     return out
 
 
-def planar_one_cable_tension(theta_x_rad: ArrayLike, geometry: NeckGeometry, payload_kg: float = 0.0,
-                             *, constants: SpringConstants | None = None, tol: float = 1e-12,
-                             max_iter: int = 40) -> np.ndarray | float:
+def planar_one_cable_tension(theta_x_rad: ArrayLike, geometry: NeckGeometry,
+                             payload_kg: float = 0.0, *, constants: SpringConstants | None = None,
+                             tol: float = 1e-12, max_iter: int = 40) -> np.ndarray | float:
     """Tension of the one pulling cable in the planar analysis of Section 3.3.1.1, N.
 
     Equations 3.8 to 3.20 with T3 = m_e = 0 (Figure 3.5): one cable, from the

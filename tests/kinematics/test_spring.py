@@ -111,12 +111,13 @@ def _platform_loads(state, alpha, beta, payload, geometry, com=0.0):
     f = d / np.linalg.norm(d, axis=-1, keepdims=True) * state.tensions[..., None]
     W = (payload + geometry.spring.platform_mass_kg) * sp.GRAVITY
     F = f.sum(axis=1) - W[:, None] * np.array([0.0, 0.0, 1.0])
-    M = np.cross(RB, f).sum(axis=1) + np.cross(com * R[:, :, 2], -W[:, None] * np.array([0, 0, 1.0]))
+    weight = -W[:, None] * np.array([0.0, 0.0, 1.0])
+    M = np.cross(RB, f).sum(axis=1) + np.cross(com * R[:, :, 2], weight)
     return F, M
 
 
-@pytest.mark.parametrize("payload", [0.0, 1.0])
-def test_beam_column_ode_reproduces_the_pose(neck, payload):
+@pytest.mark.parametrize("payload, com", [(0.0, 0.0), (1.0, 0.0), (0.8, 0.04)])
+def test_beam_column_ode_reproduces_the_pose(neck, payload, com):
     """Integrate Eq. 4.16 (both planes) by scipy from the clamped base under the returned loads.
 
     The tip must land on the returned position with slope tan(alpha) along beta
@@ -126,8 +127,9 @@ def test_beam_column_ode_reproduces_the_pose(neck, payload):
     alpha = np.array([10.0, 25.0, 40.0, 40.0, 33.0]) * DEG
     beta = np.array([90.0, 17.0, 0.0, 200.0, 300.0]) * DEG
     pay = np.full(5, payload)
-    st = sp.spring_static(alpha, beta, pay, neck)
-    F, M = _platform_loads(st, alpha, beta, pay, neck)
+    st = sp.spring_static(alpha, beta, pay, neck, com_height_m=com)
+    assert st.converged.all()
+    F, M = _platform_loads(st, alpha, beta, pay, neck, com=com)
     c = sp.spring_constants(neck)
     for i in range(5):
         X, Y, t0 = st.position[i]
@@ -214,14 +216,42 @@ def test_heavy_payload_is_held_back_by_the_far_cables(neck):
     assert light.tensions[0, 0] > 1 and light.tensions[0, 1] == 0.0
 
 
+def test_tensions_continuous_where_the_pulling_side_switches(neck):
+    """Near 1.75 kg at 40 deg the weight alone holds the pose; tensions pass through 0 there."""
+    p = np.linspace(1.6, 1.9, 61)
+    for beta_deg in (90.0, 60.0, 100.0):
+        st = sp.spring_static(np.full_like(p, 40 * DEG), np.full_like(p, beta_deg * DEG), p, neck)
+        assert st.converged.all()
+        T = st.tensions
+        assert np.abs(np.diff(T, axis=0)).max() < 0.05  # N per 5 g step, no jump
+        assert T[0, 0] > 0 and T[-1, 0] == 0.0          # cable 1 pulls, then the far side
+        assert T.sum(axis=1).min() < 0.03
+
+
+def test_tensions_continuous_in_beta(neck):
+    """The low cable changes at beta = phi_i (and opposite); nothing jumps there."""
+    beta = np.arange(0.0, 360.0, 0.25) * DEG
+    for payload in (0.0, 1.0, 3.0):
+        st = sp.spring_static(np.full_like(beta, 40 * DEG), beta, np.full_like(beta, payload), neck)
+        assert st.converged.all()
+        jump = np.abs(np.diff(st.tensions, axis=0)).max()
+        assert jump < 0.02 * st.tensions.max(), payload
+        assert np.abs(np.diff(st.cable_lengths, axis=0)).max() < 1e-3
+
+
+def test_scalar_and_empty_input(neck):
+    st = sp.spring_static(0.3, 1.0, 0.2, neck)
+    assert st.tensions.shape == (3,) and st.t0.shape == () and bool(st.converged)
+    st = sp.spring_static(np.zeros(0), np.zeros(0), np.zeros(0), neck)
+    assert st.tensions.shape == (0, 3)
+
+
 def test_payload_centre_of_mass_height_adds_sag(neck):
     a, b, p = np.array([30 * DEG]), np.array([90 * DEG]), np.array([0.5])
     low = sp.spring_static(a, b, p, neck)
     high = sp.spring_static(a, b, p, neck, com_height_m=0.05)
     assert high.converged.all()
     assert high.tensions[0, 0] < low.tensions[0, 0]  # the raised weight helps the bend
-    F, M = _platform_loads(high, a, b, p, neck, com=0.05)
-    assert np.all(np.isfinite(M))
 
 
 def test_bad_input(neck):
@@ -279,7 +309,8 @@ def test_planar_curve_shape_vs_fitted_line(neck):
     t = sp.planar_one_cable_tension(deg * DEG, neck)
     assert t[0] == 0.0 and np.all(np.diff(t, 2)[5:] > 0)
     slope, intercept = np.polyfit(deg, t, 1)
-    assert slope == pytest.approx(0.201, abs=0.001) and intercept == pytest.approx(-0.391, abs=0.002)
+    assert slope == pytest.approx(0.201, abs=0.001)
+    assert intercept == pytest.approx(-0.391, abs=0.002)
     # The thesis's own line misses its own 40 deg value (48.65 N vs 60.392 N).
     assert sp.thesis_fitted_tension(40.0) == pytest.approx(48.648)
 
