@@ -116,7 +116,11 @@ def build_dataset(mcap_paths: Sequence[str | os.PathLike] | str | os.PathLike, *
     seg_start = log.segments["t_cmd_s"].to_numpy()
     seg_dur = log.segments["duration_s"].to_numpy()
     if settle_s is None:
-        settle_s = default_settle_s(seg_dur) if seg_dur.size else 0.0
+        # A run's last segment may be cut short (a crash, a damaged tail): the
+        # default follows the full segments when there are any.
+        last = log.segments.groupby("source")["segment"].transform("max").to_numpy()
+        full = seg_dur[log.segments["segment"].to_numpy() != last]
+        settle_s = default_settle_s(full if full.size else seg_dur) if seg_dur.size else 0.0
     keep = settle_mask(frame["t_s"].to_numpy(), seg, seg_start, settle_s)
     kept = frame[keep]
     if kept.empty:

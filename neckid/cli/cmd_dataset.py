@@ -1,0 +1,109 @@
+"""``neckid dataset build`` and ``neckid dataset import-humasoft``."""
+
+from __future__ import annotations
+
+import sys
+import warnings
+
+from neckid.cli.common import add_command, emit_json, finite_float
+
+__all__ = ["register"]
+
+DESCRIPTION = """Build datasets (samples.parquet + manifest.json) from recorded logs or real CSVs.
+
+examples:
+  neckid dataset build runs/grid.mcap --out datasets/grid
+  neckid dataset build runs/*.mcap --out datasets/all --settle 1.0 --split 0.7 --seed 3
+  neckid dataset import-humasoft data/humasoft/spring-open-loop/*.csv --out datasets/humasoft
+"""
+
+BUILD = """Turn recorded MCAP runs into one dataset: drop the transient after each
+command (the settling window), split 70/30 grouped by commanded pose.
+Damaged files are salvaged: what was salvaged and lost is printed on stderr.
+
+examples:
+  neckid dataset build runs/grid.mcap --out datasets/grid
+  neckid dataset build a.mcap b.mcap --out datasets/ab --settle 1.0 --split 0.7 --seed 3 --json
+"""
+
+IMPORT = """Import the HumaSoft group's CSV recordings (data/humasoft) into the dataset
+schema: degrees to radians, poses from changes of the commanded pose, the
+settled tail of each pose, payload from the _<N>gr part of the name.
+
+examples:
+  neckid dataset import-humasoft data/humasoft/spring-open-loop/*.csv --out datasets/humasoft
+  neckid dataset import-humasoft run.csv --out datasets/run --payload 0.5 --settle 0.5
+"""
+
+
+def register(sub) -> None:
+    parser = add_command(sub, "dataset", help="build datasets from logs or real CSVs",
+                         description=DESCRIPTION)
+    inner = parser.add_subparsers(dest="dataset_command", metavar="ACTION", parser_class=type(parser))
+    b = add_command(inner, "build", help="recorded MCAP logs to a dataset", description=BUILD)
+    b.add_argument("files", nargs="+", metavar="FILE", help="MCAP files")
+    b.add_argument("--out", required=True, help="dataset folder to write")
+    b.add_argument("--settle", type=finite_float("--settle"), default=None,
+                   help="seconds dropped after each command (default: min(2 s, half the shortest dwell))")
+    b.add_argument("--split", type=finite_float("--split"), default=0.7, help="train fraction (0.7)")
+    b.add_argument("--seed", type=int, default=0, help="seed of the split (0)")
+    b.add_argument("--json", action="store_true", help="print the report as JSON")
+    b.set_defaults(func=_build)
+    h = add_command(inner, "import-humasoft", help="HumaSoft CSVs to a dataset", description=IMPORT)
+    h.add_argument("files", nargs="+", metavar="FILE", help="CSV files from data/humasoft")
+    h.add_argument("--out", required=True, help="dataset folder to write")
+    h.add_argument("--payload", type=finite_float("--payload"), default=None,
+                   help="payload in kg for every file (default: from _<N>gr in the name)")
+    h.add_argument("--settle", type=finite_float("--settle"), default=None,
+                   help="seconds dropped after each commanded pose (0.5)")
+    h.add_argument("--keep-last", type=int, default=None, help="keep the last N rows of each pose instead")
+    h.add_argument("--split", type=finite_float("--split"), default=0.7, help="train fraction (0.7)")
+    h.add_argument("--seed", type=int, default=0, help="seed of the split (0)")
+    h.add_argument("--json", action="store_true", help="print the counts as JSON")
+    h.set_defaults(func=_import)
+    parser.set_defaults(func=lambda args: (parser.print_help(sys.stderr), 2)[1])
+
+
+def _build(args) -> int:
+    from neckid.datasets.builder import build_dataset
+
+    with warnings.catch_warnings():
+        # The salvage lines are printed below, once, as part of the report.
+        warnings.simplefilter("ignore")
+        ds, report = build_dataset(args.files, settle_s=args.settle, train_fraction=args.split,
+                                   seed=args.seed, progress=True)
+    ds.save(args.out)
+    for f in report["files"]:
+        if f.get("salvage"):
+            print(f"neckid: warning: {f['salvage']['summary']}", file=sys.stderr)
+    if args.json:
+        emit_json({"out": args.out, **report})
+        return 0
+    c = report["counts"]
+    print(f"dataset {args.out}: {c['samples']} samples of {c['poses']} poses "
+          f"(train {c['train_samples']} / val {c['val_samples']}), settling window {report['settle_s']:g} s "
+          f"dropped {report['dropped_settling']} samples")
+    for f in report["files"]:
+        line = f"  {f['name']}: {f['imu_samples']} IMU samples, kept {f['kept']}"
+        if f.get("salvage"):
+            s = f["salvage"]
+            line += (f"; DAMAGED: salvaged {s['salvaged_messages']} messages, lost {s['lost_bytes']} bytes "
+                     f"and {s['lost_messages']} messages")
+        print(line)
+    return 0
+
+
+def _import(args) -> int:
+    from neckid.datasets.humasoft import DEFAULT_SETTLE_S, import_humasoft
+
+    ds = import_humasoft(args.files, payload_kg=args.payload,
+                         settle_s=DEFAULT_SETTLE_S if args.settle is None else args.settle,
+                         keep_last=args.keep_last, train_fraction=args.split, seed=args.seed)
+    ds.save(args.out)
+    c = ds.counts()
+    if args.json:
+        emit_json({"out": args.out, "counts": c, "sources": ds.manifest["sources"]})
+        return 0
+    print(f"dataset {args.out}: {c['samples']} samples of {c['poses']} poses "
+          f"(train {c['train_samples']} / val {c['val_samples']}) from {len(args.files)} files")
+    return 0
