@@ -98,10 +98,9 @@ def run(args: argparse.Namespace) -> dict:
         raise RuntimeError(f"neckid IK differs from the baseline by {err} rad")
 
     a_rad, b_rad = np.radians(inc), np.radians(ori)
-    out = np.empty((n, 3))
     t_base = _best_time(lambda: baseline_ik(inc, ori, L0, a_r, r, phi), args.repeat)
     t_api = _best_time(lambda: ik.motor_angles(inc, ori), args.repeat)
-    t_kernel = _best_time(lambda: motor_angles(a_rad, b_rad, g, out=out), args.repeat)
+    t_kernel = _best_time(lambda: motor_angles(a_rad, b_rad, g), args.repeat)
     t_dk_base = _best_time(lambda: baseline_dk(got, L0, a_r, r, phi), args.repeat)
     t_dk = _best_time(lambda: forward_from_motor_angles(got, g), args.repeat)
 

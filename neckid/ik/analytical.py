@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from neckid.errors import InputError
 from neckid.ik.base import InverseKinematics, validate_poses
 from neckid.kinematics import constant_curvature as cc
 from neckid.kinematics import routed
@@ -167,15 +168,30 @@ class SpringIK(AnalyticalIK):
         lengths = self._cable_lengths(alpha, beta, payload)
         return cc.motor_angles_from_lengths(lengths, self._rest, self.geometry.winch_radius_m)
 
+    def _state(self, alpha, beta, payload):
+        state = self._spring.spring_static(alpha, beta, payload, self.geometry)
+        if not state.converged.all():
+            # Never turn a pose without a feasible equilibrium into a motor command.
+            k = int(np.flatnonzero(~state.converged)[0])
+            raise InputError(
+                f"pose (inclination {np.degrees(alpha[k]):.6g} deg, orientation "
+                f"{np.degrees(beta[k]):.6g} deg, payload {payload[k]:.6g} kg): the spring "
+                f"model finds no equilibrium with non-negative tensions"
+            )
+        return state
+
     def _cable_lengths(self, alpha, beta, payload):
-        return self._spring.spring_static(alpha, beta, payload, self.geometry).cable_lengths
+        return self._state(alpha, beta, payload).cable_lengths
 
     def tensions(self, inclination_deg: ArrayLike, orientation_deg: ArrayLike,
                  payload_kg: ArrayLike | None = None) -> np.ndarray:
-        """Cable tensions at the static equilibrium, N, shape (n, 3)."""
+        """Cable tensions at the static equilibrium, N, shape (n, 3) (or (3,) for scalars)."""
         poses = validate_poses(inclination_deg, orientation_deg, payload_kg,
                                self.workspace, self.payload_max_kg)
-        return self._spring.spring_static(*poses, self.geometry).tensions
+        out = self._state(*poses).tensions
+        if np.ndim(inclination_deg) == 0 and np.ndim(orientation_deg) == 0 and np.ndim(payload_kg) == 0:
+            return out[0]
+        return out
 
     def forward(self, theta_rad, payload_kg=None):
         """DK by Gauss-Newton on the static model's cable lengths at the given payload."""
@@ -185,7 +201,8 @@ class SpringIK(AnalyticalIK):
                               (flat.shape[0],))
         L = cc.lengths_from_motor_angles(flat, self._rest, self.geometry.winch_radius_m)
         res = cc.forward_newton(
-            L, lambda a, b, idx: self._cable_lengths(a, b, pay[idx]), self.geometry)
+            L, lambda a, b, idx: self._spring.spring_static(a, b, pay[idx], self.geometry).cable_lengths,
+            self.geometry)
         shape = th.shape[:-1]
         return cc.ForwardResult(*(x.reshape(shape) for x in res))
 

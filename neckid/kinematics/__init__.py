@@ -23,6 +23,13 @@ from neckid.kinematics.imu import (
     quaternion_from_pose,
 )
 from neckid.kinematics.rotation import platform_normal, rotation_matrix
+from neckid.kinematics.spring import (
+    SpringConstants,
+    SpringState,
+    planar_one_cable_tension,
+    spring_constants,
+    spring_static,
+)
 from neckid.kinematics.routed import (
     routed_forward,
     routed_lengths,
@@ -55,4 +62,9 @@ __all__ = [
     "routed_lengths",
     "routed_motor_angles",
     "routed_motor_angles_scalar",
+    "SpringConstants",
+    "SpringState",
+    "planar_one_cable_tension",
+    "spring_constants",
+    "spring_static",
 ]

@@ -150,9 +150,7 @@ def _chord_coefficients(geometry: NeckGeometry) -> tuple[float, float, np.ndarra
     return geometry.length_m / r, 2.0 * geometry.base_radius_m / r, np.cos(phi), np.sin(phi)
 
 
-def motor_angles(
-    alpha: ArrayLike, beta: ArrayLike, geometry: NeckGeometry, out: np.ndarray | None = None
-) -> np.ndarray:
+def motor_angles(alpha: ArrayLike, beta: ArrayLike, geometry: NeckGeometry) -> np.ndarray:
     """Motor angles of the CC model for a = b, the fast vectorised path, rad.
 
     theta_i = [L0 (1 - sinc(alpha/2)) + 2 a sin(alpha/2) cos(beta - phi_i)] / r,
@@ -162,42 +160,53 @@ def motor_angles(
 
     Speed: cos(beta - phi_i) = cos(beta) cos(phi_i) + sin(beta) sin(phi_i) leaves
     one sine/cosine pair per pose, and both it and sin(alpha/2) come from
-    tangent half-angle identities (tan is vectorised in numpy; sin/cos are not):
-    cos b = (1 - t^2)/(1 + t^2), sin b = 2 t/(1 + t^2), t = tan(b/2).
+    tangent half-angle identities (numpy vectorises tan but not float64 sin/cos):
+    cos b = (1 - t^2)/(1 + t^2), sin b = 2 t/(1 + t^2), t = tan(b/2). The work
+    is done in place in a few buffers, and each cable's angles are written to
+    a contiguous row, so the result is an (n, 3) view in Fortran order.
 
     Args:
         alpha, beta: 1-D arrays of equal length n, rad.
         geometry: a neck with a == b.
-        out: optional (n, 3) float array to write into.
 
     Returns:
         Array of shape (n, 3).
     """
     if not geometry.symmetric:
         raise ValueError("motor_angles: needs a == b; use cable_lengths (Eq. 4.11) otherwise")
-    a = np.asarray(alpha, float)
-    b = np.asarray(beta, float)
+    a = np.asarray(alpha, float).reshape(-1)
+    b = np.asarray(beta, float).reshape(-1)
     k_len, k_rad, cphi, sphi = _chord_coefficients(geometry)
-    # sin(alpha/2) and sinc(alpha/2) from tau = tan(alpha/4).
-    tau = np.tan(0.25 * a)
-    tau2 = tau * tau
-    h = (2.0 * tau) / (1.0 + tau2)                      # sin(alpha/2)
-    x = 0.5 * a
-    ratio = np.divide(h, x, out=np.ones_like(h), where=x != 0.0)  # sinc(alpha/2)
-    mean = k_len * (1.0 - ratio)
-    t = np.tan(0.5 * b)
-    t2 = t * t
-    inv = (k_rad * h) / (1.0 + t2)
-    u = inv * (1.0 - t2)                                 # (2a/r) h cos b
-    v = inv * (2.0 * t)                                  # (2a/r) h sin b
-    if out is None:
-        out = np.empty((a.shape[0], 3))
+    w = np.multiply(a, 0.25)
+    np.tan(w, out=w)                                    # tau = tan(alpha/4)
+    d = np.multiply(w, w)
+    d += 1.0
+    h = np.divide(w, d, out=w)
+    h *= 2.0                                            # sin(alpha/2) = 2 tau / (1 + tau^2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = np.divide(h, a, out=d)
+    ratio *= 2.0                                        # sinc(alpha/2) = sin(alpha/2) / (alpha/2)
+    np.copyto(ratio, 1.0, where=(a == 0.0))             # its limit at alpha = 0
+    mean = np.subtract(1.0, ratio, out=ratio)
+    mean *= k_len                                       # L0 (1 - sinc(alpha/2)) / r
+    t = np.multiply(b, 0.5)
+    np.tan(t, out=t)                                    # t = tan(beta/2)
+    t2 = np.multiply(t, t)
+    den = np.add(t2, 1.0)
+    inv = np.multiply(h, k_rad)
+    inv /= den                                          # (2a/r) h / (1 + t^2)
+    u = np.subtract(1.0, t2, out=t2)
+    u *= inv                                            # (2a/r) h cos(beta)
+    v = np.multiply(t, 2.0, out=t)
+    v *= inv                                            # (2a/r) h sin(beta)
+    out = np.empty((3, a.shape[0]))
     for i in range(3):
-        col = out[:, i]
-        np.multiply(u, cphi[i], out=col)
-        col += v * sphi[i]
-        col += mean
-    return out
+        row = out[i]
+        np.multiply(u, cphi[i], out=row)
+        np.multiply(v, sphi[i], out=den)
+        row += den
+        row += mean
+    return out.T
 
 
 def motor_angles_scalar(alpha: float, beta: float, geometry: NeckGeometry) -> tuple[float, float, float]:
