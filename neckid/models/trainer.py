@@ -428,9 +428,12 @@ def train(
         best_epoch=loop["best_epoch"], n_train=len(zx), n_val=len(zv), device=str(device),
         num_threads=threads, finished=loop["finished"],
     )
+    training_range = {name: [float(arrays["x_train"][:, j].min()), float(arrays["x_train"][:, j].max())]
+                      for j, name in enumerate(m.inputs)}
     return TrainResult(model=model, config=config, history=loop["history"], metrics=metrics,
                        dataset_manifest_hash=manifest_hash, neck=neck,
-                       extra={"stopped_early": loop.get("stopped_early", False)})
+                       extra={"stopped_early": loop.get("stopped_early", False),
+                              "training_range": training_range})
 
 
 def _fit_sklearn(model: NeckMLP, z: np.ndarray, t: np.ndarray, zv: np.ndarray, tv: np.ndarray,

@@ -45,3 +45,26 @@ def make_dataset(neck: str = "thesis-soft", inclinations=range(5, 40, 5), orient
 @pytest.fixture(scope="session")
 def small_dataset() -> Dataset:
     return make_dataset()
+
+
+def quick_config(model: dict | None = None, **trainer):
+    """A small, fast training config (full batch)."""
+    from neckid.models.config_train import train_config_from_dict
+
+    t = {"epochs": 30, "batch_size": "full", "learning_rate": 0.01, "weight_decay": 0.0, "seed": 0}
+    t.update(trainer)
+    return train_config_from_dict({"name": "quick", "model": model or {"hidden": [16, 16]},
+                                   "trainer": t})
+
+
+@pytest.fixture(scope="session")
+def exported_folder(tmp_path_factory, small_dataset):
+    """A trained thesis-soft (8, 8) tanh model exported as a model folder."""
+    from neckid.models.folder import export_model
+    from neckid.models.trainer import train
+
+    res = train(quick_config({"hidden": [8, 8], "activation": "tanh"}), small_dataset,
+                progress=False)
+    folder = tmp_path_factory.mktemp("model") / "m"
+    export_model(res, folder, get_neck("thesis-soft"))
+    return folder
