@@ -4,7 +4,8 @@ Workload: a synthetic run of ``--minutes`` at ``--rate-hz`` on the four topics
 (default 10 min at 50 Hz: 120,000 messages), poses changing every 2 s.
 Baselines, run in the same process on the same messages: the ``mcap-ros2-support``
 writer (its dynamic CDR encoder from the message definitions) and its reader
-(``read_ros2_messages``, dynamic decoding into message objects). neckid writes
+(``mcap``'s reader with its ``DecoderFactory``: dynamic decoding into
+message objects). neckid writes
 with its fixed-type validated encoders, and reads with its CRC-checking,
 damage-tolerant scanner and fixed-type decoders straight into arrays.
 
@@ -105,9 +106,12 @@ def _write_baseline(path: Path, w) -> None:
 
 
 def _read_baseline(path: Path) -> int:
-    from mcap_ros2.reader import read_ros2_messages
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
 
-    return sum(1 for _ in read_ros2_messages(str(path)))
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        return sum(1 for _ in reader.iter_decoded_messages())
 
 
 def _timed(fn):

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import sys
 
 from neckid.cli.common import add_command, emit_json, finite_float
 

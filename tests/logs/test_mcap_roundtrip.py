@@ -1,6 +1,5 @@
 """Recorder -> MCAP -> rosbags / reader / dataset builder (issue acceptance)."""
 
-from pathlib import Path
 
 import numpy as np
 import pytest
