@@ -138,13 +138,16 @@ class ImperfectionConfig(_Section):
 
     Anchor points A_i and B_i move in their plane by normal offsets of
     ``anchor_offset_std_m`` per axis; each winch radius is scaled by
-    1 + N(0, ``winch_radius_rel_std``).
+    ``winch_radius_scale`` * (1 + N(0, ``winch_radius_rel_std``)); the scale is
+    the systematic error of the winch (pulley) radius, a calibration parameter.
     """
 
     anchor_offset_std_m: float = 3e-4
     winch_radius_rel_std: float = 0.01
+    winch_radius_scale: float = 1.0
     _name = "imperfections"
-    _limits = {"anchor_offset_std_m": (0.0,), "winch_radius_rel_std": (0.0, False, 0.2)}
+    _limits = {"anchor_offset_std_m": (0.0,), "winch_radius_rel_std": (0.0, False, 0.2),
+               "winch_radius_scale": (0.0, True, 5.0)}
 
 
 @dataclass(frozen=True)

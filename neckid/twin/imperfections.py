@@ -6,7 +6,7 @@ Drawn once per :class:`~neckid.twin.neck.VirtualNeck` from its seed (numpy
 
 * base and platform anchor points A_i, B_i moved in their planes by
   N(0, ``anchor_offset_std_m``) per axis;
-* each winch radius scaled by 1 + N(0, ``winch_radius_rel_std``).
+* each winch radius scaled by ``winch_radius_scale`` (1 + N(0, ``winch_radius_rel_std``)).
 
 The cables are assumed zeroed at assembly on the straight neck: the free length
 at motor angle 0 is the as-built geometric length |B_i - A_i| of the straight,
@@ -56,7 +56,7 @@ def as_built(geometry: NeckGeometry, imperfections: ImperfectionConfig, cables: 
     dr = rng.standard_normal(3) * imperfections.winch_radius_rel_std
     A[:, :2] += dA
     B[:, :2] += dB
-    r = geometry.winch_radius_m * (1.0 + dr)
+    r = geometry.winch_radius_m * imperfections.winch_radius_scale * (1.0 + dr)
     top = B + np.array([0.0, 0.0, geometry.length_m])
     zero = np.linalg.norm(top - A, axis=1) - cables.pretension_m
     return AsBuilt(A, B, r, zero)

@@ -148,7 +148,7 @@ class NeckSimulator:
         if (torque > tmax).any():
             j = int(np.argmax(torque))
             raise InputError(
-                f"motor target {j + 1} = {th[0, j]!r} rad: holding it needs {torque[j]:.3f} N m, "
+                f"motor target {j + 1} = {float(th[0, j])!r} rad: holding it needs {torque[j]:.3f} N m, "
                 f"above the drive's torque limit of {tmax:.3f} N m"
             )
         self.drives.set_targets(th[0])

@@ -131,12 +131,12 @@ def validate_motor_angles(theta: ArrayLike, limit_rad: float) -> np.ndarray:
     bad = ~np.isfinite(th)
     if bad.any():
         i, j = np.argwhere(bad)[0]
-        raise InputError(f"motor angle {j + 1} = {th[i, j]!r} (command {i}): must be a finite number")
+        raise InputError(f"motor angle {j + 1} = {float(th[i, j])!r} (command {i}): must be a finite number")
     over = np.abs(th) > limit_rad
     if over.any():
         i, j = np.argwhere(over)[0]
         raise InputError(
-            f"motor angle {j + 1} = {th[i, j]!r} rad (command {i}): beyond the drive's "
+            f"motor angle {j + 1} = {float(th[i, j])!r} rad (command {i}): beyond the drive's "
             f"position limit of +-{limit_rad} rad"
         )
     return th
@@ -151,11 +151,11 @@ def validate_payload(payload_kg: ArrayLike, n: int, max_kg: float) -> np.ndarray
     if p.size not in (1, n):
         raise InputError(f"payload_kg has {p.size} values, the commands {n}: must match")
     if not np.isfinite(p).all():
-        raise InputError(f"payload_kg={p[~np.isfinite(p)][0]!r}: must be a finite number")
+        raise InputError(f"payload_kg={float(p[~np.isfinite(p)][0])!r}: must be a finite number")
     if p.size and p.min() < 0.0:
-        raise InputError(f"payload_kg={p.min()!r}: must be >= 0")
+        raise InputError(f"payload_kg={float(p.min())!r}: must be >= 0")
     if p.size and p.max() > max_kg:
-        raise InputError(f"payload_kg={p.max()!r}: above the virtual neck's maximum {max_kg} kg")
+        raise InputError(f"payload_kg={float(p.max())!r}: above the virtual neck's maximum {max_kg} kg")
     return np.broadcast_to(p, (n,)).copy()
 
 
@@ -180,7 +180,7 @@ def settle(geometry: NeckGeometry, config: TwinConfig, built: AsBuilt, params: R
     if (free <= 0.0).any():
         i, j = np.argwhere(free <= 0.0)[0]
         raise InputError(
-            f"motor angle {j + 1} = {theta[i, j]!r} rad (command {i}): winds cable {j + 1} "
+            f"motor angle {j + 1} = {float(theta[i, j])!r} rad (command {i}): winds cable {j + 1} "
             "in past its whole length"
         )
     g = np.array([0.0, 0.0, -config.loads.gravity_m_s2])
@@ -206,6 +206,8 @@ def settle(geometry: NeckGeometry, config: TwinConfig, built: AsBuilt, params: R
         warm_start = (n0, m0)
     sol = solve_rod(params, tip_load, n, g, warm_start, tol=config.solver.tol,
                     max_iter=config.solver.max_iter, keep_shape=keep_shape)
+    if not sol.converged.all():
+        sol = _retry(params, tip_load, g, theta, geometry, config, sol, keep_shape)
     p, R = sol.shape.tip_position_m, sol.shape.tip_rotation
     cs = cable_state(p, R, A, B, free, k)
     nx, ny, nz = R[:, 0, 2], R[:, 1, 2], R[:, 2, 2]
@@ -227,6 +229,46 @@ def settle(geometry: NeckGeometry, config: TwinConfig, built: AsBuilt, params: R
     return SettleResult(alpha, beta, twist, p, R, cs.tensions_n, cs.lengths_m, free, shape,
                         sol.base_force_n, sol.base_moment_n_m, sol.residual, sol.converged,
                         sol.iterations)
+
+
+def _retry(params, tip_load, g, theta, geometry, config, sol, keep_shape):
+    """Restart the problems that did not converge from bigger and smaller bends.
+
+    Near a fold (a heavy payload on a soft backbone: the column is close to its
+    buckling load) the branch Newton started on can end; the neck then falls
+    over until a slack cable catches it, an equilibrium at a larger bend than
+    the start. Starts at 2, 3 and 0.25 times the CC bend moment find it.
+    """
+    bad = np.flatnonzero(~sol.converged)
+    cc = forward_from_motor_angles(theta[bad], _nominal(geometry))
+    beta = np.nan_to_num(cc.orientation)
+    fields_ = [f if j == 2 else np.array(f, copy=True) for j, f in enumerate(sol)]
+    for factor in (2.0, 3.0, 0.25):
+        if bad.size == 0:
+            break
+        mag = factor * params.moment_scale_n_m * np.maximum(cc.inclination, 0.05)
+        m0 = np.stack([-np.sin(beta) * mag, np.cos(beta) * mag, np.zeros(bad.size)], axis=1)
+        n0 = sol.base_force_n[bad]
+
+        def sub_load(p, R, idx, _bad=bad):
+            return tip_load(p, R, _bad[idx])
+
+        s2 = solve_rod(params, sub_load, bad.size, g, (n0, m0), tol=config.solver.tol,
+                       max_iter=config.solver.max_iter, keep_shape=keep_shape)
+        ok = s2.converged
+        take = bad[ok]
+        fields_[0][take], fields_[1][take] = s2.base_force_n[ok], s2.base_moment_n_m[ok]
+        sh = [np.array(f, copy=True) if f is not None else None for f in fields_[2]]
+        for j, f in enumerate(s2.shape):
+            if f is not None:
+                sh[j][take] = f[ok]
+        fields_[2] = type(sol.shape)(*sh)
+        for j in (3, 4, 5):
+            fields_[j][take] = s2[j][ok]
+        bad = bad[~ok]
+        cc = forward_from_motor_angles(theta[bad], _nominal(geometry))
+        beta = np.nan_to_num(cc.orientation)
+    return type(sol)(*fields_)
 
 
 def _twist(R: np.ndarray, alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:
