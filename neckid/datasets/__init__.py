@@ -1,5 +1,8 @@
 """Datasets: one schema for recorded logs, the analytical generator and imports."""
 
+from neckid.datasets.builder import build_dataset
+from neckid.datasets.generator import generate_dataset
+from neckid.datasets.humasoft import import_humasoft
 from neckid.datasets.schema import (
     CMD_MOTOR_COLUMNS,
     COLUMNS,
@@ -19,6 +22,9 @@ __all__ = [
     "MOTOR_COLUMNS",
     "SCHEMA_VERSION",
     "Dataset",
+    "build_dataset",
+    "generate_dataset",
+    "import_humasoft",
     "grouped_split",
     "sha256_file",
     "validate_frame",
