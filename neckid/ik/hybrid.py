@@ -262,3 +262,41 @@ def _register() -> None:
 
 
 _register()
+
+
+def _register_config_kind() -> None:
+    try:
+        from neckid.models.config_train import register_config_kind
+
+        register_config_kind("hybrid", ("base", "residual"))
+    except ImportError:  # pragma: no cover
+        pass
+
+
+_register_config_kind()
+
+
+def train_hybrid_from_dict(data: Mapping[str, Any], dataset, geometry: NeckGeometry, *,
+                           epochs: int | None = None) -> HybridIK:
+    """Train a hybrid model from a train-config mapping with ``model.kind: hybrid``.
+
+    Keys: ``model.base.offsets`` (none | common | per-motor), ``model.residual`` (the
+    fields of :class:`ResidualConfig`), ``trainer.seed``. Trained on the dataset's
+    ``train`` rows.
+    """
+    model = dict(data.get("model") or {})
+    if model.get("kind") != "hybrid":
+        raise ConfigError(f"model.kind: expected hybrid, got {model.get('kind')!r}")
+    res = dict(model.get("residual") or {})
+    seed = (data.get("trainer") or {}).get("seed")
+    if seed is not None:
+        res.setdefault("seed", seed)
+    if epochs is not None:
+        res["epochs"] = epochs
+    known = set(ResidualConfig.__dataclass_fields__)
+    bad = sorted(set(res) - known)
+    if bad:
+        raise ConfigError(f"model.residual.{bad[0]}: unknown key (known: {', '.join(sorted(known))})")
+    cfg = ResidualConfig(**res)
+    offsets = (model.get("base") or {}).get("offsets", "common")
+    return HybridIK.fit_dataset(geometry, dataset, split="train", config=cfg, offsets=offsets)

@@ -1,0 +1,23 @@
+# neckid's recommended model for the real spring neck, chosen by held-out numbers
+# (neckid/report/realdata.py; tests/report/test_real_data_comparison.py): trained on
+# one payload's HumaSoft recording, tested on the other (all rows), motor-angle RMSE:
+#   candidate                         0 g -> 1000 g   1000 g -> 0 g   (seeds 0 / 1)
+#   (64, 64) tanh, sin/cos  (this)     7.47 / 7.24     8.88 / 9.03
+#   constant 10x25 tanh, raw           6.42 / 7.38     9.73 / 9.16
+#   constant 10x25 elu, sin/cos        8.66 / 6.85     9.67 / 8.79
+#   hybrid (configs/train/neckid-hybrid.yaml)  12.24   10.12
+#   calibrated analytical              11.93          11.10
+#   analytical CC (nominal)            12.25          14.35
+# The hybrid is best WITHIN a recording (grouped val RMSE about 3 deg) but across
+# payloads the networks do better: the payload moves the poses outside the training
+# range and a saturating network maps them near the largest motor angles it has
+# seen, which is where the other payload needs them. No payload input: with one
+# payload in the training data it cannot be learned. Lowest spread over seeds and
+# directions of the candidates; sin/cos respects 0 = 360 deg.
+name: neckid-best
+description: "MLP (64,64) tanh, sin/cos orientation, standardised, 100 epochs"
+backend: torch
+model: {kind: mlp, direction: inverse, hidden: [64, 64], activation: tanh,
+        inputs: [inclination_deg, orientation_deg], orientation_encoding: sincos}
+trainer: {optimizer: adam, learning_rate: 0.001, lr_schedule: constant, weight_decay: 0.0001,
+          epochs: 100, batch_size: 200, seed: 0}

@@ -1,0 +1,17 @@
+# A hybrid model for the real spring neck: the calibrated analytical
+# CC model (least-squares geometry, orientation offset, common-mode motor offset)
+# plus a small residual MLP on sin/cos orientation. Chosen by held-out numbers on
+# the HumaSoft recordings it is the best within a recording (grouped val) but not across
+# payloads; see configs/train/neckid-best.yaml and neckid/report/realdata.py.
+name: neckid-hybrid
+description: "hybrid: calibrated CC + residual MLP (32,32) tanh, sincos orientation"
+model:
+  kind: hybrid
+  direction: inverse
+  inputs: [inclination_deg, orientation_deg]
+  orientation_encoding: sincos
+  base: {offsets: common}
+  residual: {hidden: [32, 32], activation: tanh, orientation_encoding: sincos,
+             payload_input: false, weight_decay: 0.001, learning_rate: 0.003,
+             epochs: 300, batch_size: 256, patience: 30}
+trainer: {seed: 0}
