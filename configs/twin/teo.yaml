@@ -13,7 +13,7 @@ rod:
   poisson_ratio: 0.45   # NinjaFlex, for the torsion rigidity G J
 cables:
   stiffness_n_m: 5000.0 # effective stiffness of each cable path (cable stretch + sheath + winch)
-  max_tension_n: 80.0   # a command that would stretch a cable past this is refused
+  max_tension_n: 30.0   # refused past this; the drive holds 0.28 N m / 7.5 mm = 37 N at most
   play_m: 2.0e-4        # friction/hysteresis band of the cable path (simulator only)
   pretension_m: 1.0e-3  # cables shortened by 1 mm at motor angle 0 (assembly pretension)
 loads:
