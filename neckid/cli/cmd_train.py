@@ -1,0 +1,69 @@
+"""``neckid train``: train a model from a config and a dataset folder."""
+
+from __future__ import annotations
+
+from neckid.cli.common import add_command, emit_json
+
+__all__ = ["register"]
+
+DESCRIPTION = """Train a network (thesis Chapter 5) from a training config and a dataset folder.
+
+Writes a run folder: config.yaml (the resolved config), run.json (neck, dataset
+hash, metrics on the grouped validation set), history.csv, loss.png,
+checkpoint/ (resumable) and model/ (the model folder LearnedIK and
+'neckid ik --model' load).
+
+examples:
+  neckid train --config configs/train/thesis-simple-mlp.yaml --data datasets/grid --out runs/simple
+  neckid train --config configs/train/thesis-constant-elu.yaml --data datasets/grid \\
+      --out runs/const-elu --epochs 100 --seed 1 --json
+  neckid train --config configs/train/thesis-grid-best.yaml --data datasets/grid --out runs/best --resume
+"""
+
+
+def register(sub) -> None:
+    p = add_command(sub, "train", help="train a model (writes a run folder with the model)",
+                    description=DESCRIPTION)
+    p.add_argument("--config", required=True, metavar="FILE", help="training config YAML")
+    p.add_argument("--data", required=True, metavar="DIR", help="dataset folder (samples.parquet + manifest.json)")
+    p.add_argument("--out", required=True, metavar="DIR", help="run folder to write")
+    p.add_argument("--epochs", type=_positive_int("--epochs"), default=None,
+                   help="override trainer.epochs")
+    p.add_argument("--seed", type=_positive_int("--seed", 0), default=None, help="override trainer.seed")
+    p.add_argument("--neck", default=None, help="neck preset (default: the dataset manifest's neck)")
+    p.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint if present")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--json", action="store_true", help="print the run summary as JSON")
+    p.set_defaults(func=_run)
+
+
+def _positive_int(name: str, lo: int = 1):
+    import argparse
+
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name}={text!r}: expected an integer") from None
+        if v < lo:
+            raise argparse.ArgumentTypeError(f"{name}={v}: must be >= {lo}")
+        return v
+
+    parse.__name__ = name
+    return parse
+
+
+def _run(args) -> int:
+    from neckid.models.run import run_training
+
+    summary = run_training(args.config, args.data, args.out, neck=args.neck, epochs=args.epochs,
+                           seed=args.seed, resume=args.resume,
+                           progress=False if args.no_progress else None)
+    if args.json:
+        emit_json(summary)
+    else:
+        m = summary["metrics"]
+        print(f"{summary['name']}: val RMSE {m['rmse_deg']:.3f} deg, R2 {m['r2']:.5f}, "
+              f"{m['epochs_run']} epochs in {m['train_time_s']:.1f} s, {m['n_params']} parameters")
+        print(f"model folder: {summary.get('model', '(not finished; resume with --resume)')}")
+    return 0
