@@ -1,0 +1,81 @@
+"""The batched fast path against scikit-learn's MLPRegressor (the oracle)."""
+
+import warnings
+
+import numpy as np
+import pytest
+import torch
+from sklearn.exceptions import ConvergenceWarning
+from sklearn.neural_network import MLPRegressor
+
+from neckid.search.fast import FitJob, MLPSpec, fit_batched, fit_many, r2_uniform
+
+
+@pytest.fixture(scope="module")
+def data():
+    rng = np.random.default_rng(0)
+    X = rng.uniform(0, 40, (300, 2))
+    Y = np.c_[np.sin(X[:, 0] / 20), np.cos(X[:, 1] / 30), X[:, 0] * X[:, 1] / 1600]
+    return X, Y
+
+
+CASES = [
+    dict(hidden_layer_sizes=(6, 4), activation="logistic", solver="adam", alpha=1e-4, max_iter=12),
+    dict(hidden_layer_sizes=(5,), activation="logistic", solver="sgd", alpha=0.05,
+         learning_rate="adaptive", max_iter=60),
+    dict(hidden_layer_sizes=(7,), activation="tanh", solver="sgd", alpha=0.05, max_iter=200),
+    dict(hidden_layer_sizes=(8,), activation="relu", solver="adam", alpha=0.05, max_iter=15, batch_size=64),
+]
+
+
+@pytest.mark.parametrize("params", CASES)
+def test_float64_reproduces_sklearn(data, params):
+    X, Y = data
+    tr = np.arange(220)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        sk = MLPRegressor(random_state=3, **params).fit(X[tr], Y[tr])
+    f = fit_many(X, Y, [FitJob(MLPSpec(random_state=3, **params), tr)], dtype=torch.float64)[0]
+    assert f.n_iter == sk.n_iter_
+    np.testing.assert_allclose(f.loss_curve, sk.loss_curve_, rtol=1e-9, atol=1e-12)
+    for a, b in zip(f.coefs, sk.coefs_):
+        np.testing.assert_allclose(a, b, atol=1e-10)
+    assert r2_uniform(Y[220:], f.predict(X[220:])) == pytest.approx(sk.score(X[220:], Y[220:]), abs=1e-9)
+
+
+def test_stack_equals_separate_fits(data):
+    """Training in one stack changes nothing: each network as if alone (and stops alone)."""
+    X, Y = data
+    specs = [MLPSpec(hidden_layer_sizes=(5,), activation="logistic", solver="sgd", alpha=a,
+                     learning_rate=lr, max_iter=40, random_state=s)
+             for a in (1e-4, 0.05) for lr in ("constant", "adaptive") for s in (0, 1)]
+    jobs = [FitJob(s, np.arange(k, 200 + k)) for k, s in enumerate(specs)]
+    together = fit_batched(X, Y, jobs, dtype=torch.float64)
+    for job, t in zip(jobs, together):
+        alone = fit_batched(X, Y, [job], dtype=torch.float64)[0]
+        assert alone.n_iter == t.n_iter
+        np.testing.assert_allclose(alone.coefs[0], t.coefs[0], atol=1e-12)
+
+
+def test_float32_close_to_float64(data):
+    X, Y = data
+    job = FitJob(MLPSpec(hidden_layer_sizes=(10, 10), activation="logistic", max_iter=20, tol=0.0,
+                         n_iter_no_change=100), np.arange(250))
+    a = fit_batched(X, Y, [job], dtype=torch.float32)[0]
+    b = fit_batched(X, Y, [job], dtype=torch.float64)[0]
+    np.testing.assert_allclose(a.loss_curve, b.loss_curve, rtol=1e-3)
+
+
+def test_adam_ignores_the_schedule_like_sklearn(data):
+    X, Y = data
+    tr = np.arange(250)
+    runs = [fit_many(X, Y, [FitJob(MLPSpec(hidden_layer_sizes=(4,), learning_rate=lr, max_iter=30), tr)],
+                     dtype=torch.float64)[0] for lr in ("constant", "adaptive")]
+    np.testing.assert_array_equal(runs[0].coefs[0], runs[1].coefs[0])
+
+
+def test_bad_spec_is_refused():
+    with pytest.raises(ValueError, match="lbfgs"):
+        MLPSpec(solver="lbfgs")
+    with pytest.raises(ValueError, match="not supported"):
+        MLPSpec.from_params({"early_stopping": True})

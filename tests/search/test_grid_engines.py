@@ -1,0 +1,99 @@
+"""Grid search: GridSearchCV semantics, engines agree, Dask equals local, outputs written."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+from neckid.errors import ConfigError
+from neckid.necks.presets import configs_dir
+from neckid.search import expand_grid, grid_config_from_dict, load_grid_config, run_grid
+
+TINY = dict(name="tiny", engine="fast-mlp",
+            estimator=dict(activation="logistic", max_iter=8, random_state=0),
+            grid=dict(hidden_layer_sizes=[[5, 5], [6]], solver=["sgd", "adam"],
+                      learning_rate=["constant", "adaptive"]),
+            cv=dict(strategy="kfold", n_splits=3), dtype="float64", runner=dict(n_jobs=1))
+
+
+def _run(ds, **over):
+    return run_grid(grid_config_from_dict({**TINY, **over}), ds, progress=False)
+
+
+def test_fast_engine_equals_sklearn_engine_and_gridsearchcv(small_grid_dataset):
+    from sklearn.model_selection import GridSearchCV
+    from sklearn.neural_network import MLPRegressor
+    import warnings
+
+    fast = _run(small_grid_dataset)
+    sk = _run(small_grid_dataset, engine="sklearn-mlp")
+    np.testing.assert_allclose(fast.table["mean_test_score"], sk.table["mean_test_score"], atol=1e-8)
+    X = small_grid_dataset.frame[["inclination_deg", "orientation_deg"]].to_numpy()
+    Y = small_grid_dataset.frame[["theta1_rad", "theta2_rad", "theta3_rad"]].to_numpy()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        gs = GridSearchCV(MLPRegressor(activation="logistic", max_iter=8, random_state=0),
+                          {"hidden_layer_sizes": [(5, 5), (6,)], "solver": ["sgd", "adam"],
+                           "learning_rate": ["constant", "adaptive"]}, cv=3).fit(X, Y)
+    np.testing.assert_allclose(fast.table["mean_test_score"], gs.cv_results_["mean_test_score"], atol=1e-8)
+    np.testing.assert_array_equal(fast.table["rank_test_score"], gs.cv_results_["rank_test_score"])
+    assert fast.best_index == gs.best_index_
+
+
+def test_dask_backend_same_results_as_local(small_grid_dataset):
+    pytest.importorskip("dask.distributed")
+    local = _run(small_grid_dataset)
+    dask = _run(small_grid_dataset, runner=dict(backend="dask", processes=False, n_workers=1))
+    pd.testing.assert_frame_equal(
+        local.table[["label", "mean_test_score", "std_test_score", "rank_test_score", "seed"]],
+        dask.table[["label", "mean_test_score", "std_test_score", "rank_test_score", "seed"]])
+
+
+def test_results_written_with_resolved_config_and_fold_note(small_grid_dataset, tmp_path):
+    res = _run(small_grid_dataset)
+    res.save(tmp_path)
+    table = pd.read_csv(tmp_path / "results.csv")
+    assert len(table) == 8 and {"mean_test_score", "mean_fit_time_s", "seed", "rank_test_score",
+                                "split0_test_score"} <= set(table.columns)
+    data = json.loads((tmp_path / "results.json").read_text())
+    assert "extrapolation" in data["folds_note"]
+    resolved = yaml.safe_load((tmp_path / "grid.resolved.yaml").read_text())
+    again = grid_config_from_dict(resolved)
+    assert expand_grid(again) == expand_grid(res.config)
+
+
+def test_shipped_grid_configs():
+    t53 = load_grid_config(configs_dir() / "grid" / "thesis-table-5-3.yaml")
+    settings = expand_grid(t53)
+    assert len(settings) == 40  # 5 architectures x 2 solvers x 2 alphas x 2 schedules
+    assert t53.cv.strategy == "kfold"       # the thesis's (GridSearchCV default) folds, on purpose
+    assert {tuple(s["hidden_layer_sizes"]) for s in settings} == {(5, 5), (10, 10), (100,), (50, 50, 50),
+                                                                 (50, 100, 50)}
+    fam = load_grid_config(configs_dir() / "grid" / "thesis-families.yaml")
+    assert len(expand_grid(fam)) == 18 and fam.engine == "train"
+    own = load_grid_config(configs_dir() / "grid" / "neckid-mlp.yaml")
+    assert own.cv.strategy.startswith("group")
+
+
+def test_config_errors_name_the_key():
+    with pytest.raises(ConfigError, match="cv.strategy"):
+        grid_config_from_dict({**TINY, "cv": {"strategy": "loo"}})
+    with pytest.raises(ConfigError, match="bogus"):
+        grid_config_from_dict({**TINY, "bogus": 1})
+    with pytest.raises(ConfigError, match="grid.solver"):
+        grid_config_from_dict({**TINY, "grid": {"solver": "adam"}})
+
+
+def test_train_engine_family_grid(small_grid_dataset):
+    base = {"name": "b", "model": {"kind": "mlp", "family": "constant", "depth": 2, "activation": "tanh"},
+            "trainer": {"epochs": 2, "seed": 0}}
+    cfg = grid_config_from_dict(dict(name="fam", engine="train", base=base,
+                                     grid={"model.family": ["constant", "alternating"],
+                                           "model.depth": [2]},
+                                     cv={"strategy": "split"}, scoring="neg_mean_squared_error",
+                                     runner={"n_jobs": 1}))
+    res = run_grid(cfg, small_grid_dataset, progress=False)
+    assert len(res.table) == 2 and res.table["n_params"].gt(0).all()
+    assert len(res.table.loc[0, "histories"][0]) == 2
