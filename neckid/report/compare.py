@@ -49,11 +49,13 @@ def comparison_table(entries: Sequence[Mapping[str, Any]]) -> pd.DataFrame:
     return df.sort_values("rmse_deg", kind="stable").reset_index(drop=True)
 
 
-def _family_of(label: str) -> str:
+def _label_value(label: str, key: str, default: str = "") -> str:
+    """The value of ``key`` (or ``section.key``) in a ``k=v,k=v`` run label."""
     for part in label.split(","):
-        if part.startswith("family="):
-            return part.split("=", 1)[1]
-    return "all"
+        k, _, v = part.partition("=")
+        if k.split(".")[-1] == key:
+            return v
+    return default
 
 
 def plot_loss_curves(histories: Mapping[str, Sequence[Sequence[Mapping[str, float]]]], out: Path,
@@ -70,8 +72,8 @@ def plot_loss_curves(histories: Mapping[str, Sequence[Sequence[Mapping[str, floa
 
     groups: dict[tuple[str, str], list[str]] = {}
     for label in histories:
-        act = next((p.split("=", 1)[1] for p in label.split(",") if p.startswith("activation=")), "")
-        groups.setdefault((_family_of(label), act), []).append(label)
+        groups.setdefault((_label_value(label, "family", "all"), _label_value(label, "activation")),
+                          []).append(label)
     paths = []
     for (fam, act), labels in sorted(groups.items()):
         fig, ax = plt.subplots(figsize=(6, 4))
@@ -79,7 +81,8 @@ def plot_loss_curves(histories: Mapping[str, Sequence[Sequence[Mapping[str, floa
             h = histories[label][0]
             ep = [r["epoch"] for r in h]
             key = "val_loss" if h and "val_loss" in h[0] else "train_loss"
-            ax.plot(ep, [r[key] for r in h], label=label.replace(f"family={fam},", ""))
+            ax.plot(ep, [r[key] for r in h], label=f"depth {_label_value(label, 'depth', '?')}" if
+                    _label_value(label, "depth") else label)
         ax.set_yscale("log")
         ax.set_xlabel("epoch")
         ax.set_ylabel("loss")
