@@ -95,10 +95,15 @@ def resolve_device(name: str) -> torch.device:
 
 
 def _auto_threads(n_batch: int, n_params: int) -> int:
-    # Small nets: intra-op threads cost more than they give (measured on 2 cores).
+    """Intra-op threads for a run: 1 unless a step is big and the machine has cores to
+    spare. Measured on a shared 2-core machine: a (25 x 10) tanh net, full batch of
+    3520 rows, 13 ms/epoch on 1 thread and 295 ms/epoch on 2 (threads fighting
+    other processes); small nets never gain from threads."""
     work = n_batch * n_params
     cores = os.cpu_count() or 1
-    return 1 if work < 4_000_000 else max(1, min(cores, 8))
+    if work < 50_000_000 or cores < 4:
+        return 1
+    return max(1, min(cores // 2, 8))
 
 
 @contextlib.contextmanager
