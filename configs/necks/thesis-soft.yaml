@@ -14,5 +14,5 @@ workspace:
 link:
   youngs_modulus_pa: 12.0e6   # NinjaFlex, Table 3.6
   density_kg_m3: 1040.0       # NinjaFlex, Table 3.6
-  outer_diameter_m: 0.025     # equivalent section ("soft 25 mm" link); calibrated by the twin
+  outer_diameter_m: 0.025     # equivalent section ("soft 25 mm" link); the twin scales its stiffness (configs/twin)
   inner_diameter_m: 0.0

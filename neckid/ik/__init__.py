@@ -7,6 +7,7 @@ from neckid.ik.analytical import (
     SpringIK,
     analytical_ik,
 )
+from neckid.ik.learned import LearnedIK, load_model
 from neckid.ik.base import (
     INPUT_NAMES,
     OUTPUT_NAMES,
@@ -25,10 +26,12 @@ __all__ = [
     "ConstantCurvatureIK",
     "IKDescription",
     "InverseKinematics",
+    "LearnedIK",
     "Poses",
     "RoutedTendonIK",
     "SpringIK",
     "analytical_ik",
+    "load_model",
     "validate_motor_angles",
     "validate_pose",
     "validate_poses",
