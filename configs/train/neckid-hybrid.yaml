@@ -1,8 +1,10 @@
 # A hybrid model for the real spring neck: the calibrated analytical
 # CC model (least-squares geometry, orientation offset, common-mode motor offset)
-# plus a small residual MLP on sin/cos orientation. Chosen by held-out numbers on
-# the HumaSoft recordings it is the best within a recording (grouped val) but not across
-# payloads; see configs/train/neckid-best.yaml and neckid/report/realdata.py.
+# plus a small residual MLP on sin/cos orientation. On the HumaSoft recordings it is
+# the best model within a recording (grouped val RMSE about 3 deg) but not across
+# payloads (12.2 / 10.1 deg); see configs/train/neckid-best.yaml and
+# neckid/report/realdata.py. Train it with neckid.report.realdata.fit_model_from_config
+# (neckid.ik.hybrid.train_hybrid_from_dict); `neckid train` trains kind mlp only.
 name: neckid-hybrid
 description: "hybrid: calibrated CC + residual MLP (32,32) tanh, sincos orientation"
 model:

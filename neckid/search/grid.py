@@ -248,8 +248,9 @@ def train_config_for(config: GridConfig, params: Mapping[str, Any], index: int) 
     for k, v in params.items():
         _set_dotted(d, k, v)
     model = d.get("model", {})
-    if "hidden" in params.get("model", {}) or any(k == "model.hidden" for k in params):
-        model.pop("family", None), model.pop("depth", None)
+    if "model.hidden" in params:          # an explicit architecture replaces a family
+        model.pop("family", None)
+        model.pop("depth", None)
     if any(k in ("model.family", "model.depth") for k in params):
         model.pop("hidden", None)
     label = ",".join(f"{k.split('.')[-1]}={_label(v)}" for k, v in params.items())
