@@ -237,10 +237,10 @@ class InverseKinematics(abc.ABC):
             a, b, p = validate_pose(float(inclination_deg), float(orientation_deg),
                                     None if payload_kg is None else float(payload_kg),
                                     self.workspace, self.payload_max_kg)
-            out = np.array(self._motor_angles_one(a, b, p))
-            if not (math.isfinite(out[0]) and math.isfinite(out[1]) and math.isfinite(out[2])):
-                raise InputError(f"{self.model_kind}: non-finite motor angles {out.tolist()}")
-            return out
+            t1, t2, t3 = self._motor_angles_one(a, b, p)
+            if not (math.isfinite(t1) and math.isfinite(t2) and math.isfinite(t3)):
+                raise InputError(f"{self.model_kind}: non-finite motor angles {[t1, t2, t3]}")
+            return np.array((t1, t2, t3))
         poses = validate_poses(inclination_deg, orientation_deg, payload_kg,
                                self.workspace, self.payload_max_kg)
         out = self._motor_angles(*poses)
