@@ -33,7 +33,13 @@ class ImuReading(Protocol):
 
 @runtime_checkable
 class Plant(Protocol):
-    """What the recorder needs of a neck (virtual or real)."""
+    """What the recorder needs of a neck (virtual or real).
+
+    A plant may also offer ``advance_sampled(duration_s, period_s)`` returning
+    ``(time_s, position, velocity, effort, imu)`` per sample instant (as
+    :meth:`neckid.twin.simulator.NeckSimulator.advance_sampled` does); the
+    recorder then advances once per pose instead of once per sample.
+    """
 
     @property
     def time_s(self) -> float: ...
@@ -104,6 +110,19 @@ def record_run(plant: Plant, ik, trajectory: Trajectory | str, path: str | os.Pa
                 plant.set_payload(payload)
             plant.command(targets[k])
             inc, ori = traj.poses[k]
+            sampled = getattr(plant, "advance_sampled", None)
+            if sampled is not None:
+                # One call per pose: the plant batches its work over the dwell.
+                t0 = float(plant.time_s) - t_start
+                readings = sampled(int(counts[k]) * period, period)
+                for j, (t_abs, pos, vel, eff, imu) in enumerate(readings):
+                    t_cmd = t0 + j * period
+                    rec.write_joint_command(t_cmd, targets[k])
+                    rec.write_commanded_pose(t_cmd, inc, ori, payload, k)
+                    t = float(t_abs) - t_start
+                    rec.write_imu(t, imu.quaternion_xyzw, stamp_s=max(0.0, float(imu.t_s) - t_start))
+                    rec.write_joint_state(t, pos, vel, eff)
+                continue
             for _ in range(int(counts[k])):
                 t = float(plant.time_s) - t_start
                 rec.write_joint_command(t, targets[k])

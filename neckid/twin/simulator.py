@@ -25,6 +25,7 @@ manufacturing offsets from ``[seed, 0]`` (see :class:`~neckid.twin.neck.VirtualN
 
 from __future__ import annotations
 
+import bisect
 import math
 from typing import NamedTuple
 
@@ -117,6 +118,21 @@ class NeckSimulator:
         moment = (1 - f) * s0.base_moment_n_m[-1] + f * s1.base_moment_n_m[-1]
         return _Warm(force, moment)
 
+    def _load(self, fallback: np.ndarray) -> np.ndarray:
+        """Cable tensions (3,) the drives hold now: during a move, the equilibrium
+        tensions at its start and at its target interpolated by the progress of the
+        motor that moves most (the statics are nearly linear along a move); the last
+        solved tensions otherwise."""
+        if self._move is None:
+            return fallback
+        th0, th1, s0, s1 = self._move
+        d = th1 - th0
+        j = int(np.argmax(np.abs(d)))
+        if abs(d[j]) < 1e-9:
+            return fallback
+        f = min(max((self.drives.theta[j] - th0[j]) / d[j], 0.0), 1.0)
+        return (1.0 - f) * s0.tensions_n[-1] + f * s1.tensions_n[-1]
+
     def _offsets(self, theta: np.ndarray) -> np.ndarray:
         """Free-length offsets of the cable-path play for a sequence of angles (n, 3)."""
         out = np.empty_like(theta)
@@ -166,28 +182,73 @@ class NeckSimulator:
     # -- time -------------------------------------------------------------------------
     def advance(self, duration_s: float) -> None:
         """Integrate for ``duration_s`` (rounded to whole steps)."""
-        if not (isinstance(duration_s, (int, float)) and math.isfinite(duration_s)
-                and duration_s >= 0.0):
-            raise InputError(f"duration_s={duration_s!r}: must be a finite number >= 0")
-        total = round(duration_s / self.dt_s)
+        self._advance(self._steps_of("duration_s", duration_s), 0)
+
+    def advance_sampled(self, duration_s: float, period_s: float) -> list[tuple]:
+        """Integrate for ``duration_s`` and read the sensors every ``period_s``.
+
+        The same integration as :meth:`advance`, but the statics of the whole span
+        are solved in chunk-sized batches instead of once per call, which is what
+        makes recording at 50 Hz fast (a recorder calling :meth:`advance` per
+        sample solves a batch of two states each time).
+
+        Returns:
+            One tuple per sample instant: (time_s, encoder position rad (3,),
+            velocity rad/s (3,), current A (3,), the latest IMU sample), exactly
+            what :meth:`read_encoders` and :meth:`read_imu` would return there.
+        """
+        every = self._steps_of("period_s", period_s)
+        if every < 1:
+            raise InputError(f"period_s={period_s!r}: must be at least one step ({self.dt_s} s)")
+        return self._advance(self._steps_of("duration_s", duration_s), every)
+
+    def _steps_of(self, name: str, value: float) -> int:
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
+            raise InputError(f"{name}={value!r}: must be a finite number >= 0")
+        return round(value / self.dt_s)
+
+    def _advance(self, total: int, sample_every: int) -> list[tuple]:
         chunk = max(1, round(self.config.simulation.chunk_s / self.dt_s))
         tol = self.config.simulation.resolve_tolerance_rad
+        origin = self._step
+        readings: list[tuple] = []   # (step, pos, vel, current)
+        self._imu_log = [self.imu.last]  # the IMU samples of this span, for _imu_at
         done = 0
         while done < total:
             steps = min(chunk, total - done)
             start = self._step
+            end = start + steps
+            samples = ([] if not sample_every else
+                       list(range(origin + sample_every * (-(-(start + 1 - origin) // sample_every)),
+                                  end + 1, sample_every)))
             tensions = self._state.tensions_n[-1]
             if self.drives.idle:
-                self.drives.hold(tensions)
-                self._step += steps
+                self.drives.hold(self._load(tensions))
+                pos, vel, cur = self.drives.read()
+                readings.extend((k, pos, vel, cur) for k in samples)
+                self._step = end
                 self._emit_imu_until(self._step)
             else:
                 every = self._statics_every
-                rec = self.drives.step(steps, tensions, every)
-                rec_steps = [start + every * (k + 1) for k in range(len(rec))]
-                if not rec_steps or rec_steps[-1] != start + steps:
-                    rec.append(tuple(self.drives.theta))
-                    rec_steps.append(start + steps)
+                statics = set(range(start + every, end + 1, every)) | {end}
+                rec, rec_steps = [], []
+                at = start
+                for b in sorted(statics | set(samples)):
+                    # The load the drives feel during a move: the equilibrium tensions
+                    # interpolated along the move (see _load), refreshed at every
+                    # statics and sample instant. Idle drives hold. Both are decided
+                    # at these instants, so the drive run is the same however
+                    # advance() is called.
+                    if self.drives.idle:
+                        self.drives.hold(self._load(tensions))
+                    else:
+                        self.drives.step(b - at, self._load(tensions), 0)
+                    at = b
+                    if b in statics:
+                        rec.append(tuple(self.drives.theta))
+                        rec_steps.append(b)
+                    if sample_every and b in samples:
+                        readings.append((b, *self.drives.read()))
                 theta = np.array(rec)
                 offsets = self._offsets(theta)
                 eff = theta - offsets / self.neck.built.winch_radii_m
@@ -195,13 +256,22 @@ class NeckSimulator:
                 if moved:
                     res = self._solve(theta, offsets, self._warm(theta), check=False)
                     self._solved_eff = eff[-1].copy()
-                    self._emit_imu_until(start + steps, np.array(rec_steps), res.rotation)
+                    self._emit_imu_until(end, np.array(rec_steps), res.rotation)
                     self._state = SettleResult(*(None if f is None else f[-1:] for f in res))
-                    self._step = start + steps
                 else:
-                    self._step = start + steps
-                    self._emit_imu_until(self._step)
+                    self._emit_imu_until(end)
+                self._step = end
             done += steps
+        if not sample_every:
+            return []
+        return [(k * self.dt_s, pos, vel, cur, self._imu_at(k * self.dt_s))
+                for k, pos, vel, cur in readings]
+
+    def _imu_at(self, t_s: float) -> ImuSample:
+        """The latest IMU sample at or before ``t_s`` among those of the current span."""
+        log = self._imu_log
+        k = bisect.bisect_right([smp.t_s for smp in log], t_s + 1e-9) - 1
+        return log[max(k, 0)]
 
     def _emit_imu_until(self, step: int, rec_steps: np.ndarray | None = None,
                         rotations: np.ndarray | None = None) -> None:
@@ -225,6 +295,8 @@ class NeckSimulator:
         samples = self.imu.sample(times, np.ascontiguousarray(dirs))
         if hasattr(self, "_pending"):
             self._pending.extend(samples)
+        if hasattr(self, "_imu_log"):
+            self._imu_log.extend(samples)
         self._imu_k = k_end + 1
 
     # -- sensors ----------------------------------------------------------------------
