@@ -6,25 +6,40 @@ from neckid.cli.common import add_command, emit_json
 
 __all__ = ["register"]
 
-DESCRIPTION = """Run the main job on the embedded default neck and write its outputs.
+DESCRIPTION = """Run the main job on the embedded default: the virtual neck.
+
+Collects the thesis grid on the virtual neck with the analytical IK (MCAP log),
+builds the dataset, trains configs/train/neckid-best.yaml, exports the model
+folder, deploys it on the virtual neck next to the analytical IK and compares
+the reached poses (IMU) with random targets. Writes summary.json, report.md and
+PNG plots under --out.
 
 examples:
   neckid demo --out runs/demo
-  neckid demo --neck teo --seed 3 --out runs/demo-teo --json
+  neckid demo --quick --out runs/demo-quick
+  neckid demo --neck teo --seed 3 --train-config thesis-table-5-4 --out runs/demo-teo --json
 """
 
 
 def _run(args) -> int:
     from neckid.pipeline import DemoConfig, run_demo
 
-    summary = run_demo(DemoConfig(out=args.out, neck=args.neck, seed=args.seed, quick=args.quick))
+    from pathlib import Path
+
+    from neckid.errors import InputError
+
+    if args.eval_poses < 1:
+        raise InputError(f"--eval-poses {args.eval_poses}: must be >= 1")
+    if args.epochs is not None and args.epochs < 1:
+        raise InputError(f"--epochs {args.epochs}: must be >= 1")
+    cfg = DemoConfig(out=args.out, neck=args.neck, seed=args.seed, quick=args.quick,
+                     train_config=args.train_config, epochs=args.epochs, eval_poses=args.eval_poses)
+    summary = run_demo(cfg, progress=not args.json)
     if args.json:
         emit_json(summary)
     else:
-        for name, s in summary["kinematics"].items():
-            print(f"{name:12s} {s['poses']} poses, IK->DK round trip within "
-                  f"{s['max_roundtrip_error_deg']:.1e} deg")
-        print(f"wrote {args.out}/summary.json in {summary['wall_time_s']:.1f} s")
+        print((Path(args.out) / "report.md").read_text())
+        print(f"wrote {args.out}/ in {summary['wall_time_s']:.1f} s")
     return 0
 
 
@@ -34,5 +49,8 @@ def register(sub) -> None:
     p.add_argument("--neck", default="thesis-soft", help="neck preset")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quick", action="store_true", help="smallest budgets (for tests)")
+    p.add_argument("--train-config", default="neckid-best", help="a configs/train/ name")
+    p.add_argument("--epochs", type=int, help="override the training epochs")
+    p.add_argument("--eval-poses", type=int, default=60, help="random poses to evaluate")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_run)

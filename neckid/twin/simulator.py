@@ -157,7 +157,9 @@ class NeckSimulator:
         th = validate_motor_angles(motor_targets_rad, self.config.drive.position_limit_rad)
         if th.shape[0] != 1:
             raise InputError(f"motor targets: expected 3 numbers, got shape {np.shape(motor_targets_rad)}")
-        res = self._solve(th, np.zeros((1, 3)), self._state, check=True)
+        # Cold start (from the CC guess): the current state can be far from the
+        # target, and a Newton started there may settle on a spurious equilibrium.
+        res = self._solve(th, np.zeros((1, 3)), None, check=True)
         dc = self.config.drive
         torque = res.tensions_n[0] * self.neck.built.winch_radii_m
         tmax = dc.torque_constant_n_m_a * dc.current_limit_a
