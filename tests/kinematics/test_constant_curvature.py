@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from neckid.ik import analytical_ik
@@ -57,6 +57,7 @@ def test_dk_of_ik_is_identity(neck, pose):
     assert abs(res.residual[0]) < 1e-12  # exactly a CC pose
 
 
+@settings(max_examples=40)  # each example solves the spring statics inside Gauss-Newton
 @given(pose=st.tuples(st.floats(0.5, 40.0), st.floats(0.0, 360.0, exclude_max=True)),
        payload=st.sampled_from([0.0, 0.5, 1.0]))
 def test_dk_of_ik_is_identity_spring(pose, payload):
