@@ -15,9 +15,9 @@ checkpoint/ (resumable) and model/ (the model folder LearnedIK and
 
 examples:
   neckid train --config configs/train/thesis-simple-mlp.yaml --data datasets/grid --out runs/simple
-  neckid train --config configs/train/thesis-constant-elu.yaml --data datasets/grid \\
+  neckid train --config configs/train/thesis-table-5-2-constant-elu.yaml --data datasets/grid \\
       --out runs/const-elu --epochs 100 --seed 1 --json
-  neckid train --config configs/train/thesis-grid-best.yaml --data datasets/grid --out runs/best --resume
+  neckid train --config configs/train/thesis-table-5-4.yaml --data datasets/grid --out runs/best --resume
 """
 
 
