@@ -26,8 +26,12 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
+## bench: every benchmark (minutes; `neckid bench train` runs the 15-minute scikit-learn baseline)
 bench: $(STAMP)
 	$(BIN)/neckid bench kinematics
+	$(BIN)/neckid bench twin
+	$(BIN)/neckid bench io
+	$(BIN)/neckid bench train
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache .hypothesis
