@@ -46,8 +46,8 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Mapping
 
-import yaml
 
+from neckid.configio import load_yaml_config
 from neckid.errors import ConfigError
 
 __all__ = [
@@ -427,11 +427,4 @@ def load_train_config(path: str | Path) -> TrainConfig:
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"config {path}: no such file")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"config {path}: not valid YAML ({exc})") from None
-    try:
-        return train_config_from_dict(data)
-    except ConfigError as exc:
-        raise ConfigError(f"config {path}: {exc}") from None
+    return load_yaml_config(path, train_config_from_dict)

@@ -18,8 +18,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Mapping
 
-import yaml
-
+from neckid.configio import load_yaml_config
 from neckid.errors import ConfigError
 
 __all__ = [
@@ -234,14 +233,4 @@ def geometry_from_dict(data: Mapping[str, Any]) -> NeckGeometry:
 
 def load_geometry(path: str | Path) -> NeckGeometry:
     """Load one neck YAML file; errors name the file, the key and the value."""
-    path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML ({exc})") from None
-    try:
-        return geometry_from_dict(data)
-    except ConfigError as exc:
-        raise ConfigError(f"{path}: {exc}") from None
+    return load_yaml_config(path, geometry_from_dict)

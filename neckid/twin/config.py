@@ -18,8 +18,8 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Mapping
 
-import yaml
 
+from neckid.configio import load_yaml_config
 from neckid.errors import ConfigError
 
 __all__ = [
@@ -335,14 +335,7 @@ def load_twin_config(path_or_neck: str | Path) -> TwinConfig:
         path = configs_dir() / "twin" / f"{text}.yaml"
         if not path.is_file():
             return TwinConfig(neck=text)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML ({exc})") from None
-    try:
-        return twin_config_from_dict(data)
-    except ConfigError as exc:
-        raise ConfigError(f"{path}: {exc}") from None
+    return load_yaml_config(path, twin_config_from_dict)
 
 
 def default_twin_config(neck: str) -> TwinConfig:
