@@ -63,7 +63,8 @@ def _run(args) -> int:
         emit_json(summary)
     else:
         m = summary["metrics"]
+        epochs = f"{m['epochs_run']} epochs " if "epochs_run" in m else ""
         print(f"{summary['name']}: val RMSE {m['rmse_deg']:.3f} deg, R2 {m['r2']:.5f}, "
-              f"{m['epochs_run']} epochs in {m['train_time_s']:.1f} s, {m['n_params']} parameters")
+              f"{epochs}in {m['train_time_s']:.1f} s, {m['n_params']} parameters")
         print(f"model folder: {summary.get('model', '(not finished; resume with --resume)')}")
     return 0

@@ -7,6 +7,8 @@ from neckid.ik.analytical import (
     SpringIK,
     analytical_ik,
 )
+from neckid.ik.calibrated import CalibratedAnalyticalIK, CalibrationParams
+from neckid.ik.hybrid import HybridIK, ResidualConfig
 from neckid.ik.learned import LearnedIK, load_model
 from neckid.ik.base import (
     INPUT_NAMES,
@@ -23,6 +25,10 @@ __all__ = [
     "INPUT_NAMES",
     "OUTPUT_NAMES",
     "AnalyticalIK",
+    "CalibratedAnalyticalIK",
+    "CalibrationParams",
+    "HybridIK",
+    "ResidualConfig",
     "ConstantCurvatureIK",
     "IKDescription",
     "InverseKinematics",

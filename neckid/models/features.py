@@ -105,13 +105,14 @@ def encode_inputs(x: np.ndarray, inputs: Sequence[str], encoding: str) -> np.nda
     sine and cosine.
     """
     x = np.asarray(x, dtype=np.float64)
-    return _encode(x.reshape(len(x), -1), inputs, encoding)
+    return _encode(x.reshape(len(x), len(inputs)), inputs, encoding)
 
 
 def encode_outputs(y: np.ndarray, direction: str, encoding: str) -> np.ndarray:
     """Target columns (n, k) to network targets (forward + sincos: sin/cos of orientation)."""
     y = np.asarray(y, dtype=np.float64)
-    return _encode(y.reshape(len(y), -1), output_names(direction), encoding)
+    names = output_names(direction)
+    return _encode(y.reshape(len(y), len(names)), names, encoding)
 
 
 def decode_outputs(t: np.ndarray, direction: str, encoding: str) -> np.ndarray:
@@ -236,7 +237,8 @@ class NumpyMLP:
 
     def predict(self, x: np.ndarray, chunk: int = 8192) -> np.ndarray:
         """Raw inputs (n, len(inputs)) in dataset units to raw outputs (n, k)."""
-        x = np.asarray(x, dtype=np.float64).reshape(len(x), -1)
+        x = np.asarray(x, dtype=np.float64)
+        x = x.reshape(len(x), -1) if x.size else x.reshape(0, len(self.inputs))
         out = []
         for s in range(0, max(len(x), 1), chunk):
             z = encode_inputs(x[s:s + chunk], self.inputs, self.orientation_encoding)

@@ -9,7 +9,9 @@ Every model folder names its ``model_kind`` in ``config.json``;
   ``_``) that defines ``MODEL_KIND`` and ``load_folder(folder, geometry=None)``;
   it is discovered the first time a folder of that kind is loaded.
 
-Built in: ``mlp`` -> :meth:`neckid.ik.learned.LearnedIK.load`. numpy only.
+Built in (numpy only): ``mlp`` -> :meth:`neckid.ik.learned.LearnedIK.load`,
+``calibrated-cc`` -> :meth:`neckid.ik.calibrated.CalibratedAnalyticalIK.load`,
+``hybrid-cc`` -> :meth:`neckid.ik.hybrid.HybridIK.load`.
 """
 
 from __future__ import annotations
@@ -24,7 +26,11 @@ from neckid.errors import NeckidError
 __all__ = ["register_model_kind", "model_kinds", "loader_for", "load_model"]
 
 Loader = Callable[..., Any]
-_LOADERS: dict[str, Loader | str] = {"mlp": "neckid.ik.learned:LearnedIK.load"}
+_LOADERS: dict[str, Loader | str] = {
+    "mlp": "neckid.ik.learned:LearnedIK.load",
+    "calibrated-cc": "neckid.ik.calibrated:CalibratedAnalyticalIK.load",
+    "hybrid-cc": "neckid.ik.hybrid:HybridIK.load",
+}
 
 
 def register_model_kind(kind: str, loader: Loader | str, *, replace: bool = False) -> None:

@@ -79,6 +79,8 @@ def run_training(config: TrainConfig | str | Path, data_dir: str | Path, out_dir
     (out / "run.json").write_text(json.dumps({"name": cfg.name, "neck": geometry.name,
                                               "dataset": str(Path(data_dir)), "finished": False},
                                              indent=2, sort_keys=True) + "\n")
+    if cfg.model.kind == "hybrid":
+        return _run_hybrid(cfg, dataset, geometry, out, data_dir, epochs)
     result = train(cfg, dataset, progress=progress, checkpoint_dir=ck, resume=resume)
     result.history_frame().to_csv(out / "history.csv", index=False)
     plot_history(result.history, out / "loss.png", title=cfg.name)
@@ -92,6 +94,29 @@ def run_training(config: TrainConfig | str | Path, data_dir: str | Path, out_dir
         summary["model"] = str(out / "model")
     from neckid.models.folder import _jsonable
 
+    (out / "run.json").write_text(json.dumps(_jsonable(summary), indent=2, sort_keys=True) + "\n")
+    return summary
+
+
+def _run_hybrid(cfg: TrainConfig, dataset, geometry, out: Path, data_dir,
+                epochs: int | None) -> dict[str, Any]:
+    """``model.kind: hybrid``: the calibrated CC model plus a residual MLP
+    (:func:`neckid.ik.hybrid.train_hybrid_from_dict`), scored on the grouped
+    validation poses and exported as a model folder of kind ``hybrid-cc``."""
+    import time
+
+    from neckid.ik.hybrid import train_hybrid_from_dict
+    from neckid.models.folder import _jsonable
+    from neckid.report.compare import evaluate_ik
+
+    t0 = time.perf_counter()
+    ik = train_hybrid_from_dict(cfg.to_dict(), dataset, geometry, epochs=epochs)
+    metrics = {**evaluate_ik(ik, dataset.subset("val")), "train_time_s": time.perf_counter() - t0,
+               "n_params": ik.n_params, "finished": True}
+    ik.export(out / "model", metrics=metrics)
+    summary = {"name": cfg.name, "neck": geometry.name, "dataset": str(Path(data_dir)),
+               "dataset_manifest_hash": dataset.manifest_hash, "finished": True,
+               "metrics": metrics, "model": str(out / "model")}
     (out / "run.json").write_text(json.dumps(_jsonable(summary), indent=2, sort_keys=True) + "\n")
     return summary
 
