@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 import yaml
-from conftest import make_dataset
+from models_helpers import make_dataset
 
 from neckid.cli.main import main
 from neckid.ik.learned import LearnedIK, load_model

@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import pytest
 import torch
-from conftest import quick_config
+from models_helpers import quick_config
 
 from neckid.errors import NeckidError
 from neckid.ik.base import InverseKinematics
