@@ -46,6 +46,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--n-jobs", type=int, default=-1, help="cores for both sides (-1: all)")
     parser.add_argument("--skip-sklearn", action="store_true",
                         help="grid: skip the scikit-learn baseline (about 15 minutes on 2 cores)")
+    parser.add_argument("--dtype", choices=("float32", "float64"), default="float32",
+                        help="grid: precision of the fast path (float64 reproduces scikit-learn "
+                             "to rounding for every config, at about twice the cost)")
 
 
 def _dataset(quick: bool):
@@ -73,13 +76,14 @@ def _grid(args, ds) -> dict[str, Any]:
         "estimator": {"random_state": 0, "max_iter": max_iter},
         "grid": {k: [list(v) if isinstance(v, tuple) else v for v in vals] for k, vals in grid.items()},
         "cv": {"strategy": "kfold", "n_splits": 5}, "rows": "all", "scoring": "r2", "refit": True,
-        "dtype": "float32", "runner": {"backend": "local", "n_jobs": args.n_jobs}})
+        "dtype": args.dtype, "runner": {"backend": "local", "n_jobs": args.n_jobs}})
     X = ds.frame[["inclination_deg", "orientation_deg"]].to_numpy()
     Y = ds.frame[["theta1_rad", "theta2_rad", "theta3_rad"]].to_numpy()
     t0 = time.perf_counter()
     res = run_grid(cfg, ds, progress=False, keep_curves=False)
     fast_s = time.perf_counter() - t0
     out: dict[str, Any] = {"n_samples": int(len(X)), "n_configs": int(len(res.table)), "n_folds": 5,
+                           "dtype": args.dtype,
                            "max_iter": max_iter, "fast_wall_s": fast_s, "fast_best_score": res.best_score,
                            "fast_best": res.table.loc[res.best_index, "label"]}
     if not args.skip_sklearn:
@@ -201,10 +205,12 @@ def run(args) -> dict[str, Any]:
         g = _grid(args, ds)
         figures["grid"] = g
         line = (f"(a) Table 5.3 grid, {g['n_configs']} configs x 5 folds, {g['n_samples']} samples, "
-                f"max_iter {g['max_iter']}: fast path {g['fast_wall_s']:.1f} s (best R^2 {g['fast_best_score']:.4f})")
+                f"max_iter {g['max_iter']}: fast path ({g['dtype']}) {g['fast_wall_s']:.1f} s "
+                f"(best R^2 {g['fast_best_score']:.4f})")
         if "sklearn_wall_s" in g:
             line += (f"; sklearn GridSearchCV {g['sklearn_wall_s']:.1f} s (best R^2 {g['sklearn_best_score']:.4f}); "
-                     f"speed-up x{g['speedup']:.2f}")
+                     f"speed-up x{g['speedup']:.2f}; largest per-config score difference "
+                     f"{g['max_abs_score_diff']:.3g}")
         print(line)
     if want in ("all", "family"):
         f = _family(args, ds)
