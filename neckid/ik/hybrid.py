@@ -208,6 +208,19 @@ class HybridIK(InverseKinematics):
         return {"base": self.base.params.to_dict(), "residual": self.config.to_dict()}
 
     @property
+    def model_id(self) -> str:
+        """Kind, neck and a SHA-256 over the calibration and the residual's weights."""
+        import hashlib
+        import json
+
+        h = hashlib.sha256(json.dumps(self.base.params.to_dict(), sort_keys=True).encode())
+        if self._raw is not None:
+            for w, b in zip(self._raw["weights"], self._raw["biases"]):
+                h.update(np.ascontiguousarray(w, float).tobytes())
+                h.update(np.ascontiguousarray(b, float).tobytes())
+        return f"{MODEL_KIND}:{self.geometry.name}:{h.hexdigest()[:12]}"
+
+    @property
     def n_params(self) -> int:
         return (0 if self.residual is None else self.residual.n_params) + 7
 

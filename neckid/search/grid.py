@@ -211,17 +211,10 @@ def grid_config_from_dict(data: Mapping[str, Any], *, base_dir: Path | None = No
 
 def load_grid_config(path: str | Path) -> GridConfig:
     """Read and validate ``configs/grid/NAME.yaml``; errors name the file and the key."""
+    from neckid.configio import load_yaml_config
+
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML ({exc})") from None
-    try:
-        return grid_config_from_dict(data, base_dir=path.parent)
-    except ConfigError as exc:
-        raise ConfigError(f"{path}: {exc}") from None
+    return load_yaml_config(path, lambda data: grid_config_from_dict(data, base_dir=path.parent))
 
 
 def expand_grid(config: GridConfig) -> list[dict[str, Any]]:
