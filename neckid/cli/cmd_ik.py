@@ -8,8 +8,9 @@ from pathlib import Path
 import numpy as np
 
 from neckid.cli.common import add_command, emit_json, finite_float
+from neckid.cli.common import resolve_ik as common_resolve_ik
 from neckid.errors import InputError
-from neckid.ik import AnalyticalIK, InverseKinematics, analytical_ik
+from neckid.ik import AnalyticalIK, InverseKinematics
 from neckid.necks import get_neck
 
 __all__ = ["register", "resolve_ik", "read_poses_csv"]
@@ -30,14 +31,7 @@ CSV) exits with status 2 and one line on stderr; nothing reaches stdout."""
 
 def resolve_ik(neck: str, model: str | None) -> InverseKinematics:
     """The analytical IK of ``neck``, or the model folder ``model`` checked against that neck."""
-    geometry = get_neck(neck)
-    if model is None:
-        return analytical_ik(geometry)
-    from neckid.ik.learned import load_model  # numpy-only loader; imported on demand
-
-    if not Path(model).is_dir():
-        raise InputError(f"--model {model!r}: not a model folder")
-    return load_model(model, geometry=geometry)
+    return common_resolve_ik(get_neck(neck), model)
 
 
 def read_poses_csv(path: str) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:

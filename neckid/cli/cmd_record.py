@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import os
 
-from neckid.cli.common import add_command, emit_json, finite_float
+from neckid.cli.common import add_command, emit_json, finite_float, resolve_ik
 
-__all__ = ["register", "resolve_ik"]
+__all__ = ["register"]
 
 DESCRIPTION = """Run a trajectory on the virtual neck through an IK model and record the run
 as one MCAP file in ROS 2 types (IMU, measured and commanded joint states,
@@ -18,21 +17,6 @@ examples:
   neckid record --neck thesis-soft --trajectory thesis-grid --payload 0.2 --ik analytical --out runs/grid.mcap
   neckid record --neck thesis-soft --trajectory quick --ik models/elu-constant --out runs/learned.mcap --json
 """
-
-
-def resolve_ik(spec: str, geometry):
-    """``analytical`` -> the neck's analytical IK; a folder -> a learned model folder."""
-    if spec == "analytical":
-        from neckid.ik import analytical_ik
-
-        return analytical_ik(geometry)
-    from neckid.errors import InputError
-
-    if not os.path.isdir(spec):
-        raise InputError(f"--ik {spec!r}: expected 'analytical' or a model folder")
-    from neckid.ik.learned import LearnedIK  # written by the models work; imported only here
-
-    return LearnedIK.load(spec)
 
 
 def register(sub) -> None:
@@ -62,7 +46,7 @@ def _run(args) -> int:
 
     geometry = get_neck(args.neck)
     traj = load_trajectory(args.trajectory, payload_kg=args.payload)
-    ik = resolve_ik(args.ik, geometry)
+    ik = resolve_ik(geometry, args.ik)
     out = Path(args.out)
     if not out.parent.is_dir():
         raise InputError(f"--out {args.out!r}: folder {str(out.parent)!r} does not exist")

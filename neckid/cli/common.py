@@ -12,7 +12,7 @@ import numpy as np
 
 from neckid.errors import InputError
 
-__all__ = ["HelpFormatter", "add_command", "emit_json", "to_jsonable", "finite_float"]
+__all__ = ["HelpFormatter", "add_command", "emit_json", "to_jsonable", "finite_float", "resolve_ik"]
 
 
 class HelpFormatter(argparse.RawDescriptionHelpFormatter):
@@ -58,3 +58,18 @@ def finite_float(name: str):
 
     parse.__name__ = name
     return parse
+
+
+def resolve_ik(geometry, model: str | None):
+    """The analytical IK of ``geometry`` (``model`` None or ``"analytical"``), or the
+    model folder ``model`` loaded for that geometry: a folder made for another neck
+    or another geometry is refused (:func:`neckid.ik.load_model`)."""
+    from pathlib import Path
+
+    from neckid.ik import analytical_ik, load_model
+
+    if model is None or model == "analytical":
+        return analytical_ik(geometry)
+    if not Path(model).is_dir():
+        raise InputError(f"{model!r}: expected 'analytical' or a model folder")
+    return load_model(model, geometry=geometry)

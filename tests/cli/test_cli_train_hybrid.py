@@ -34,3 +34,16 @@ def test_train_hybrid_then_serve(neckid_cli, tmp_path):
                               analytical_ik(get_neck("spring")).motor_angles(15.0, 100.0))).max() > 1e-3
     assert_user_error(neckid_cli("ik", "--neck", "teo", "--model", model, "--inclination", 15,
                                  "--orientation", 100), "spring")
+
+
+def test_record_refuses_a_model_of_another_neck(neckid_cli, tmp_path):
+    """A model folder made for the spring neck must not drive another neck."""
+    ds = tmp_path / "h0"
+    assert neckid_cli("dataset", "import-humasoft", DATA, "--out", ds).rc == 0
+    cfg = configs_dir() / "train" / "thesis-simple-mlp.yaml"
+    assert neckid_cli("train", "--config", cfg, "--data", ds, "--out", tmp_path / "run",
+                      "--neck", "spring", "--epochs", 2).rc == 0
+    res = neckid_cli("record", "--neck", "thesis-soft", "--trajectory", "quick", "--ik",
+                     tmp_path / "run" / "model", "--out", tmp_path / "x.mcap", "--json")
+    assert_user_error(res, "spring")
+    assert not (tmp_path / "x.mcap").exists()
