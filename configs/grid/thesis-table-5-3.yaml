@@ -9,7 +9,7 @@
 # Best in the thesis (Table 5.4): (50,50,50), logistic, adam, alpha 0.0001, constant.
 name: thesis-table-5-3
 description: "Table 5.3 grid: 5 architectures x sgd/adam x alpha x learning-rate schedule, logistic"
-engine: fast-mlp            # same results as sklearn-mlp (float64 reproduces it to rounding)
+engine: fast-mlp            # MLPRegressor semantics, batched; same best config and score as sklearn-mlp
 estimator: {activation: logistic, random_state: 0, max_iter: 200}
 inputs: [inclination_deg, orientation_deg]
 orientation_encoding: raw

@@ -47,8 +47,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--skip-sklearn", action="store_true",
                         help="grid: skip the scikit-learn baseline (about 15 minutes on 2 cores)")
     parser.add_argument("--dtype", choices=("float32", "float64"), default="float32",
-                        help="grid: precision of the fast path (float64 reproduces scikit-learn "
-                             "to rounding for every config, at about twice the cost)")
+                        help="grid: precision of the fast path (float64 costs about twice as "
+                             "much; the per-config score difference is printed either way)")
 
 
 def _dataset(quick: bool):

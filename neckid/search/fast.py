@@ -15,7 +15,9 @@ What is reproduced from ``MLPRegressor`` (read from scikit-learn's
   ``logistic``), coefficients then intercepts, layer by layer, drawn from
   ``numpy.random.RandomState(random_state)``; the same generator then shuffles the
   sample order each epoch (``sample_idx = sample_idx[rs.shuffle(arange(n))]``), so in
-  float64 the fits match scikit-learn's to rounding.
+  float64 the fits match scikit-learn's to rounding (tested on small grids; on the
+  full Table 5.3 grid one configuration's CV score still differs, see
+  :mod:`neckid.search.grid`).
 * Identity output, squared loss 0.5 * mean((y - p)^2) over samples and outputs, plus
   the L2 term 0.5 * alpha * ||W||^2 / batch_size per batch; gradients
   (a^T delta + alpha W) / batch_size with delta = p - y (as scikit-learn: the gradient
