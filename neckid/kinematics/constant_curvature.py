@@ -237,15 +237,15 @@ class ForwardResult(NamedTuple):
     """Pose from cable lengths or motor angles.
 
     Attributes:
-        inclination: alpha, rad.
-        orientation: beta in [0, 2 pi), rad; NaN where alpha == 0 (undefined).
+        inclination_rad: alpha, rad.
+        orientation_rad: beta in [0, 2 pi), rad; NaN where alpha == 0 (undefined).
         residual: how far the input is from any constant-curvature pose, m of
             cable length (the mean-length identity of reference section 3 for the
             closed form; the RMS fit residual of Equation 4.11 for Newton).
     """
 
-    inclination: np.ndarray
-    orientation: np.ndarray
+    inclination_rad: np.ndarray
+    orientation_rad: np.ndarray
     residual: np.ndarray
 
 

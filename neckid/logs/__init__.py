@@ -14,7 +14,7 @@ from neckid.logs.messages import (
 )
 from neckid.logs.reader import DamagedLogWarning, LogData, read_log, read_logs
 from neckid.logs.recorder import REQUIRED_METADATA, Recorder
-from neckid.logs.session import Plant, record_run, run_metadata
+from neckid.logs.session import record_run, run_metadata
 
 __all__ = [
     "COMMANDED_POSE_TYPE",
@@ -24,7 +24,6 @@ __all__ = [
     "LogData",
     "METADATA_NAME",
     "MSGDEFS",
-    "Plant",
     "REQUIRED_METADATA",
     "Recorder",
     "TOPICS",

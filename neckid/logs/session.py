@@ -1,8 +1,8 @@
 """Run a trajectory on a plant through an IK model, and record it.
 
-A *plant* is anything with the small interface of :class:`Plant`: the virtual
-neck's simulator (:mod:`neckid.twin`) today, the hardware layer later, and test
-doubles. For each pose of the trajectory the IK model gives the motor targets;
+A *plant* is anything with the small interface of :class:`neckid.plant.Plant`:
+the virtual neck's simulator (:mod:`neckid.twin`), the neck on a CAN bus, and
+test doubles. For each pose of the trajectory the IK model gives the motor targets;
 the plant is commanded, then sampled at the trajectory's sample rate for the
 pose's dwell. Every sample writes the four topics: the command in force
 (``/neck/joint_commands``, ``/neck/commanded_pose``) stamped at the sample
@@ -14,45 +14,17 @@ the command.
 from __future__ import annotations
 
 import os
-from typing import Any, Protocol, runtime_checkable
+from typing import Any
 
 import numpy as np
 
 import neckid
 from neckid.errors import InputError
 from neckid.logs.recorder import Recorder
+from neckid.plant import Plant, can_set_payload
 from neckid.trajectories import Trajectory, load_trajectory
 
-__all__ = ["Plant", "ImuReading", "run_metadata", "record_run"]
-
-
-class ImuReading(Protocol):
-    t_s: float
-    quaternion_xyzw: np.ndarray
-
-
-@runtime_checkable
-class Plant(Protocol):
-    """What the recorder needs of a neck (virtual or real).
-
-    A plant may also offer ``advance_sampled(duration_s, period_s)`` returning
-    ``(time_s, position, velocity, effort, imu)`` per sample instant (as
-    :meth:`neckid.twin.simulator.NeckSimulator.advance_sampled` does); the
-    recorder then advances once per pose instead of once per sample.
-    """
-
-    @property
-    def time_s(self) -> float: ...
-
-    def command(self, motor_targets_rad: np.ndarray) -> None: ...
-
-    def advance(self, duration_s: float) -> None: ...
-
-    def read_encoders(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
-
-    def read_imu(self) -> ImuReading: ...
-
-    def set_payload(self, kg: float) -> None: ...
+__all__ = ["run_metadata", "record_run"]
 
 
 def run_metadata(geometry, ik, trajectory: Trajectory, *, payload_kg: float | None, seed: int,
@@ -107,7 +79,14 @@ def record_run(plant: Plant, ik, trajectory: Trajectory | str, path: str | os.Pa
         for k in iterator:
             if payload != traj.payload_kg[k]:
                 payload = float(traj.payload_kg[k])
-                plant.set_payload(payload)
+                if can_set_payload(plant):
+                    plant.set_payload(payload)
+                elif k > 0:
+                    # A real neck's payload is whatever is mounted; a schedule that
+                    # changes it cannot be followed by software.
+                    raise InputError(
+                        f"trajectory {traj.name!r}: pose {k} changes the payload to {payload} kg,"
+                        " but this plant cannot set its payload (only a simulator can)")
             plant.command(targets[k])
             inc, ori = traj.poses[k]
             sampled = getattr(plant, "advance_sampled", None)

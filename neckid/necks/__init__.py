@@ -9,10 +9,12 @@ from neckid.necks.geometry import (
     geometry_from_dict,
     load_geometry,
 )
+from neckid.necks.limits import Limits, validate_motor_angles
 from neckid.necks.presets import configs_dir, get_neck, list_necks
 
 __all__ = [
     "KINDS",
+    "Limits",
     "LinkParams",
     "NeckGeometry",
     "SpringParams",
@@ -22,4 +24,5 @@ __all__ = [
     "get_neck",
     "list_necks",
     "load_geometry",
+    "validate_motor_angles",
 ]

@@ -20,6 +20,7 @@ from typing import Any, Mapping
 
 from neckid.configio import load_yaml_config
 from neckid.errors import ConfigError
+from neckid.necks.limits import Limits
 
 __all__ = [
     "KINDS",
@@ -131,6 +132,7 @@ class NeckGeometry:
         routing_radius_m: d, distance of the routed tendons from the link's axis
             (``soft-arm`` only).
         workspace: allowed inclination range.
+        limits: motor, payload and rate limits (:class:`neckid.necks.limits.Limits`).
     """
 
     name: str
@@ -144,6 +146,7 @@ class NeckGeometry:
     workspace: Workspace = field(default_factory=Workspace)
     spring: SpringParams | None = None
     link: LinkParams | None = None
+    limits: Limits = field(default_factory=Limits)
     description: str = ""
 
     def __post_init__(self) -> None:
@@ -194,7 +197,7 @@ class NeckGeometry:
         return {k: v for k, v in d.items() if v is not None}
 
 
-_NESTED = {"workspace": Workspace, "spring": SpringParams, "link": LinkParams}
+_NESTED = {"workspace": Workspace, "spring": SpringParams, "link": LinkParams, "limits": Limits}
 
 
 def _build(cls: type, data: Mapping[str, Any], prefix: str) -> Any:

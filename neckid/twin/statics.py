@@ -197,9 +197,9 @@ def settle(geometry: NeckGeometry, config: TwinConfig, built: AsBuilt, params: R
 
     if warm_start is None:
         cc = forward_from_motor_angles(theta, _nominal(geometry))
-        beta = np.nan_to_num(cc.orientation)
+        beta = np.nan_to_num(cc.orientation_rad)
         # Start at half the commanded CC bend: the rod never reaches the full bend.
-        mag = 0.5 * params.moment_scale_n_m * cc.inclination
+        mag = 0.5 * params.moment_scale_n_m * cc.inclination_rad
         m0 = np.stack([-np.sin(beta) * mag, np.cos(beta) * mag, np.zeros(n)], axis=1)
         total = (mp + payload + params.mass_per_length_kg_m * params.length_m)
         n0 = total[:, None] * g[None, :]
@@ -241,12 +241,12 @@ def _retry(params, tip_load, g, theta, geometry, config, sol, keep_shape):
     """
     bad = np.flatnonzero(~sol.converged)
     cc = forward_from_motor_angles(theta[bad], _nominal(geometry))
-    beta = np.nan_to_num(cc.orientation)
+    beta = np.nan_to_num(cc.orientation_rad)
     fields_ = [f if j == 2 else np.array(f, copy=True) for j, f in enumerate(sol)]
     for factor in (2.0, 3.0, 0.25):
         if bad.size == 0:
             break
-        mag = factor * params.moment_scale_n_m * np.maximum(cc.inclination, 0.05)
+        mag = factor * params.moment_scale_n_m * np.maximum(cc.inclination_rad, 0.05)
         m0 = np.stack([-np.sin(beta) * mag, np.cos(beta) * mag, np.zeros(bad.size)], axis=1)
         n0 = sol.base_force_n[bad]
 
@@ -267,7 +267,7 @@ def _retry(params, tip_load, g, theta, geometry, config, sol, keep_shape):
             fields_[j][take] = s2[j][ok]
         bad = bad[~ok]
         cc = forward_from_motor_angles(theta[bad], _nominal(geometry))
-        beta = np.nan_to_num(cc.orientation)
+        beta = np.nan_to_num(cc.orientation_rad)
     return type(sol)(*fields_)
 
 

@@ -52,8 +52,8 @@ def test_dk_of_ik_is_identity(neck, pose):
     ik = analytical_ik(get_neck(neck))
     theta = ik.motor_angles(np.array([inc]), np.array([ori]))
     res = _forward_for(neck)(theta, np.zeros(1))
-    assert abs(math.degrees(res.inclination[0]) - inc) < 1e-9
-    assert abs(_angle_diff_deg(math.degrees(res.orientation[0]), ori)) < 1e-9
+    assert abs(math.degrees(res.inclination_rad[0]) - inc) < 1e-9
+    assert abs(_angle_diff_deg(math.degrees(res.orientation_rad[0]), ori)) < 1e-9
     assert abs(res.residual[0]) < 1e-12  # exactly a CC pose
 
 
@@ -66,8 +66,8 @@ def test_dk_of_ik_is_identity_spring(pose, payload):
     ik = analytical_ik(get_neck("spring"))
     theta = ik.motor_angles(np.array([inc]), np.array([ori]), np.array([payload]))
     res = _forward_for("spring")(theta, np.array([payload]))
-    assert abs(math.degrees(res.inclination[0]) - inc) < 1e-9
-    assert abs(_angle_diff_deg(math.degrees(res.orientation[0]), ori)) < 1e-9
+    assert abs(math.degrees(res.inclination_rad[0]) - inc) < 1e-9
+    assert abs(_angle_diff_deg(math.degrees(res.orientation_rad[0]), ori)) < 1e-9
 
 
 @pytest.mark.parametrize("neck", list_necks())
@@ -76,8 +76,8 @@ def test_dk_at_zero_inclination_reports_undefined_orientation(neck):
     theta = ik.motor_angles(np.zeros(1), np.array([123.0]))
     np.testing.assert_allclose(theta, 0.0, atol=1e-12)
     res = _forward_for(neck)(theta, np.zeros(1))
-    assert res.inclination[0] == pytest.approx(0.0, abs=1e-9)
-    assert np.isnan(res.orientation[0]) or neck == "spring"
+    assert res.inclination_rad[0] == pytest.approx(0.0, abs=1e-9)
+    assert np.isnan(res.orientation_rad[0]) or neck == "spring"
 
 
 @given(pose=poses)
@@ -89,7 +89,7 @@ def test_dk_through_cable_lengths(pose):
     L = cable_lengths(np.array([a]), np.array([b]), g)
     res = forward_kinematics(L, g)
     tilt = a * np.array([np.cos(b), np.sin(b)])
-    got = res.inclination[0] * np.array([np.cos(res.orientation[0]), np.sin(res.orientation[0])])
+    got = res.inclination_rad[0] * np.array([np.cos(res.orientation_rad[0]), np.sin(res.orientation_rad[0])])
     assert np.degrees(np.abs(got - tilt)).max() < 1e-9
 
 
@@ -103,7 +103,7 @@ def test_newton_dk_for_unequal_radii(pose, b_radius):
     L = cable_lengths(np.array([a]), np.array([b]), g)
     res = forward_kinematics_newton(L, g)
     tilt = a * np.array([np.cos(b), np.sin(b)])
-    got = res.inclination[0] * np.array([np.cos(res.orientation[0]), np.sin(res.orientation[0])])
+    got = res.inclination_rad[0] * np.array([np.cos(res.orientation_rad[0]), np.sin(res.orientation_rad[0])])
     assert np.degrees(np.abs(got - tilt)).max() < 1e-9
     assert res.residual[0] < 1e-12
 
@@ -237,7 +237,7 @@ def test_direct_kinematics_misprints_fail():
         assert min(abs(_angle_diff_deg(fixed_num, ori)), abs(_angle_diff_deg(fixed_num + 180, ori))) < 1e-6
         # neckid's atan2 form gets the quadrant right.
         res = forward_kinematics(np.array([L1, L2, L3]), g)
-        assert abs(_angle_diff_deg(math.degrees(res.orientation), ori)) < 1e-9
+        assert abs(_angle_diff_deg(math.degrees(res.orientation_rad), ori)) < 1e-9
     # Eq. 4.41 divides by cos(beta): undefined at 90 and 270 deg; the closed form is not.
     for ori in (90.0, 270.0):
         L1, L2, L3 = _lengths(20.0, ori, g)
@@ -245,7 +245,7 @@ def test_direct_kinematics_misprints_fail():
             eq441 = 2 * np.arcsin(np.float64(L2 - L3) / (2 * math.sqrt(3) * a_r * np.cos(np.radians(ori))))
         assert not abs(math.degrees(eq441) - 20.0) < 1e-6
         res = forward_kinematics(np.array([L1, L2, L3]), g)
-        assert abs(math.degrees(res.inclination) - 20.0) < 1e-9
+        assert abs(math.degrees(res.inclination_rad) - 20.0) < 1e-9
 
 
 def test_cc_residual_flags_non_cc_lengths():

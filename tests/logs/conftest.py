@@ -29,7 +29,7 @@ class IdealNeck:
 
     def _target_normal(self):
         fk = forward_from_motor_angles(self.theta, self.geometry)
-        a, b = float(fk.inclination), float(np.nan_to_num(fk.orientation))
+        a, b = float(fk.inclination_rad), float(np.nan_to_num(fk.orientation_rad))
         return np.array([np.sin(a) * np.cos(b), np.sin(a) * np.sin(b), np.cos(a)])
 
     def advance(self, duration_s):

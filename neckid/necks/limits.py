@@ -1,0 +1,75 @@
+"""The neck's safety limits, and the one check of motor angles against them.
+
+The limits belong to the neck (``configs/necks/NAME.yaml``, key ``limits``): the
+IK, the virtual neck and the hardware layer all read them from the geometry,
+so a target the IK accepts is one the drives accept too.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from neckid.errors import ConfigError, InputError
+
+__all__ = ["Limits", "validate_motor_angles"]
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Safety limits of one neck.
+
+    Attributes:
+        motor_position_max_rad: |theta_i| at the winch shaft, rad. The drives'
+            software position limits (CiA 402 object 0x607D) are set from it.
+        payload_max_kg: the largest payload the neck is rated for, kg.
+        motor_velocity_max_rad_s: the largest winch speed a target sequence may
+            ask for, rad/s (the rate limit of streamed set-points).
+    """
+
+    motor_position_max_rad: float = 8.0
+    payload_max_kg: float = 3.0
+    motor_velocity_max_rad_s: float = 20.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+                raise ConfigError(f"limits.{f.name}: must be a finite number > 0, got {v!r}")
+
+
+def validate_motor_angles(theta_rad: ArrayLike, limits: Limits) -> np.ndarray:
+    """Motor angles as an (n, 3) float array, finite and within the neck's limits.
+
+    This is the one check every motor target passes before it can be sent
+    (IK output, twin command, CAN set-point).
+
+    Raises:
+        InputError: naming the motor (1..3), the command index, the value and the
+            limit: non-numbers, a wrong shape, NaN/inf, or |theta| above
+            ``limits.motor_position_max_rad``.
+    """
+    try:
+        th = np.array(theta_rad, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"motor angles: expected numbers, got {theta_rad!r}") from None
+    if th.ndim == 1:
+        th = th[None, :]
+    if th.ndim != 2 or th.shape[1] != 3:
+        raise InputError(f"motor angles: expected shape (3,) or (n, 3), got {np.shape(theta_rad)}")
+    bad = ~np.isfinite(th)
+    if bad.any():
+        i, j = np.argwhere(bad)[0]
+        raise InputError(f"motor angle {j + 1} = {float(th[i, j])} (command {i}): must be a finite number")
+    limit = limits.motor_position_max_rad
+    over = np.abs(th) > limit
+    if over.any():
+        i, j = np.argwhere(over)[0]
+        raise InputError(
+            f"motor angle {j + 1} = {float(th[i, j])} rad (command {i}): beyond the neck's "
+            f"position limit of +-{limit} rad"
+        )
+    return th
