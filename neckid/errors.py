@@ -7,7 +7,7 @@ and exit status 2; anything else is a bug and keeps its traceback.
 
 from __future__ import annotations
 
-__all__ = ["NeckidError", "InputError", "ConfigError"]
+__all__ = ["NeckidError", "InputError", "ConfigError", "OutOfDomainWarning"]
 
 
 class NeckidError(Exception):
@@ -20,3 +20,9 @@ class InputError(NeckidError, ValueError):
 
 class ConfigError(NeckidError, ValueError):
     """A configuration file or key is missing or invalid (names the key and value)."""
+
+
+class OutOfDomainWarning(UserWarning):
+    """A learned model is asked for a pose or payload outside what it was trained on.
+
+    Deployment turns it into a refusal (``--strict``)."""
