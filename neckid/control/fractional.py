@@ -109,7 +109,12 @@ def gl_frequency_response(mu: float, dt_s: float, n: int, omega_rad_s) -> np.nda
     """
     w = gl_weights(mu, n)
     om = np.atleast_1d(np.asarray(omega_rad_s, float))
-    out = np.array([np.polyval(w[::-1], np.exp(-1j * o * dt_s)) for o in om.ravel()])
+    flat = om.ravel()
+    j = np.arange(n + 1)
+    out = np.empty(flat.size, complex)
+    for start in range(0, flat.size, 64):  # chunks keep the (frequencies, taps) matrix small
+        sl = slice(start, start + 64)
+        out[sl] = np.exp(-1j * dt_s * np.outer(flat[sl], j)) @ w
     return (out * dt_s ** (-mu)).reshape(om.shape)
 
 
