@@ -5,9 +5,10 @@ of Equation 6.3). s^-lambda is :class:`neckid.control.fractional.FractionalInteg
 (an integer integrator after a fractional derivative of order 1 - lambda, in the
 Grünwald-Letnikov or the Oustaloup form); s^mu is a GL or Oustaloup derivative.
 
-Anti-windup: output limits with *conditional integration* (clamping). While the
-output is saturated, the integrator holds whenever its increment would drive the
-output further into the limit. For a fractional integrator this is the natural
+Anti-windup: output limits with *conditional integration* (clamping). An
+integrator increment that would drive the output past a limit is cut to the part
+that just reaches it, and while the output is saturated the integrator holds
+(it is never moved back: nothing is un-integrated). For a fractional integrator this is the natural
 choice: the fractional memory (a finite filter of the error) is bounded and must
 keep the true error history to stay a fractional operator, so only the integer
 integrator after it can wind up, and clamping freezes exactly that state.
@@ -58,6 +59,9 @@ class FOPID:
         dt_s: the sample period, s.
         kd, mu: derivative gain and order 0 < mu <= 1 (kd = 0: a FOPI).
         form: "gl" or "oustaloup" (:mod:`neckid.control.fractional`).
+
+    After each :meth:`update`, ``saturated`` says whether the output was clipped and
+    ``holding`` whether the integrator was held (conditional integration).
         u_min, u_max: output limits (anti-windup by conditional integration).
         omega_rad_s: the frequency the discretisation is accurate at (the crossover):
             the GL memory is :func:`gl_memory_length` there at ``rel_tol``; the
@@ -97,7 +101,7 @@ class FOPID:
                 wb = omega_b_rad_s if omega_b_rad_s is not None else omega_rad_s / 100.0
                 wh = omega_h_rad_s if omega_h_rad_s is not None else min(100.0 * omega_rad_s, 0.3 * nyq)
                 self.derivative = OustaloupDerivative(self.mu, self.dt_s, wb, wh, order, prewarp_rad_s=omega_rad_s)
-        self.saturated = False
+        self.saturated = self.holding = False
         self.reset()
 
     def reset(self) -> None:
@@ -106,7 +110,7 @@ class FOPID:
         if self.derivative is not None:
             self.derivative.reset(0.0)
         self.output = 0.0
-        self.saturated = False
+        self.saturated = self.holding = False
 
     def start(self, error: float, output: float) -> None:
         """Bumpless start: the next ``update(error)`` returns ``output``.
@@ -133,7 +137,7 @@ class FOPID:
             # the next update adds h/2 (v + v_prev) = h v_prev for a held error
             integ.x = rest / self.ki - integ.increment(integ._v_prev)
         self.output = u
-        self.saturated = False
+        self.saturated = self.holding = False
 
     def update(self, error: float) -> float:
         """One sample: the limited output for this error (conditional integration)."""
@@ -144,10 +148,18 @@ class FOPID:
         p = self.kp * e
         if self.derivative is not None:
             p += self.kd * self.derivative.step(e)
-        trial = p + self.ki * (integ.x + dx)
+        x_old = integ.x
+        trial = p + self.ki * (x_old + dx)
         push = self.ki * dx
-        hold = (trial > self.u_max and push > 0.0) or (trial < self.u_min and push < 0.0)
-        integ.commit(v, integrate=not hold)
+        integ.commit(v)
+        hold = False
+        # conditional integration: an increment that drives the output past a limit is cut to
+        # the part that reaches the limit (never below the old state: nothing is un-integrated)
+        if trial > self.u_max and push > 0.0:
+            integ.x, hold = max(x_old, (self.u_max - p) / self.ki), True
+        elif trial < self.u_min and push < 0.0:
+            integ.x, hold = min(x_old, (self.u_min - p) / self.ki), True
+        self.holding = hold
         u = p + self.ki * integ.x
         self.saturated = not self.u_min <= u <= self.u_max
         self.output = float(min(max(u, self.u_min), self.u_max))
