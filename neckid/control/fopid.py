@@ -15,9 +15,9 @@ integrator after it can wind up, and clamping freezes exactly that state.
 Back-calculation would need a tracking time constant, and a fractional
 integrator has none (ki s^-lambda has no single time constant to scale it by).
 
-Bumpless start: :meth:`FOPID.start` fills the fractional memories as if the
-current error had held forever and sets the integrator so that the first output
-equals the command already applied (for example the drive's current velocity
+Bumpless start: :meth:`FOPID.start` begins the fractional integral at switch-on,
+fills the derivative's memory with the current error, and sets the integrator so
+that the first output equals the command already applied (for example the drive's current velocity
 command when the loop is switched on); :meth:`FOPID.reset` starts from rest.
 
 :class:`PositionFOPI` is the single-axis position loop of thesis Section 6.1
@@ -115,16 +115,20 @@ class FOPID:
     def start(self, error: float, output: float) -> None:
         """Bumpless start: the next ``update(error)`` returns ``output``.
 
-        The memories are filled as if ``error`` had held forever; the integrator
-        takes up the difference between ``output`` and the proportional and
-        derivative terms. With ki = 0 there is no integrator to take it up, and a
-        difference is refused.
+        The fractional integral starts at switch-on (its memory is empty, the
+        lower terminal of the integral is now: a memory filled with the current
+        error would stand for an integral over a past the controller never saw, and
+        unwinding it would take the whole memory length). The derivative's memory
+        is filled with the current error (no rate of change assumed, so no
+        derivative kick). The integrator state takes up the difference between
+        ``output`` and the proportional, derivative and first integral terms. With
+        ki = 0 there is no integrator to take it up, and a difference is refused.
         """
         e, u = _finite("error", error), _finite("output", output)
         if not self.u_min <= u <= self.u_max:
             raise InputError(f"output={u}: outside the limits [{self.u_min}, {self.u_max}]")
         integ = self.integrator
-        integ.reset(e, 0.0)
+        integ.reset(0.0, 0.0)
         d0 = 0.0
         if self.derivative is not None:
             self.derivative.reset(e)
@@ -134,8 +138,8 @@ class FOPID:
             if abs(rest) > 1e-12 * max(1.0, abs(u)):
                 raise InputError(f"output={u}: a controller with ki=0 cannot start bumplessly at error={e}")
         else:
-            # the next update adds h/2 (v + v_prev) = h v_prev for a held error
-            integ.x = rest / self.ki - integ.increment(integ._v_prev)
+            # the next update adds the Tustin increment of the first fractional-derivative sample
+            integ.x = rest / self.ki - integ.increment(integ.part.peek(e))
         self.output = u
         self.saturated = self.holding = False
 
