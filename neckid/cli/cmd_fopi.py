@@ -111,15 +111,18 @@ def _tune(args: argparse.Namespace) -> int:
     if args.json:
         emit_json({"fopi": fopi.as_dict(), "pi": pi.as_dict()})
         return 0
-    m = fopi.margins
     print(f"FOPI  C(s) = {fopi.kp:.7f} + {fopi.ki:.7f} s^-{fopi.lam:.7f}")
-    print(f"  crossover {m.crossover_rad_s:.6f} rad/s, phase margin {m.phase_margin_deg:.6f} deg, "
-          f"phase slope {m.phase_slope_rad_per_rad_s:.3g} rad/(rad/s), gain margin {m.gain_margin_db:.4g} dB")
-    mp = pi.margins
+    print(_margins_line(fopi.margins))
     print(f"PI    C(s) = {pi.kp:.7f} + {pi.ki:.7f} / s")
-    print(f"  crossover {mp.crossover_rad_s:.6f} rad/s, phase margin {mp.phase_margin_deg:.6f} deg, "
-          f"phase slope {mp.phase_slope_rad_per_rad_s:.3g} rad/(rad/s), gain margin {mp.gain_margin_db:.4g} dB")
+    print(_margins_line(pi.margins))
     return 0
+
+
+def _margins_line(m) -> str:
+    gm = ("infinite (the phase stays above -180 deg)" if m.gain_margin_db == float("inf")
+          else f"{m.gain_margin_db:.4g} dB at {m.phase_crossover_rad_s:.4g} rad/s")
+    return (f"  crossover {m.crossover_rad_s:.6f} rad/s, phase margin {m.phase_margin_deg:.6f} deg, "
+            f"phase slope {m.phase_slope_rad_per_rad_s:.3g} rad/(rad/s), gain margin {gm}")
 
 
 def _bode(args: argparse.Namespace) -> int:

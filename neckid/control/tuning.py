@@ -172,7 +172,11 @@ class FOPITuning:
     flat_phase: bool = True
 
     def as_dict(self) -> dict:
+        """JSON-ready: an infinite gain margin (no phase crossover) becomes None."""
         d = asdict(self)
+        for key in ("gain_margin_db", "phase_crossover_rad_s"):
+            if math.isinf(d["margins"][key]):
+                d["margins"][key] = None
         d["residuals"] = dict(zip(("magnitude", "phase_rad", "phase_slope_rad_per_rad_s"), self.residuals))
         return d
 
