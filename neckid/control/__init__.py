@@ -4,7 +4,7 @@ FOPI / FOPID blocks, Monje's tuning and closed-loop simulation.
 Layer 3: numpy and scipy only; plots (matplotlib) are imported where they are drawn.
 """
 
-from neckid.control.fopid import FOPI, FOPID, THESIS_SI_GAIN_FACTOR, PositionFOPI
+from neckid.control.fopid import FOPI, FOPID, THESIS_SI_GAIN_FACTOR, PositionFOPI, PositionFOPIConfig
 from neckid.control.fractional import (FORMS, FractionalIntegrator, GLDerivative, OustaloupDerivative,
                                        gl_memory_length, gl_truncation_bound, gl_weights, oustaloup_sos,
                                        oustaloup_zpk)
@@ -15,7 +15,7 @@ from neckid.control.tuning import (THESIS_EQ_6_4, FOPITuning, LoopMargins, fopi_
                                    loop_residuals, tune_fopi, tune_pi)
 
 __all__ = [
-    "FOPI", "FOPID", "PositionFOPI", "THESIS_SI_GAIN_FACTOR",
+    "FOPI", "FOPID", "PositionFOPI", "PositionFOPIConfig", "THESIS_SI_GAIN_FACTOR",
     "FORMS", "FractionalIntegrator", "GLDerivative", "OustaloupDerivative", "gl_memory_length",
     "gl_truncation_bound", "gl_weights", "oustaloup_sos", "oustaloup_zpk",
     "LinearPlant", "THESIS_MOTOR_PLANT",

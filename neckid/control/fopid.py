@@ -27,16 +27,18 @@ command when the loop is switched on); :meth:`FOPID.reset` starts from rest.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, fields
+from typing import Any, Mapping
 
 import numpy as np
 
 from neckid.control.fractional import (FORMS, FractionalIntegrator, GLDerivative, OustaloupDerivative,
                                        gl_memory_length)
 from neckid.control.tuning import THESIS_EQ_6_4
-from neckid.errors import InputError
+from neckid.errors import ConfigError, InputError
 from neckid.necks.limits import Limits
 
-__all__ = ["FOPID", "FOPI", "PositionFOPI", "THESIS_SI_GAIN_FACTOR"]
+__all__ = ["FOPID", "FOPI", "PositionFOPI", "PositionFOPIConfig", "THESIS_SI_GAIN_FACTOR"]
 
 #: Equation 6.4 maps a position error in deg to a velocity command in rpm; in SI
 #: (rad -> rad/s) the same controller has its gains multiplied by
@@ -191,6 +193,51 @@ class FOPI(FOPID):
         super().__init__(kp, ki, lam, dt_s, **kwargs)
 
 
+@dataclass(frozen=True)
+class PositionFOPIConfig:
+    """The settings of a :class:`PositionFOPI` (e.g. a ``fopi:`` block of a twin config).
+
+    Defaults: thesis Equation 6.4 in SI (see :class:`PositionFOPI`); ``velocity_max_rad_s``
+    None means the neck's :class:`neckid.necks.limits.Limits` value.
+    """
+
+    kp: float = THESIS_EQ_6_4["kp"] * THESIS_SI_GAIN_FACTOR
+    ki: float = THESIS_EQ_6_4["ki"] * THESIS_SI_GAIN_FACTOR
+    lam: float = THESIS_EQ_6_4["lam"]
+    velocity_max_rad_s: float | None = None
+    form: str = "gl"
+    crossover_rad_s: float = 12.0
+
+    def __post_init__(self):
+        for name in ("kp", "ki", "lam", "crossover_rad_s"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise ConfigError(f"{name}={v!r}: must be a finite number")
+        if self.ki < 0:
+            raise ConfigError(f"ki={self.ki}: must be >= 0")
+        if not 0.0 < self.lam <= 1.0:
+            raise ConfigError(f"lam={self.lam}: must lie in (0, 1]")
+        if self.crossover_rad_s <= 0:
+            raise ConfigError(f"crossover_rad_s={self.crossover_rad_s}: must be > 0")
+        v = self.velocity_max_rad_s
+        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0):
+            raise ConfigError(f"velocity_max_rad_s={v!r}: must be a finite number > 0")
+        if self.form not in FORMS:
+            raise ConfigError(f"form={self.form!r}: must be one of {', '.join(FORMS)}")
+
+    @classmethod
+    def from_mapping(cls, data: Mapping[str, Any] | None) -> "PositionFOPIConfig":
+        """Build from a parsed YAML mapping; unknown keys are refused (ConfigError names them)."""
+        data = {} if data is None else data
+        if not isinstance(data, Mapping):
+            raise ConfigError(f"fopi: expected a mapping, got {type(data).__name__}")
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ConfigError(f"fopi: unknown key(s) {', '.join(map(str, unknown))} (known: {', '.join(sorted(known))})")
+        return cls(**data)
+
+
 class PositionFOPI:
     """The single-axis position loop of thesis Section 6.1 (Figure 6.1) in SI units.
 
@@ -218,6 +265,11 @@ class PositionFOPI:
         self.velocity_max_rad_s = vmax
         self.form, self.crossover_rad_s = form, float(crossover_rad_s)
         self._ctrl: FOPID | None = None
+
+    @classmethod
+    def from_config(cls, config: PositionFOPIConfig) -> "PositionFOPI":
+        return cls(config.kp, config.ki, config.lam, velocity_max_rad_s=config.velocity_max_rad_s,
+                   form=config.form, crossover_rad_s=config.crossover_rad_s)
 
     def _controller(self, dt_s: float) -> FOPID:
         dt = _finite("dt_s", dt_s)

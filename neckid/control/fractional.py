@@ -124,14 +124,16 @@ def gl_truncation_bound(mu: float, dt_s: float, omega_rad_s: float, n: int) -> f
     |H_n - H_inf| / |H_inf| <= |w_{n+1}| / (sin(w h / 2) (2 sin(w h / 2))^mu), for
     0 < mu < 1 and 0 < w h < pi (summation by parts: the tail weights are of one
     sign and decrease; see the module docstring). The same number bounds the
-    phase error in radians (asin of it, to first order). Valid at every frequency
-    at or above ``omega_rad_s`` up to pi / (2 h).
+    phase error in radians (asin of it, to first order). The bound decreases with
+    frequency, so it holds at every frequency from ``omega_rad_s`` up to the
+    Nyquist frequency pi / h.
     """
     if mu == 0.0:
         return 0.0
     x = 0.5 * omega_rad_s * dt_s
     if not 0.0 < x < 0.5 * math.pi:
-        raise InputError(f"omega_rad_s={omega_rad_s}: must lie in (0, pi/(2 dt_s)) = (0, {math.pi / (2 * dt_s):.6g})")
+        raise InputError(f"omega_rad_s={omega_rad_s}: must lie between 0 and the Nyquist frequency "
+                         f"{math.pi / dt_s:.6g} rad/s")
     # |w_{n+1}| = Gamma(n + 1 - mu) / (|Gamma(-mu)| Gamma(n + 2)), in logs for large n
     log_w = math.lgamma(n + 1 - mu) - math.lgamma(n + 2) - math.log(abs(math.gamma(-mu)))
     return math.exp(log_w) / (math.sin(x) * (2.0 * math.sin(x)) ** mu)

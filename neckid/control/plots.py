@@ -83,13 +83,18 @@ def bode_figure(plant: LinearPlant, fopi: FOPITuning, pi: FOPITuning | None, pat
 def step_families(plant: LinearPlant, tunings: Sequence[FOPITuning], dt_s: float, t_end_s: float,
                   form: str = "gl", gains: Sequence[float] = PLANT_GAINS) -> list[list]:
     """Discrete-loop step responses of each tuning for each plant gain: [[StepResponse, ...], ...]."""
+    from tqdm import tqdm
+
     out = []
+    bar = tqdm(total=len(tunings) * len(gains), desc="step responses", unit="loop", disable=None)
     for tun in tunings:
         fam = []
         for g in gains:
+            bar.update(1)
             ctrl = FOPI(tun.kp, tun.ki, tun.lam, dt_s, form=form, omega_rad_s=tun.wc_rad_s)
             fam.append(simulate_discrete_loop(plant.scaled(g), ctrl.update, t_end_s, dt_s))
         out.append(fam)
+    bar.close()
     return out
 
 

@@ -118,3 +118,32 @@ def test_bad_input_never_becomes_a_command(args, fragment):
 def test_bad_velocity_limit_is_refused():
     with pytest.raises(InputError, match="velocity_max_rad_s=0.0"):
         PositionFOPI(velocity_max_rad_s=0.0)
+
+
+def test_config_defaults_build_the_default_loop_and_yaml_round_trips(tmp_path):
+    from neckid.configio import load_yaml_config
+    from neckid.control import PositionFOPIConfig
+
+    default = PositionFOPI()
+    built = PositionFOPI.from_config(PositionFOPIConfig())
+    assert (built.kp, built.ki, built.lam, built.velocity_max_rad_s) == (
+        default.kp, default.ki, default.lam, default.velocity_max_rad_s)
+    path = tmp_path / "fopi.yaml"
+    path.write_text("kp: 9.0\nki: 20.0\nlam: 0.9\nform: oustaloup\nvelocity_max_rad_s: 5.0\n")
+    cfg = load_yaml_config(path, PositionFOPIConfig.from_mapping)
+    loop = PositionFOPI.from_config(cfg)
+    assert (loop.kp, loop.ki, loop.lam, loop.form, loop.velocity_max_rad_s) == (9.0, 20.0, 0.9, "oustaloup", 5.0)
+    assert abs(loop.update(1.0, 0.0, DT)) <= 5.0
+
+
+@pytest.mark.parametrize("data,fragment", [
+    ({"kp": "fast"}, "kp='fast'"), ({"lam": 1.5}, "lam=1.5"), ({"ki": -1.0}, "ki=-1.0"),
+    ({"form": "euler"}, "form='euler'"), ({"velocity_max_rad_s": 0}, "velocity_max_rad_s=0"),
+    ({"gain": 1.0}, "unknown key(s) gain"), ([1, 2], "expected a mapping"),
+])
+def test_bad_config_is_refused(data, fragment):
+    from neckid.control import PositionFOPIConfig
+    from neckid.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=fragment.replace("(", r"\(").replace(")", r"\)")):
+        PositionFOPIConfig.from_mapping(data)

@@ -54,13 +54,16 @@ def test_thesis_plant_near_equation_6_4():
 
 def test_equation_6_4_as_printed_misses_the_magnitude_condition():
     """C(s) = 1.7595866 + 4.7817906 s^-0.8 crosses at 12.06 rad/s: |L(j 12)| - 1 = 5.5e-3 > 1e-3,
-    while its phase (0.05 deg) and slope meet 1e-3; so do the text's kp 1.7807044, ki 4.8890371, 0.81."""
+    while its phase (9.3e-4 rad) and slope (-1.4e-4) meet 1e-3. The second set the thesis's text
+    gives (kp 1.7807044, ki 4.8890371, order 0.81) misses both magnitude (1.1e-2) and phase (1.8e-3)."""
     e = THESIS_EQ_6_4
     mag, ph, slope = independent_conditions([329.34], [1, 54.89, 0], 0.0, e["kp"], e["ki"], e["lam"], 12.0, 60.0)
     assert 4e-3 < mag < 7e-3
     assert abs(ph) < TOL and abs(slope) < TOL
     m = loop_margins(THESIS_MOTOR_PLANT, e["kp"], e["ki"], e["lam"], 12.0)
     assert 12.0 < m.crossover_rad_s < 12.1
+    mag2, ph2, slope2 = independent_conditions([329.34], [1, 54.89, 0], 0.0, 1.7807044, 4.8890371, 0.81, 12.0, 60.0)
+    assert mag2 > 1e-2 and ph2 > TOL and abs(slope2) < TOL
 
 
 @pytest.mark.parametrize("num,den,delay,wc,pm", [
