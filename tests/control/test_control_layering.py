@@ -8,7 +8,7 @@ import neckid.control
 
 ALLOWED = {"neckid.control", "neckid.necks", "neckid.units", "neckid.errors", "neckid.configio",
            "neckid.schemas", "neckid.kinematics", "neckid.plant"}
-THIRD_PARTY = {"numpy", "scipy", "matplotlib"}
+THIRD_PARTY = {"numpy", "scipy", "matplotlib", "tqdm"}  # matplotlib and tqdm: plots only
 
 
 def _imports(path: Path):
