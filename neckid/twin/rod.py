@@ -44,6 +44,8 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
+from neckid.kinematics.newton import damped_newton
+
 __all__ = [
     "RodParams",
     "RodShape",
@@ -274,12 +276,15 @@ def solve_rod(params: RodParams, tip_load: TipLoad, n: int,
               keep_shape: bool = False) -> RodSolution:
     """Solve the rod's boundary value problem for a batch of ``n`` tip loads.
 
-    Newton on the scaled base wrench x = (n0 L0^2 / B, m0 L0 / B). The Jacobian is
-    a forward difference (step ``fd_step`` in scaled units) computed for all six
+    Newton on the scaled base wrench x = (n0 L0^2 / B, m0 L0 / B), by the shared
+    :func:`neckid.kinematics.newton.damped_newton`. The Jacobian is a forward
+    difference (step ``fd_step`` in scaled units) computed for all six
     directions in one stacked integration; each Newton step is followed by a
     backtracking line search (halving up to 8 times) on the max-norm of the
     residual, which keeps Newton from overshooting across the kink where a cable
-    goes slack. Problems that have converged leave the active set.
+    goes slack. Problems that have converged leave the active set. Each problem
+    takes its own step: one whose Jacobian is singular gets its own
+    least-squares step and cannot disturb the others.
 
     Args:
         params: the rod.
@@ -298,49 +303,14 @@ def solve_rod(params: RodParams, tip_load: TipLoad, n: int,
     if x0 is not None:
         x[:, :3] = np.asarray(x0[0], float) / fs
         x[:, 3:] = np.asarray(x0[1], float) / ms
-    all_idx = np.arange(n)
-    r = _residual(params, x, tip_load, all_idx, gravity_m_s2, fs, ms)
-    err = np.abs(r).max(axis=1)
-    iters = np.zeros(n, int)
-    active = err > tol
-    eye = np.eye(6) * fd_step
-    for _ in range(max_iter):
-        idx = np.flatnonzero(active)
-        if idx.size == 0:
-            break
-        m_ = idx.size
-        xa, ra = x[idx], r[idx]
-        # Six forward differences in one batch of 6 m problems.
-        xs = (xa[None, :, :] + eye[:, None, :]).reshape(6 * m_, 6)
-        rs = _residual(params, xs, tip_load, np.tile(idx, 6), gravity_m_s2, fs, ms)
-        J = ((rs.reshape(6, m_, 6) - ra[None]) / fd_step).transpose(1, 2, 0)
-        try:
-            dx = np.linalg.solve(J, -ra[..., None])[..., 0]
-        except np.linalg.LinAlgError:
-            dx = np.linalg.lstsq(J.reshape(-1, 6), -ra.reshape(-1), rcond=None)[0]
-            dx = np.broadcast_to(dx, ra.shape)
-        dx = np.where(np.isfinite(dx), dx, 0.0)
-        step = np.ones(m_)
-        err_a = err[idx]
-        pending = np.arange(m_)
-        x_new = xa.copy()
-        r_new = ra.copy()
-        e_new = err_a.copy()
-        for _ls in range(9):
-            xt = xa[pending] + step[pending, None] * dx[pending]
-            rt = _residual(params, xt, tip_load, idx[pending], gravity_m_s2, fs, ms)
-            et = np.abs(rt).max(axis=1)
-            ok = (et < err_a[pending]) | (_ls == 8)
-            good = pending[ok]
-            x_new[good], r_new[good], e_new[good] = xt[ok], rt[ok], et[ok]
-            pending = pending[~ok]
-            if pending.size == 0:
-                break
-            step[pending] *= 0.5
-        stalled = e_new >= err_a
-        x[idx], r[idx], err[idx] = x_new, r_new, e_new
-        iters[idx] += 1
-        active[idx] = (e_new > tol) & ~(stalled & (e_new < 1e3 * tol))
+
+    def residual(idx: np.ndarray, xs: np.ndarray) -> np.ndarray:
+        return _residual(params, xs, tip_load, idx, gravity_m_s2, fs, ms)
+
+    # Accepting the last, shortest trial lets Newton cross the kink where a cable
+    # goes slack; a problem that stalls within 1e3 tol has converged to round-off.
+    sol = damped_newton(residual, x, np.full(6, fd_step), tol=tol, max_iter=max_iter,
+                        halvings=8, accept_last=True, stall_factor=1e3)
+    x, err, iters, converged = sol.x, sol.error, sol.iterations, sol.converged
     shape = integrate_rod(params, x[:, :3] * fs, x[:, 3:] * ms, gravity_m_s2, keep_shape=keep_shape)
-    converged = err <= 1e3 * tol
     return RodSolution(x[:, :3] * fs, x[:, 3:] * ms, shape, err, iters, converged)

@@ -132,3 +132,24 @@ def test_cc_cable_lengths_of_the_arc():
     Bw = sol.shape.tip_position_m[0] + Bp @ sol.shape.tip_rotation[0].T
     alpha = 0.5 * g.length_m / B
     assert np.allclose(np.linalg.norm(Bw - A, axis=1), cable_lengths(alpha, 0.0, g), atol=1e-9)
+
+
+def test_a_singular_problem_does_not_disturb_the_rest_of_the_batch():
+    """One problem of the batch starts with a torsion unknown so large (1e12 in units
+    of B/L0) that a forward-difference step cannot change it in float64: its Jacobian
+    has an exactly zero column, NaN-free but singular. The other problems must take
+    their own Newton steps and reach what they reach when solved alone."""
+    rod = RodParams(L0, 12, B, B / 1.45, 5e3)
+    M = np.array([[0.0, 0.3, 0.0], [-0.2, 0.1, 0.0], [0.05, -0.4, 0.0], [0.1, 0.1, 0.0]])
+    F = np.array([[0.1, 0.0, -1.0], [0.0, 0.3, -0.5], [-0.2, 0.1, -2.0], [0.0, 0.0, -1.0]])
+    n0, m0 = np.zeros((4, 3)), np.zeros((4, 3))
+    m0[3, 2] = 1e12 * rod.moment_scale_n_m
+    batch = solve_rod(rod, _const_load(F, M), 4, x0=(n0, m0))
+    alone = solve_rod(rod, _const_load(F[:3], M[:3]), 3, x0=(n0[:3], m0[:3]))
+    assert alone.converged.all()
+    assert batch.converged[:3].all()
+    assert not batch.converged[3]
+    assert np.allclose(batch.base_force_n[:3], alone.base_force_n, rtol=0, atol=1e-12)
+    assert np.allclose(batch.base_moment_n_m[:3], alone.base_moment_n_m, rtol=0, atol=1e-12)
+    # The equilibrium itself: with no gravity, n(0) = n(L0) = F at the tip.
+    assert np.allclose(batch.base_force_n[:3], F[:3], atol=1e-9)
