@@ -28,6 +28,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
+from neckid.kinematics.newton import gauss_newton
 from neckid.kinematics.rotation import rotation_matrix
 from neckid.necks.geometry import NeckGeometry
 
@@ -338,9 +339,12 @@ def forward_newton(
 
     The unknowns are the tilt vector (u, v) = alpha (cos beta, sin beta), which is
     smooth through alpha = 0 where (alpha, beta) is singular. The start is the
-    closed form of the CC model with the mean anchor radius; the Jacobian is a
-    central difference. Used for a != b (Eq. 4.11) and for the spring neck, whose
-    lengths come from its static model.
+    closed form of the CC model with the mean anchor radius; the iteration is the
+    shared :func:`neckid.kinematics.newton.gauss_newton` (central-difference
+    Jacobian, per-pose steps, a rank-deficient pose takes its minimum-norm step).
+    Used for a != b (Eq. 4.11) and for the spring neck, whose lengths come from
+    its static model. ``lengths_fn`` is called with all the difference
+    directions stacked into one batch, so its rows must not depend on each other.
 
     Returns:
         :class:`ForwardResult`; the residual is the RMS length misfit, m.
@@ -361,26 +365,11 @@ def forward_newton(
         be = np.arctan2(uv_[:, 1], uv_[:, 0])
         return np.asarray(lengths_fn(al, be, idx), float)
 
-    step = 1e-7
-    active = np.ones(len(L), bool)
-    for _ in range(max_iter):
-        idx = np.nonzero(active)[0]
-        if idx.size == 0:
-            break
-        x = uv[idx]
-        res = lengths_of(x, idx) - L[idx]  # (m, 3)
-        J = np.empty((idx.size, 3, 2))
-        for k in range(2):
-            d = np.zeros(2)
-            d[k] = step
-            J[:, :, k] = (lengths_of(x + d, idx) - lengths_of(x - d, idx)) / (2 * step)
-        JtJ = np.einsum("nik,nil->nkl", J, J)
-        Jtr = np.einsum("nik,ni->nk", J, res)
-        delta = np.linalg.solve(JtJ, Jtr[..., None])[..., 0]
-        uv[idx] = x - delta
-        active[idx] = np.max(np.abs(delta), axis=-1) > tol
+    sol = gauss_newton(lambda idx, x: lengths_of(x, idx) - L[idx], uv, np.full(2, 1e-7),
+                       tol=tol, max_iter=max_iter, stacked=False)
+    uv = sol.x
     alpha = np.hypot(uv[:, 0], uv[:, 1])
     beta = np.where(alpha > 0, np.mod(np.arctan2(uv[:, 1], uv[:, 0]), 2 * np.pi), np.nan)
-    res = lengths_of(uv, np.arange(len(L))) - L
+    res = sol.residual
     rms = np.sqrt(np.mean(res * res, axis=-1))
     return ForwardResult(alpha.reshape(shape), beta.reshape(shape), rms.reshape(shape))

@@ -64,7 +64,7 @@ def max_norm(r: np.ndarray) -> np.ndarray:
 
 
 def fd_jacobian(residual: Residual, idx: np.ndarray, x: np.ndarray, steps: np.ndarray,
-                r: np.ndarray | None = None) -> np.ndarray:
+                r: np.ndarray | None = None, stacked: bool = True) -> np.ndarray:
     """Finite-difference Jacobian of ``residual`` at x, all directions in one call.
 
     Args:
@@ -73,12 +73,29 @@ def fd_jacobian(residual: Residual, idx: np.ndarray, x: np.ndarray, steps: np.nd
         steps: (k,) difference step per unknown.
         r: the residual at x (m, p): given, a forward difference; None, a
             central difference (twice the evaluations, second-order accurate).
+        stacked: evaluate all directions in one call (fewer passes); False,
+            one call per direction, for a residual whose round-off depends on
+            the batch size (a BLAS product over rows), where the iterates must
+            stay those of a per-direction loop.
 
     Returns:
         (m, p, k) with J[:, :, j] = d r / d x_j.
     """
     m, k = x.shape
     steps = np.asarray(steps, float)
+    if not stacked:
+        J = None
+        for j in range(k):
+            e = np.zeros(k)
+            e[j] = steps[j]
+            if r is None:
+                col = (residual(idx, x + e) - residual(idx, x - e)) / (2.0 * steps[j])
+            else:
+                col = (residual(idx, x + e) - r) / steps[j]
+            if J is None:
+                J = np.empty((m, col.shape[1], k))
+            J[:, :, j] = col
+        return J
     h = np.diag(steps)
     if r is not None:
         xs = (x[None, :, :] + h[:, None, :]).reshape(k * m, k)
@@ -99,17 +116,24 @@ def solve_steps(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     least-squares solution pinv(A_i) b_i, each its own. A nonsingular problem's
     answer is thus the one it gets when solved alone.
     """
-    out = np.full(b.shape, np.nan)
     good = np.isfinite(A).all(axis=(1, 2)) & np.isfinite(b).all(axis=1)
-    if not good.any():
-        return out
-    g = np.flatnonzero(good)
-    Ag, bg = A[g], b[g]
-    try:
-        out[g] = np.linalg.solve(Ag, bg[..., None])[..., 0]
-        return out
-    except np.linalg.LinAlgError:
-        pass
+    if good.all():  # the common case: no copies
+        g, Ag, bg = np.arange(b.shape[0]), A, b
+        try:
+            return np.linalg.solve(A, b[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            out = np.empty(b.shape)
+    else:
+        out = np.full(b.shape, np.nan)
+        if not good.any():
+            return out
+        g = np.flatnonzero(good)
+        Ag, bg = A[g], b[g]
+        try:
+            out[g] = np.linalg.solve(Ag, bg[..., None])[..., 0]
+            return out
+        except np.linalg.LinAlgError:
+            pass
     s = np.linalg.svd(Ag, compute_uv=False)
     singular = s[:, -1] <= A.shape[-1] * np.finfo(float).eps * s[:, 0]
     regular = np.flatnonzero(~singular)
@@ -126,7 +150,8 @@ def solve_steps(A: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def damped_newton(residual: Residual, x0: np.ndarray, steps: np.ndarray, *, tol: float,
                   max_iter: int, central: bool = False, halvings: int = 8,
-                  accept_last: bool = False, stall_factor: float = 1e3) -> NewtonResult:
+                  accept_last: bool = False, stall_factor: float = 1e3,
+                  stacked: bool = True) -> NewtonResult:
     """Newton's method with backtracking, vectorised over independent square systems.
 
     Each iteration takes, for every active problem, the step dx = -J^-1 r
@@ -146,6 +171,7 @@ def damped_newton(residual: Residual, x0: np.ndarray, steps: np.ndarray, *, tol:
         tol: convergence threshold on the max-norm of the residual.
         max_iter: iteration cap.
         central: central instead of forward differences.
+        stacked: see :func:`fd_jacobian`.
 
     Returns:
         :class:`NewtonResult`; ``converged`` is ``error <= tol`` with
@@ -164,7 +190,7 @@ def damped_newton(residual: Residual, x0: np.ndarray, steps: np.ndarray, *, tol:
             break
         m_ = idx.size
         xa, ra, err_a = x[idx], r[idx], err[idx]
-        J = fd_jacobian(residual, idx, xa, steps, None if central else ra)
+        J = fd_jacobian(residual, idx, xa, steps, None if central else ra, stacked)
         dx = solve_steps(J, -ra)
         failed = ~np.isfinite(dx).all(axis=1)
         dx[failed] = 0.0
@@ -198,13 +224,14 @@ def damped_newton(residual: Residual, x0: np.ndarray, steps: np.ndarray, *, tol:
 
 
 def gauss_newton(residual: Residual, x0: np.ndarray, steps: np.ndarray, *, tol: float,
-                 max_iter: int) -> NewtonResult:
+                 max_iter: int, stacked: bool = True) -> NewtonResult:
     """Gauss-Newton for over-determined least squares, vectorised over problems.
 
     Full steps dx = -(J^T J)^-1 J^T r with a central-difference J
     (:func:`fd_jacobian`) and the per-problem solve of :func:`solve_steps`
     (a rank-deficient J takes the minimum-norm step). A problem stops when
     max |dx| <= ``tol`` (its ``converged`` flag) or at ``max_iter``.
+    ``stacked``: see :func:`fd_jacobian`.
 
     Returns:
         :class:`NewtonResult` with the residual at the final iterate.
@@ -220,7 +247,7 @@ def gauss_newton(residual: Residual, x0: np.ndarray, steps: np.ndarray, *, tol: 
             break
         xa = x[idx]
         r = residual(idx, xa)
-        J = fd_jacobian(residual, idx, xa, steps)
+        J = fd_jacobian(residual, idx, xa, steps, None, stacked)
         JtJ = np.einsum("nik,nil->nkl", J, J)
         Jtr = np.einsum("nik,ni->nk", J, r)
         delta = solve_steps(JtJ, Jtr)

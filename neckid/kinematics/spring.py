@@ -136,6 +136,7 @@ from numpy.typing import ArrayLike
 
 from neckid.errors import InputError
 from neckid.kinematics.constant_curvature import anchor_points, arc_offsets
+from neckid.kinematics.newton import damped_newton, max_norm
 from neckid.kinematics.rotation import rotation_matrix
 from neckid.necks.geometry import NeckGeometry, SpringParams
 
@@ -412,77 +413,22 @@ def _initial_guess(alpha, beta, weight, pull, geometry, c, min_tension, slack, a
 _STEPS = np.array([1e-7, 1e-7, 1e-7, 1e-6, 1e-6])
 
 
-def _solve_linear(J: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Batched J^-1 r; NaN for the poses whose Jacobian is singular or not finite."""
-    out = np.full(r.shape, np.nan)
-    good = np.isfinite(J).all(axis=(1, 2)) & np.isfinite(r).all(axis=1)
-    if good.any():
-        try:
-            out[good] = np.linalg.solve(J[good], r[good][..., None])[..., 0]
-        except np.linalg.LinAlgError:  # one singular matrix fails the batch: go one by one
-            for k in np.nonzero(good)[0]:
-                try:
-                    out[k] = np.linalg.solve(J[k], r[k])
-                except np.linalg.LinAlgError:
-                    pass
-    return out
-
-
-def _norm(r: np.ndarray) -> np.ndarray:
-    n = np.abs(r).max(axis=1)
-    return np.where(np.isfinite(n), n, np.inf)
-
-
 def _newton(residual, v: np.ndarray, steps: np.ndarray, tol: float, max_iter: int) -> np.ndarray:
-    """Damped Newton, vectorised over poses, iterating only the unconverged ones.
+    """Damped Newton, vectorised over poses (:func:`neckid.kinematics.newton.damped_newton`).
 
     Args:
         residual: ``residual(idx, x)`` -> (m, k) misfits of the poses ``idx`` at
             unknowns x (m, k), all in metres so one max-norm measures them.
         v: (n, k) start. steps: (k,) central-difference steps of the Jacobian.
 
-    The step is halved (up to 12 times) until the max-norm of the residual
-    falls; a pose with a singular Jacobian or no descent stops where it is.
+    The step is halved (up to 11 times) until the max-norm of the residual
+    falls; a pose with no descent stops where it is (its feasibility is judged
+    by the caller).
     """
-    v = v.copy()
-    k_dim = v.shape[1]
-    active = np.ones(v.shape[0], bool)
-    for _ in range(max_iter):
-        idx = np.nonzero(active)[0]
-        if idx.size == 0:
-            break
-        x = v[idx]
-        r = residual(idx, x)
-        nr = _norm(r)
-        done = nr < tol
-        active[idx[done]] = False
-        if done.all():
-            break
-        keep = ~done
-        idx, x, r, nr = idx[keep], x[keep], r[keep], nr[keep]
-        J = np.empty((idx.size, r.shape[1], k_dim))
-        for k in range(k_dim):
-            h = np.zeros(k_dim)
-            h[k] = steps[k]
-            J[:, :, k] = (residual(idx, x + h) - residual(idx, x - h)) / (2.0 * steps[k])
-        delta = _solve_linear(J, r)
-        failed = ~np.isfinite(delta).all(axis=1)
-        delta[failed] = 0.0
-        lam = np.ones(idx.size)
-        accepted = failed.copy()
-        x_new = x.copy()
-        for _ in range(12):
-            todo = np.nonzero(~accepted)[0]
-            if todo.size == 0:
-                break
-            trial = x[todo] - lam[todo, None] * delta[todo]
-            ok = _norm(residual(idx[todo], trial)) < nr[todo]
-            x_new[todo[ok]] = trial[ok]
-            accepted[todo[ok]] = True
-            lam[todo[~ok]] *= 0.5
-        v[idx] = x_new
-        active[idx[failed | ~accepted]] = False
-    return v
+    # One residual call per Jacobian direction: the arc-length quadrature is a BLAS
+    # product over rows, whose round-off would otherwise change with the batch.
+    return damped_newton(residual, v, steps, tol=tol, max_iter=max_iter, central=True,
+                         halvings=11, accept_last=False, stacked=False).x
 
 
 def _problem_residual(prob: "_Problem"):
@@ -503,7 +449,7 @@ def _sub(prob: _Problem, idx: np.ndarray) -> _Problem:
 
 def _feasible(T: np.ndarray, r: np.ndarray, min_tension: float, tol: float) -> np.ndarray:
     slack_ok = T.min(axis=1) >= min_tension - 1e-9 * (1.0 + np.abs(T).max(axis=1))
-    return slack_ok & (_norm(r) < 1e3 * tol)
+    return slack_ok & (max_norm(r) < 1e3 * tol)
 
 
 def spring_static(
@@ -725,6 +671,6 @@ def planar_one_cable_tension(theta_x_rad: ArrayLike, geometry: NeckGeometry,
     s0, t0 = arc_offsets(th, 1.0)
     v0 = np.stack([T0, s0 * L_g, t0 * L_g], axis=-1)
     v = _newton(residual, v0, np.array([1e-6, 1e-7, 1e-7]), tol, max_iter)
-    bad = _norm(residual(np.arange(th.size), v)) >= 1e3 * tol
+    bad = max_norm(residual(np.arange(th.size), v)) >= 1e3 * tol
     T1 = np.where(bad, np.nan, v[:, 0])
     return float(T1[0]) if scalar else T1.reshape(np.shape(theta_x_rad))
