@@ -61,7 +61,7 @@ def _scipy_baseline(neck, theta: np.ndarray) -> float:
                                    np.zeros(1), cl)
             return np.r_[(sh.tip_force_n - F)[0] / fs, (sh.tip_moment_n_m - M)[0] / ms]
 
-        x0 = np.r_[0.0, 0.0, -(mp + rod.mass_per_length_kg_m * rod.length_m) * 9.81 / fs,
+        x0 = np.r_[0.0, 0.0, -(mp + rod.mass_per_length_kg_m * rod.length_m) * cfg.loads.gravity_m_s2 / fs,
                    0.0, 0.0, 0.0]
         root(fun, x0, method="hybr", tol=1e-10)
     return len(theta) / (time.perf_counter() - t0)

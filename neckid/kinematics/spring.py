@@ -139,9 +139,9 @@ from neckid.kinematics.constant_curvature import anchor_points, arc_offsets
 from neckid.kinematics.newton import damped_newton, max_norm
 from neckid.kinematics.rotation import rotation_matrix
 from neckid.necks.geometry import NeckGeometry, SpringParams
+from neckid.units import STANDARD_GRAVITY
 
 __all__ = [
-    "GRAVITY",
     "TABLE_3_2",
     "SpringConstants",
     "spring_constants",
@@ -152,9 +152,6 @@ __all__ = [
     "THESIS_T1_AT_40_DEG_N",
     "thesis_fitted_tension",
 ]
-
-#: Standard gravity, m/s^2.
-GRAVITY = 9.80665
 
 #: The thesis's reference result (Section 3.3.1.1): T1 at theta_x = 40 deg, N.
 THESIS_T1_AT_40_DEG_N = 60.392
@@ -173,9 +170,13 @@ class SpringConstants(NamedTuple):
         rate_n_per_m: K, axial spring rate (3.22), N/m.
         alpha0_n: compression stiffness of the unloaded spring (3.4), N (= K L0).
         beta0_nm2: bending stiffness of the unloaded spring (3.4), N m^2.
-        gamma0_n: shear stiffness of the unloaded spring (3.4), N (unused: shear
-            flexibility is neglected, as in the thesis).
+        gamma0_n: shear stiffness of the unloaded spring (3.4), N (unused here:
+            shear flexibility is neglected, as in the thesis; the virtual neck's
+            rod model uses it).
         free_length_m: L0, m.
+        torsion_nm2: torsion rigidity of the unloaded spring about its axis,
+            E I L0 / (pi D Na) = E I L0 / (2 pi R Na) (Timoshenko: twisting the
+            spring bends its wire), N m^2; used by the virtual neck's rod model.
     """
 
     inertia_m4: float
@@ -184,10 +185,12 @@ class SpringConstants(NamedTuple):
     beta0_nm2: float
     gamma0_n: float
     free_length_m: float
+    torsion_nm2: float
 
 
 #: Table 3.2 as printed (I, K, beta0), with alpha0 = K L0 and gamma0 from the
-#: same handbook moduli (G = 79.3 GPa, E = 207 GPa) that reproduce it.
+#: same handbook moduli (G = 79.3 GPa, E = 207 GPa) that reproduce it (gamma0 and
+#: the torsion rigidity computed from them, not printed in the thesis).
 TABLE_3_2 = SpringConstants(
     inertia_m4=3.9761e-12,
     rate_n_per_m=1.9825e3,
@@ -195,6 +198,7 @@ TABLE_3_2 = SpringConstants(
     beta0_nm2=0.0505,
     gamma0_n=517.5,
     free_length_m=0.1,
+    torsion_nm2=0.05822,
 )
 
 
@@ -205,7 +209,9 @@ def spring_constants(geometry: NeckGeometry | SpringParams, free_length_m: float
     Equation 3.4 is used with the coil radius R = D/2 where the thesis prints the
     wire radius d/2 (see the module docstring): alpha0 = G I L0 / (pi Na R^3),
     beta0 = 2 E G I L0 / (pi Na R (E + 2 G)), gamma0 = E I L0 / (pi Na R^3).
-    For Table 3.1 this gives K = 2000 N/m and beta0 = 0.0500 N m^2.
+    For Table 3.1 this gives K = 2000 N/m and beta0 = 0.0500 N m^2. This is the
+    one place these formulas live: the virtual neck's rod model
+    (:func:`neckid.twin.statics.rod_params`) takes its rigidities from here.
 
     Args:
         geometry: a neck with a ``spring`` block, or the :class:`SpringParams`
@@ -230,7 +236,8 @@ def spring_constants(geometry: NeckGeometry | SpringParams, free_length_m: float
     alpha0 = G * inertia * L0 / (math.pi * Na * R**3)
     beta0 = 2.0 * E * G * inertia * L0 / (math.pi * Na * R * (E + 2.0 * G))
     gamma0 = E * inertia * L0 / (math.pi * Na * R**3)
-    return SpringConstants(inertia, rate, alpha0, beta0, gamma0, L0)
+    torsion = E * inertia * L0 / (math.pi * D * Na)
+    return SpringConstants(inertia, rate, alpha0, beta0, gamma0, L0, torsion)
 
 
 def loaded_bending_stiffness(constants: SpringConstants, length_m: ArrayLike) -> np.ndarray:
@@ -514,7 +521,7 @@ def spring_static(
     if not (math.isfinite(min_tension_n) and min_tension_n >= 0.0):
         raise InputError(f"min_tension_n: must be a finite number >= 0, got {min_tension_n!r}")
     c = spring_constants(geometry) if constants is None else constants
-    weight = (m + geometry.spring.platform_mass_kg) * GRAVITY
+    weight = (m + geometry.spring.platform_mass_kg) * STANDARD_GRAVITY
     phi = np.asarray(geometry.cable_angles_rad)
     pull = _pull_vector(a, b, weight, geometry, c)
     # The low cable: the one most opposite to the direction the cables must pull.
@@ -637,7 +644,7 @@ def planar_one_cable_tension(theta_x_rad: ArrayLike, geometry: NeckGeometry,
     c = spring_constants(geometry) if constants is None else constants
     a, b = geometry.platform_radius_m, geometry.base_radius_m
     L0, K = c.free_length_m, c.rate_n_per_m
-    W = (geometry.spring.platform_mass_kg + payload_kg) * GRAVITY
+    W = (geometry.spring.platform_mass_kg + payload_kg) * STANDARD_GRAVITY
     cos_t, sin_t, tan_t = np.cos(th), np.sin(th), np.tan(th)
 
     def residual(idx, x, full=False):

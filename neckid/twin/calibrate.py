@@ -38,8 +38,6 @@ from neckid.twin.config import TwinConfig
 __all__ = ["SteadyStates", "CalibrationResult", "steady_states_open_loop",
            "steady_states_step", "fit_twin", "fit_imu_error", "FIT_KEYS"]
 
-_DEG = math.pi / 180.0
-
 #: Fit parameter name -> (config section, key).
 FIT_KEYS = {
     "bending_scale": ("rod", "bending_scale"),

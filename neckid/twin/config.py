@@ -21,6 +21,7 @@ from typing import Any, Mapping
 
 from neckid.configio import load_yaml_config
 from neckid.errors import ConfigError
+from neckid.units import STANDARD_GRAVITY
 
 __all__ = [
     "RodConfig",
@@ -120,7 +121,7 @@ class CableConfig(_Section):
 class LoadConfig(_Section):
     """Gravity and masses. Centres of mass are in the platform frame, m."""
 
-    gravity_m_s2: float = 9.81
+    gravity_m_s2: float = STANDARD_GRAVITY
     platform_mass_kg: float = 0.05
     platform_com_height_m: float = 0.01
     payload_com_height_m: float = 0.03

@@ -30,10 +30,10 @@ import numpy as np
 
 from neckid.kinematics.imu import pose_from_pitch_roll, quaternion_from_pose
 from neckid.twin.config import ImuConfig
+from neckid.units import DEG2RAD
 
 __all__ = ["ImuSample", "ImuModel", "mount_rotation"]
 
-_DEG = math.pi / 180.0
 
 
 class ImuSample(NamedTuple):
@@ -49,7 +49,7 @@ class ImuSample(NamedTuple):
 
 def mount_rotation(roll_deg: float, pitch_deg: float) -> np.ndarray:
     """R_mount = Rx(roll) Ry(pitch), the board's rotation in the platform frame."""
-    r, p = roll_deg * _DEG, pitch_deg * _DEG
+    r, p = roll_deg * DEG2RAD, pitch_deg * DEG2RAD
     Rx = np.array([[1, 0, 0], [0, math.cos(r), -math.sin(r)], [0, math.sin(r), math.cos(r)]])
     Ry = np.array([[math.cos(p), 0, math.sin(p)], [0, 1, 0], [-math.sin(p), 0, math.cos(p)]])
     return Rx @ Ry
@@ -79,9 +79,9 @@ class ImuModel:
         if self.y is None and len(directions):
             self.y = directions[0].copy()
         a = self.a
-        noise = self.rng.standard_normal((len(times_s), 2)) * (c.noise_std_deg * _DEG)
+        noise = self.rng.standard_normal((len(times_s), 2)) * (c.noise_std_deg * DEG2RAD)
         sr, sp = c.scale
-        br, bp = c.bias_deg[0] * _DEG, c.bias_deg[1] * _DEG
+        br, bp = c.bias_deg[0] * DEG2RAD, c.bias_deg[1] * DEG2RAD
         y = self.y
         n = len(times_s)
         Y = np.empty((n, 3))

@@ -11,13 +11,11 @@ Rigidities from the geometry:
 
 * soft link (NinjaFlex, thesis Table 3.6): B = E I, C = G J with
   G = E / (2 (1 + nu)), A = E A_s of the equivalent tube; self-weight rho A_s g.
-* spring (thesis Eq. 3.4, Table 3.1): bending beta_0 = 2 E G I L0 / (pi N_a R (E + 2G)),
-  shear gamma_0 = E I L0 / (pi N_a R^3), compression alpha_0 = k L0 with
-  k = G d^4 / (8 D^3 N_a) (Eq. 3.22), torsion E I L0 / (pi D N_a), I = pi d^4 / 64
-  the wire's. Deviation: Eq. 3.4 prints d/2 where Timoshenko's formula has the
-  coil radius R = D/2; with R it gives beta_0 = 0.0505 N m^2, the value of
-  Table 3.2 (with d/2 it would give 0.50). The rigidities fall with compression
-  as in Eq. 3.3 (``soften_with_compression``).
+* spring (thesis Eq. 3.4, Table 3.1): bending beta_0, shear gamma_0, compression
+  alpha_0 = k L0 and the torsion rigidity, all from
+  :func:`neckid.kinematics.spring.spring_constants` (which documents Eq. 3.4's
+  misprint, d/2 for the coil radius R = D/2); self-weight of the wire. The
+  rigidities fall with compression as in Eq. 3.3 (``soften_with_compression``).
 """
 
 from __future__ import annotations
@@ -30,6 +28,7 @@ from numpy.typing import ArrayLike
 
 from neckid.errors import ConfigError, InputError
 from neckid.kinematics.constant_curvature import forward_from_motor_angles
+from neckid.kinematics.spring import spring_constants
 from neckid.necks.geometry import NeckGeometry
 from neckid.twin.config import TwinConfig
 from neckid.twin.imperfections import AsBuilt
@@ -60,17 +59,12 @@ def rod_params(geometry: NeckGeometry, config: TwinConfig) -> RodParams:
                          math.inf, link.density_kg_m3 * area, False)
     if geometry.kind == "spring":
         sp = geometry.spring
+        c = spring_constants(geometry)
         d, D, Na = sp.wire_diameter_m, sp.coil_diameter_m, sp.active_coils
-        E, G = sp.elastic_modulus_pa, sp.shear_modulus_pa
-        R = 0.5 * D
-        I = math.pi * d**4 / 64.0
-        beta0 = 2.0 * E * G * I * L0 / (math.pi * Na * R * (E + 2.0 * G))
-        gamma0 = E * I * L0 / (math.pi * Na * R**3)
-        k = G * d**4 / (8.0 * D**3 * Na)
-        torsion = E * I * L0 / (math.pi * D * Na)
-        mass = _STEEL_DENSITY * math.pi * d * d / 4.0 * math.pi * D * Na
-        return RodParams(L0, rc.n_segments, beta0 * rc.bending_scale, torsion * rc.bending_scale,
-                         k * L0 * rc.axial_scale, gamma0 * rc.bending_scale, mass / L0, True)
+        mass = _STEEL_DENSITY * math.pi * d * d / 4.0 * math.pi * D * Na  # the wire's
+        return RodParams(L0, rc.n_segments, c.beta0_nm2 * rc.bending_scale,
+                         c.torsion_nm2 * rc.bending_scale, c.alpha0_n * rc.axial_scale,
+                         c.gamma0_n * rc.bending_scale, mass / L0, True)
     raise ConfigError(
         f"neck {geometry.name!r}: the virtual neck models straight cables (kinds soft-link, "
         f"spring), got kind {geometry.kind!r}"

@@ -17,10 +17,10 @@ from neckid.errors import InputError
 from neckid.ik import SpringIK
 from neckid.kinematics import spring as sp
 from neckid.kinematics.constant_curvature import anchor_points
+from neckid.units import DEG2RAD, STANDARD_GRAVITY
 from neckid.kinematics.rotation import rotation_matrix
 from neckid.necks import get_neck
 
-DEG = math.pi / 180.0
 
 
 @pytest.fixture(scope="module")
@@ -29,7 +29,7 @@ def neck():
 
 
 def _grid(n_beta=24, alphas_deg=(5.0, 20.0, 40.0)):
-    a, b = np.meshgrid(np.asarray(alphas_deg) * DEG, np.arange(n_beta) * 2 * np.pi / n_beta)
+    a, b = np.meshgrid(np.asarray(alphas_deg) * DEG2RAD, np.arange(n_beta) * 2 * np.pi / n_beta)
     return a.ravel(), b.ravel()
 
 
@@ -65,7 +65,7 @@ def test_loaded_stiffness_scales_with_length(neck):
 
 def test_rest_pose(neck):
     st = sp.spring_static(np.zeros(3), np.array([0.0, 1.0, 4.0]), np.zeros(3), neck)
-    w = neck.spring.platform_mass_kg * sp.GRAVITY
+    w = neck.spring.platform_mass_kg * STANDARD_GRAVITY
     L = neck.length_m - w / sp.spring_constants(neck).rate_n_per_m
     np.testing.assert_allclose(st.tensions, 0.0, atol=0)
     np.testing.assert_allclose(st.t0, L, rtol=1e-12)
@@ -76,7 +76,7 @@ def test_rest_pose(neck):
 
 def test_continuous_as_alpha_goes_to_zero(neck):
     """From every direction, tensions -> 0 linearly and lengths -> the rest length."""
-    beta = np.arange(0, 360, 15.0) * DEG
+    beta = np.arange(0, 360, 15.0) * DEG2RAD
     rest = sp.spring_static(np.zeros(1), np.zeros(1), np.zeros(1), neck).cable_lengths[0]
     prev = None
     for alpha in (1e-3, 1e-5, 1e-7):
@@ -109,7 +109,7 @@ def _platform_loads(state, alpha, beta, payload, geometry, com=0.0):
     RB = np.einsum("nij,kj->nki", R, anchor_points(geometry.platform_radius_m, phi))
     d = A - (state.position[:, None, :] + RB)
     f = d / np.linalg.norm(d, axis=-1, keepdims=True) * state.tensions[..., None]
-    W = (payload + geometry.spring.platform_mass_kg) * sp.GRAVITY
+    W = (payload + geometry.spring.platform_mass_kg) * STANDARD_GRAVITY
     F = f.sum(axis=1) - W[:, None] * np.array([0.0, 0.0, 1.0])
     weight = -W[:, None] * np.array([0.0, 0.0, 1.0])
     M = np.cross(RB, f).sum(axis=1) + np.cross(com * R[:, :, 2], weight)
@@ -124,8 +124,8 @@ def test_beam_column_ode_reproduces_the_pose(neck, payload, com):
     and an arc length equal to L0 - F2/K: the platform is then in equilibrium
     under cables, weight and the spring's reaction.
     """
-    alpha = np.array([10.0, 25.0, 40.0, 40.0, 33.0]) * DEG
-    beta = np.array([90.0, 17.0, 0.0, 200.0, 300.0]) * DEG
+    alpha = np.array([10.0, 25.0, 40.0, 40.0, 33.0]) * DEG2RAD
+    beta = np.array([90.0, 17.0, 0.0, 200.0, 300.0]) * DEG2RAD
     pay = np.full(5, payload)
     st = sp.spring_static(alpha, beta, pay, neck, com_height_m=com)
     assert st.converged.all()
@@ -171,7 +171,7 @@ def test_120_degree_symmetry_permutes_the_cables(neck):
     a, b = _grid(12)
     pay = np.full_like(a, 0.4)
     s1 = sp.spring_static(a, b, pay, neck)
-    s2 = sp.spring_static(a, b + 120 * DEG, pay, neck)
+    s2 = sp.spring_static(a, b + 120 * DEG2RAD, pay, neck)
     # cable 1 (90) -> 2 (210) -> 3 (330) -> 1
     perm = [2, 0, 1]
     np.testing.assert_allclose(s2.tensions, s1.tensions[:, perm], atol=1e-9)
@@ -196,8 +196,8 @@ def test_more_payload_compresses_more(neck):
 
 def test_pretension_is_the_redundant_parameter(neck):
     """More tension in the low cable: same pose, more tension in the others, shorter spring."""
-    a = np.array([10.0, 30.0, 40.0]) * DEG
-    b = np.array([45.0, 90.0, 260.0]) * DEG
+    a = np.array([10.0, 30.0, 40.0]) * DEG2RAD
+    b = np.array([45.0, 90.0, 260.0]) * DEG2RAD
     s0 = sp.spring_static(a, b, np.zeros(3), neck)
     s5 = sp.spring_static(a, b, np.zeros(3), neck, min_tension_n=5.0)
     assert s5.converged.all()
@@ -208,11 +208,11 @@ def test_pretension_is_the_redundant_parameter(neck):
 
 def test_heavy_payload_is_held_back_by_the_far_cables(neck):
     """At 5 kg the weight sags the neck past 40 deg: the cables opposite beta must pull."""
-    st = sp.spring_static(np.array([40 * DEG]), np.array([90 * DEG]), np.array([5.0]), neck)
+    st = sp.spring_static(np.array([40 * DEG2RAD]), np.array([90 * DEG2RAD]), np.array([5.0]), neck)
     assert st.converged.all()
     assert st.tensions[0, 0] == 0.0            # cable 1, on the bending side, is slack
     assert st.tensions[0, 1] == pytest.approx(st.tensions[0, 2], rel=1e-9) and st.tensions[0, 1] > 1
-    light = sp.spring_static(np.array([40 * DEG]), np.array([90 * DEG]), np.array([0.0]), neck)
+    light = sp.spring_static(np.array([40 * DEG2RAD]), np.array([90 * DEG2RAD]), np.array([0.0]), neck)
     assert light.tensions[0, 0] > 1 and light.tensions[0, 1] == 0.0
 
 
@@ -220,7 +220,7 @@ def test_tensions_continuous_where_the_pulling_side_switches(neck):
     """Near 1.75 kg at 40 deg the weight alone holds the pose; tensions pass through 0 there."""
     p = np.linspace(1.6, 1.9, 61)
     for beta_deg in (90.0, 60.0, 100.0):
-        st = sp.spring_static(np.full_like(p, 40 * DEG), np.full_like(p, beta_deg * DEG), p, neck)
+        st = sp.spring_static(np.full_like(p, 40 * DEG2RAD), np.full_like(p, beta_deg * DEG2RAD), p, neck)
         assert st.converged.all()
         T = st.tensions
         assert np.abs(np.diff(T, axis=0)).max() < 0.05  # N per 5 g step, no jump
@@ -230,9 +230,9 @@ def test_tensions_continuous_where_the_pulling_side_switches(neck):
 
 def test_tensions_continuous_in_beta(neck):
     """The low cable changes at beta = phi_i (and opposite); nothing jumps there."""
-    beta = np.arange(0.0, 360.0, 0.25) * DEG
+    beta = np.arange(0.0, 360.0, 0.25) * DEG2RAD
     for payload in (0.0, 1.0, 3.0):
-        st = sp.spring_static(np.full_like(beta, 40 * DEG), beta, np.full_like(beta, payload), neck)
+        st = sp.spring_static(np.full_like(beta, 40 * DEG2RAD), beta, np.full_like(beta, payload), neck)
         assert st.converged.all()
         jump = np.abs(np.diff(st.tensions, axis=0)).max()
         assert jump < 0.02 * st.tensions.max(), payload
@@ -247,7 +247,7 @@ def test_scalar_and_empty_input(neck):
 
 
 def test_payload_centre_of_mass_height_adds_sag(neck):
-    a, b, p = np.array([30 * DEG]), np.array([90 * DEG]), np.array([0.5])
+    a, b, p = np.array([30 * DEG2RAD]), np.array([90 * DEG2RAD]), np.array([0.5])
     low = sp.spring_static(a, b, p, neck)
     high = sp.spring_static(a, b, p, neck, com_height_m=0.05)
     assert high.converged.all()
@@ -269,9 +269,9 @@ def test_bad_input(neck):
 
 def test_planar_equals_the_3d_model_along_cable_1(neck):
     """Two codings of the same physics: 3.8-3.20 in the plane, 4.16 in 3-D at beta = phi_1."""
-    th = np.arange(0, 41, 5.0) * DEG
+    th = np.arange(0, 41, 5.0) * DEG2RAD
     t_planar = sp.planar_one_cable_tension(th, neck)
-    st = sp.spring_static(th, np.full_like(th, 90 * DEG), np.zeros_like(th), neck)
+    st = sp.spring_static(th, np.full_like(th, 90 * DEG2RAD), np.zeros_like(th), neck)
     np.testing.assert_allclose(t_planar, st.tensions[:, 0], rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(st.tensions[:, 1:], 0.0, atol=1e-12)
 
@@ -286,17 +286,17 @@ def test_planar_against_thesis_60_392_n(neck):
     and needs beta0 ~ 0.334 N m^2 in this model.
     """
     ref = sp.THESIS_T1_AT_40_DEG_N
-    t = sp.planar_one_cable_tension(40 * DEG, neck)
+    t = sp.planar_one_cable_tension(40 * DEG2RAD, neck)
     assert isinstance(t, float)
     assert t == pytest.approx(8.416, abs=0.001)
     assert (t - ref) / ref == pytest.approx(-0.861, abs=0.002)
     base = sp.spring_constants(neck)
-    t_table = sp.planar_one_cable_tension(40 * DEG, neck, constants=sp.TABLE_3_2)
-    t_literal = sp.planar_one_cable_tension(40 * DEG, neck, constants=base._replace(beta0_nm2=0.5))
+    t_table = sp.planar_one_cable_tension(40 * DEG2RAD, neck, constants=sp.TABLE_3_2)
+    t_literal = sp.planar_one_cable_tension(40 * DEG2RAD, neck, constants=base._replace(beta0_nm2=0.5))
     assert (t_table - ref) / ref == pytest.approx(-0.859, abs=0.002)
     assert (t_literal - ref) / ref == pytest.approx(+0.531, abs=0.002)
     assert t_table < ref < t_literal
-    t_fit = sp.planar_one_cable_tension(40 * DEG, neck, constants=base._replace(beta0_nm2=0.3336))
+    t_fit = sp.planar_one_cable_tension(40 * DEG2RAD, neck, constants=base._replace(beta0_nm2=0.3336))
     assert t_fit == pytest.approx(ref, rel=1e-3)
 
 
@@ -306,7 +306,7 @@ def test_planar_curve_shape_vs_fitted_line(neck):
     (Convex from about 5 deg; below it, nearly linear and very slightly concave.)
     """
     deg = np.arange(0, 41, 1.0)
-    t = sp.planar_one_cable_tension(deg * DEG, neck)
+    t = sp.planar_one_cable_tension(deg * DEG2RAD, neck)
     assert t[0] == 0.0 and np.all(np.diff(t, 2)[5:] > 0)
     slope, intercept = np.polyfit(deg, t, 1)
     assert slope == pytest.approx(0.201, abs=0.001)
