@@ -15,16 +15,11 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from neckid.necks.geometry import NeckGeometry
+from neckid.necks.limits import validate_motor_angles
 from neckid.necks.presets import get_neck
 from neckid.twin.config import TwinConfig, load_twin_config
 from neckid.twin.imperfections import AsBuilt, as_built
-from neckid.twin.statics import (
-    SettleResult,
-    rod_params,
-    settle,
-    validate_motor_angles,
-    validate_payload,
-)
+from neckid.twin.statics import SettleResult, rod_params, settle, validate_payload
 
 __all__ = ["VirtualNeck"]
 
@@ -60,12 +55,15 @@ class VirtualNeck:
         """Settled pose for motor angles (3,) or (n, 3), rad, and payloads (scalar or (n,)), kg.
 
         Raises:
-            InputError: NaN/inf, an angle beyond the drive's position limit, a
-                command that would stretch a cable past ``cables.max_tension_n``
-                (or wind it in past its length), a negative or too large payload.
+            InputError: NaN/inf, an angle beyond the neck's position limit
+                (``geometry.limits.motor_position_max_rad``), a command that would
+                stretch a cable past ``cables.max_tension_n`` (or wind it in past
+                its length), a negative payload or one above
+                ``geometry.limits.payload_max_kg``.
         """
-        theta = validate_motor_angles(motor_angles_rad, self.config.drive.position_limit_rad)
-        pay = validate_payload(payload_kg, theta.shape[0], self.config.loads.max_payload_kg)
+        limits = self.geometry.limits
+        theta = validate_motor_angles(motor_angles_rad, limits)
+        pay = validate_payload(payload_kg, theta.shape[0], limits.payload_max_kg)
         ws = None
         if warm_start is not None:
             ws = ((warm_start.base_force_n, warm_start.base_moment_n_m)

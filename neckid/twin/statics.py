@@ -35,8 +35,7 @@ from neckid.twin.imperfections import AsBuilt
 from neckid.twin.loads import cable_state, platform_wrench
 from neckid.twin.rod import RodParams, solve_rod
 
-__all__ = ["SettleResult", "rod_params", "platform_mass_kg", "settle",
-           "validate_motor_angles", "validate_payload"]
+__all__ = ["SettleResult", "rod_params", "platform_mass_kg", "settle", "validate_payload"]
 
 _STEEL_DENSITY = 7850.0  # kg/m^3, ASTM A228 music wire
 
@@ -112,32 +111,9 @@ class SettleResult(NamedTuple):
     iterations: np.ndarray
 
 
-def validate_motor_angles(theta: ArrayLike, limit_rad: float) -> np.ndarray:
-    """Motor angles as an (n, 3) float array, finite and within +-limit_rad."""
-    try:
-        th = np.array(theta, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"motor angles: expected numbers, got {theta!r}") from None
-    if th.ndim == 1:
-        th = th[None, :]
-    if th.ndim != 2 or th.shape[1] != 3:
-        raise InputError(f"motor angles: expected shape (3,) or (n, 3), got {np.shape(theta)}")
-    bad = ~np.isfinite(th)
-    if bad.any():
-        i, j = np.argwhere(bad)[0]
-        raise InputError(f"motor angle {j + 1} = {float(th[i, j])!r} (command {i}): must be a finite number")
-    over = np.abs(th) > limit_rad
-    if over.any():
-        i, j = np.argwhere(over)[0]
-        raise InputError(
-            f"motor angle {j + 1} = {float(th[i, j])!r} rad (command {i}): beyond the drive's "
-            f"position limit of +-{limit_rad} rad"
-        )
-    return th
-
-
 def validate_payload(payload_kg: ArrayLike, n: int, max_kg: float) -> np.ndarray:
-    """Payload as an (n,) array, finite, >= 0 and <= max_kg."""
+    """Payload as an (n,) array, finite, >= 0 and <= max_kg (the neck's
+    ``limits.payload_max_kg``, :class:`neckid.necks.limits.Limits`)."""
     try:
         p = np.array(payload_kg, dtype=float).reshape(-1)
     except (TypeError, ValueError):
@@ -149,7 +125,7 @@ def validate_payload(payload_kg: ArrayLike, n: int, max_kg: float) -> np.ndarray
     if p.size and p.min() < 0.0:
         raise InputError(f"payload_kg={float(p.min())!r}: must be >= 0")
     if p.size and p.max() > max_kg:
-        raise InputError(f"payload_kg={float(p.max())!r}: above the virtual neck's maximum {max_kg} kg")
+        raise InputError(f"payload_kg={float(p.max())!r}: above the neck's payload limit of {max_kg} kg")
     return np.broadcast_to(p, (n,)).copy()
 
 
