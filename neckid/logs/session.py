@@ -21,7 +21,7 @@ import numpy as np
 import neckid
 from neckid.errors import InputError
 from neckid.logs.recorder import Recorder
-from neckid.plant import Plant, can_set_payload
+from neckid.plant import Plant, SampledPlant, can_set_payload
 from neckid.trajectories import Trajectory, load_trajectory
 
 __all__ = ["run_metadata", "record_run"]
@@ -89,11 +89,10 @@ def record_run(plant: Plant, ik, trajectory: Trajectory | str, path: str | os.Pa
                         " but this plant cannot set its payload (only a simulator can)")
             plant.command(targets[k])
             inc, ori = traj.poses[k]
-            sampled = getattr(plant, "advance_sampled", None)
-            if sampled is not None:
+            if isinstance(plant, SampledPlant):
                 # One call per pose: the plant batches its work over the dwell.
                 t0 = float(plant.time_s) - t_start
-                readings = sampled(int(counts[k]) * period, period)
+                readings = plant.advance_sampled(int(counts[k]) * period, period)
                 for j, (t_abs, pos, vel, eff, imu) in enumerate(readings):
                     t_cmd = t0 + j * period
                     rec.write_joint_command(t_cmd, targets[k])

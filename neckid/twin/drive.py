@@ -1,6 +1,8 @@
-"""The three motor drives: profile position, the identified motor, quantised encoders.
+"""One motor drive: profile position, the identified motor, a quantised encoder.
 
-Per motor (thesis Section 6.1, Eq. 6.1; reference sections 9 and 10):
+:class:`DriveAxis` models ONE axis (thesis Section 6.1, Eq. 6.1); the virtual
+neck's simulator uses three of them, and a simulated CANopen drive wraps one.
+Per axis:
 
 * a profile-position generator (CiA 402 profile position mode: target, profile
   velocity 0x6081 and acceleration 0x6083): a trapezoidal reference
@@ -8,134 +10,222 @@ Per motor (thesis Section 6.1, Eq. 6.1; reference sections 9 and 10):
   |d omega / dt| <= a_p;
 * a position loop, omega_cmd = omega_ref + k_p (theta_ref - theta_enc), clipped
   to the drive's velocity limit; it acts on the quantised encoder, as the
-  drive's does;
+  drive's does. :meth:`DriveAxis.set_position_controller` replaces generator
+  and loop by an external position controller (the thesis's fractional-order
+  PI of Eq. 6.4, say), which then maps (target, encoder position, dt) to the
+  velocity command;
 * the identified motor: velocity loop 54.89 / (s + 54.89) and an integrator
   (Eq. 6.1, in rad and rad/s at the output shaft, so k_enc = 1);
-* a current (torque) limit: the output torque J a + T r (inertia plus the cable's
-  load torque; positive theta winds the cable in against its tension) is
-  limited to k_t i_max, which caps the acceleration and stalls a motor whose
-  cable load exceeds it;
+* a current (torque) limit: the output torque J a + T_load (inertia plus the
+  cable's load torque; positive theta winds the cable in against its tension)
+  is limited to k_t i_max, which caps the acceleration and stalls a motor whose
+  load exceeds it;
 * an encoder of lines x 4 (quadrature) x gear counts per output turn
   (512 x 4 x 24 = 49152 for the final neck), read as whole counts; the velocity
   the drive reports is the count difference over ``velocity_window_s``.
 
-The state is advanced with explicit Euler at the simulator's step (1 ms; the
-velocity pole gives 54.89 dt = 0.055, well inside stability). Each motor is
-integrated with plain floats: three motors are too few for numpy to pay off.
+The state is advanced with explicit Euler at the fixed step ``dt_s`` (1 ms; the
+velocity pole gives 54.89 dt = 0.055, well inside stability), with plain floats:
+one axis is far too small for numpy to pay off.
 """
 
 from __future__ import annotations
 
 import math
 from collections import deque
+from typing import Callable
 
-import numpy as np
-
+from neckid.errors import InputError
 from neckid.twin.config import DriveConfig
 
-__all__ = ["Drives"]
+__all__ = ["DriveAxis", "PositionController", "PROFILE_POSITION", "EXTERNAL_POSITION"]
+
+#: ``controller(target_rad, encoder_position_rad, dt_s) -> velocity command rad/s``,
+#: called once per step; it may keep state (an integrator) between calls.
+PositionController = Callable[[float, float, float], float]
+
+#: Mode names (:attr:`DriveAxis.mode`): the drive's own profile position (CiA 402
+#: mode 1), or an external position controller feeding the velocity loop.
+PROFILE_POSITION = "profile_position"
+EXTERNAL_POSITION = "external_position"
 
 
-class Drives:
-    """Three drives with a shared config; positions in rad at the output shaft."""
+class DriveAxis:
+    """One drive and its motor; positions in rad at the output shaft.
 
-    def __init__(self, config: DriveConfig, winch_radii_m: np.ndarray, dt_s: float) -> None:
+    Args:
+        config: the drive's parameters (shared by the three axes of a neck).
+        seed: accepted so every simulated component is built the same way; the
+            drive model has no random part, so it changes nothing.
+        dt_s: the integration step, s.
+
+    Reported values (what the real drive's objects give): :attr:`position_rad`
+    (0x6064, whole encoder counts), :attr:`velocity_rad_s` (0x606C, counts over
+    the window), :attr:`current_a` (0x6078), :attr:`encoder_counts`,
+    :attr:`following_error_rad` (0x60F4, position demand minus actual). The true,
+    unquantised state is :attr:`true_position_rad` / :attr:`true_velocity_rad_s`.
+    """
+
+    def __init__(self, config: DriveConfig, seed: int | None = None, *, dt_s: float = 1e-3) -> None:
+        if not (isinstance(dt_s, (int, float)) and math.isfinite(dt_s) and dt_s > 0.0):
+            raise InputError(f"dt_s={dt_s!r}: must be a finite number > 0")
         self.config = config
-        self.dt = float(dt_s)
-        self.r = [float(x) for x in winch_radii_m]
+        self.seed = seed
+        self.dt_s = float(dt_s)
         self.cpr = config.counts_per_rad
-        self.theta = [0.0, 0.0, 0.0]        # true output angle
-        self.omega = [0.0, 0.0, 0.0]
-        self.ref = [0.0, 0.0, 0.0]          # profile reference
-        self.ref_v = [0.0, 0.0, 0.0]
-        self.target = [0.0, 0.0, 0.0]
-        self.current = [0.0, 0.0, 0.0]
-        self.counts = [0, 0, 0]
-        w = max(1, round(config.velocity_window_s / self.dt))
-        self._hist = deque([(0, 0, 0)] * (w + 1), maxlen=w + 1)
-        self._window = w * self.dt
+        self._window_steps = max(1, round(config.velocity_window_s / self.dt_s))
+        self._window_s = self._window_steps * self.dt_s
+        self._controller: PositionController | None = None
+        self.reset()
 
-    def set_targets(self, targets: np.ndarray) -> None:
-        self.target = [float(x) for x in targets]
+    def reset(self) -> None:
+        """Back to rest at 0 rad: motor, reference, target, encoder and current."""
+        self.theta = 0.0        # true output angle, rad
+        self.omega = 0.0        # true output speed, rad/s
+        self.ref = 0.0          # profile reference (position demand), rad
+        self.ref_v = 0.0        # its velocity, rad/s
+        self.target = 0.0
+        self.current = 0.0
+        self.counts = 0
+        self._hist = deque([0] * (self._window_steps + 1), maxlen=self._window_steps + 1)
+
+    # -- commands ---------------------------------------------------------------------
+    def set_target(self, target_rad: float) -> None:
+        """A new position target, rad (profile position: the generator starts towards it
+        from where its reference is, with the reference velocity it has)."""
+        t = float(target_rad)
+        if not math.isfinite(t):
+            raise InputError(f"target_rad={t}: must be a finite number")
+        self.target = t
+
+    def set_position_controller(self, controller: PositionController | None) -> None:
+        """Replace profile position by ``controller`` (None: back to profile position).
+
+        From the next step the velocity command is ``controller(target,
+        encoder position, dt)`` (clipped to the velocity limit) instead of the
+        profile reference plus the P loop; the reference then follows the
+        target at once, so :attr:`following_error_rad` is the control error.
+        """
+        self._controller = controller
+        self.ref, self.ref_v = (self.target, 0.0) if controller is not None else (
+            self.counts / self.cpr, 0.0)
 
     @property
-    def idle(self) -> bool:
-        """Target reached: every reference at its target, every encoder inside the
-        position window and every motor slower than 1e-3 rad/s (CiA 402 "target
-        reached"); an idle drive holds its motor where it is."""
-        win = self.config.position_window_counts
-        return all(self.ref[i] == self.target[i] and self.ref_v[i] == 0.0
-                   and abs(self.counts[i] - self.target[i] * self.cpr) <= win
-                   and abs(self.omega[i]) < 1e-3
-                   for i in range(3))
+    def mode(self) -> str:
+        """:data:`PROFILE_POSITION` or :data:`EXTERNAL_POSITION`."""
+        return PROFILE_POSITION if self._controller is None else EXTERNAL_POSITION
 
-    def step(self, n_steps: int, tensions_n: np.ndarray, record_every: int = 0) -> list:
-        """Advance ``n_steps`` steps with the cable tensions held; returns the true
-        angles every ``record_every`` steps (after the step), as a list of tuples."""
+    # -- time -------------------------------------------------------------------------
+    def advance(self, duration_s: float, load_torque_n_m: float = 0.0) -> None:
+        """Integrate for ``duration_s`` (whole steps) with the load torque held, N m."""
+        if not (isinstance(duration_s, (int, float)) and math.isfinite(duration_s)
+                and duration_s >= 0.0):
+            raise InputError(f"duration_s={duration_s!r}: must be a finite number >= 0")
+        self.run_steps(round(duration_s / self.dt_s), load_torque_n_m)
+
+    def step(self, load_torque_n_m: float = 0.0) -> None:
+        """One step of ``dt_s`` with the given load torque, N m."""
+        self.run_steps(1, load_torque_n_m)
+
+    def run_steps(self, n_steps: int, load_torque_n_m: float) -> None:
+        """``n_steps`` steps with the load torque held (the simulator's inner loop)."""
         c = self.config
-        dt, cpr = self.dt, self.cpr
+        dt, cpr = self.dt_s, self.cpr
         vp, ap = c.profile_velocity_rad_s, c.profile_acceleration_rad_s2
         vmax, kp, pole = c.max_velocity_rad_s, c.position_gain_1_s, c.velocity_pole_rad_s
-        J, kt, imax = c.inertia_kg_m2, c.torque_constant_n_m_a, c.current_limit_a
-        tmax = kt * imax
-        load = [float(tensions_n[i]) * self.r[i] for i in range(3)]
+        J, kt = c.inertia_kg_m2, c.torque_constant_n_m_a
+        tmax = kt * c.current_limit_a
+        load = float(load_torque_n_m)
         th, om, ref, rv, tg = self.theta, self.omega, self.ref, self.ref_v, self.target
         cnt, cur = self.counts, self.current
+        ctrl = self._controller
         hist = self._hist
-        out = []
         adt = ap * dt
-        for s in range(1, n_steps + 1):
-            for i in range(3):
+        for _ in range(n_steps):
+            if ctrl is None:
                 # Profile generator: accelerate towards the target, brake in time.
-                d = tg[i] - ref[i]
-                if d != 0.0 or rv[i] != 0.0:
+                d = tg - ref
+                if d != 0.0 or rv != 0.0:
                     vd = math.copysign(min(vp, math.sqrt(2.0 * ap * abs(d))), d)
-                    dv = vd - rv[i]
+                    dv = vd - rv
                     if dv > adt:
                         dv = adt
                     elif dv < -adt:
                         dv = -adt
-                    rv[i] += dv
-                    nxt = ref[i] + rv[i] * dt
-                    if (tg[i] - nxt) * d <= 0.0 or abs(d) < 1e-12:
-                        ref[i], rv[i] = tg[i], 0.0
+                    rv += dv
+                    nxt = ref + rv * dt
+                    if (tg - nxt) * d <= 0.0 or abs(d) < 1e-12:
+                        ref, rv = tg, 0.0
                     else:
-                        ref[i] = nxt
-                # Position loop on the quantised encoder, velocity loop, torque limit.
-                wc = rv[i] + kp * (ref[i] - cnt[i] / cpr)
-                if wc > vmax:
-                    wc = vmax
-                elif wc < -vmax:
-                    wc = -vmax
-                acc = pole * (wc - om[i])
-                torque = J * acc + load[i]
-                if torque > tmax:
-                    torque = tmax
-                    acc = (tmax - load[i]) / J
-                elif torque < -tmax:
-                    torque = -tmax
-                    acc = (-tmax - load[i]) / J
-                cur[i] = torque / kt
-                om[i] += acc * dt
-                th[i] += om[i] * dt
-                cnt[i] = round(th[i] * cpr)
-            hist.append((cnt[0], cnt[1], cnt[2]))
-            if record_every and s % record_every == 0:
-                out.append((th[0], th[1], th[2]))
-        return out
+                        ref = nxt
+                # Position loop on the quantised encoder.
+                wc = rv + kp * (ref - cnt / cpr)
+            else:
+                ref = tg
+                wc = float(ctrl(tg, cnt / cpr, dt))
+            # Velocity loop, torque limit.
+            if wc > vmax:
+                wc = vmax
+            elif wc < -vmax:
+                wc = -vmax
+            acc = pole * (wc - om)
+            torque = J * acc + load
+            if torque > tmax:
+                torque = tmax
+                acc = (tmax - load) / J
+            elif torque < -tmax:
+                torque = -tmax
+                acc = (-tmax - load) / J
+            cur = torque / kt
+            om += acc * dt
+            th += om * dt
+            cnt = round(th * cpr)
+            hist.append(cnt)
+        self.theta, self.omega, self.ref, self.ref_v = th, om, ref, rv
+        self.counts, self.current = cnt, cur
 
-    def hold(self, tensions_n: np.ndarray) -> None:
-        """Update the holding current of idle motors (no motion)."""
-        kt = self.config.torque_constant_n_m_a
-        for i in range(3):
-            self.current[i] = float(tensions_n[i]) * self.r[i] / kt
-        last = (self.counts[0], self.counts[1], self.counts[2])
-        self._hist.extend([last] * len(self._hist))
+    def hold(self, load_torque_n_m: float) -> None:
+        """An idle motor: the holding current of the load, no motion (the velocity
+        window fills with the current count)."""
+        self.current = float(load_torque_n_m) / self.config.torque_constant_n_m_a
+        self._hist.extend([self.counts] * len(self._hist))
 
-    def read(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(position rad, velocity rad/s, current A) as the drive reports them."""
-        cpr = self.cpr
-        first, last = self._hist[0], self._hist[-1]
-        pos = np.array(last, float) / cpr
-        vel = (np.array(last, float) - np.array(first, float)) / (cpr * self._window)
-        return pos, vel, np.array(self.current, float)
+    # -- state ------------------------------------------------------------------------
+    @property
+    def target_reached(self) -> bool:
+        """CiA 402 "target reached": the reference at the target, the encoder inside
+        the position window and the motor slower than 1e-3 rad/s."""
+        return (self.ref == self.target and self.ref_v == 0.0
+                and abs(self.counts - self.target * self.cpr) <= self.config.position_window_counts
+                and abs(self.omega) < 1e-3)
+
+    @property
+    def encoder_counts(self) -> int:
+        return self.counts
+
+    @property
+    def position_rad(self) -> float:
+        """The encoder position, rad (whole counts)."""
+        return self.counts / self.cpr
+
+    @property
+    def velocity_rad_s(self) -> float:
+        """The reported velocity: counts over the velocity window, rad/s."""
+        return (self._hist[-1] - self._hist[0]) / (self.cpr * self._window_s)
+
+    @property
+    def current_a(self) -> float:
+        return self.current
+
+    @property
+    def following_error_rad(self) -> float:
+        """Position demand (the profile reference) minus the encoder position, rad."""
+        return self.ref - self.counts / self.cpr
+
+    @property
+    def true_position_rad(self) -> float:
+        return self.theta
+
+    @property
+    def true_velocity_rad_s(self) -> float:
+        return self.omega

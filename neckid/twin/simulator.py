@@ -33,7 +33,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from neckid.errors import InputError
-from neckid.twin.drive import Drives
+from neckid.twin.drive import DriveAxis
 from neckid.twin.imu import ImuModel, ImuSample
 from neckid.necks.limits import validate_motor_angles
 from neckid.twin.statics import SettleResult, validate_payload
@@ -47,7 +47,16 @@ class _Warm(NamedTuple):
 
 
 class NeckSimulator:
-    """A running virtual neck (use :meth:`VirtualNeck.simulator` to make one)."""
+    """A running virtual neck (use :meth:`VirtualNeck.simulator` to make one).
+
+    It is a :class:`neckid.plant.Plant` (``time_s``, ``command``, ``advance``,
+    ``read_encoders``, ``read_imu``), a :class:`neckid.plant.PayloadSettable`
+    (``set_payload``: only a simulator can change its head) and a
+    :class:`neckid.plant.SampledPlant` (``advance_sampled``), so the recorder,
+    the deployment and the evaluation drive it exactly like the neck on its
+    bus. Its three motors are three :class:`neckid.twin.drive.DriveAxis`
+    (:attr:`axes`).
+    """
 
     def __init__(self, neck, payload_kg: float = 0.0, dt_s: float | None = None) -> None:
         cfg = neck.config
@@ -58,7 +67,9 @@ class NeckSimulator:
             raise InputError(f"dt_s={dt!r}: must be in (0, 0.01] s")
         self.dt_s = float(dt)
         self._rng = np.random.default_rng([neck.seed, 1])
-        self.drives = Drives(cfg.drive, neck.built.winch_radii_m, self.dt_s)
+        # One drive model per motor (the same object a simulated CANopen drive wraps).
+        self.axes = tuple(DriveAxis(cfg.drive, neck.seed, dt_s=self.dt_s) for _ in range(3))
+        self._winch_r = [float(x) for x in neck.built.winch_radii_m]
         self.imu = ImuModel(cfg.imu, self._rng)
         self._limits = neck.geometry.limits
         self._payload = float(validate_payload(payload_kg, 1, self._limits.payload_max_kg)[0])
@@ -132,7 +143,7 @@ class NeckSimulator:
         j = int(np.argmax(np.abs(d)))
         if abs(d[j]) < 1e-9:
             return fallback
-        f = min(max((self.drives.theta[j] - th0[j]) / d[j], 0.0), 1.0)
+        f = min(max((self.axes[j].theta - th0[j]) / d[j], 0.0), 1.0)
         return (1.0 - f) * s0.tensions_n[-1] + f * s1.tensions_n[-1]
 
     def _offsets(self, theta: np.ndarray) -> np.ndarray:
@@ -172,14 +183,15 @@ class NeckSimulator:
                 f"motor target {j + 1} = {float(th[0, j])!r} rad: holding it needs {torque[j]:.3f} N m, "
                 f"above the drive's torque limit of {tmax:.3f} N m"
             )
-        self.drives.set_targets(th[0])
+        for axis, target in zip(self.axes, th[0]):
+            axis.set_target(float(target))
         # Warm starts along the move: interpolate the base wrench between here and there.
-        self._move = (np.array(self.drives.theta), th[0].copy(), self._state, res)
+        self._move = (self.true_motor_angles(), th[0].copy(), self._state, res)
 
     def set_payload(self, kg: float) -> None:
         """Change the payload (kg) now; the neck re-settles at once (quasi-static)."""
         p = float(validate_payload(kg, 1, self._limits.payload_max_kg)[0])
-        th = np.array(self.drives.theta)[None, :]
+        th = self.true_motor_angles()[None, :]
         off = self.neck.built.winch_radii_m * (th[0] - self._theta_eff)
         self._state = self._solve(th, off[None, :], self._state, check=True, payload=p)
         self._payload = p
@@ -227,9 +239,9 @@ class NeckSimulator:
                        list(range(origin + sample_every * (-(-(start + 1 - origin) // sample_every)),
                                   end + 1, sample_every)))
             tensions = self._state.tensions_n[-1]
-            if self.drives.idle:
-                self.drives.hold(self._load(tensions))
-                pos, vel, cur = self.drives.read()
+            if self._idle():
+                self._hold(self._load(tensions))
+                pos, vel, cur = self.read_encoders()
                 readings.extend((k, pos, vel, cur) for k in samples)
                 self._step = end
                 self._emit_imu_until(self._step)
@@ -244,16 +256,18 @@ class NeckSimulator:
                     # statics and sample instant. Idle drives hold. Both are decided
                     # at these instants, so the drive run is the same however
                     # advance() is called.
-                    if self.drives.idle:
-                        self.drives.hold(self._load(tensions))
+                    if self._idle():
+                        self._hold(self._load(tensions))
                     else:
-                        self.drives.step(b - at, self._load(tensions), 0)
+                        load = self._load(tensions)
+                        for i, axis in enumerate(self.axes):
+                            axis.run_steps(b - at, float(load[i]) * self._winch_r[i])
                     at = b
                     if b in statics:
-                        rec.append(tuple(self.drives.theta))
+                        rec.append(tuple(axis.theta for axis in self.axes))
                         rec_steps.append(b)
                     if sample_every and b in samples:
-                        readings.append((b, *self.drives.read()))
+                        readings.append((b, *self.read_encoders()))
                 theta = np.array(rec)
                 offsets = self._offsets(theta)
                 eff = theta - offsets / self.neck.built.winch_radii_m
@@ -308,7 +322,9 @@ class NeckSimulator:
     def read_encoders(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(position rad (3,), velocity rad/s (3,), current A (3,)) as the drives see them:
         whole encoder counts, velocity from counts over the drive's window."""
-        return self.drives.read()
+        ax = self.axes
+        return (np.array([a.position_rad for a in ax]), np.array([a.velocity_rad_s for a in ax]),
+                np.array([a.current_a for a in ax]))
 
     def read_imu(self) -> ImuSample:
         """The latest IMU sample (at or before :attr:`time_s`)."""
@@ -326,4 +342,14 @@ class NeckSimulator:
 
     def true_motor_angles(self) -> np.ndarray:
         """The motors' true (unquantised) output angles, rad (for tests)."""
-        return np.array(self.drives.theta)
+        return np.array([a.theta for a in self.axes])
+
+    # -- drives -----------------------------------------------------------------------
+    def _idle(self) -> bool:
+        """Every drive has reached its target (an idle drive holds its motor)."""
+        return all(a.target_reached for a in self.axes)
+
+    def _hold(self, tensions_n: np.ndarray) -> None:
+        """The holding currents of the idle motors under the cable tensions (3,), N."""
+        for i, axis in enumerate(self.axes):
+            axis.hold(float(tensions_n[i]) * self._winch_r[i])
