@@ -32,19 +32,19 @@ example:
 
 
 def baseline_ik(inc_deg: np.ndarray, ori_deg: np.ndarray, L0: float, a_r: float, r: float,
-                phi: np.ndarray) -> np.ndarray:
+                phi_rad: np.ndarray) -> np.ndarray:
     """The straightforward chord-form IK: theta_i = (L0 - 2 sin(a/2)(L0/a - a_r cos(b - phi_i)))/r."""
     a = np.radians(inc_deg)[:, None]
     b = np.radians(ori_deg)[:, None]
     with np.errstate(divide="ignore", invalid="ignore"):
-        L = np.where(a > 0, 2.0 * np.sin(a / 2.0) * (L0 / a - a_r * np.cos(b - phi)), L0)
+        L = np.where(a > 0, 2.0 * np.sin(a / 2.0) * (L0 / a - a_r * np.cos(b - phi_rad)), L0)
     return (L0 - L) / r
 
 
-def baseline_dk(theta: np.ndarray, L0: float, a_r: float, r: float, phi: np.ndarray):
+def baseline_dk(theta: np.ndarray, L0: float, a_r: float, r: float, phi_rad: np.ndarray):
     """The straightforward DK: lengths, then beta = arg(-sum L_i e^{j phi_i}), alpha by asin."""
     L = L0 - r * theta
-    z = (L * np.exp(1j * phi)).sum(axis=1)
+    z = (L * np.exp(1j * phi_rad)).sum(axis=1)
     return 2.0 * np.arcsin(np.abs(z) / (3.0 * a_r)), np.mod(np.angle(-z), 2 * np.pi)
 
 
@@ -85,29 +85,29 @@ def run(args: argparse.Namespace) -> dict:
     ik = ConstantCurvatureIK(g)
     rng = np.random.default_rng(args.seed)
     n = args.poses
-    inc = rng.uniform(0.0, g.workspace.inclination_max_deg, n)
-    ori = rng.uniform(0.0, 360.0, n)
-    phi = np.asarray(g.cable_angles_rad)
+    inc_deg = rng.uniform(0.0, g.workspace.inclination_max_deg, n)
+    ori_deg = rng.uniform(0.0, 360.0, n)
+    phi_rad = np.asarray(g.cable_angles_rad)
     L0, a_r, r = g.length_m, g.base_radius_m, g.winch_radius_m
 
     # Same answers first: a benchmark of wrong results is worthless.
-    ref = baseline_ik(inc, ori, L0, a_r, r, phi)
-    got = ik.motor_angles(inc, ori)
+    ref = baseline_ik(inc_deg, ori_deg, L0, a_r, r, phi_rad)
+    got = ik.motor_angles(inc_deg, ori_deg)
     err = float(np.abs(ref - got).max())
     if err > 1e-9:
         raise RuntimeError(f"neckid IK differs from the baseline by {err} rad")
 
-    a_rad, b_rad = np.radians(inc), np.radians(ori)
-    t_base = _best_time(lambda: baseline_ik(inc, ori, L0, a_r, r, phi), args.repeat)
-    t_api = _best_time(lambda: ik.motor_angles(inc, ori), args.repeat)
+    a_rad, b_rad = np.radians(inc_deg), np.radians(ori_deg)
+    t_base = _best_time(lambda: baseline_ik(inc_deg, ori_deg, L0, a_r, r, phi_rad), args.repeat)
+    t_api = _best_time(lambda: ik.motor_angles(inc_deg, ori_deg), args.repeat)
     t_kernel = _best_time(lambda: motor_angles(a_rad, b_rad, g), args.repeat)
-    t_dk_base = _best_time(lambda: baseline_dk(got, L0, a_r, r, phi), args.repeat)
+    t_dk_base = _best_time(lambda: baseline_dk(got, L0, a_r, r, phi_rad), args.repeat)
     t_dk = _best_time(lambda: forward_from_motor_angles(got, g), args.repeat)
 
-    one_inc, one_ori = float(inc[0]), float(ori[0])
+    one_inc, one_ori = float(inc_deg[0]), float(ori_deg[0])
     lat_api = _latency_us(lambda: ik.motor_angles(one_inc, one_ori), 20_000)
     a1, b1 = np.array([one_inc]), np.array([one_ori])
-    lat_base = _latency_us(lambda: baseline_ik(a1, b1, L0, a_r, r, phi), 5_000)
+    lat_base = _latency_us(lambda: baseline_ik(a1, b1, L0, a_r, r, phi_rad), 5_000)
 
     figures = {
         "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),

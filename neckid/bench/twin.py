@@ -34,7 +34,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--dwell", type=float, default=2.0, help="seconds per pose (default 2)")
 
 
-def _scipy_baseline(neck, theta: np.ndarray) -> float:
+def _scipy_baseline(neck, theta_rad: np.ndarray) -> float:
     """Per-pose statics with scipy.optimize.root on the same scaled shooting residual."""
     from scipy.optimize import root
 
@@ -50,7 +50,7 @@ def _scipy_baseline(neck, theta: np.ndarray) -> float:
     cl = np.array([off[0], off[1], cfg.loads.payload_com_height_m])
     fs, ms = rod.force_scale_n, rod.moment_scale_n_m
     t0 = time.perf_counter()
-    for th in theta:
+    for th in theta_rad:
         free = (built.zero_free_lengths_m - th * built.winch_radii_m)[None, :]
 
         def fun(x):
@@ -61,10 +61,11 @@ def _scipy_baseline(neck, theta: np.ndarray) -> float:
                                    np.zeros(1), cl)
             return np.r_[(sh.tip_force_n - F)[0] / fs, (sh.tip_moment_n_m - M)[0] / ms]
 
-        x0 = np.r_[0.0, 0.0, -(mp + rod.mass_per_length_kg_m * rod.length_m) * cfg.loads.gravity_m_s2 / fs,
+        weight_n = (mp + rod.mass_per_length_kg_m * rod.length_m) * cfg.loads.gravity_m_s2
+        x0 = np.r_[0.0, 0.0, -weight_n / fs,
                    0.0, 0.0, 0.0]
         root(fun, x0, method="hybr", tol=1e-10)
-    return len(theta) / (time.perf_counter() - t0)
+    return len(theta_rad) / (time.perf_counter() - t0)
 
 
 def run(args) -> dict:
@@ -75,17 +76,17 @@ def run(args) -> dict:
     ik = analytical_ik(neck.geometry)
     rng = np.random.default_rng(0)
     n = max(1, args.poses)
-    inc = rng.uniform(0.0, 35.0, n)
-    ori = rng.uniform(0.0, 360.0, n)
-    theta = ik.motor_angles(inc, ori)
+    inc_deg = rng.uniform(0.0, 35.0, n)
+    ori_deg = rng.uniform(0.0, 360.0, n)
+    theta_rad = ik.motor_angles(inc_deg, ori_deg)
     pay = rng.uniform(0.0, 1.0, n)
-    neck.settle(theta[:10], pay[:10])                          # warm-up
+    neck.settle(theta_rad[:10], pay[:10])                          # warm-up
     t0 = time.perf_counter()
-    res = neck.settle(theta, pay, check_tension=False)
+    res = neck.settle(theta_rad, pay, check_tension=False)
     batched = n / (time.perf_counter() - t0)
     conv = float(res.converged.mean())
     m = max(1, min(args.scipy_poses, n))
-    per_pose = _scipy_baseline(neck, theta[:m])
+    per_pose = _scipy_baseline(neck, theta_rad[:m])
 
     levels = np.arange(5.0, 36.0, 5.0)
     oris = np.arange(0.0, 360.0, 10.0)

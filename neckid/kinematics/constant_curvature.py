@@ -54,7 +54,7 @@ __all__ = [
 _SERIES_BELOW = 1e-3
 
 
-def arc_offsets(alpha: ArrayLike, length: float) -> tuple[np.ndarray, np.ndarray]:
+def arc_offsets(alpha_rad: ArrayLike, length: float) -> tuple[np.ndarray, np.ndarray]:
     """Arc offsets (s0, t0) of a constant-curvature link (Equations 4.24, 4.25).
 
     s0 = L0 (1 - cos a) / a and t0 = L0 sin(a) / a, written as
@@ -62,13 +62,13 @@ def arc_offsets(alpha: ArrayLike, length: float) -> tuple[np.ndarray, np.ndarray
     a = 0 both use their series (s0 -> L0 a / 2, t0 -> L0), never dividing by a.
 
     Args:
-        alpha: inclination, rad.
+        alpha_rad: inclination, rad.
         length: L0, m.
 
     Returns:
         (s0, t0) in m, each of alpha's shape.
     """
-    a = np.asarray(alpha, float)
+    a = np.asarray(alpha_rad, float)
     a2 = a * a
     small = np.abs(a) < _SERIES_BELOW
     safe = np.where(small, 1.0, a)
@@ -81,13 +81,14 @@ def arc_offsets(alpha: ArrayLike, length: float) -> tuple[np.ndarray, np.ndarray
     return s0, t0
 
 
-def anchor_points(radius: float, cable_angles: ArrayLike) -> np.ndarray:
-    """Points on a circle of ``radius`` at ``cable_angles`` (rad): shape (3, 3), rows i.
+def anchor_points(radius: float, cable_angles_rad: ArrayLike) -> np.ndarray:
+    """Points on a circle of ``radius`` at ``cable_angles_rad`` (rad): shape (3, 3), rows i.
 
     With angles 90/210/330 deg these are the columns of Equations 4.1/4.2.
     """
-    phi = np.asarray(cable_angles, float)
-    return np.stack([radius * np.cos(phi), radius * np.sin(phi), np.zeros_like(phi)], axis=-1)
+    phi_rad = np.asarray(cable_angles_rad, float)
+    return np.stack([radius * np.cos(phi_rad), radius * np.sin(phi_rad), np.zeros_like(phi_rad)],
+                    axis=-1)
 
 
 def rest_cable_length(geometry: NeckGeometry) -> float:
@@ -95,29 +96,29 @@ def rest_cable_length(geometry: NeckGeometry) -> float:
     return math.hypot(geometry.length_m, geometry.platform_radius_m - geometry.base_radius_m)
 
 
-def cable_lengths(alpha: ArrayLike, beta: ArrayLike, geometry: NeckGeometry) -> np.ndarray:
+def cable_lengths(alpha_rad: ArrayLike, beta_rad: ArrayLike, geometry: NeckGeometry) -> np.ndarray:
     """Cable lengths by Equation 4.11 (corrected P_o), valid for any a and b.
 
     Args:
-        alpha, beta: inclination and orientation, rad, broadcastable shape S.
+        alpha_rad, beta_rad: inclination and orientation, rad, broadcastable shape S.
         geometry: the neck.
 
     Returns:
         Array of shape S + (3,), m.
     """
-    a, b = np.broadcast_arrays(np.asarray(alpha, float), np.asarray(beta, float))
+    a, b = np.broadcast_arrays(np.asarray(alpha_rad, float), np.asarray(beta_rad, float))
     s0, t0 = arc_offsets(a, geometry.length_m)
     P = np.stack([s0 * np.cos(b), s0 * np.sin(b), t0], axis=-1)  # S + (3,)
     R = rotation_matrix(a, b)  # S + (3, 3)
-    phi = np.asarray(geometry.cable_angles_rad)
-    A = anchor_points(geometry.base_radius_m, phi)
-    B = anchor_points(geometry.platform_radius_m, phi)
+    phi_rad = np.asarray(geometry.cable_angles_rad)
+    A = anchor_points(geometry.base_radius_m, phi_rad)
+    B = anchor_points(geometry.platform_radius_m, phi_rad)
     RB = np.einsum("...jk,ik->...ij", R, B)  # S + (3 cables, 3 coords)
     return np.linalg.norm(P[..., None, :] + RB - A, axis=-1)
 
 
 def cable_lengths_chord(
-    alpha: ArrayLike, beta: ArrayLike, length: float, radius: float, cable_angles: ArrayLike
+    alpha_rad: ArrayLike, beta_rad: ArrayLike, length: float, radius: float, cable_angles_rad: ArrayLike
 ) -> np.ndarray:
     """Cable lengths by the chord form, Equations 4.36 to 4.39 (exact when a = b).
 
@@ -127,12 +128,12 @@ def cable_lengths_chord(
     Returns:
         Array of shape S + (3,), m.
     """
-    a, b = np.broadcast_arrays(np.asarray(alpha, float), np.asarray(beta, float))
-    phi = np.asarray(cable_angles, float)
+    a, b = np.broadcast_arrays(np.asarray(alpha_rad, float), np.asarray(beta_rad, float))
+    phi_rad = np.asarray(cable_angles_rad, float)
     half = 0.5 * a
     sinc = np.sinc(half / np.pi)  # sin(x)/x, equal to 1 at x = 0
     h = np.sin(half)
-    return length * sinc[..., None] - 2.0 * radius * h[..., None] * np.cos(b[..., None] - phi)
+    return length * sinc[..., None] - 2.0 * radius * h[..., None] * np.cos(b[..., None] - phi_rad)
 
 
 def motor_angles_from_lengths(lengths: ArrayLike, rest_length: float, winch_radius: float) -> np.ndarray:
@@ -140,18 +141,19 @@ def motor_angles_from_lengths(lengths: ArrayLike, rest_length: float, winch_radi
     return (rest_length - np.asarray(lengths, float)) / winch_radius
 
 
-def lengths_from_motor_angles(theta: ArrayLike, rest_length: float, winch_radius: float) -> np.ndarray:
+def lengths_from_motor_angles(theta_rad: ArrayLike, rest_length: float,
+                              winch_radius: float) -> np.ndarray:
     """L_i = L_rest - r theta_i, m (inverse of Equation 4.26)."""
-    return rest_length - winch_radius * np.asarray(theta, float)
+    return rest_length - winch_radius * np.asarray(theta_rad, float)
 
 
 def _chord_coefficients(geometry: NeckGeometry) -> tuple[float, float, np.ndarray, np.ndarray]:
-    phi = np.asarray(geometry.cable_angles_rad)
+    phi_rad = np.asarray(geometry.cable_angles_rad)
     r = geometry.winch_radius_m
-    return geometry.length_m / r, 2.0 * geometry.base_radius_m / r, np.cos(phi), np.sin(phi)
+    return geometry.length_m / r, 2.0 * geometry.base_radius_m / r, np.cos(phi_rad), np.sin(phi_rad)
 
 
-def motor_angles(alpha: ArrayLike, beta: ArrayLike, geometry: NeckGeometry) -> np.ndarray:
+def motor_angles(alpha_rad: ArrayLike, beta_rad: ArrayLike, geometry: NeckGeometry) -> np.ndarray:
     """Motor angles of the CC model for a = b, the fast vectorised path, rad.
 
     theta_i = [L0 (1 - sinc(alpha/2)) + 2 a sin(alpha/2) cos(beta - phi_i)] / r,
@@ -167,7 +169,7 @@ def motor_angles(alpha: ArrayLike, beta: ArrayLike, geometry: NeckGeometry) -> n
     a contiguous row, so the result is an (n, 3) view in Fortran order.
 
     Args:
-        alpha, beta: 1-D arrays of equal length n, rad.
+        alpha_rad, beta_rad: 1-D arrays of equal length n, rad.
         geometry: a neck with a == b.
 
     Returns:
@@ -175,8 +177,8 @@ def motor_angles(alpha: ArrayLike, beta: ArrayLike, geometry: NeckGeometry) -> n
     """
     if not geometry.symmetric:
         raise ValueError("motor_angles: needs a == b; use cable_lengths (Eq. 4.11) otherwise")
-    a = np.asarray(alpha, float).reshape(-1)
-    b = np.asarray(beta, float).reshape(-1)
+    a = np.asarray(alpha_rad, float).reshape(-1)
+    b = np.asarray(beta_rad, float).reshape(-1)
     k_len, k_rad, cphi, sphi = _chord_coefficients(geometry)
     w = np.multiply(a, 0.25)
     np.tan(w, out=w)                                    # tau = tan(alpha/4)
@@ -210,13 +212,14 @@ def motor_angles(alpha: ArrayLike, beta: ArrayLike, geometry: NeckGeometry) -> n
     return out.T
 
 
-def motor_angles_scalar(alpha: float, beta: float, geometry: NeckGeometry) -> tuple[float, float, float]:
+def motor_angles_scalar(alpha_rad: float, beta_rad: float,
+                        geometry: NeckGeometry) -> tuple[float, float, float]:
     """The same as :func:`motor_angles` for one pose, with the ``math`` module (low latency)."""
     k_len, k_rad, cphi, sphi = _chord_coefficients_cached(geometry)
-    h = math.sin(0.5 * alpha)
-    mean = k_len * (1.0 - (h / (0.5 * alpha) if alpha != 0.0 else 1.0))
-    u = k_rad * h * math.cos(beta)
-    v = k_rad * h * math.sin(beta)
+    h = math.sin(0.5 * alpha_rad)
+    mean = k_len * (1.0 - (h / (0.5 * alpha_rad) if alpha_rad != 0.0 else 1.0))
+    u = k_rad * h * math.cos(beta_rad)
+    v = k_rad * h * math.sin(beta_rad)
     return (mean + u * cphi[0] + v * sphi[0],
             mean + u * cphi[1] + v * sphi[1],
             mean + u * cphi[2] + v * sphi[2])
@@ -253,12 +256,12 @@ class ForwardResult(NamedTuple):
 def _pose_from_z(zx: np.ndarray, zy: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray]:
     mag = np.hypot(zx, zy)
     s = np.minimum(mag * scale, 1.0)
-    alpha = 2.0 * np.arcsin(s)
-    beta = np.where(mag > 0.0, np.mod(np.arctan2(zy, zx), 2.0 * np.pi), np.nan)
-    return alpha, beta
+    alpha_rad = 2.0 * np.arcsin(s)
+    beta_rad = np.where(mag > 0.0, np.mod(np.arctan2(zy, zx), 2.0 * np.pi), np.nan)
+    return alpha_rad, beta_rad
 
 
-def forward_from_motor_angles(theta: ArrayLike, geometry: NeckGeometry) -> ForwardResult:
+def forward_from_motor_angles(theta_rad: ArrayLike, geometry: NeckGeometry) -> ForwardResult:
     """Direct kinematics from motor angles (rad), a = b, closed form.
 
     With w = sum_i theta_i exp(j phi_i) = (3 a / r) sin(alpha/2) exp(j beta): the
@@ -266,32 +269,32 @@ def forward_from_motor_angles(theta: ArrayLike, geometry: NeckGeometry) -> Forwa
     differences and keeps full precision at small inclinations.
 
     Args:
-        theta: array (..., 3), rad.
+        theta_rad: array (..., 3), rad.
 
     Returns:
         :class:`ForwardResult`; the residual is in m of cable length.
     """
     if not geometry.symmetric:
         raise ValueError("forward_from_motor_angles: needs a == b; use forward_kinematics_newton")
-    th = np.asarray(theta, float)
+    th = np.asarray(theta_rad, float)
     if th.shape[-1] != 3:
         raise ValueError(f"theta: expected shape (..., 3), got {th.shape}")
-    phi = np.asarray(geometry.cable_angles_rad)
-    c, s = np.cos(phi), np.sin(phi)
+    phi_rad = np.asarray(geometry.cable_angles_rad)
+    c, s = np.cos(phi_rad), np.sin(phi_rad)
     t1, t2, t3 = th[..., 0], th[..., 1], th[..., 2]
     zx = t1 * c[0] + t2 * c[1] + t3 * c[2]
     zy = t1 * s[0] + t2 * s[1] + t3 * s[2]
     r, a_r, L0 = geometry.winch_radius_m, geometry.base_radius_m, geometry.length_m
     half_sin = np.minimum(np.hypot(zx, zy) * (r / (3.0 * a_r)), 1.0)  # sin(alpha/2)
     half = np.arcsin(half_sin)
-    alpha = 2.0 * half
-    beta = np.arctan2(zy, zx)
-    beta += np.where(beta < 0.0, 2.0 * np.pi, np.where(half_sin > 0.0, 0.0, np.nan))
+    alpha_rad = 2.0 * half
+    beta_rad = np.arctan2(zy, zx)
+    beta_rad += np.where(beta_rad < 0.0, 2.0 * np.pi, np.where(half_sin > 0.0, 0.0, np.nan))
     # Mean identity: mean(theta) = L0 (1 - sinc(alpha/2)) / r, with sinc(alpha/2) =
     # sin(alpha/2) / (alpha/2) from the values above (no further trigonometry).
     sinc = np.divide(half_sin, half, out=np.ones_like(half), where=half > 0.0)
     residual = r * ((t1 + t2 + t3) * (1.0 / 3.0)) - L0 * (1.0 - sinc)
-    return ForwardResult(alpha, beta, residual)
+    return ForwardResult(alpha_rad, beta_rad, residual)
 
 
 def forward_kinematics(lengths: ArrayLike, geometry: NeckGeometry) -> ForwardResult:
@@ -305,8 +308,8 @@ def forward_kinematics(lengths: ArrayLike, geometry: NeckGeometry) -> ForwardRes
         raise ValueError(f"lengths: expected shape (..., 3), got {L.shape}")
     if not geometry.symmetric:
         return forward_kinematics_newton(L, geometry)
-    theta = motor_angles_from_lengths(L, rest_cable_length(geometry), geometry.winch_radius_m)
-    return forward_from_motor_angles(theta, geometry)
+    theta_rad = motor_angles_from_lengths(L, rest_cable_length(geometry), geometry.winch_radius_m)
+    return forward_from_motor_angles(theta_rad, geometry)
 
 
 def forward_kinematics_newton(
@@ -353,9 +356,9 @@ def forward_newton(
     shape = L.shape[:-1]
     L = L.reshape(-1, 3)
     mean_r = 0.5 * (geometry.base_radius_m + geometry.platform_radius_m)
-    phi = np.asarray(geometry.cable_angles_rad)
-    zx = -(L @ np.cos(phi))
-    zy = -(L @ np.sin(phi))
+    phi_rad = np.asarray(geometry.cable_angles_rad)
+    zx = -(L @ np.cos(phi_rad))
+    zy = -(L @ np.sin(phi_rad))
     a0, b0 = _pose_from_z(zx, zy, 1.0 / (3.0 * mean_r))
     b0 = np.nan_to_num(b0)
     uv = np.stack([a0 * np.cos(b0), a0 * np.sin(b0)], axis=-1)
@@ -368,8 +371,8 @@ def forward_newton(
     sol = gauss_newton(lambda idx, x: lengths_of(x, idx) - L[idx], uv, np.full(2, 1e-7),
                        tol=tol, max_iter=max_iter, stacked=False)
     uv = sol.x
-    alpha = np.hypot(uv[:, 0], uv[:, 1])
-    beta = np.where(alpha > 0, np.mod(np.arctan2(uv[:, 1], uv[:, 0]), 2 * np.pi), np.nan)
+    alpha_rad = np.hypot(uv[:, 0], uv[:, 1])
+    beta_rad = np.where(alpha_rad > 0, np.mod(np.arctan2(uv[:, 1], uv[:, 0]), 2 * np.pi), np.nan)
     res = sol.residual
     rms = np.sqrt(np.mean(res * res, axis=-1))
-    return ForwardResult(alpha.reshape(shape), beta.reshape(shape), rms.reshape(shape))
+    return ForwardResult(alpha_rad.reshape(shape), beta_rad.reshape(shape), rms.reshape(shape))

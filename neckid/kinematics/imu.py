@@ -19,31 +19,31 @@ __all__ = ["pose_from_pitch_roll", "pitch_roll_from_pose", "pose_from_quaternion
            "quaternion_from_pose"]
 
 
-def pose_from_pitch_roll(pitch: ArrayLike, roll: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+def pose_from_pitch_roll(pitch_rad: ArrayLike, roll_rad: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """(inclination, orientation) in rad from IMU pitch and roll in rad.
 
     Orientation is in [0, 2 pi), NaN where the inclination is exactly zero.
     """
-    th, ph = np.broadcast_arrays(np.asarray(pitch, float), np.asarray(roll, float))
+    th, ph = np.broadcast_arrays(np.asarray(pitch_rad, float), np.asarray(roll_rad, float))
     cph = np.cos(ph)
     nx, ny, nz = np.sin(th) * cph, -np.sin(ph), np.cos(th) * cph
     horizontal = np.hypot(nx, ny)
-    alpha = np.arctan2(horizontal, nz)
-    beta = np.where(horizontal > 0.0, np.mod(np.arctan2(ny, nx), 2.0 * np.pi), np.nan)
-    return alpha, beta
+    alpha_rad = np.arctan2(horizontal, nz)
+    beta_rad = np.where(horizontal > 0.0, np.mod(np.arctan2(ny, nx), 2.0 * np.pi), np.nan)
+    return alpha_rad, beta_rad
 
 
-def pitch_roll_from_pose(alpha: ArrayLike, beta: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+def pitch_roll_from_pose(alpha_rad: ArrayLike, beta_rad: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """IMU (pitch, roll) in rad that an ideal IMU reads at pose (alpha, beta) in rad.
 
     n = (sin a cos b, sin a sin b, cos a); roll = -asin(n_y), pitch = atan2(n_x, n_z).
     """
-    a, b = np.broadcast_arrays(np.asarray(alpha, float), np.asarray(beta, float))
+    a, b = np.broadcast_arrays(np.asarray(alpha_rad, float), np.asarray(beta_rad, float))
     sa = np.sin(a)
     nx, ny, nz = sa * np.cos(b), sa * np.sin(b), np.cos(a)
-    roll = -np.arcsin(np.clip(ny, -1.0, 1.0))
-    pitch = np.arctan2(nx, nz)
-    return pitch, roll
+    roll_rad = -np.arcsin(np.clip(ny, -1.0, 1.0))
+    pitch_rad = np.arctan2(nx, nz)
+    return pitch_rad, roll_rad
 
 
 def pose_from_quaternion(q: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
@@ -59,16 +59,16 @@ def pose_from_quaternion(q: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     ny = 2.0 * (y * z - w * x) / norm2
     nz = 1.0 - 2.0 * (x * x + y * y) / norm2
     horizontal = np.hypot(nx, ny)
-    alpha = np.arctan2(horizontal, nz)
-    beta = np.where(horizontal > 0.0, np.mod(np.arctan2(ny, nx), 2.0 * np.pi), np.nan)
-    return alpha, beta
+    alpha_rad = np.arctan2(horizontal, nz)
+    beta_rad = np.where(horizontal > 0.0, np.mod(np.arctan2(ny, nx), 2.0 * np.pi), np.nan)
+    return alpha_rad, beta_rad
 
 
-def quaternion_from_pose(alpha: ArrayLike, beta: ArrayLike) -> np.ndarray:
+def quaternion_from_pose(alpha_rad: ArrayLike, beta_rad: ArrayLike) -> np.ndarray:
     """Unit quaternion (x, y, z, w) of R(alpha, beta) = Rz(b) Ry(a) Rz(-b).
 
     That rotation is a turn by alpha about the horizontal axis (-sin b, cos b, 0).
     """
-    a, b = np.broadcast_arrays(np.asarray(alpha, float), np.asarray(beta, float))
+    a, b = np.broadcast_arrays(np.asarray(alpha_rad, float), np.asarray(beta_rad, float))
     s = np.sin(0.5 * a)
     return np.stack([-s * np.sin(b), s * np.cos(b), np.zeros_like(s), np.cos(0.5 * a)], axis=-1)

@@ -17,17 +17,17 @@ from numpy.typing import ArrayLike
 __all__ = ["rotation_matrix", "platform_normal"]
 
 
-def rotation_matrix(alpha: ArrayLike, beta: ArrayLike) -> np.ndarray:
+def rotation_matrix(alpha_rad: ArrayLike, beta_rad: ArrayLike) -> np.ndarray:
     """R(alpha, beta) of Equation 4.7, corrected.
 
     Args:
-        alpha: inclination, rad, any shape S.
-        beta: orientation, rad, broadcastable with ``alpha``.
+        alpha_rad: inclination, rad, any shape S.
+        beta_rad: orientation, rad, broadcastable with ``alpha_rad``.
 
     Returns:
         Array of shape S + (3, 3).
     """
-    a, b = np.broadcast_arrays(np.asarray(alpha, float), np.asarray(beta, float))
+    a, b = np.broadcast_arrays(np.asarray(alpha_rad, float), np.asarray(beta_rad, float))
     ca, sa = np.cos(a), np.sin(a)
     cb, sb = np.cos(b), np.sin(b)
     R = np.empty(a.shape + (3, 3))
@@ -43,11 +43,11 @@ def rotation_matrix(alpha: ArrayLike, beta: ArrayLike) -> np.ndarray:
     return R
 
 
-def platform_normal(alpha: ArrayLike, beta: ArrayLike) -> np.ndarray:
+def platform_normal(alpha_rad: ArrayLike, beta_rad: ArrayLike) -> np.ndarray:
     """Unit normal of the platform in the base frame, the third column of R.
 
     n = (sin a cos b, sin a sin b, cos a), shape S + (3,).
     """
-    a, b = np.broadcast_arrays(np.asarray(alpha, float), np.asarray(beta, float))
+    a, b = np.broadcast_arrays(np.asarray(alpha_rad, float), np.asarray(beta_rad, float))
     sa = np.sin(a)
     return np.stack([sa * np.cos(b), sa * np.sin(b), np.cos(a)], axis=-1)

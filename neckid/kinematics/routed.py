@@ -31,38 +31,40 @@ def _routing(geometry: NeckGeometry) -> float:
     return geometry.routing_radius_m
 
 
-def routed_lengths(alpha: ArrayLike, beta: ArrayLike, geometry: NeckGeometry) -> np.ndarray:
+def routed_lengths(alpha_rad: ArrayLike, beta_rad: ArrayLike, geometry: NeckGeometry) -> np.ndarray:
     """Tendon lengths L_i = L0 - d alpha cos(beta - phi_i), shape S + (3,), m."""
-    a, b = np.broadcast_arrays(np.asarray(alpha, float), np.asarray(beta, float))
-    phi = np.asarray(geometry.cable_angles_rad)
+    a, b = np.broadcast_arrays(np.asarray(alpha_rad, float), np.asarray(beta_rad, float))
+    phi_rad = np.asarray(geometry.cable_angles_rad)
     d = _routing(geometry)
-    return geometry.length_m - d * a[..., None] * np.cos(b[..., None] - phi)
+    return geometry.length_m - d * a[..., None] * np.cos(b[..., None] - phi_rad)
 
 
-def routed_motor_angles(alpha: ArrayLike, beta: ArrayLike, geometry: NeckGeometry) -> np.ndarray:
+def routed_motor_angles(alpha_rad: ArrayLike, beta_rad: ArrayLike, geometry: NeckGeometry) -> np.ndarray:
     """theta_i = d alpha cos(beta - phi_i) / r, shape S + (3,), rad."""
-    a, b = np.broadcast_arrays(np.asarray(alpha, float), np.asarray(beta, float))
-    phi = np.asarray(geometry.cable_angles_rad)
+    a, b = np.broadcast_arrays(np.asarray(alpha_rad, float), np.asarray(beta_rad, float))
+    phi_rad = np.asarray(geometry.cable_angles_rad)
     k = _routing(geometry) / geometry.winch_radius_m
     c, s = np.cos(b), np.sin(b)
-    return k * a[..., None] * (c[..., None] * np.cos(phi) + s[..., None] * np.sin(phi))
+    return k * a[..., None] * (c[..., None] * np.cos(phi_rad) + s[..., None] * np.sin(phi_rad))
 
 
-def routed_motor_angles_scalar(alpha: float, beta: float, geometry: NeckGeometry) -> tuple[float, float, float]:
+def routed_motor_angles_scalar(alpha_rad: float, beta_rad: float,
+                               geometry: NeckGeometry) -> tuple[float, float, float]:
     """One pose of :func:`routed_motor_angles`, with the ``math`` module."""
-    k = _routing(geometry) / geometry.winch_radius_m * alpha
-    return tuple(k * math.cos(beta - p) for p in geometry.cable_angles_rad)  # type: ignore[return-value]
+    k = _routing(geometry) / geometry.winch_radius_m * alpha_rad
+    return tuple(k * math.cos(beta_rad - p_rad)  # type: ignore[return-value]
+                 for p_rad in geometry.cable_angles_rad)
 
 
-def routed_forward(theta: ArrayLike, geometry: NeckGeometry) -> ForwardResult:
+def routed_forward(theta_rad: ArrayLike, geometry: NeckGeometry) -> ForwardResult:
     """Pose from motor angles (rad, shape (..., 3)); residual = r * mean(theta), m."""
-    th = np.asarray(theta, float)
+    th = np.asarray(theta_rad, float)
     if th.shape[-1] != 3:
         raise ValueError(f"theta: expected shape (..., 3), got {th.shape}")
-    phi = np.asarray(geometry.cable_angles_rad)
-    wx, wy = th @ np.cos(phi), th @ np.sin(phi)
+    phi_rad = np.asarray(geometry.cable_angles_rad)
+    wx, wy = th @ np.cos(phi_rad), th @ np.sin(phi_rad)
     mag = np.hypot(wx, wy)
     r = geometry.winch_radius_m
-    alpha = 2.0 * r * mag / (3.0 * _routing(geometry))
-    beta = np.where(mag > 0.0, np.mod(np.arctan2(wy, wx), 2.0 * np.pi), np.nan)
-    return ForwardResult(alpha, beta, r * th.mean(axis=-1))
+    alpha_rad = 2.0 * r * mag / (3.0 * _routing(geometry))
+    beta_rad = np.where(mag > 0.0, np.mod(np.arctan2(wy, wx), 2.0 * np.pi), np.nan)
+    return ForwardResult(alpha_rad, beta_rad, r * th.mean(axis=-1))

@@ -315,16 +315,17 @@ def _shape_functions(w2: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndar
 class _Problem:
     """The equilibrium equations for n poses; unknowns v = (X, Y, t0, T_a, T_b)."""
 
-    def __init__(self, alpha, beta, weight_n, geometry, constants, min_tension, slack, com_height):
-        self.n = alpha.size
-        phi = np.asarray(geometry.cable_angles_rad)
-        self.A = anchor_points(geometry.base_radius_m, phi)  # (3, 3) rows i
-        Bp = anchor_points(geometry.platform_radius_m, phi)
-        R = rotation_matrix(alpha, beta)  # (n, 3, 3)
+    def __init__(self, alpha_rad, beta_rad, weight_n, geometry, constants, min_tension, slack,
+                 com_height):
+        self.n = alpha_rad.size
+        phi_rad = np.asarray(geometry.cable_angles_rad)
+        self.A = anchor_points(geometry.base_radius_m, phi_rad)  # (3, 3) rows i
+        Bp = anchor_points(geometry.platform_radius_m, phi_rad)
+        R = rotation_matrix(alpha_rad, beta_rad)  # (n, 3, 3)
         self.RB = np.einsum("nij,kj->nki", R, Bp)  # (n, 3 cables, 3 coords)
         self.com = com_height * R[:, :, 2]  # lever arm of the weight, (n, 3)
-        self.tan_x = np.tan(alpha) * np.cos(beta)
-        self.tan_y = np.tan(alpha) * np.sin(beta)
+        self.tan_x = np.tan(alpha_rad) * np.cos(beta_rad)
+        self.tan_y = np.tan(alpha_rad) * np.sin(beta_rad)
         self.weight = weight_n
         self.c = constants
         self.min_tension = min_tension
@@ -387,7 +388,7 @@ class _Problem:
         return r
 
 
-def _pull_vector(alpha, beta, weight, geometry, c) -> np.ndarray:
+def _pull_vector(alpha_rad, beta_rad, weight, geometry, c) -> np.ndarray:
     """First-order estimate of sum_i T_i e_i (e_i the horizontal unit vector of cable i), N, (n, 2).
 
     Pure bending into an arc: the cables give a moment ~ a T along the whole
@@ -398,22 +399,22 @@ def _pull_vector(alpha, beta, weight, geometry, c) -> np.ndarray:
     commanded, and the cables on the far side must hold it back.
     """
     L = np.maximum(c.free_length_m - weight / c.rate_n_per_m, 0.2 * c.free_length_m)
-    mag = alpha * (c.beta0_nm2 / c.free_length_m - weight * L / 3.0) / geometry.base_radius_m
-    return mag[:, None] * np.stack([np.cos(beta), np.sin(beta)], axis=-1)
+    mag = alpha_rad * (c.beta0_nm2 / c.free_length_m - weight * L / 3.0) / geometry.base_radius_m
+    return mag[:, None] * np.stack([np.cos(beta_rad), np.sin(beta_rad)], axis=-1)
 
 
-def _initial_guess(alpha, beta, weight, pull, geometry, c, min_tension, slack, active):
+def _initial_guess(alpha_rad, beta_rad, weight, pull, geometry, c, min_tension, slack, active):
     """Tensions that give ``pull`` with the low cable at ``min_tension``; an arc for the shape."""
-    phi = np.asarray(geometry.cable_angles_rad)
-    e = np.stack([np.cos(phi), np.sin(phi)], axis=-1)  # (3, 2)
+    phi_rad = np.asarray(geometry.cable_angles_rad)
+    e = np.stack([np.cos(phi_rad), np.sin(phi_rad)], axis=-1)  # (3, 2)
     need = pull - min_tension * e[slack]
     Mx = np.stack([e[active[:, 0]], e[active[:, 1]]], axis=-1)  # (n, 2, 2), columns = cables
     Ta = np.linalg.solve(Mx, need[..., None])[..., 0]
     P = weight + Ta.sum(axis=1) + min_tension
     L = np.maximum(c.free_length_m - P / c.rate_n_per_m, 0.2 * c.free_length_m)
-    s0, t0 = arc_offsets(alpha, 1.0)
+    s0, t0 = arc_offsets(alpha_rad, 1.0)
     s0, t0 = s0 * L, t0 * L
-    return np.stack([s0 * np.cos(beta), s0 * np.sin(beta), t0, Ta[:, 0], Ta[:, 1]], axis=-1)
+    return np.stack([s0 * np.cos(beta_rad), s0 * np.sin(beta_rad), t0, Ta[:, 0], Ta[:, 1]], axis=-1)
 
 
 # Central-difference steps of the Jacobian: m, m, m, N, N.
@@ -522,12 +523,12 @@ def spring_static(
         raise InputError(f"min_tension_n: must be a finite number >= 0, got {min_tension_n!r}")
     c = spring_constants(geometry) if constants is None else constants
     weight = (m + geometry.spring.platform_mass_kg) * STANDARD_GRAVITY
-    phi = np.asarray(geometry.cable_angles_rad)
+    phi_rad = np.asarray(geometry.cable_angles_rad)
     pull = _pull_vector(a, b, weight, geometry, c)
     # The low cable: the one most opposite to the direction the cables must pull.
     pull_dir = np.where(np.hypot(pull[:, 0], pull[:, 1]) > 0.0,
                         np.arctan2(pull[:, 1], pull[:, 0]), b)
-    order = np.argsort(np.cos(pull_dir[:, None] - phi[None, :]), axis=1, kind="stable")
+    order = np.argsort(np.cos(pull_dir[:, None] - phi_rad[None, :]), axis=1, kind="stable")
     slack = order[:, 0]
     prob = _Problem(a, b, weight, geometry, c, min_tension_n, slack, com_height_m)
     v0 = _initial_guess(a, b, weight, pull, geometry, c, min_tension_n, slack, prob.active)

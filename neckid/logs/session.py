@@ -88,7 +88,7 @@ def record_run(plant: Plant, ik, trajectory: Trajectory | str, path: str | os.Pa
                         f"trajectory {traj.name!r}: pose {k} changes the payload to {payload} kg,"
                         " but this plant cannot set its payload (only a simulator can)")
             plant.command(targets[k])
-            inc, ori = traj.poses[k]
+            inc_deg, ori_deg = traj.poses[k]
             if isinstance(plant, SampledPlant):
                 # One call per pose: the plant batches its work over the dwell.
                 t0 = float(plant.time_s) - t_start
@@ -96,7 +96,7 @@ def record_run(plant: Plant, ik, trajectory: Trajectory | str, path: str | os.Pa
                 for j, (t_abs, pos, vel, eff, imu) in enumerate(readings):
                     t_cmd = t0 + j * period
                     rec.write_joint_command(t_cmd, targets[k])
-                    rec.write_commanded_pose(t_cmd, inc, ori, payload, k)
+                    rec.write_commanded_pose(t_cmd, inc_deg, ori_deg, payload, k)
                     t = float(t_abs) - t_start
                     rec.write_imu(t, imu.quaternion_xyzw, stamp_s=max(0.0, float(imu.t_s) - t_start))
                     rec.write_joint_state(t, pos, vel, eff)
@@ -104,7 +104,7 @@ def record_run(plant: Plant, ik, trajectory: Trajectory | str, path: str | os.Pa
             for _ in range(int(counts[k])):
                 t = float(plant.time_s) - t_start
                 rec.write_joint_command(t, targets[k])
-                rec.write_commanded_pose(t, inc, ori, payload, k)
+                rec.write_commanded_pose(t, inc_deg, ori_deg, payload, k)
                 plant.advance(period)
                 t = float(plant.time_s) - t_start
                 pos, vel, eff = plant.read_encoders()

@@ -83,21 +83,21 @@ def steady_states_open_loop(path: str | Path, payload_kg: float, tail: int = 50,
     d = _read(Path(path))
     key = d["inclination_target"].astype(str) + "/" + d["orientation_target"].astype(str)
     block = (key != key.shift()).cumsum()
-    enc, inc, ori = [], [], []
+    enc_deg, inc_deg, ori_deg = [], [], []
     for _, g in d.groupby(block, sort=False):
         t = g.tail(tail)
-        enc.append(t[["encoder1", "encoder2", "encoder3"]].mean().to_numpy())
-        inc.append(t["inclination_sensor"].mean())
-        ori.append(t["orientation_sensor"].mean())
+        enc_deg.append(t[["encoder1", "encoder2", "encoder3"]].mean().to_numpy())
+        inc_deg.append(t["inclination_sensor"].mean())
+        ori_deg.append(t["orientation_sensor"].mean())
     sl = slice(None, None, every)
-    n = len(inc[sl])
-    return SteadyStates(np.radians(np.array(enc)[sl]), np.full(n, payload_kg),
-                        np.array(inc)[sl], np.array(ori)[sl], Path(path).name)
+    n = len(inc_deg[sl])
+    return SteadyStates(np.radians(np.array(enc_deg)[sl]), np.full(n, payload_kg),
+                        np.array(inc_deg)[sl], np.array(ori_deg)[sl], Path(path).name)
 
 
 def steady_states_step(paths: Sequence[str | Path], tail: int = 100) -> SteadyStates:
     """Final states of three-necks-step files; the payload is read from ``..._<g>gr.csv``."""
-    enc, pay, inc, ori = [], [], [], []
+    enc_deg, pay, inc_deg, ori_deg = [], [], [], []
     for p in paths:
         p = Path(p)
         d = _read(p).tail(tail)
@@ -106,10 +106,11 @@ def steady_states_step(paths: Sequence[str | Path], tail: int = 100) -> SteadySt
             pay.append(float(grams) / 1000.0)
         except ValueError:
             raise ConfigError(f"{p.name}: cannot read the payload from the name") from None
-        enc.append(d[["encoder1", "encoder2", "encoder3"]].mean().to_numpy())
-        inc.append(d["inclination_sensor"].mean())
-        ori.append(d["orientation_sensor"].mean())
-    return SteadyStates(np.radians(np.array(enc)), np.array(pay), np.array(inc), np.array(ori),
+        enc_deg.append(d[["encoder1", "encoder2", "encoder3"]].mean().to_numpy())
+        inc_deg.append(d["inclination_sensor"].mean())
+        ori_deg.append(d["orientation_sensor"].mean())
+    return SteadyStates(np.radians(np.array(enc_deg)), np.array(pay), np.array(inc_deg),
+                        np.array(ori_deg),
                         ",".join(Path(p).name for p in paths))
 
 
@@ -153,8 +154,8 @@ def _predict(geometry: NeckGeometry, config: TwinConfig, data: SteadyStates):
 
 def _residuals(geometry, config, data):
     res = _predict(geometry, config, data)
-    inc = np.degrees(res.inclination_rad)
-    r = inc - data.inclination_deg
+    inc_deg = np.degrees(res.inclination_rad)
+    r = inc_deg - data.inclination_deg
     # A solve that failed must not look like a good fit.
     return np.where(res.converged, r, 30.0), res
 

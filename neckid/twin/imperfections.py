@@ -48,9 +48,9 @@ def as_built(geometry: NeckGeometry, imperfections: ImperfectionConfig, cables: 
              rng: np.random.Generator) -> AsBuilt:
     """Draw the manufacturing offsets of one neck (the draws happen even at std 0,
     so changing one std does not reshuffle the others)."""
-    phi = np.asarray(geometry.cable_angles_rad)
-    A = anchor_points(geometry.base_radius_m, phi)
-    B = anchor_points(geometry.platform_radius_m, phi)
+    phi_rad = np.asarray(geometry.cable_angles_rad)
+    A = anchor_points(geometry.base_radius_m, phi_rad)
+    B = anchor_points(geometry.platform_radius_m, phi_rad)
     dA = rng.standard_normal((3, 2)) * imperfections.anchor_offset_std_m
     dB = rng.standard_normal((3, 2)) * imperfections.anchor_offset_std_m
     dr = rng.standard_normal(3) * imperfections.winch_radius_rel_std

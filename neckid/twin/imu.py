@@ -89,13 +89,13 @@ class ImuModel:
             y = a * y + (1.0 - a) * directions[k]
             y = y / math.sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2])
             Y[k] = y
-        roll = -np.arcsin(np.clip(Y[:, 1], -1.0, 1.0)) * sr + br + noise[:, 0]
-        pitch = np.arctan2(Y[:, 0], Y[:, 2]) * sp + bp + noise[:, 1]
-        inc, ori = pose_from_pitch_roll(pitch, roll)
-        q = quaternion_from_pose(inc, np.nan_to_num(ori))
+        roll_rad = -np.arcsin(np.clip(Y[:, 1], -1.0, 1.0)) * sr + br + noise[:, 0]
+        pitch_rad = np.arctan2(Y[:, 0], Y[:, 2]) * sp + bp + noise[:, 1]
+        inc_rad, ori_rad = pose_from_pitch_roll(pitch_rad, roll_rad)
+        q = quaternion_from_pose(inc_rad, np.nan_to_num(ori_rad))
         for k in range(n):
-            out.append(ImuSample(float(times_s[k]), q[k], float(pitch[k]), float(roll[k]),
-                                 float(inc[k]), float(ori[k])))
+            out.append(ImuSample(float(times_s[k]), q[k], float(pitch_rad[k]), float(roll_rad[k]),
+                                 float(inc_rad[k]), float(ori_rad[k])))
         self.y = y
         if out:
             self.last = out[-1]

@@ -62,13 +62,13 @@ class VirtualNeck:
                 ``geometry.limits.payload_max_kg``.
         """
         limits = self.geometry.limits
-        theta = validate_motor_angles(motor_angles_rad, limits)
-        pay = validate_payload(payload_kg, theta.shape[0], limits.payload_max_kg)
+        theta_rad = validate_motor_angles(motor_angles_rad, limits)
+        pay = validate_payload(payload_kg, theta_rad.shape[0], limits.payload_max_kg)
         ws = None
         if warm_start is not None:
             ws = ((warm_start.base_force_n, warm_start.base_moment_n_m)
                   if isinstance(warm_start, SettleResult) else warm_start)
-        return settle(self.geometry, self.config, self.built, self.rod, theta, pay,
+        return settle(self.geometry, self.config, self.built, self.rod, theta_rad, pay,
                       free_length_offsets_m, ws, keep_shape, check_tension)
 
     def simulator(self, payload_kg: float = 0.0, dt_s: float | None = None):

@@ -103,20 +103,20 @@ class NeckSimulator:
         return self._state
 
     # -- statics ----------------------------------------------------------------------
-    def _solve(self, theta: np.ndarray, offsets: np.ndarray, warm, check: bool,
+    def _solve(self, theta_rad: np.ndarray, offsets: np.ndarray, warm, check: bool,
                payload: float | None = None) -> SettleResult:
         p = self._payload if payload is None else payload
         ws = None
         if isinstance(warm, _Warm):
             ws = (warm.base_force_n, warm.base_moment_n_m)
         elif warm is not None:
-            n = theta.shape[0]
+            n = theta_rad.shape[0]
             ws = (np.broadcast_to(warm.base_force_n[-1:], (n, 3)),
                   np.broadcast_to(warm.base_moment_n_m[-1:], (n, 3)))
-        return self.neck.settle(theta, np.full(theta.shape[0], p), warm_start=ws,
+        return self.neck.settle(theta_rad, np.full(theta_rad.shape[0], p), warm_start=ws,
                                 check_tension=check, free_length_offsets_m=offsets)
 
-    def _warm(self, theta: np.ndarray):
+    def _warm(self, theta_rad: np.ndarray):
         """Warm start for the statics at angles (n, 3): the base wrench interpolated
         between the solutions at the start and at the target of the current move."""
         if self._move is None:
@@ -126,7 +126,7 @@ class NeckSimulator:
         j = int(np.argmax(np.abs(d)))
         if abs(d[j]) < 1e-9:
             return self._state
-        f = np.clip((theta[:, j] - th0[j]) / d[j], 0.0, 1.0)[:, None]
+        f = np.clip((theta_rad[:, j] - th0[j]) / d[j], 0.0, 1.0)[:, None]
         force = (1 - f) * s0.base_force_n[-1] + f * s1.base_force_n[-1]
         moment = (1 - f) * s0.base_moment_n_m[-1] + f * s1.base_moment_n_m[-1]
         return _Warm(force, moment)
@@ -146,15 +146,15 @@ class NeckSimulator:
         f = min(max((self.axes[j].theta - th0[j]) / d[j], 0.0), 1.0)
         return (1.0 - f) * s0.tensions_n[-1] + f * s1.tensions_n[-1]
 
-    def _offsets(self, theta: np.ndarray) -> np.ndarray:
+    def _offsets(self, theta_rad: np.ndarray) -> np.ndarray:
         """Free-length offsets of the cable-path play for a sequence of angles (n, 3)."""
-        out = np.empty_like(theta)
+        out = np.empty_like(theta_rad)
         eff = self._theta_eff
         h = self._half_play
         r = self.neck.built.winch_radii_m
-        for k in range(theta.shape[0]):
-            eff = np.clip(eff, theta[k] - h, theta[k] + h)
-            out[k] = r * (theta[k] - eff)
+        for k in range(theta_rad.shape[0]):
+            eff = np.clip(eff, theta_rad[k] - h, theta_rad[k] + h)
+            out[k] = r * (theta_rad[k] - eff)
         self._theta_eff = eff
         return out
 
@@ -268,12 +268,12 @@ class NeckSimulator:
                         rec_steps.append(b)
                     if sample_every and b in samples:
                         readings.append((b, *self.read_encoders()))
-                theta = np.array(rec)
-                offsets = self._offsets(theta)
-                eff = theta - offsets / self.neck.built.winch_radii_m
+                theta_rad = np.array(rec)
+                offsets = self._offsets(theta_rad)
+                eff = theta_rad - offsets / self.neck.built.winch_radii_m
                 moved = np.abs(eff - self._solved_eff).max() > tol
                 if moved:
-                    res = self._solve(theta, offsets, self._warm(theta), check=False)
+                    res = self._solve(theta_rad, offsets, self._warm(theta_rad), check=False)
                     self._solved_eff = eff[-1].copy()
                     self._emit_imu_until(end, np.array(rec_steps), res.rotation)
                     self._state = SettleResult(*(None if f is None else f[-1:] for f in res))

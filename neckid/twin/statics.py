@@ -130,7 +130,7 @@ def validate_payload(payload_kg: ArrayLike, n: int, max_kg: float) -> np.ndarray
 
 
 def settle(geometry: NeckGeometry, config: TwinConfig, built: AsBuilt, params: RodParams,
-           theta: np.ndarray, payload: np.ndarray, free_length_offsets: np.ndarray | None = None,
+           theta_rad: np.ndarray, payload: np.ndarray, free_length_offsets: np.ndarray | None = None,
            warm_start: tuple[np.ndarray, np.ndarray] | None = None,
            keep_shape: bool = False, check_tension: bool = True) -> SettleResult:
     """Solve the statics for validated motor angles (n, 3) and payloads (n,).
@@ -143,14 +143,14 @@ def settle(geometry: NeckGeometry, config: TwinConfig, built: AsBuilt, params: R
         check_tension: raise :class:`InputError` when a settled tension exceeds
             ``cables.max_tension_n``.
     """
-    n = theta.shape[0]
-    free = built.zero_free_lengths_m[None, :] - theta * built.winch_radii_m[None, :]
+    n = theta_rad.shape[0]
+    free = built.zero_free_lengths_m[None, :] - theta_rad * built.winch_radii_m[None, :]
     if free_length_offsets is not None:
         free = free + free_length_offsets
     if (free <= 0.0).any():
         i, j = np.argwhere(free <= 0.0)[0]
         raise InputError(
-            f"motor angle {j + 1} = {float(theta[i, j])!r} rad (command {i}): winds cable {j + 1} "
+            f"motor angle {j + 1} = {float(theta_rad[i, j])} rad (command {i}): winds cable {j + 1} "
             "in past its whole length"
         )
     g = np.array([0.0, 0.0, -config.loads.gravity_m_s2])
@@ -166,42 +166,42 @@ def settle(geometry: NeckGeometry, config: TwinConfig, built: AsBuilt, params: R
         return platform_wrench(p, R, cs, g, mp, cp, payload[idx], cl)
 
     if warm_start is None:
-        cc = forward_from_motor_angles(theta, _nominal(geometry))
-        beta = np.nan_to_num(cc.orientation_rad)
+        cc = forward_from_motor_angles(theta_rad, _nominal(geometry))
+        beta_rad = np.nan_to_num(cc.orientation_rad)
         # Start at half the commanded CC bend: the rod never reaches the full bend.
         mag = 0.5 * params.moment_scale_n_m * cc.inclination_rad
-        m0 = np.stack([-np.sin(beta) * mag, np.cos(beta) * mag, np.zeros(n)], axis=1)
+        m0 = np.stack([-np.sin(beta_rad) * mag, np.cos(beta_rad) * mag, np.zeros(n)], axis=1)
         total = (mp + payload + params.mass_per_length_kg_m * params.length_m)
         n0 = total[:, None] * g[None, :]
         warm_start = (n0, m0)
     sol = solve_rod(params, tip_load, n, g, warm_start, tol=config.solver.tol,
                     max_iter=config.solver.max_iter, keep_shape=keep_shape)
     if not sol.converged.all():
-        sol = _retry(params, tip_load, g, theta, geometry, config, sol, keep_shape)
+        sol = _retry(params, tip_load, g, theta_rad, geometry, config, sol, keep_shape)
     p, R = sol.shape.tip_position_m, sol.shape.tip_rotation
     cs = cable_state(p, R, A, B, free, k)
     nx, ny, nz = R[:, 0, 2], R[:, 1, 2], R[:, 2, 2]
     hor = np.hypot(nx, ny)
-    alpha = np.arctan2(hor, nz)
-    beta = np.where(hor > 0.0, np.mod(np.arctan2(ny, nx), 2.0 * np.pi), np.nan)
+    alpha_rad = np.arctan2(hor, nz)
+    beta_rad = np.where(hor > 0.0, np.mod(np.arctan2(ny, nx), 2.0 * np.pi), np.nan)
     # Twist: the platform's x axis against the twist-free R(alpha, beta) x axis.
-    twist = _twist(R, alpha, np.nan_to_num(beta))
+    twist_rad = _twist(R, alpha_rad, np.nan_to_num(beta_rad))
     if check_tension:
         over = cs.tensions_n > config.cables.max_tension_n
         if over.any():
             i, j = np.argwhere(over)[0]
             raise InputError(
-                f"motor angles {theta[i].tolist()} rad (command {i}): cable {j + 1} would be "
+                f"motor angles {theta_rad[i].tolist()} rad (command {i}): cable {j + 1} would be "
                 f"stretched to {cs.tensions_n[i, j]:.1f} N, past its limit of "
                 f"{config.cables.max_tension_n} N"
             )
     shape = sol.shape.positions_m if keep_shape else None
-    return SettleResult(alpha, beta, twist, p, R, cs.tensions_n, cs.lengths_m, free, shape,
+    return SettleResult(alpha_rad, beta_rad, twist_rad, p, R, cs.tensions_n, cs.lengths_m, free, shape,
                         sol.base_force_n, sol.base_moment_n_m, sol.residual, sol.converged,
                         sol.iterations)
 
 
-def _retry(params, tip_load, g, theta, geometry, config, sol, keep_shape):
+def _retry(params, tip_load, g, theta_rad, geometry, config, sol, keep_shape):
     """Restart the problems that did not converge from bigger and smaller bends.
 
     Near a fold (a heavy payload on a soft backbone: the column is close to its
@@ -210,14 +210,14 @@ def _retry(params, tip_load, g, theta, geometry, config, sol, keep_shape):
     the start. Starts at 2, 3 and 0.25 times the CC bend moment find it.
     """
     bad = np.flatnonzero(~sol.converged)
-    cc = forward_from_motor_angles(theta[bad], _nominal(geometry))
-    beta = np.nan_to_num(cc.orientation_rad)
+    cc = forward_from_motor_angles(theta_rad[bad], _nominal(geometry))
+    beta_rad = np.nan_to_num(cc.orientation_rad)
     fields_ = [f if j == 2 else np.array(f, copy=True) for j, f in enumerate(sol)]
     for factor in (2.0, 3.0, 0.25):
         if bad.size == 0:
             break
         mag = factor * params.moment_scale_n_m * np.maximum(cc.inclination_rad, 0.05)
-        m0 = np.stack([-np.sin(beta) * mag, np.cos(beta) * mag, np.zeros(bad.size)], axis=1)
+        m0 = np.stack([-np.sin(beta_rad) * mag, np.cos(beta_rad) * mag, np.zeros(bad.size)], axis=1)
         n0 = sol.base_force_n[bad]
 
         def sub_load(p, R, idx, _bad=bad):
@@ -236,15 +236,15 @@ def _retry(params, tip_load, g, theta, geometry, config, sol, keep_shape):
         for j in (3, 4, 5):
             fields_[j][take] = s2[j][ok]
         bad = bad[~ok]
-        cc = forward_from_motor_angles(theta[bad], _nominal(geometry))
-        beta = np.nan_to_num(cc.orientation_rad)
+        cc = forward_from_motor_angles(theta_rad[bad], _nominal(geometry))
+        beta_rad = np.nan_to_num(cc.orientation_rad)
     return type(sol)(*fields_)
 
 
-def _twist(R: np.ndarray, alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:
+def _twist(R: np.ndarray, alpha_rad: np.ndarray, beta_rad: np.ndarray) -> np.ndarray:
     from neckid.kinematics.rotation import rotation_matrix
 
-    R0 = rotation_matrix(alpha, beta)
+    R0 = rotation_matrix(alpha_rad, beta_rad)
     Rz = np.einsum("nji,njk->nik", R0, R)  # R0^T R = Rz(psi) up to round-off
     return np.arctan2(Rz[:, 1, 0], Rz[:, 0, 0])
 
