@@ -13,10 +13,10 @@ DESCRIPTION = """Virtual neck speed: batched settled poses/s and simulation real
 Two figures, each as a ratio to a baseline run in the same process:
   * batched quasi-static forward map (VirtualNeck.settle, one batch) against the
     same statics solved pose by pose with scipy.optimize.root (hybr, same shooting
-    residual), and against the issue's target of 2000 poses/s;
+    residual), and against the target of 2000 poses/s;
   * the time-stepped simulation of the thesis data-collection trajectory
     (inclination 5..35 deg x orientation 0..350 deg = 252 poses, 2 s each) against
-    real time and the issue's target of 20x real time.
+    real time and the target of 20x real time.
 
 examples:
   neckid bench twin

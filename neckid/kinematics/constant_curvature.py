@@ -3,7 +3,7 @@
 All functions are vectorised over arrays of poses and work in SI units: angles
 in rad, lengths in m. Poses are (alpha, beta): inclination and orientation.
 
-Two inverse forms, equal to machine precision when a = b (reference section 3):
+Two inverse forms, equal to machine precision when a = b (Section 4.2.1):
 
 * Equation 4.11, the general form: L_i = || P_o + R B_i - A_i || with the arc
   offsets s0, t0 of Equations 4.24/4.25. Deviation from the printed thesis: P_o is
@@ -244,7 +244,7 @@ class ForwardResult(NamedTuple):
         inclination_rad: alpha, rad.
         orientation_rad: beta in [0, 2 pi), rad; NaN where alpha == 0 (undefined).
         residual: how far the input is from any constant-curvature pose, m of
-            cable length (the mean-length identity of reference section 3 for the
+            cable length (the mean-length identity of the closed form for the
             closed form; the RMS fit residual of Equation 4.11 for Newton).
     """
 
@@ -300,7 +300,7 @@ def forward_from_motor_angles(theta_rad: ArrayLike, geometry: NeckGeometry) -> F
 def forward_kinematics(lengths: ArrayLike, geometry: NeckGeometry) -> ForwardResult:
     """Direct kinematics from cable lengths (m), any a and b.
 
-    For a = b the closed form of reference section 3 (beta = arg(-z),
+    For a = b the closed form of the module docstring (beta = arg(-z),
     sin(alpha/2) = |z|/(3a)); otherwise :func:`forward_kinematics_newton`.
     """
     L = np.asarray(lengths, float)

@@ -1,4 +1,4 @@
-"""Platform rotation R(alpha, beta) (thesis Equations 4.4 to 4.7, reference section 2).
+"""Platform rotation R(alpha, beta) (thesis Equations 4.4 to 4.7).
 
 R = Rz(beta) Ry(alpha) Rz(-beta): a tilt by the inclination alpha about the
 horizontal axis perpendicular to the bending direction beta, with no twist about

@@ -3,7 +3,7 @@
 The tendons run through the link at distance d from its axis, so each follows
 an arc parallel to the backbone (not a straight chord as in the neck). The thesis
 gives the actuation (Eq. 3.25, Omega = (L_o - L_i) / R) but no model; this is the
-standard constant-curvature model for routed tendons (reference section 5):
+standard constant-curvature model for routed tendons:
 
     L_i = L0 - d alpha cos(beta - phi_i),   theta_i = (L0 - L_i) / r.
 

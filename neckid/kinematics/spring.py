@@ -7,7 +7,7 @@ loaded there by the three straight cables (A_i to B_i) and by the weight of the
 platform and its payload. For a commanded platform pose (inclination alpha,
 orientation beta) :func:`spring_static` finds that equilibrium numerically and
 returns the platform position, the cable tensions and the cable lengths of
-Equation 4.11 (with the corrected P_o of reference section 3).
+Equation 4.11 (with the corrected P_o, see :mod:`neckid.kinematics.constant_curvature`).
 :func:`planar_one_cable_tension` is the one-cable planar analysis of Section
 3.3.1.1 (Equations 3.8 to 3.20, T3 = m_e = 0), the thesis's own check.
 

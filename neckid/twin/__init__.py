@@ -1,16 +1,17 @@
-"""The virtual neck: a physics-based digital twin with drives, encoders and IMU (issue 3).
+"""The virtual neck: a physics-based digital twin with drives, encoders and IMU.
 
 Modules: ``rod`` (Cosserat rod statics), ``loads`` (cables, gravity),
 ``imperfections`` (as-built offsets), ``statics`` (the batched forward map),
-``drive``, ``imu``, ``simulator`` (time stepping), ``calibrate`` (fit to
+``drive`` (one motor axis, :class:`DriveAxis`), ``imu``, ``simulator`` (time stepping), ``calibrate`` (fit to
 data/humasoft), ``config`` (YAML in configs/twin/).
 """
 
 from neckid.twin.config import TwinConfig, load_twin_config, twin_config_from_dict
+from neckid.twin.drive import DriveAxis
 from neckid.twin.imu import ImuSample
 from neckid.twin.neck import VirtualNeck
 from neckid.twin.simulator import NeckSimulator
 from neckid.twin.statics import SettleResult
 
-__all__ = ["ImuSample", "NeckSimulator", "SettleResult", "TwinConfig", "VirtualNeck",
+__all__ = ["DriveAxis", "ImuSample", "NeckSimulator", "SettleResult", "TwinConfig", "VirtualNeck",
            "load_twin_config", "twin_config_from_dict"]

@@ -9,7 +9,7 @@ Model, in order:
    attitude filter's gravity correction; tau = 0.5 s settles to 2 % in 2 s, thesis
    Figure 5.4), discretised exactly at the IMU rate, y_k = a y_(k-1) + (1 - a) z_k,
    a = exp(-1 / (rate tau)), renormalised;
-3. pitch and roll of the filtered direction (reference section 6:
+3. pitch and roll of the filtered direction (thesis Section 6.2.2:
    roll = -asin(n_y), pitch = atan2(n_x, n_z)), each times a gain ``scale``, plus a
    constant ``bias_deg`` and white noise of ``noise_std_deg``.
 

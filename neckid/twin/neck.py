@@ -1,4 +1,4 @@
-"""The virtual neck: a physics-based digital twin (issue 3).
+"""The virtual neck: a physics-based digital twin.
 
 :class:`VirtualNeck` holds one as-built neck (geometry, config, seeded
 manufacturing offsets) and offers the two ways to run it:

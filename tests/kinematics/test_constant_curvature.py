@@ -1,4 +1,4 @@
-"""Constant-curvature kinematics against independent oracles (reference section 3)."""
+"""Constant-curvature kinematics against independent oracles (thesis Section 4.2)."""
 
 import math
 

@@ -1,4 +1,4 @@
-"""IMU angle conversions (thesis Section 6.2.2, reference section 6)."""
+"""IMU angle conversions (thesis Section 6.2.2)."""
 
 import numpy as np
 from hypothesis import given

@@ -1,4 +1,4 @@
-"""Behaviour of the default virtual neck commanded by the CC IK (issue 3, acceptance 2)."""
+"""Behaviour of the default virtual neck commanded by the CC IK."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""Calibration on the shared real data (issue 3, acceptance 4); residuals are reported in deg."""
+"""Calibration on the shared real data; residuals are reported in deg."""
 
 from pathlib import Path
 

@@ -1,4 +1,4 @@
-"""``neckid twin`` (issue 3, acceptance 3)."""
+"""``neckid twin``: the command line of the virtual neck."""
 
 import json
 

@@ -1,4 +1,4 @@
-"""Physics of the rod statics against independent oracles (issue 3, acceptance 1)."""
+"""Physics of the rod statics against independent oracles."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""Time-stepped simulation: drives, encoders, IMU, seeding (issue 3, points 4-6, 8)."""
+"""Time-stepped simulation: drives, encoders, IMU, seeding."""
 
 import math
 
