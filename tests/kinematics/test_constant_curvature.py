@@ -15,6 +15,7 @@ from neckid.kinematics import (
     forward_from_motor_angles,
     forward_kinematics,
     forward_kinematics_newton,
+    forward_newton,
     motor_angles,
     motor_angles_from_lengths,
     motor_angles_scalar,
@@ -262,3 +263,26 @@ def test_bending_shortens_the_cable_on_the_bending_side():
     th = ik.motor_angles(20.0, 90.0)
     assert th[0] > 0 and th[1] < 0 and th[2] < 0
     assert th[1] == pytest.approx(th[2], abs=1e-12)
+
+
+def test_gauss_newton_dk_survives_a_degenerate_pose_in_the_batch():
+    """A model whose lengths do not depend on the pose for one batch member (a rank-
+    deficient Jacobian: J^T J singular) used to make the batched solve raise for all;
+    the others must still invert to what they give alone."""
+    import dataclasses
+
+    g = dataclasses.replace(get_neck("thesis-soft"), platform_radius_m=0.04)
+    a = np.radians([10.0, 25.0, 33.0])
+    b = np.radians([40.0, 200.0, 300.0])
+    L = cable_lengths(a, b, g)
+
+    def model(al, be, idx):
+        out = cable_lengths(al, be, g)
+        out[idx == 1] = L[1]                      # member 1: lengths frozen
+        return out
+
+    batch = forward_newton(L, model, g)
+    alone = forward_newton(L[[0, 2]], lambda al, be, idx: cable_lengths(al, be, g), g)
+    assert np.abs(batch.inclination_rad[[0, 2]] - alone.inclination_rad).max() < 1e-12
+    assert np.abs(batch.inclination_rad[[0, 2]] - a[[0, 2]]).max() < 1e-9 * math.pi / 180
+    assert np.isfinite(batch.inclination_rad[1])

@@ -153,3 +153,23 @@ def test_a_singular_problem_does_not_disturb_the_rest_of_the_batch():
     assert np.allclose(batch.base_moment_n_m[:3], alone.base_moment_n_m, rtol=0, atol=1e-12)
     # The equilibrium itself: with no gravity, n(0) = n(L0) = F at the tip.
     assert np.allclose(batch.base_force_n[:3], F[:3], atol=1e-9)
+
+
+def test_the_spring_rod_takes_its_rigidities_from_the_one_spring_model():
+    """The twin's spring backbone uses the constants of kinematics.spring (Eq. 3.4 with
+    the coil radius), scaled by the config; the torsion rigidity E I L0 / (pi D Na)
+    equals gamma0 R^2 / 2 (the same Timoshenko coil formulas, R = D / 2)."""
+    from neckid.kinematics.spring import TABLE_3_2, spring_constants
+
+    neck = VirtualNeck("spring")
+    c = spring_constants(neck.geometry)
+    rc = neck.config.rod
+    assert neck.rod.bending_n_m2 == pytest.approx(c.beta0_nm2 * rc.bending_scale, rel=1e-15)
+    assert neck.rod.axial_n == pytest.approx(c.alpha0_n * rc.axial_scale, rel=1e-15)
+    assert neck.rod.shear_n == pytest.approx(c.gamma0_n * rc.bending_scale, rel=1e-15)
+    assert neck.rod.torsion_n_m2 == pytest.approx(c.torsion_nm2 * rc.bending_scale, rel=1e-15)
+    R = 0.5 * neck.geometry.spring.coil_diameter_m
+    assert c.torsion_nm2 == pytest.approx(c.gamma0_n * R * R / 2, rel=1e-12)
+    assert TABLE_3_2.torsion_nm2 == pytest.approx(TABLE_3_2.gamma0_n * 0.015**2 / 2, rel=1e-3)
+    # alpha0 = K L0 (the axial rigidity of a coil spring is its rate times its length).
+    assert c.alpha0_n == pytest.approx(c.rate_n_per_m * c.free_length_m, rel=1e-12)
