@@ -41,9 +41,9 @@ def baseline_ik(inc_deg: np.ndarray, ori_deg: np.ndarray, L0: float, a_r: float,
     return (L0 - L) / r
 
 
-def baseline_dk(theta: np.ndarray, L0: float, a_r: float, r: float, phi_rad: np.ndarray):
+def baseline_dk(theta_rad: np.ndarray, L0: float, a_r: float, r: float, phi_rad: np.ndarray):
     """The straightforward DK: lengths, then beta = arg(-sum L_i e^{j phi_i}), alpha by asin."""
-    L = L0 - r * theta
+    L = L0 - r * theta_rad
     z = (L * np.exp(1j * phi_rad)).sum(axis=1)
     return 2.0 * np.arcsin(np.abs(z) / (3.0 * a_r)), np.mod(np.angle(-z), 2 * np.pi)
 
