@@ -7,7 +7,7 @@ loaded there by the three straight cables (A_i to B_i) and by the weight of the
 platform and its payload. For a commanded platform pose (inclination alpha,
 orientation beta) :func:`spring_static` finds that equilibrium numerically and
 returns the platform position, the cable tensions and the cable lengths of
-Equation 4.11 (with the corrected P_o of reference section 3).
+Equation 4.11 (with the corrected P_o, see :mod:`neckid.kinematics.constant_curvature`).
 :func:`planar_one_cable_tension` is the one-cable planar analysis of Section
 3.3.1.1 (Equations 3.8 to 3.20, T3 = m_e = 0), the thesis's own check.
 
@@ -136,11 +136,12 @@ from numpy.typing import ArrayLike
 
 from neckid.errors import InputError
 from neckid.kinematics.constant_curvature import anchor_points, arc_offsets
+from neckid.kinematics.newton import damped_newton, max_norm
 from neckid.kinematics.rotation import rotation_matrix
 from neckid.necks.geometry import NeckGeometry, SpringParams
+from neckid.units import STANDARD_GRAVITY
 
 __all__ = [
-    "GRAVITY",
     "TABLE_3_2",
     "SpringConstants",
     "spring_constants",
@@ -151,9 +152,6 @@ __all__ = [
     "THESIS_T1_AT_40_DEG_N",
     "thesis_fitted_tension",
 ]
-
-#: Standard gravity, m/s^2.
-GRAVITY = 9.80665
 
 #: The thesis's reference result (Section 3.3.1.1): T1 at theta_x = 40 deg, N.
 THESIS_T1_AT_40_DEG_N = 60.392
@@ -172,9 +170,13 @@ class SpringConstants(NamedTuple):
         rate_n_per_m: K, axial spring rate (3.22), N/m.
         alpha0_n: compression stiffness of the unloaded spring (3.4), N (= K L0).
         beta0_nm2: bending stiffness of the unloaded spring (3.4), N m^2.
-        gamma0_n: shear stiffness of the unloaded spring (3.4), N (unused: shear
-            flexibility is neglected, as in the thesis).
+        gamma0_n: shear stiffness of the unloaded spring (3.4), N (unused here:
+            shear flexibility is neglected, as in the thesis; the virtual neck's
+            rod model uses it).
         free_length_m: L0, m.
+        torsion_nm2: torsion rigidity of the unloaded spring about its axis,
+            E I L0 / (pi D Na) = E I L0 / (2 pi R Na) (Timoshenko: twisting the
+            spring bends its wire), N m^2; used by the virtual neck's rod model.
     """
 
     inertia_m4: float
@@ -183,10 +185,12 @@ class SpringConstants(NamedTuple):
     beta0_nm2: float
     gamma0_n: float
     free_length_m: float
+    torsion_nm2: float
 
 
 #: Table 3.2 as printed (I, K, beta0), with alpha0 = K L0 and gamma0 from the
-#: same handbook moduli (G = 79.3 GPa, E = 207 GPa) that reproduce it.
+#: same handbook moduli (G = 79.3 GPa, E = 207 GPa) that reproduce it (gamma0 and
+#: the torsion rigidity computed from them, not printed in the thesis).
 TABLE_3_2 = SpringConstants(
     inertia_m4=3.9761e-12,
     rate_n_per_m=1.9825e3,
@@ -194,6 +198,7 @@ TABLE_3_2 = SpringConstants(
     beta0_nm2=0.0505,
     gamma0_n=517.5,
     free_length_m=0.1,
+    torsion_nm2=0.05822,
 )
 
 
@@ -204,7 +209,9 @@ def spring_constants(geometry: NeckGeometry | SpringParams, free_length_m: float
     Equation 3.4 is used with the coil radius R = D/2 where the thesis prints the
     wire radius d/2 (see the module docstring): alpha0 = G I L0 / (pi Na R^3),
     beta0 = 2 E G I L0 / (pi Na R (E + 2 G)), gamma0 = E I L0 / (pi Na R^3).
-    For Table 3.1 this gives K = 2000 N/m and beta0 = 0.0500 N m^2.
+    For Table 3.1 this gives K = 2000 N/m and beta0 = 0.0500 N m^2. This is the
+    one place these formulas live: the virtual neck's rod model
+    (:func:`neckid.twin.statics.rod_params`) takes its rigidities from here.
 
     Args:
         geometry: a neck with a ``spring`` block, or the :class:`SpringParams`
@@ -229,7 +236,8 @@ def spring_constants(geometry: NeckGeometry | SpringParams, free_length_m: float
     alpha0 = G * inertia * L0 / (math.pi * Na * R**3)
     beta0 = 2.0 * E * G * inertia * L0 / (math.pi * Na * R * (E + 2.0 * G))
     gamma0 = E * inertia * L0 / (math.pi * Na * R**3)
-    return SpringConstants(inertia, rate, alpha0, beta0, gamma0, L0)
+    torsion = E * inertia * L0 / (math.pi * D * Na)
+    return SpringConstants(inertia, rate, alpha0, beta0, gamma0, L0, torsion)
 
 
 def loaded_bending_stiffness(constants: SpringConstants, length_m: ArrayLike) -> np.ndarray:
@@ -307,16 +315,17 @@ def _shape_functions(w2: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndar
 class _Problem:
     """The equilibrium equations for n poses; unknowns v = (X, Y, t0, T_a, T_b)."""
 
-    def __init__(self, alpha, beta, weight_n, geometry, constants, min_tension, slack, com_height):
-        self.n = alpha.size
-        phi = np.asarray(geometry.cable_angles_rad)
-        self.A = anchor_points(geometry.base_radius_m, phi)  # (3, 3) rows i
-        Bp = anchor_points(geometry.platform_radius_m, phi)
-        R = rotation_matrix(alpha, beta)  # (n, 3, 3)
+    def __init__(self, alpha_rad, beta_rad, weight_n, geometry, constants, min_tension, slack,
+                 com_height):
+        self.n = alpha_rad.size
+        phi_rad = np.asarray(geometry.cable_angles_rad)
+        self.A = anchor_points(geometry.base_radius_m, phi_rad)  # (3, 3) rows i
+        Bp = anchor_points(geometry.platform_radius_m, phi_rad)
+        R = rotation_matrix(alpha_rad, beta_rad)  # (n, 3, 3)
         self.RB = np.einsum("nij,kj->nki", R, Bp)  # (n, 3 cables, 3 coords)
         self.com = com_height * R[:, :, 2]  # lever arm of the weight, (n, 3)
-        self.tan_x = np.tan(alpha) * np.cos(beta)
-        self.tan_y = np.tan(alpha) * np.sin(beta)
+        self.tan_x = np.tan(alpha_rad) * np.cos(beta_rad)
+        self.tan_y = np.tan(alpha_rad) * np.sin(beta_rad)
         self.weight = weight_n
         self.c = constants
         self.min_tension = min_tension
@@ -379,7 +388,7 @@ class _Problem:
         return r
 
 
-def _pull_vector(alpha, beta, weight, geometry, c) -> np.ndarray:
+def _pull_vector(alpha_rad, beta_rad, weight, geometry, c) -> np.ndarray:
     """First-order estimate of sum_i T_i e_i (e_i the horizontal unit vector of cable i), N, (n, 2).
 
     Pure bending into an arc: the cables give a moment ~ a T along the whole
@@ -390,99 +399,44 @@ def _pull_vector(alpha, beta, weight, geometry, c) -> np.ndarray:
     commanded, and the cables on the far side must hold it back.
     """
     L = np.maximum(c.free_length_m - weight / c.rate_n_per_m, 0.2 * c.free_length_m)
-    mag = alpha * (c.beta0_nm2 / c.free_length_m - weight * L / 3.0) / geometry.base_radius_m
-    return mag[:, None] * np.stack([np.cos(beta), np.sin(beta)], axis=-1)
+    mag = alpha_rad * (c.beta0_nm2 / c.free_length_m - weight * L / 3.0) / geometry.base_radius_m
+    return mag[:, None] * np.stack([np.cos(beta_rad), np.sin(beta_rad)], axis=-1)
 
 
-def _initial_guess(alpha, beta, weight, pull, geometry, c, min_tension, slack, active):
+def _initial_guess(alpha_rad, beta_rad, weight, pull, geometry, c, min_tension, slack, active):
     """Tensions that give ``pull`` with the low cable at ``min_tension``; an arc for the shape."""
-    phi = np.asarray(geometry.cable_angles_rad)
-    e = np.stack([np.cos(phi), np.sin(phi)], axis=-1)  # (3, 2)
+    phi_rad = np.asarray(geometry.cable_angles_rad)
+    e = np.stack([np.cos(phi_rad), np.sin(phi_rad)], axis=-1)  # (3, 2)
     need = pull - min_tension * e[slack]
     Mx = np.stack([e[active[:, 0]], e[active[:, 1]]], axis=-1)  # (n, 2, 2), columns = cables
     Ta = np.linalg.solve(Mx, need[..., None])[..., 0]
     P = weight + Ta.sum(axis=1) + min_tension
     L = np.maximum(c.free_length_m - P / c.rate_n_per_m, 0.2 * c.free_length_m)
-    s0, t0 = arc_offsets(alpha, 1.0)
+    s0, t0 = arc_offsets(alpha_rad, 1.0)
     s0, t0 = s0 * L, t0 * L
-    return np.stack([s0 * np.cos(beta), s0 * np.sin(beta), t0, Ta[:, 0], Ta[:, 1]], axis=-1)
+    return np.stack([s0 * np.cos(beta_rad), s0 * np.sin(beta_rad), t0, Ta[:, 0], Ta[:, 1]], axis=-1)
 
 
 # Central-difference steps of the Jacobian: m, m, m, N, N.
 _STEPS = np.array([1e-7, 1e-7, 1e-7, 1e-6, 1e-6])
 
 
-def _solve_linear(J: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Batched J^-1 r; NaN for the poses whose Jacobian is singular or not finite."""
-    out = np.full(r.shape, np.nan)
-    good = np.isfinite(J).all(axis=(1, 2)) & np.isfinite(r).all(axis=1)
-    if good.any():
-        try:
-            out[good] = np.linalg.solve(J[good], r[good][..., None])[..., 0]
-        except np.linalg.LinAlgError:  # one singular matrix fails the batch: go one by one
-            for k in np.nonzero(good)[0]:
-                try:
-                    out[k] = np.linalg.solve(J[k], r[k])
-                except np.linalg.LinAlgError:
-                    pass
-    return out
-
-
-def _norm(r: np.ndarray) -> np.ndarray:
-    n = np.abs(r).max(axis=1)
-    return np.where(np.isfinite(n), n, np.inf)
-
-
 def _newton(residual, v: np.ndarray, steps: np.ndarray, tol: float, max_iter: int) -> np.ndarray:
-    """Damped Newton, vectorised over poses, iterating only the unconverged ones.
+    """Damped Newton, vectorised over poses (:func:`neckid.kinematics.newton.damped_newton`).
 
     Args:
         residual: ``residual(idx, x)`` -> (m, k) misfits of the poses ``idx`` at
             unknowns x (m, k), all in metres so one max-norm measures them.
         v: (n, k) start. steps: (k,) central-difference steps of the Jacobian.
 
-    The step is halved (up to 12 times) until the max-norm of the residual
-    falls; a pose with a singular Jacobian or no descent stops where it is.
+    The step is halved (up to 11 times) until the max-norm of the residual
+    falls; a pose with no descent stops where it is (its feasibility is judged
+    by the caller).
     """
-    v = v.copy()
-    k_dim = v.shape[1]
-    active = np.ones(v.shape[0], bool)
-    for _ in range(max_iter):
-        idx = np.nonzero(active)[0]
-        if idx.size == 0:
-            break
-        x = v[idx]
-        r = residual(idx, x)
-        nr = _norm(r)
-        done = nr < tol
-        active[idx[done]] = False
-        if done.all():
-            break
-        keep = ~done
-        idx, x, r, nr = idx[keep], x[keep], r[keep], nr[keep]
-        J = np.empty((idx.size, r.shape[1], k_dim))
-        for k in range(k_dim):
-            h = np.zeros(k_dim)
-            h[k] = steps[k]
-            J[:, :, k] = (residual(idx, x + h) - residual(idx, x - h)) / (2.0 * steps[k])
-        delta = _solve_linear(J, r)
-        failed = ~np.isfinite(delta).all(axis=1)
-        delta[failed] = 0.0
-        lam = np.ones(idx.size)
-        accepted = failed.copy()
-        x_new = x.copy()
-        for _ in range(12):
-            todo = np.nonzero(~accepted)[0]
-            if todo.size == 0:
-                break
-            trial = x[todo] - lam[todo, None] * delta[todo]
-            ok = _norm(residual(idx[todo], trial)) < nr[todo]
-            x_new[todo[ok]] = trial[ok]
-            accepted[todo[ok]] = True
-            lam[todo[~ok]] *= 0.5
-        v[idx] = x_new
-        active[idx[failed | ~accepted]] = False
-    return v
+    # One residual call per Jacobian direction: the arc-length quadrature is a BLAS
+    # product over rows, whose round-off would otherwise change with the batch.
+    return damped_newton(residual, v, steps, tol=tol, max_iter=max_iter, central=True,
+                         halvings=11, accept_last=False, stacked=False).x
 
 
 def _problem_residual(prob: "_Problem"):
@@ -503,7 +457,7 @@ def _sub(prob: _Problem, idx: np.ndarray) -> _Problem:
 
 def _feasible(T: np.ndarray, r: np.ndarray, min_tension: float, tol: float) -> np.ndarray:
     slack_ok = T.min(axis=1) >= min_tension - 1e-9 * (1.0 + np.abs(T).max(axis=1))
-    return slack_ok & (_norm(r) < 1e3 * tol)
+    return slack_ok & (max_norm(r) < 1e3 * tol)
 
 
 def spring_static(
@@ -568,13 +522,13 @@ def spring_static(
     if not (math.isfinite(min_tension_n) and min_tension_n >= 0.0):
         raise InputError(f"min_tension_n: must be a finite number >= 0, got {min_tension_n!r}")
     c = spring_constants(geometry) if constants is None else constants
-    weight = (m + geometry.spring.platform_mass_kg) * GRAVITY
-    phi = np.asarray(geometry.cable_angles_rad)
+    weight = (m + geometry.spring.platform_mass_kg) * STANDARD_GRAVITY
+    phi_rad = np.asarray(geometry.cable_angles_rad)
     pull = _pull_vector(a, b, weight, geometry, c)
     # The low cable: the one most opposite to the direction the cables must pull.
     pull_dir = np.where(np.hypot(pull[:, 0], pull[:, 1]) > 0.0,
                         np.arctan2(pull[:, 1], pull[:, 0]), b)
-    order = np.argsort(np.cos(pull_dir[:, None] - phi[None, :]), axis=1, kind="stable")
+    order = np.argsort(np.cos(pull_dir[:, None] - phi_rad[None, :]), axis=1, kind="stable")
     slack = order[:, 0]
     prob = _Problem(a, b, weight, geometry, c, min_tension_n, slack, com_height_m)
     v0 = _initial_guess(a, b, weight, pull, geometry, c, min_tension_n, slack, prob.active)
@@ -691,7 +645,7 @@ def planar_one_cable_tension(theta_x_rad: ArrayLike, geometry: NeckGeometry,
     c = spring_constants(geometry) if constants is None else constants
     a, b = geometry.platform_radius_m, geometry.base_radius_m
     L0, K = c.free_length_m, c.rate_n_per_m
-    W = (geometry.spring.platform_mass_kg + payload_kg) * GRAVITY
+    W = (geometry.spring.platform_mass_kg + payload_kg) * STANDARD_GRAVITY
     cos_t, sin_t, tan_t = np.cos(th), np.sin(th), np.tan(th)
 
     def residual(idx, x, full=False):
@@ -725,6 +679,6 @@ def planar_one_cable_tension(theta_x_rad: ArrayLike, geometry: NeckGeometry,
     s0, t0 = arc_offsets(th, 1.0)
     v0 = np.stack([T0, s0 * L_g, t0 * L_g], axis=-1)
     v = _newton(residual, v0, np.array([1e-6, 1e-7, 1e-7]), tol, max_iter)
-    bad = _norm(residual(np.arange(th.size), v)) >= 1e3 * tol
+    bad = max_norm(residual(np.arange(th.size), v)) >= 1e3 * tol
     T1 = np.where(bad, np.nan, v[:, 0])
     return float(T1[0]) if scalar else T1.reshape(np.shape(theta_x_rad))

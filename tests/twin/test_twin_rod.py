@@ -1,4 +1,4 @@
-"""Physics of the rod statics against independent oracles (issue 3, acceptance 1)."""
+"""Physics of the rod statics against independent oracles."""
 
 import numpy as np
 import pytest
@@ -132,3 +132,44 @@ def test_cc_cable_lengths_of_the_arc():
     Bw = sol.shape.tip_position_m[0] + Bp @ sol.shape.tip_rotation[0].T
     alpha = 0.5 * g.length_m / B
     assert np.allclose(np.linalg.norm(Bw - A, axis=1), cable_lengths(alpha, 0.0, g), atol=1e-9)
+
+
+def test_a_singular_problem_does_not_disturb_the_rest_of_the_batch():
+    """One problem of the batch starts with a torsion unknown so large (1e12 in units
+    of B/L0) that a forward-difference step cannot change it in float64: its Jacobian
+    has an exactly zero column, NaN-free but singular. The other problems must take
+    their own Newton steps and reach what they reach when solved alone."""
+    rod = RodParams(L0, 12, B, B / 1.45, 5e3)
+    M = np.array([[0.0, 0.3, 0.0], [-0.2, 0.1, 0.0], [0.05, -0.4, 0.0], [0.1, 0.1, 0.0]])
+    F = np.array([[0.1, 0.0, -1.0], [0.0, 0.3, -0.5], [-0.2, 0.1, -2.0], [0.0, 0.0, -1.0]])
+    n0, m0 = np.zeros((4, 3)), np.zeros((4, 3))
+    m0[3, 2] = 1e12 * rod.moment_scale_n_m
+    batch = solve_rod(rod, _const_load(F, M), 4, x0=(n0, m0))
+    alone = solve_rod(rod, _const_load(F[:3], M[:3]), 3, x0=(n0[:3], m0[:3]))
+    assert alone.converged.all()
+    assert batch.converged[:3].all()
+    assert not batch.converged[3]
+    assert np.allclose(batch.base_force_n[:3], alone.base_force_n, rtol=0, atol=1e-12)
+    assert np.allclose(batch.base_moment_n_m[:3], alone.base_moment_n_m, rtol=0, atol=1e-12)
+    # The equilibrium itself: with no gravity, n(0) = n(L0) = F at the tip.
+    assert np.allclose(batch.base_force_n[:3], F[:3], atol=1e-9)
+
+
+def test_the_spring_rod_takes_its_rigidities_from_the_one_spring_model():
+    """The twin's spring backbone uses the constants of kinematics.spring (Eq. 3.4 with
+    the coil radius), scaled by the config; the torsion rigidity E I L0 / (pi D Na)
+    equals gamma0 R^2 / 2 (the same Timoshenko coil formulas, R = D / 2)."""
+    from neckid.kinematics.spring import TABLE_3_2, spring_constants
+
+    neck = VirtualNeck("spring")
+    c = spring_constants(neck.geometry)
+    rc = neck.config.rod
+    assert neck.rod.bending_n_m2 == pytest.approx(c.beta0_nm2 * rc.bending_scale, rel=1e-15)
+    assert neck.rod.axial_n == pytest.approx(c.alpha0_n * rc.axial_scale, rel=1e-15)
+    assert neck.rod.shear_n == pytest.approx(c.gamma0_n * rc.bending_scale, rel=1e-15)
+    assert neck.rod.torsion_n_m2 == pytest.approx(c.torsion_nm2 * rc.bending_scale, rel=1e-15)
+    R = 0.5 * neck.geometry.spring.coil_diameter_m
+    assert c.torsion_nm2 == pytest.approx(c.gamma0_n * R * R / 2, rel=1e-12)
+    assert TABLE_3_2.torsion_nm2 == pytest.approx(TABLE_3_2.gamma0_n * 0.015**2 / 2, rel=1e-3)
+    # alpha0 = K L0 (the axial rigidity of a coil spring is its rate times its length).
+    assert c.alpha0_n == pytest.approx(c.rate_n_per_m * c.free_length_m, rel=1e-12)
