@@ -1,39 +1,372 @@
-"""Reading YAML configs: one place for the file, syntax and validation errors.
+"""Reading YAML configs: one loader, one schema decorator, one error formatter.
 
-Every config loader (necks, twin, trajectories, train, grid) reads a file,
-parses it and builds a validated frozen dataclass; each error names the file,
-then the key and the bad value (from the builder's ConfigError).
+Every config kind (neck, twin, trajectory, train, grid, demo) is a frozen
+pydantic v2 dataclass declared with :func:`schema`: unknown keys are refused,
+numbers are strict (a quoted ``"1e-3"`` is a string, not a number) and the whole
+file is validated when it is loaded. The dataclass form keeps
+``dataclasses.replace``, ``asdict`` and ``fields`` working, and ``replace``
+re-validates.
+
+YAML 1.1, which PyYAML implements, reads ``1e-3`` (no dot) as a string; the
+:class:`ConfigLoader` here resolves numbers the YAML 1.2 way, so every config
+gets real numbers from one place.
+
+Every error is one line: the file, the key path (``model.hidden[2]``), the value
+and the rule, then ``(and N more)`` when pydantic found several.
 """
 
 from __future__ import annotations
 
+import functools
+import numbers
+import re
+import types
 from pathlib import Path
-from typing import Any, Callable, TypeVar
+from typing import Annotated, Any, Callable, Literal, TypeVar, Union, get_args, get_origin
 
 import yaml
+from pydantic import AllowInfNan, ConfigDict, Field, Strict, TypeAdapter, ValidationError
+from pydantic.dataclasses import dataclass as _pydantic_dataclass
 
 from neckid.errors import ConfigError
 
-__all__ = ["load_yaml_config"]
+__all__ = [
+    "Bool",
+    "ConfigLoader",
+    "Float",
+    "Int",
+    "NonNegFloat",
+    "PosFloat",
+    "PosInt",
+    "Str",
+    "FieldError",
+    "format_validation_error",
+    "load_yaml",
+    "load_yaml_config",
+    "schema",
+    "show_value",
+    "validate_config",
+]
 
 T = TypeVar("T")
+
+# -- strict scalar types: the one table every schema uses --------------------------------------
+#: A finite real number; an int is accepted (YAML ``3`` for 3.0), a string is not.
+Float = Annotated[float, Strict(), AllowInfNan(False)]
+#: A finite number > 0.
+PosFloat = Annotated[float, Strict(), AllowInfNan(False), Field(gt=0)]
+#: A finite number >= 0.
+NonNegFloat = Annotated[float, Strict(), AllowInfNan(False), Field(ge=0)]
+#: An integer (not a bool, not a float, not a string).
+Int = Annotated[int, Strict()]
+#: An integer >= 1.
+PosInt = Annotated[int, Strict(), Field(ge=1)]
+#: ``true`` or ``false`` only (not ``1``, not ``"yes"``).
+Bool = Annotated[bool, Strict()]
+#: A string (not a number).
+Str = Annotated[str, Strict()]
+
+_CONFIG = ConfigDict(extra="forbid", validate_default=False)
+
+
+# -- the YAML loader --------------------------------------------------------------------------
+class ConfigLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` with YAML 1.2 floats: ``1e-3``, ``2E5``, ``-1.5e+3`` are numbers.
+
+    YAML 1.1 requires a dot in the mantissa (``1.0e-3``), so PyYAML reads
+    ``1e-3`` as the string "1e-3". The resolver below replaces the float pattern
+    (keeping 1.1's ``.inf``/``.nan`` and underscores) and leaves the rest alone.
+    """
+
+
+_FLOAT = re.compile(
+    r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+    |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+    |[-+]?\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+    |[-+]?[0-9][0-9_]*(?::[0-5]?[0-9])+\.[0-9_]*
+    |[-+]?\.(?:inf|Inf|INF)
+    |\.(?:nan|NaN|NAN))$""",
+    re.X,
+)
+ConfigLoader.yaml_implicit_resolvers = {
+    first: [(tag, rx) for tag, rx in resolvers if tag != "tag:yaml.org,2002:float"]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+ConfigLoader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT, list("-+0123456789."))
+
+
+def load_yaml(path: str | Path) -> Any:
+    """The parsed content of a YAML config file (numbers as numbers).
+
+    Raises:
+        ConfigError: ``"<path>: cannot read (...)"``, ``"<path>: not valid YAML (...)"``
+            or ``"<path>: the file is empty"`` (an empty config is an error, not defaults).
+    """
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    try:
+        data = yaml.load(text, Loader=ConfigLoader)  # noqa: S506 - a SafeLoader subclass
+    except yaml.YAMLError as exc:
+        msg = " ".join(str(exc).split())
+        raise ConfigError(f"{path}: not valid YAML ({msg})") from None
+    if data is None:
+        raise ConfigError(f"{path}: the file is empty (expected a mapping of config keys)")
+    return data
 
 
 def load_yaml_config(path: str | Path, build: Callable[[Any], T]) -> T:
     """Parse the YAML file ``path`` and pass its content to ``build``.
 
-    Raises:
-        ConfigError: ``"<path>: cannot read (...)"``, ``"<path>: not valid YAML (...)"``
-            or the builder's own ConfigError prefixed with the path.
+    ``build`` raises :class:`ConfigError` (for example from
+    :func:`validate_config`); its message is prefixed with the path.
     """
     path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read ({exc.strerror or exc})") from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML ({exc})") from None
+    data = load_yaml(path)
     try:
         return build(data)
     except ConfigError as exc:
         raise ConfigError(f"{path}: {exc}") from None
+
+
+# -- schemas ----------------------------------------------------------------------------------
+class FieldError(ValueError):
+    """A cross-field rule broken inside a schema validator, naming its key.
+
+    ``key`` is relative to the object the validator belongs to; the formatter
+    prefixes the object's own path, so the message reads ``model.depth = 0: ...``.
+    """
+
+    def __init__(self, key: str, value: Any, rule: str) -> None:
+        super().__init__(f"{key} = {show_value(value)}: {rule}")
+        self.key, self.value, self.rule = key, value, rule
+
+
+def schema(cls: type[T]) -> type[T]:
+    """Declare a config schema: a frozen pydantic dataclass with unknown keys refused.
+
+    Constructing it directly (``Limits(payload_max_kg=-1)``) or through
+    ``dataclasses.replace`` validates it too, and a failure is a
+    :class:`ConfigError` in the one-line format of :func:`format_validation_error`.
+    """
+    dc = _pydantic_dataclass(frozen=True, config=_CONFIG)(cls)
+    init = dc.__init__
+
+    @functools.wraps(init)
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        try:
+            init(self, *args, **kwargs)
+        except ValidationError as exc:
+            raise ConfigError(format_validation_error(exc, dc)) from None
+
+    dc.__init__ = __init__  # type: ignore[method-assign]
+    return dc
+
+
+@functools.lru_cache(maxsize=None)
+def _adapter(tp: Any) -> TypeAdapter:
+    return TypeAdapter(tp)
+
+
+def validate_config(tp: Any, data: Any) -> Any:
+    """``data`` (parsed YAML) validated as the schema ``tp``; errors are one-line ConfigErrors."""
+    try:
+        return _adapter(tp).validate_python(data)
+    except ValidationError as exc:
+        raise ConfigError(format_validation_error(exc, tp)) from None
+
+
+# -- the error formatter ----------------------------------------------------------------------
+def show_value(value: Any, limit: int = 60) -> str:
+    """A value as a user wrote it: plain numbers, quoted strings, YAML-like lists."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if value is None:
+        return "null"
+    if isinstance(value, numbers.Integral):
+        return repr(int(value))
+    if isinstance(value, numbers.Real):
+        return repr(float(value))
+    if isinstance(value, str):
+        text = repr(value)
+    elif isinstance(value, (list, tuple)):
+        text = "[" + ", ".join(show_value(v, limit) for v in value) + "]"
+    elif isinstance(value, dict):
+        text = "{" + ", ".join(f"{k}: {show_value(v, limit)}" for k, v in value.items()) + "}"
+    else:
+        text = str(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _unwrap(tp: Any) -> Any:
+    while get_origin(tp) is Annotated:
+        tp = get_args(tp)[0]
+    return tp
+
+
+def _union_members(tp: Any) -> list[Any] | None:
+    tp = _unwrap(tp)
+    if get_origin(tp) in (Union, types.UnionType):
+        return [m for m in get_args(tp) if m is not type(None)]
+    return None
+
+
+def _fields_of(tp: Any) -> dict[str, Any] | None:
+    tp = _unwrap(tp)
+    fields = getattr(tp, "__dataclass_fields__", None) or getattr(tp, "__pydantic_fields__", None)
+    if fields is None:
+        return None
+    hints = getattr(tp, "__pydantic_fields__", None)
+    if hints is not None:
+        return {k: f.annotation for k, f in hints.items()}
+    return {k: f.type for k, f in fields.items()}
+
+
+def _tag_of(member: Any, key: str) -> tuple[Any, ...]:
+    fields = _fields_of(member) or {}
+    tp = _unwrap(fields.get(key))
+    return get_args(tp) if get_origin(tp) is Literal else ()
+
+
+def _walk(root: Any, loc: tuple[Any, ...]) -> tuple[str, Any]:
+    """The user's key path for a pydantic ``loc``, and the type found at its end.
+
+    pydantic adds a tag (``model.mlp.hidden``) for a discriminated union and a
+    member label (``batch_size.int``) for a plain union; neither is a key the user
+    wrote, so both are dropped.
+    """
+    path = ""
+    tp: Any = root
+    items = list(loc)
+    while items:
+        item = items.pop(0)
+        members = _union_members(tp)
+        if members is not None and len(members) > 1:
+            tagged = [m for m in members if _fields_of(m) is not None]
+            match = None
+            for m in tagged:
+                for f in (_fields_of(m) or {}):
+                    if item in _tag_of(m, f):
+                        match = m
+            if match is not None:
+                tp = match
+                continue
+            if isinstance(item, str) and not any(item in (_fields_of(m) or {}) for m in tagged):
+                tp = Any  # a plain union's member label
+                continue
+        elif members is not None and members:
+            tp = members[0]
+        tp = _unwrap(tp)
+        if isinstance(item, int):
+            path += f"[{item}]"
+            args = get_args(tp)
+            origin = get_origin(tp)
+            if origin is tuple and args and args[-1] is not Ellipsis and item < len(args):
+                tp = args[item]
+            elif args:
+                tp = args[0] if origin is not dict else args[-1]
+            else:
+                tp = Any
+        else:
+            path += ("." if path else "") + str(item)
+            fields = _fields_of(tp)
+            if fields is not None and item in fields:
+                tp = fields[item]
+            elif get_origin(tp) is dict or _unwrap(tp) is dict:
+                tp = get_args(tp)[-1] if get_args(tp) else Any
+            else:
+                tp = Any
+    return path, tp
+
+
+def _allowed_keys(tp: Any) -> list[str]:
+    members = _union_members(tp)
+    if members is not None:
+        keys: set[str] = set()
+        for m in members:
+            keys |= set(_fields_of(m) or {})
+        return sorted(keys)
+    return sorted(_fields_of(tp) or {})
+
+
+_RULES = {
+    "missing": "a required key is missing",
+    "extra_forbidden": "unknown key",
+    "unexpected_keyword_argument": "unknown key",
+    "float_type": "expected a number",
+    "int_type": "expected an integer",
+    "bool_type": "expected true or false",
+    "string_type": "expected a string",
+    "finite_number": "expected a finite number",
+    "missing_argument": "a required key is missing",
+}
+
+
+def _one(err: dict[str, Any], root: Any) -> tuple[str, str]:
+    """(key path, message) of one pydantic error dict."""
+    loc = tuple(err.get("loc", ()))
+    kind = err.get("type", "")
+    ctx = err.get("ctx") or {}
+    inner = ctx.get("error")
+    if isinstance(inner, FieldError):
+        parent, _ = _walk(root, loc)
+        key = f"{parent}.{inner.key}" if parent else inner.key
+        return key, f"{key} = {show_value(inner.value)}: {inner.rule}"
+    if kind in ("extra_forbidden", "unexpected_keyword_argument"):
+        path, _ = _walk(root, loc)
+        parent, ptp = _walk(root, loc[:-1])
+        allowed = _allowed_keys(ptp)
+        rule = "unknown key" + (f" (allowed: {', '.join(allowed)})" if allowed else "")
+        return path, f"{path} = {show_value(err.get('input'))}: {rule}"
+    if kind == "missing" and loc and isinstance(loc[-1], int):
+        # A fixed-length tuple given too few items: name the list, not the slot.
+        parent, ptp = _walk(root, loc[:-1])
+        n = len(get_args(_unwrap(ptp))) or "more"
+        what = "numbers" if all(_unwrap(a) in (float, int) for a in get_args(_unwrap(ptp))) else "items"
+        return parent, f"{parent or 'config'} = {show_value(err.get('input'))}: expected {n} {what}"
+    path, tp = _walk(root, loc)
+    label = path or "config"
+    if kind == "too_long" and get_origin(_unwrap(tp)) is tuple:
+        args = get_args(_unwrap(tp))
+        what = "numbers" if all(_unwrap(a) in (float, int) for a in args) else "items"
+        return path, f"{label} = {show_value(err.get('input'))}: expected {len(args)} {what}"
+    if kind in ("missing", "missing_argument"):
+        return path, f"{label}: a required key is missing"
+    if kind == "union_tag_invalid":
+        tag = ctx.get("discriminator", "").strip("'")
+        key = f"{path}.{tag}" if path else tag
+        return key, f"{key} = {show_value(ctx.get('tag'))}: expected one of {ctx.get('expected_tags')}"
+    if kind == "union_tag_not_found":
+        tag = ctx.get("discriminator", "").strip("'")
+        key = f"{path}.{tag}" if path else tag
+        return key, f"{key}: a required key is missing"
+    msg = _RULES.get(kind) or str(err.get("msg", kind))
+    if msg.startswith("Value error, "):
+        msg = msg[len("Value error, "):]
+    if msg.startswith("Input should be "):
+        msg = "must be " + msg[len("Input should be "):]
+    if kind.startswith(("dataclass_", "model_", "dict_")) and "type" in kind:
+        msg = "expected a mapping"
+    return path, f"{label} = {show_value(err.get('input'))}: {msg}"
+
+
+def format_validation_error(exc: ValidationError, root: Any) -> str:
+    """One line for a pydantic ``ValidationError`` of the schema ``root``.
+
+    The first error (key path, value, rule), then ``(and N more)``. The several
+    errors a plain union gives for one key (one per member) count as one, their
+    rules joined with "or".
+    """
+    grouped: dict[str, list[str]] = {}
+    for err in exc.errors():
+        key, msg = _one(err, root)
+        grouped.setdefault(key, []).append(msg)
+    first_key, msgs = next(iter(grouped.items()))
+    text = msgs[0]
+    if len(msgs) > 1:
+        rules = [m.split(": ", 1)[1] if ": " in m else m for m in msgs]
+        text = msgs[0].split(": ", 1)[0] + ": " + " or ".join(dict.fromkeys(rules))
+    more = len(grouped) - 1
+    return text + (f" (and {more} more)" if more else "")

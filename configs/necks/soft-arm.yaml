@@ -20,3 +20,10 @@ link:
   density_kg_m3: 1040.0
   outer_diameter_m: 0.03
   inner_diameter_m: 0.0
+# Safety limits (neckid/necks/limits.py), read by the IK, the virtual neck and the
+# drives: |theta_i| at the winch shaft, the rated payload and the winch speed a
+# target sequence may ask for.
+limits:
+  motor_position_max_rad: 8.0     # the drives' software position limit (CiA 402 0x607D)
+  payload_max_kg: 3.0             # the thesis tests up to 1 kg (Sections 6.3 to 6.4.1)
+  motor_velocity_max_rad_s: 20.0  # half the top speed of the twin drive (configs/twin)

@@ -21,3 +21,10 @@ spring:
   # zero and does not give the platform mass; 0.1 kg is an estimate of a printed
   # 10 cm platform with its fittings.
   platform_mass_kg: 0.1
+# Safety limits (neckid/necks/limits.py), read by the IK, the virtual neck and the
+# drives: |theta_i| at the winch shaft, the rated payload and the winch speed a
+# target sequence may ask for.
+limits:
+  motor_position_max_rad: 8.0     # the drives' software position limit (CiA 402 0x607D)
+  payload_max_kg: 1.5             # Section 6.3 tests up to 1 kg on this neck
+  motor_velocity_max_rad_s: 20.0  # half the top speed of the twin drive (configs/twin)

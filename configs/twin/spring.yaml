@@ -18,6 +18,5 @@ cables:
   pretension_m: 0.0      # the fit used no pretension
 loads:
   payload_com_height_m: 0.03
-  max_payload_kg: 1.5
 imperfections:
   winch_radius_scale: 0.95

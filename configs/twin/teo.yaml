@@ -22,7 +22,6 @@ loads:
   platform_com_height_m: 0.01
   payload_com_height_m: 0.05   # payload centre of mass above the platform
   payload_com_offset_m: [0.0, 0.0]
-  max_payload_kg: 3.0
 imperfections:
   anchor_offset_std_m: 3.0e-4  # anchor holes placed to +-0.3 mm (1 sigma) in their plane
   winch_radius_rel_std: 0.01   # 1 % per winch

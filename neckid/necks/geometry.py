@@ -1,10 +1,10 @@
-"""Neck geometry as data: a frozen, validated dataclass loaded from YAML.
+"""Neck geometry as data: a frozen schema (pydantic dataclass) loaded from YAML.
 
 Every model, dataset and exported file names the geometry it belongs to by its
 ``name``. Lengths are metres, angles in the YAML are degrees (keys end in
 ``_deg``) and are kept in degrees only in those named fields.
 
-Conventions (thesis Section 4.1.1, reference section 1): cable i passes the base
+Conventions (thesis Section 4.1.1): cable i passes the base
 at A_i and ends on the platform at B_i, at angles phi_i = 90, 210, 330 deg from
 the X axis, on circles of radius ``base_radius_m`` (a) and
 ``platform_radius_m`` (b).
@@ -14,12 +14,22 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Annotated, Any, Literal, Mapping, Optional
 
-from neckid.configio import load_yaml_config
-from neckid.errors import ConfigError
+from pydantic import Field, model_validator
+
+from neckid.configio import (
+    FieldError,
+    Float,
+    NonNegFloat,
+    PosFloat,
+    Str,
+    load_yaml_config,
+    schema,
+    validate_config,
+)
 from neckid.necks.limits import Limits
 
 __all__ = [
@@ -37,37 +47,22 @@ __all__ = [
 KINDS = ("soft-link", "spring", "soft-arm")
 
 
-def _positive(key: str, value: Any) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ConfigError(f"{key}: expected a number, got {value!r}") from None
-    if not math.isfinite(v) or v <= 0.0:
-        raise ConfigError(f"{key}: must be a finite number > 0, got {value!r}")
-    return v
-
-
-@dataclass(frozen=True)
+@schema
 class Workspace:
     """Allowed inclination range, degrees (thesis: 0..40 deg, Section 3.1)."""
 
-    inclination_min_deg: float = 0.0
-    inclination_max_deg: float = 40.0
+    inclination_min_deg: NonNegFloat = 0.0
+    inclination_max_deg: Float = Field(40.0, lt=180.0)
 
-    def __post_init__(self) -> None:
-        lo, hi = self.inclination_min_deg, self.inclination_max_deg
-        for key, v in (("inclination_min_deg", lo), ("inclination_max_deg", hi)):
-            if not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ConfigError(f"workspace.{key}: expected a finite number, got {v!r}")
-        if lo < 0.0:
-            raise ConfigError(f"workspace.inclination_min_deg: must be >= 0, got {lo!r}")
-        if hi <= lo or hi >= 180.0:
-            raise ConfigError(
-                f"workspace.inclination_max_deg: must be in ({lo}, 180), got {hi!r}"
-            )
+    @model_validator(mode="after")
+    def _ordered(self) -> "Workspace":
+        if self.inclination_max_deg <= self.inclination_min_deg:
+            raise FieldError("inclination_max_deg", self.inclination_max_deg,
+                             f"must be > inclination_min_deg ({self.inclination_min_deg})")
+        return self
 
 
-@dataclass(frozen=True)
+@schema
 class SpringParams:
     """Compression-spring backbone (thesis Table 3.1; D from the group's 2018 paper).
 
@@ -75,24 +70,15 @@ class SpringParams:
     thesis does not state it, see ``configs/necks/spring.yaml`` for the value used.
     """
 
-    wire_diameter_m: float = 0.003
-    coil_diameter_m: float = 0.03
-    active_coils: float = 15.0
-    shear_modulus_pa: float = 80e9
-    elastic_modulus_pa: float = 200e9
-    platform_mass_kg: float = 0.0
-
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if f.name == "platform_mass_kg":
-                if not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-                    raise ConfigError(f"spring.platform_mass_kg: must be >= 0, got {v!r}")
-            else:
-                _positive(f"spring.{f.name}", v)
+    wire_diameter_m: PosFloat = 0.003
+    coil_diameter_m: PosFloat = 0.03
+    active_coils: PosFloat = 15.0
+    shear_modulus_pa: PosFloat = 80e9
+    elastic_modulus_pa: PosFloat = 200e9
+    platform_mass_kg: NonNegFloat = 0.0
 
 
-@dataclass(frozen=True)
+@schema
 class LinkParams:
     """Material and cross-section of a soft link (thesis Table 3.6: NinjaFlex).
 
@@ -101,23 +87,20 @@ class LinkParams:
     equivalent tube and are calibration parameters of the virtual neck.
     """
 
-    youngs_modulus_pa: float = 12e6
-    density_kg_m3: float = 1040.0
-    outer_diameter_m: float = 0.025
-    inner_diameter_m: float = 0.0
+    youngs_modulus_pa: PosFloat = 12e6
+    density_kg_m3: PosFloat = 1040.0
+    outer_diameter_m: PosFloat = 0.025
+    inner_diameter_m: NonNegFloat = 0.0
 
-    def __post_init__(self) -> None:
-        _positive("link.youngs_modulus_pa", self.youngs_modulus_pa)
-        _positive("link.density_kg_m3", self.density_kg_m3)
-        _positive("link.outer_diameter_m", self.outer_diameter_m)
-        v = self.inner_diameter_m
-        if not isinstance(v, (int, float)) or not (0.0 <= v < self.outer_diameter_m):
-            raise ConfigError(
-                f"link.inner_diameter_m: must be in [0, {self.outer_diameter_m}), got {v!r}"
-            )
+    @model_validator(mode="after")
+    def _tube(self) -> "LinkParams":
+        if self.inner_diameter_m >= self.outer_diameter_m:
+            raise FieldError("inner_diameter_m", self.inner_diameter_m,
+                             f"must be < outer_diameter_m ({self.outer_diameter_m})")
+        return self
 
 
-@dataclass(frozen=True)
+@schema
 class NeckGeometry:
     """Geometry of one cable-driven neck (thesis Table 4.1 and Section 3).
 
@@ -135,50 +118,30 @@ class NeckGeometry:
         limits: motor, payload and rate limits (:class:`neckid.necks.limits.Limits`).
     """
 
-    name: str
-    kind: str
-    length_m: float
-    base_radius_m: float
-    platform_radius_m: float
-    winch_radius_m: float
-    cable_angles_deg: tuple[float, float, float] = (90.0, 210.0, 330.0)
-    routing_radius_m: float | None = None
+    name: Annotated[Str, Field(min_length=1, pattern=r"\S")]
+    kind: Literal["soft-link", "spring", "soft-arm"]
+    length_m: PosFloat
+    base_radius_m: PosFloat
+    platform_radius_m: PosFloat
+    winch_radius_m: PosFloat
+    cable_angles_deg: tuple[Float, Float, Float] = (90.0, 210.0, 330.0)
+    routing_radius_m: Optional[PosFloat] = None
     workspace: Workspace = field(default_factory=Workspace)
-    spring: SpringParams | None = None
-    link: LinkParams | None = None
+    spring: Optional[SpringParams] = None
+    link: Optional[LinkParams] = None
     limits: Limits = field(default_factory=Limits)
-    description: str = ""
+    description: Str = ""
 
-    def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name.strip():
-            raise ConfigError(f"name: expected a non-empty string, got {self.name!r}")
-        if self.kind not in KINDS:
-            raise ConfigError(f"kind: expected one of {', '.join(KINDS)}, got {self.kind!r}")
-        for key in ("length_m", "base_radius_m", "platform_radius_m", "winch_radius_m"):
-            object.__setattr__(self, key, _positive(key, getattr(self, key)))
-        angles = self.cable_angles_deg
-        if not isinstance(angles, (list, tuple)) or len(angles) != 3:
-            raise ConfigError(f"cable_angles_deg: expected 3 numbers, got {angles!r}")
-        try:
-            angles_f = tuple(float(x) for x in angles)
-        except (TypeError, ValueError):
-            raise ConfigError(f"cable_angles_deg: expected 3 numbers, got {angles!r}") from None
-        if not all(math.isfinite(x) for x in angles_f):
-            raise ConfigError(f"cable_angles_deg: expected finite numbers, got {angles!r}")
-        object.__setattr__(self, "cable_angles_deg", angles_f)
-        if self.kind == "soft-arm":
-            if self.routing_radius_m is None:
-                raise ConfigError("routing_radius_m: required for kind 'soft-arm', got None")
-            object.__setattr__(
-                self, "routing_radius_m", _positive("routing_radius_m", self.routing_radius_m)
-            )
+    @model_validator(mode="after")
+    def _kind_rules(self) -> "NeckGeometry":
+        if self.kind == "soft-arm" and self.routing_radius_m is None:
+            raise FieldError("routing_radius_m", None, "required for kind 'soft-arm'")
         if self.kind == "spring" and self.spring is None:
-            raise ConfigError("spring: the 'spring' kind needs a spring block, got None")
+            raise FieldError("spring", None, "the 'spring' kind needs a spring block")
         if self.workspace.inclination_max_deg > 90.0 and self.kind != "soft-arm":
-            raise ConfigError(
-                "workspace.inclination_max_deg: must be <= 90 for straight cables, got "
-                f"{self.workspace.inclination_max_deg!r}"
-            )
+            raise FieldError("workspace.inclination_max_deg", self.workspace.inclination_max_deg,
+                             "must be <= 90 for straight cables")
+        return self
 
     @property
     def cable_angles_rad(self) -> tuple[float, float, float]:
@@ -197,43 +160,11 @@ class NeckGeometry:
         return {k: v for k, v in d.items() if v is not None}
 
 
-_NESTED = {"workspace": Workspace, "spring": SpringParams, "link": LinkParams, "limits": Limits}
-
-
-def _build(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
-    if not isinstance(data, Mapping):
-        raise ConfigError(f"{prefix.rstrip('.') or 'neck'}: expected a mapping, got {data!r}")
-    known = {f.name for f in fields(cls)}
-    unknown = sorted(set(data) - known)
-    if unknown:
-        raise ConfigError(
-            f"{prefix}{unknown[0]}: unknown key (allowed: {', '.join(sorted(known))})"
-        )
-    kwargs = {}
-    for key, value in data.items():
-        if key in _NESTED and cls is NeckGeometry:
-            value = None if value is None else _build(_NESTED[key], value, f"{key}.")
-        elif isinstance(value, str) and key not in ("name", "kind", "description"):
-            # YAML 1.1 reads "80e9" as a string; accept it as the number it means.
-            try:
-                value = float(value)
-            except ValueError:
-                raise ConfigError(f"{prefix}{key}: expected a number, got {value!r}") from None
-        kwargs[key] = value
-    try:
-        return cls(**kwargs)
-    except TypeError as exc:  # a required key is missing
-        raise ConfigError(f"{prefix}: {exc}") from None
-    except ConfigError as exc:
-        msg = str(exc)
-        raise ConfigError(msg if msg.startswith(prefix) else prefix + msg) from None
-
-
 def geometry_from_dict(data: Mapping[str, Any]) -> NeckGeometry:
     """Build and validate a :class:`NeckGeometry` from a mapping (parsed YAML)."""
-    return _build(NeckGeometry, data, "")
+    return validate_config(NeckGeometry, data)
 
 
 def load_geometry(path: str | Path) -> NeckGeometry:
-    """Load one neck YAML file; errors name the file, the key and the value."""
+    """Load one neck YAML file; errors name the file, the key path, the value and the rule."""
     return load_yaml_config(path, geometry_from_dict)

@@ -7,18 +7,16 @@ so a target the IK accepts is one the drives accept too.
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, fields
-
 import numpy as np
 from numpy.typing import ArrayLike
 
-from neckid.errors import ConfigError, InputError
+from neckid.configio import PosFloat, schema
+from neckid.errors import InputError
 
 __all__ = ["Limits", "validate_motor_angles"]
 
 
-@dataclass(frozen=True)
+@schema
 class Limits:
     """Safety limits of one neck.
 
@@ -30,15 +28,9 @@ class Limits:
             ask for, rad/s (the rate limit of streamed set-points).
     """
 
-    motor_position_max_rad: float = 8.0
-    payload_max_kg: float = 3.0
-    motor_velocity_max_rad_s: float = 20.0
-
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-                raise ConfigError(f"limits.{f.name}: must be a finite number > 0, got {v!r}")
+    motor_position_max_rad: PosFloat = 8.0
+    payload_max_kg: PosFloat = 3.0
+    motor_velocity_max_rad_s: PosFloat = 20.0
 
 
 def validate_motor_angles(theta_rad: ArrayLike, limits: Limits) -> np.ndarray:

@@ -44,6 +44,7 @@ class VirtualNeck:
                  seed: int = 0) -> None:
         self.geometry = get_neck(geometry)
         self.config = config if config is not None else load_twin_config(self.geometry.name)
+        self.config.check_neck(self.geometry.name)
         self.seed = int(seed)
         rng = np.random.default_rng([self.seed, 0])
         self.built: AsBuilt = as_built(self.geometry, self.config.imperfections,
@@ -64,8 +65,8 @@ class VirtualNeck:
                 command that would stretch a cable past ``cables.max_tension_n``
                 (or wind it in past its length), a negative or too large payload.
         """
-        theta = validate_motor_angles(motor_angles_rad, self.config.drive.position_limit_rad)
-        pay = validate_payload(payload_kg, theta.shape[0], self.config.loads.max_payload_kg)
+        theta = validate_motor_angles(motor_angles_rad, self.geometry.limits.motor_position_max_rad)
+        pay = validate_payload(payload_kg, theta.shape[0], self.geometry.limits.payload_max_kg)
         ws = None
         if warm_start is not None:
             ws = ((warm_start.base_force_n, warm_start.base_moment_n_m)

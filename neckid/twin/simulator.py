@@ -59,7 +59,7 @@ class NeckSimulator:
         self._rng = np.random.default_rng([neck.seed, 1])
         self.drives = Drives(cfg.drive, neck.built.winch_radii_m, self.dt_s)
         self.imu = ImuModel(cfg.imu, self._rng)
-        self._payload = float(validate_payload(payload_kg, 1, cfg.loads.max_payload_kg)[0])
+        self._payload = float(validate_payload(payload_kg, 1, neck.geometry.limits.payload_max_kg)[0])
         self._step = 0
         self._imu_k = 0
         self._statics_every = max(1, round(1.0 / (cfg.simulation.statics_rate_hz * self.dt_s)))
@@ -154,7 +154,7 @@ class NeckSimulator:
                 statics would stretch a cable past its limit, or whose holding
                 torque exceeds the drive's current limit. Nothing moves then.
         """
-        th = validate_motor_angles(motor_targets_rad, self.config.drive.position_limit_rad)
+        th = validate_motor_angles(motor_targets_rad, self.neck.geometry.limits.motor_position_max_rad)
         if th.shape[0] != 1:
             raise InputError(f"motor targets: expected 3 numbers, got shape {np.shape(motor_targets_rad)}")
         # Cold start (from the CC guess): the current state can be far from the
@@ -175,7 +175,7 @@ class NeckSimulator:
 
     def set_payload(self, kg: float) -> None:
         """Change the payload (kg) now; the neck re-settles at once (quasi-static)."""
-        p = float(validate_payload(kg, 1, self.config.loads.max_payload_kg)[0])
+        p = float(validate_payload(kg, 1, self.neck.geometry.limits.payload_max_kg)[0])
         th = np.array(self.drives.theta)[None, :]
         off = self.neck.built.winch_radii_m * (th[0] - self._theta_eff)
         self._state = self._solve(th, off[None, :], self._state, check=True, payload=p)

@@ -24,7 +24,7 @@ def test_preset_configs_load_and_round_trip(neck):
     ({"cables": {"stiffnes_n_m": 1.0}}, "unknown key"),
     ({"rod": {"bending_scale": -1}}, "bending_scale"),
     ({"imu": {"scale": [1.0]}}, "2 numbers"),
-    ({"bogus": {}}, "unknown section"),
+    ({"bogus": {}}, "unknown key"),
 ])
 def test_bad_config_names_the_key(data, word):
     with pytest.raises(ConfigError, match=word):
