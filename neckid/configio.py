@@ -17,6 +17,7 @@ and the rule, then ``(and N more)`` when pydantic found several.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import numbers
 import re
@@ -40,7 +41,11 @@ __all__ = [
     "PosInt",
     "Str",
     "FieldError",
+    "OVERRIDE",
+    "apply_overrides",
     "format_validation_error",
+    "overridable",
+    "override_fields",
     "load_yaml",
     "load_yaml_config",
     "schema",
@@ -67,6 +72,74 @@ Bool = Annotated[bool, Strict()]
 Str = Annotated[str, Strict()]
 
 _CONFIG = ConfigDict(extra="forbid", validate_default=False)
+
+#: The ``json_schema_extra`` key that marks a field as overridable from the command
+#: line; its value is the option name (``"epochs"`` gives ``--epochs``).
+OVERRIDE = "cli_override"
+
+
+def overridable(name: str, help: str, **constraints: Any) -> Any:
+    """Field metadata (inside ``Annotated``) for a field a CLI flag may override.
+
+    ``--NAME`` gets ``help`` and the field's type and constraints; the flags are
+    derived from the schema by ``neckid.cli.overrides`` (see :func:`override_fields`).
+    """
+    return Field(description=help, json_schema_extra={OVERRIDE: name}, **constraints)
+
+
+def _override_name(info: Any) -> str | None:
+    extra = getattr(info, "json_schema_extra", None)
+    return extra.get(OVERRIDE) if isinstance(extra, dict) else None
+
+
+def override_fields(tp: Any, prefix: str = "") -> list[tuple[str, str, Any]]:
+    """``(name, key path, FieldInfo)`` of every overridable field of the schema ``tp``.
+
+    Union members (the model kinds of a train config) are all visited, so one
+    name may map to several key paths.
+    """
+    out: list[tuple[str, str, Any]] = []
+    members = _union_members(tp)
+    for member in members if members is not None else [tp]:
+        fields = getattr(_unwrap(member), "__pydantic_fields__", None)
+        if not fields:
+            continue
+        for key, info in fields.items():
+            name = _override_name(info)
+            if name is not None:
+                out.append((name, prefix + key, info))
+            out.extend(override_fields(info.annotation, f"{prefix}{key}."))
+    seen: set[tuple[str, str]] = set()
+    return [o for o in out if (o[0], o[1]) not in seen and not seen.add((o[0], o[1]))]
+
+
+def apply_overrides(config: T, values: dict[str, Any], _path: str = "") -> T:
+    """A validated copy of ``config`` with every overridable field named in ``values`` set.
+
+    ``None`` values are skipped (a flag not given). Every field that carries the
+    name is set, in whichever section of this config's variant it is. An invalid
+    value is a ConfigError naming the key path (``trainer.epochs = 0: ...``).
+    """
+    values = {k: v for k, v in values.items() if v is not None}
+    if not values:
+        return config
+    fields = getattr(type(config), "__pydantic_fields__", None) or {}
+    changes: dict[str, Any] = {}
+    for key, info in fields.items():
+        name = _override_name(info)
+        current = getattr(config, key)
+        if name in values:
+            changes[key] = values[name]
+        elif getattr(type(current), "__pydantic_fields__", None):
+            new = apply_overrides(current, values, f"{_path}{key}.")
+            if new is not current:
+                changes[key] = new
+    if not changes:
+        return config
+    try:
+        return dataclasses.replace(config, **changes)  # type: ignore[type-var]
+    except ConfigError as exc:
+        raise ConfigError(f"{_path}{exc}") from None
 
 
 # -- the YAML loader --------------------------------------------------------------------------
@@ -230,6 +303,17 @@ def _tag_of(member: Any, key: str) -> tuple[Any, ...]:
     return get_args(tp) if get_origin(tp) is Literal else ()
 
 
+def _discriminator_key(tp: Any) -> str | None:
+    """The key whose Literal value tells the members of a tagged union apart."""
+    members = _union_members(tp) or []
+    if not members:
+        return None
+    for key in _fields_of(members[0]) or {}:
+        if all(_tag_of(m, key) for m in members):
+            return key
+    return None
+
+
 def _walk(root: Any, loc: tuple[Any, ...]) -> tuple[str, Any]:
     """The user's key path for a pydantic ``loc``, and the type found at its end.
 
@@ -334,14 +418,12 @@ def _one(err: dict[str, Any], root: Any) -> tuple[str, str]:
         return path, f"{label} = {show_value(err.get('input'))}: expected {len(args)} {what}"
     if kind in ("missing", "missing_argument"):
         return path, f"{label}: a required key is missing"
-    if kind == "union_tag_invalid":
-        tag = ctx.get("discriminator", "").strip("'")
+    if kind in ("union_tag_invalid", "union_tag_not_found"):
+        tag = _discriminator_key(tp) or ctx.get("discriminator", "").strip("'")
         key = f"{path}.{tag}" if path else tag
+        if kind == "union_tag_not_found":
+            return key, f"{key}: a required key is missing"
         return key, f"{key} = {show_value(ctx.get('tag'))}: expected one of {ctx.get('expected_tags')}"
-    if kind == "union_tag_not_found":
-        tag = ctx.get("discriminator", "").strip("'")
-        key = f"{path}.{tag}" if path else tag
-        return key, f"{key}: a required key is missing"
     msg = _RULES.get(kind) or str(err.get("msg", kind))
     if msg.startswith("Value error, "):
         msg = msg[len("Value error, "):]

@@ -1,4 +1,4 @@
-"""The training configuration: one frozen, validated dataclass per YAML file.
+"""The training configuration: one typed schema per model kind, one YAML file per run.
 
 A training run is described entirely by a :class:`TrainConfig` (thesis Chapter 5:
 Table 5.1 simple MLP, Section 5.4.2 families, Tables 5.3/5.4 grid settings); its
@@ -6,8 +6,15 @@ resolved form (:meth:`TrainConfig.to_dict`) is written next to every run's
 outputs, so a run can be repeated from that file alone. A grid search is a list
 of configs.
 
-The allowed values of every key live in one table, :data:`ALLOWED`; every error
-is a :class:`~neckid.errors.ConfigError` naming the key and the value.
+``model`` is a union discriminated by ``model.kind``, declared here statically:
+``mlp`` (:class:`ModelConfig`) and ``hybrid`` (:class:`HybridModelConfig`, the
+calibrated constant-curvature model plus a residual MLP), so a config is valid
+or not whatever was imported before it. A hybrid model has no MLP-only keys
+(``hidden``, ``family``, ``depth``, ``activation``): its network is
+``model.residual``. The allowed values live in the schema's ``Literal`` types;
+:data:`ALLOWED` lists them. Every error is a one-line
+:class:`~neckid.errors.ConfigError` naming the file, the key path, the value and
+the rule (:mod:`neckid.configio`).
 
 YAML schema (every key except ``name`` and ``model`` has a default)::
 
@@ -15,12 +22,12 @@ YAML schema (every key except ``name`` and ``model`` has a default)::
     description: "Table 5.1: hidden (5,5,5), logistic"
     backend: torch            # torch | sklearn (MLPRegressor, the thesis's own tool)
     model:
-      kind: mlp               # mlp (other kinds register themselves)
+      kind: mlp               # mlp | hybrid (see configs/train/neckid-hybrid.yaml)
       direction: inverse      # inverse | forward
       hidden: [5, 5, 5]       # or: family: constant, depth: 10
       activation: logistic    # tanh | elu | logistic | relu
       inputs: [inclination_deg, orientation_deg]   # optionally payload_kg
-      orientation_encoding: raw                    # raw | sincos
+      orientation_encoding: raw                    # raw | sincos | tilt
     trainer:
       optimizer: adam         # adam | sgd
       learning_rate: 0.001
@@ -41,13 +48,27 @@ YAML schema (every key except ``name`` and ``model`` has a default)::
 from __future__ import annotations
 
 import dataclasses
-import math
-from dataclasses import dataclass, field, fields
+from dataclasses import field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Annotated, Any, Literal, Optional, Union, get_args
 
+from pydantic import Discriminator, Field, Tag, model_validator
 
-from neckid.configio import load_yaml_config
+from neckid.configio import (
+    Bool,
+    apply_overrides,
+    FieldError,
+    Float,
+    Int,
+    NonNegFloat,
+    PosFloat,
+    PosInt,
+    Str,
+    load_yaml_config,
+    overridable,
+    schema,
+    validate_config,
+)
 from neckid.errors import ConfigError
 
 __all__ = [
@@ -55,183 +76,82 @@ __all__ = [
     "FAMILIES",
     "INVERSE_INPUTS",
     "FORWARD_INPUTS",
+    "MODEL_KINDS",
     "EarlyStoppingConfig",
     "ModelConfig",
+    "HybridBaseConfig",
+    "HybridResidualConfig",
+    "HybridModelConfig",
     "TrainerConfig",
     "DataConfig",
     "TrainConfig",
-    "register_config_kind",
     "train_config_from_dict",
     "load_train_config",
 ]
 
-#: Architecture families of thesis Section 5.4.2 (reference section 8).
+#: Architecture families of thesis Section 5.4.2 (Figures 5.7 to 5.9).
 FAMILIES = ("symmetric", "constant", "alternating")
 #: Allowed inputs per direction (the first two/three are required, payload optional).
 INVERSE_INPUTS = ("inclination_deg", "orientation_deg", "payload_kg")
 FORWARD_INPUTS = ("theta1_rad", "theta2_rad", "theta3_rad", "payload_kg")
 
-#: The one table of allowed values (scikit-learn's ``_parameter_constraints`` habit).
-ALLOWED: dict[str, tuple[Any, ...]] = {
-    "backend": ("torch", "sklearn"),
-    "model.kind": ("mlp",),
-    "model.direction": ("inverse", "forward"),
-    "model.family": FAMILIES,
-    "model.activation": ("tanh", "elu", "logistic", "relu"),
-    "model.orientation_encoding": ("raw", "sincos"),
-    "trainer.optimizer": ("adam", "sgd"),
-    "trainer.lr_schedule": ("constant", "adaptive", "cosine"),
-    "trainer.device": ("auto", "cpu", "cuda"),
-    "trainer.dtype": ("float64", "float32"),
-    "data.pose_source": ("measured", "commanded"),
-    "data.motor_source": ("measured", "commanded"),
-}
-
-#: Extra model keys accepted for kinds registered by other modules (kind -> keys).
-_KIND_EXTRA_KEYS: dict[str, tuple[str, ...]] = {"mlp": ()}
+Activation = Literal["tanh", "elu", "logistic", "relu"]
+#: Orientation encodings (raw degrees as the thesis, Section 5.3.2; sin/cos; the
+#: tilt vector (alpha cos beta, alpha sin beta), continuous at zero inclination).
+Encoding = Literal["raw", "sincos", "tilt"]
+Family = Literal["symmetric", "constant", "alternating"]
+LayerSize = Annotated[int, Field(strict=True, ge=1, le=4096)]
+Hidden = Annotated[tuple[LayerSize, ...], Field(min_length=1, max_length=100)]
+Depth = Annotated[int, Field(strict=True, ge=1, le=100)]
 
 
-def register_config_kind(kind: str, extra_keys: tuple[str, ...] = ()) -> None:
-    """Allow ``model.kind: KIND`` with extra model keys (kept in ``ModelConfig.extra``)."""
-    _KIND_EXTRA_KEYS[kind] = tuple(extra_keys)
-    if kind not in ALLOWED["model.kind"]:
-        ALLOWED["model.kind"] = ALLOWED["model.kind"] + (kind,)
-
-
-# -- small validators ------------------------------------------------------------------------
-def _choice(key: str, value: Any) -> str:
-    if value not in ALLOWED[key]:
-        allowed = ", ".join(map(str, ALLOWED[key]))
-        raise ConfigError(f"{key}: expected one of {allowed}; got {value!r}")
-    return value
-
-
-def _int(key: str, value: Any, lo: int, hi: int | None = None) -> int:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise ConfigError(f"{key}: expected an integer, got {value!r}")
-    if value < lo or (hi is not None and value > hi):
-        limit = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
-        raise ConfigError(f"{key}: must be {limit}, got {value!r}")
-    return value
-
-
-def _float(key: str, value: Any, lo: float, lo_open: bool = False,
-           hi: float | None = None) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f"{key}: expected a number, got {value!r}")
-    v = float(value)
-    bad = (not math.isfinite(v) or (v <= lo if lo_open else v < lo)
-           or (hi is not None and v > hi))
-    if bad:
-        op = ">" if lo_open else ">="
-        limit = f"{op} {lo}" + ("" if hi is None else f" and <= {hi}")
-        raise ConfigError(f"{key}: must be a finite number {limit}, got {value!r}")
-    return v
-
-
-def _bool(key: str, value: Any) -> bool:
-    if not isinstance(value, bool):
-        raise ConfigError(f"{key}: expected true or false, got {value!r}")
-    return value
-
-
-def _mapping(key: str, value: Any) -> Mapping[str, Any]:
-    if value is None:
-        return {}
-    if not isinstance(value, Mapping):
-        raise ConfigError(f"{key}: expected a mapping, got {value!r}")
-    return value
-
-
-def _check_keys(prefix: str, data: Mapping[str, Any], known: set[str]) -> None:
-    for k in data:
-        if k not in known:
-            raise ConfigError(
-                f"{prefix}{k}: unknown key (known: {', '.join(sorted(known))})")
-
-
-# -- the sections ----------------------------------------------------------------------------
-@dataclass(frozen=True)
-class EarlyStoppingConfig:
-    """Stop when the grouped validation loss has not improved by ``min_delta`` for
-    ``patience`` epochs; the best weights are restored."""
-
-    enabled: bool = False
-    patience: int = 20
-    min_delta: float = 0.0
-
-    def __post_init__(self) -> None:
-        _bool("trainer.early_stopping.enabled", self.enabled)
-        _int("trainer.early_stopping.patience", self.patience, 1)
-        _float("trainer.early_stopping.min_delta", self.min_delta, 0.0)
-
-
-@dataclass(frozen=True)
+# -- the model kinds --------------------------------------------------------------------------
+@schema
 class ModelConfig:
-    """The network: direction, architecture (explicit ``hidden`` or ``family`` +
-    ``depth``), activation, inputs and the orientation encoding.
+    """``model.kind: mlp``: the network: direction, architecture (explicit ``hidden``
+    or ``family`` + ``depth``), activation, inputs and the orientation encoding.
 
     ``orientation_encoding: raw`` feeds orientation in degrees as the thesis did
-    (Section 5.3.2); ``sincos`` feeds sin and cos of it, so 0 and 360 deg coincide
-    (reference section 7: "an encoding that respects that is allowed and expected").
+    (Section 5.3.2); ``sincos`` feeds sin and cos of it, so 0 and 360 deg coincide;
+    ``tilt`` feeds (alpha cos beta, alpha sin beta), continuous at alpha = 0.
+    ``inputs`` defaults to the direction's required inputs.
     """
 
-    kind: str = "mlp"
-    direction: str = "inverse"
-    hidden: tuple[int, ...] | None = None
-    family: str | None = None
-    depth: int | None = None
-    activation: str = "tanh"
-    inputs: tuple[str, ...] | None = None
-    orientation_encoding: str = "raw"
-    extra: Mapping[str, Any] = field(default_factory=dict)
+    kind: Literal["mlp"] = "mlp"
+    direction: Literal["inverse", "forward"] = "inverse"
+    hidden: Optional[Hidden] = None
+    family: Optional[Family] = None
+    depth: Optional[Depth] = None
+    activation: Activation = "tanh"
+    inputs: Optional[tuple[Str, ...]] = None
+    orientation_encoding: Encoding = "raw"
 
-    def __post_init__(self) -> None:
-        _choice("model.kind", self.kind)
-        _choice("model.direction", self.direction)
-        _choice("model.activation", self.activation)
-        _choice("model.orientation_encoding", self.orientation_encoding)
+    @model_validator(mode="after")
+    def _architecture_and_inputs(self) -> "ModelConfig":
         if self.hidden is not None:
             if self.family is not None or self.depth is not None:
-                raise ConfigError(
-                    f"model.hidden={list(self.hidden)!r}: give either hidden or family + depth, "
-                    f"not both (family={self.family!r}, depth={self.depth!r})")
-            if not isinstance(self.hidden, (tuple, list)) or not self.hidden:
-                raise ConfigError(f"model.hidden: expected a non-empty list of sizes, got {self.hidden!r}")
-            hidden = tuple(_int("model.hidden", h, 1, 4096) for h in self.hidden)
-            if len(hidden) > 100:
-                raise ConfigError(f"model.hidden: at most 100 layers, got {len(hidden)}")
-            object.__setattr__(self, "hidden", hidden)
-        elif self.family is not None or self.depth is not None:
-            if self.family is None or self.depth is None:
-                raise ConfigError(
-                    f"model: family and depth go together (family={self.family!r}, depth={self.depth!r})")
-            _choice("model.family", self.family)
-            _int("model.depth", self.depth, 1, 100)
-        elif self.kind == "mlp":
-            raise ConfigError("model: give hidden (e.g. [5, 5, 5]) or family + depth")
-        allowed_inputs = INVERSE_INPUTS if self.direction == "inverse" else FORWARD_INPUTS
-        inputs = tuple(self.inputs) if self.inputs is not None else allowed_inputs[:-1]
+                raise FieldError("hidden", list(self.hidden),
+                                 f"give either hidden or family + depth, not both "
+                                 f"(family={self.family!r}, depth={self.depth!r})")
+        elif self.family is None and self.depth is None:
+            raise FieldError("hidden", None, "give hidden (e.g. [5, 5, 5]) or family + depth")
+        elif self.family is None or self.depth is None:
+            missing = "family" if self.family is None else "depth"
+            raise FieldError(missing, None, "family and depth go together")
+        allowed = INVERSE_INPUTS if self.direction == "inverse" else FORWARD_INPUTS
+        inputs = tuple(self.inputs) if self.inputs is not None else allowed[:-1]
         for name in inputs:
-            if name not in allowed_inputs:
-                raise ConfigError(
-                    f"model.inputs: {name!r} is not an input of a {self.direction} model "
-                    f"(allowed: {', '.join(allowed_inputs)})")
-        if len(set(inputs)) != len(inputs):
-            raise ConfigError(f"model.inputs: repeated names in {list(inputs)!r}")
-        required = allowed_inputs[:-1]
-        if tuple(n for n in inputs if n != "payload_kg") != required:
-            raise ConfigError(
-                f"model.inputs={list(inputs)!r}: a {self.direction} model takes "
-                f"{list(required)} in this order, optionally followed by payload_kg")
-        if "payload_kg" in inputs and inputs[-1] != "payload_kg":
-            raise ConfigError(f"model.inputs={list(inputs)!r}: payload_kg goes last")
+            if name not in allowed:
+                raise FieldError("inputs", list(inputs),
+                                 f"{name!r} is not an input of direction {self.direction} "
+                                 f"(allowed: {', '.join(allowed)})")
+        required = allowed[:-1]
+        if inputs not in (required, required + ("payload_kg",)):
+            raise FieldError("inputs", list(inputs),
+                             f"a model of direction {self.direction} takes {', '.join(required)} in this "
+                             "order, optionally followed by payload_kg")
         object.__setattr__(self, "inputs", inputs)
-        extra_keys = _KIND_EXTRA_KEYS.get(self.kind, ())
-        for k in self.extra:
-            if k not in extra_keys:
-                raise ConfigError(f"model.{k}: unknown key for kind {self.kind!r}")
-        object.__setattr__(self, "extra", dict(self.extra))
+        return self
 
     @property
     def hidden_sizes(self) -> tuple[int, ...]:
@@ -244,10 +164,105 @@ class ModelConfig:
 
     @property
     def payload_input(self) -> bool:
+        """True when the network takes the payload (kg) as its last input."""
         return "payload_kg" in (self.inputs or ())
 
+    def to_dict(self) -> dict[str, Any]:
+        m: dict[str, Any] = {"kind": self.kind, "direction": self.direction}
+        if self.hidden is not None:
+            m["hidden"] = list(self.hidden)
+        else:
+            m["family"], m["depth"] = self.family, self.depth
+        m.update(activation=self.activation, inputs=list(self.inputs or ()),
+                 orientation_encoding=self.orientation_encoding)
+        return m
 
-@dataclass(frozen=True)
+
+@schema
+class HybridBaseConfig:
+    """The analytical part of a hybrid: which motor offsets the calibration fits
+    (``none``, one ``common`` offset, or one ``per-motor``)."""
+
+    offsets: Literal["none", "common", "per-motor"] = "common"
+
+
+@schema
+class HybridResidualConfig:
+    """The residual MLP of a hybrid and its training (Adam, L2 ``weight_decay``,
+    early stopping with ``patience`` on a grouped ``val_fraction`` of the poses).
+
+    Its seed is ``trainer.seed``; ``--epochs`` overrides ``epochs``.
+    """
+
+    hidden: Hidden = (32, 32)
+    activation: Activation = "tanh"
+    orientation_encoding: Encoding = "sincos"
+    payload_input: Bool = False
+    weight_decay: NonNegFloat = 1e-3
+    learning_rate: Annotated[Float, Field(gt=0.0, le=10.0)] = 3e-3
+    epochs: Annotated[int, overridable("epochs", "number of training epochs",
+                                       strict=True, ge=1, le=10_000_000)] = 300
+    batch_size: PosInt = 256
+    patience: PosInt = 30
+    val_fraction: Annotated[Float, Field(gt=0.0, lt=1.0)] = 0.2
+
+
+@schema
+class HybridModelConfig:
+    """``model.kind: hybrid``: the calibrated constant-curvature model plus a residual
+    MLP (inverse direction only). Carries no MLP-only keys: the network is ``residual``."""
+
+    kind: Literal["hybrid"] = "hybrid"
+    direction: Literal["inverse"] = "inverse"
+    base: HybridBaseConfig = field(default_factory=HybridBaseConfig)
+    residual: HybridResidualConfig = field(default_factory=HybridResidualConfig)
+
+    @property
+    def inputs(self) -> tuple[str, ...]:
+        """The residual network's raw inputs."""
+        return INVERSE_INPUTS if self.residual.payload_input else INVERSE_INPUTS[:-1]
+
+    @property
+    def payload_input(self) -> bool:
+        return self.residual.payload_input
+
+    @property
+    def orientation_encoding(self) -> str:
+        return self.residual.orientation_encoding
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d["residual"]["hidden"] = list(self.residual.hidden)
+        return d
+
+
+def _model_kind(value: Any) -> str:
+    """The tag of a ``model`` section: its ``kind``, ``mlp`` when not given."""
+    if isinstance(value, dict):
+        return value.get("kind", "mlp")
+    return getattr(value, "kind", "mlp")
+
+
+Model = Annotated[
+    Union[Annotated[ModelConfig, Tag("mlp")], Annotated[HybridModelConfig, Tag("hybrid")]],
+    Discriminator(_model_kind),
+]
+#: The model kinds a train config can describe (the tags of :data:`Model`).
+MODEL_KINDS = ("mlp", "hybrid")
+
+
+# -- the other sections -----------------------------------------------------------------------
+@schema
+class EarlyStoppingConfig:
+    """Stop when the grouped validation loss has not improved by ``min_delta`` for
+    ``patience`` epochs; the best weights are restored."""
+
+    enabled: Bool = False
+    patience: PosInt = 20
+    min_delta: NonNegFloat = 0.0
+
+
+@schema
 class TrainerConfig:
     """Optimiser and schedule (torch backend; the sklearn backend maps them onto
     ``MLPRegressor``).
@@ -261,169 +276,111 @@ class TrainerConfig:
     per epoch. ``num_threads: 0`` picks the torch thread count from the problem
     size (1 for small nets, where threads cost more than they give).
     ``checkpoint_every`` (epochs, 0 = never) applies when a checkpoint folder is given.
+    For ``model.kind: hybrid`` only ``seed`` applies (the residual trains with
+    ``model.residual``).
     """
 
-    optimizer: str = "adam"
-    learning_rate: float = 0.001
-    lr_schedule: str = "constant"
-    momentum: float = 0.9
-    weight_decay: float = 0.0001
-    epochs: int = 200
-    batch_size: int | str = 200
+    optimizer: Literal["adam", "sgd"] = "adam"
+    learning_rate: Annotated[Float, Field(gt=0.0, le=10.0)] = 0.001
+    lr_schedule: Literal["constant", "adaptive", "cosine"] = "constant"
+    momentum: Annotated[Float, Field(ge=0.0, le=0.999)] = 0.9
+    weight_decay: NonNegFloat = 0.0001
+    epochs: Annotated[int, overridable("epochs", "number of training epochs",
+                                       strict=True, ge=1, le=10_000_000)] = 200
+    batch_size: Union[PosInt, Literal["full"]] = 200
     early_stopping: EarlyStoppingConfig = field(default_factory=EarlyStoppingConfig)
-    seed: int = 0
-    deterministic: bool = True
-    device: str = "auto"
-    dtype: str = "float64"
-    num_threads: int = 0
-    lr_factor: float = 0.2
-    lr_patience: int = 10
-    lr_min_delta: float = 1e-4
-    min_lr: float = 1e-6
-    checkpoint_every: int = 0
-
-    def __post_init__(self) -> None:
-        _choice("trainer.optimizer", self.optimizer)
-        _choice("trainer.lr_schedule", self.lr_schedule)
-        _choice("trainer.device", self.device)
-        _choice("trainer.dtype", self.dtype)
-        _float("trainer.learning_rate", self.learning_rate, 0.0, lo_open=True, hi=10.0)
-        _float("trainer.momentum", self.momentum, 0.0, hi=0.999)
-        _float("trainer.weight_decay", self.weight_decay, 0.0)
-        _int("trainer.epochs", self.epochs, 1, 10_000_000)
-        if self.batch_size != "full":
-            _int("trainer.batch_size", self.batch_size, 1)
-        _int("trainer.seed", self.seed, 0, 2**63 - 1)
-        _bool("trainer.deterministic", self.deterministic)
-        _int("trainer.num_threads", self.num_threads, 0, 1024)
-        _float("trainer.lr_factor", self.lr_factor, 0.0, lo_open=True, hi=1.0)
-        _int("trainer.lr_patience", self.lr_patience, 1)
-        _float("trainer.lr_min_delta", self.lr_min_delta, 0.0)
-        _float("trainer.min_lr", self.min_lr, 0.0)
-        _int("trainer.checkpoint_every", self.checkpoint_every, 0)
-        if not isinstance(self.early_stopping, EarlyStoppingConfig):
-            raise ConfigError(f"trainer.early_stopping: expected a mapping, got {self.early_stopping!r}")
+    seed: Annotated[int, overridable("seed", "random seed (same seed, same result)",
+                                     strict=True, ge=0, le=2**63 - 1)] = 0
+    deterministic: Bool = True
+    device: Literal["auto", "cpu", "cuda"] = "auto"
+    dtype: Literal["float64", "float32"] = "float64"
+    num_threads: Annotated[int, Field(strict=True, ge=0, le=1024)] = 0
+    lr_factor: Annotated[Float, Field(gt=0.0, le=1.0)] = 0.2
+    lr_patience: PosInt = 10
+    lr_min_delta: NonNegFloat = 1e-4
+    min_lr: NonNegFloat = 1e-6
+    checkpoint_every: Annotated[int, Field(strict=True, ge=0)] = 0
 
 
-@dataclass(frozen=True)
+@schema
 class DataConfig:
     """Which dataset columns feed the model: the measured pose (IMU) and motor angles
     (encoders), as the thesis trained (Section 5.3.2), or the commanded ones."""
 
-    pose_source: str = "measured"
-    motor_source: str = "measured"
-
-    def __post_init__(self) -> None:
-        _choice("data.pose_source", self.pose_source)
-        _choice("data.motor_source", self.motor_source)
+    pose_source: Literal["measured", "commanded"] = "measured"
+    motor_source: Literal["measured", "commanded"] = "measured"
 
 
-@dataclass(frozen=True)
+@schema
 class TrainConfig:
     """One training run: name, backend and the model, trainer and data sections."""
 
-    name: str
-    model: ModelConfig
+    name: Annotated[Str, Field(min_length=1, pattern=r"\S")]
+    model: Model
     trainer: TrainerConfig = field(default_factory=TrainerConfig)
     data: DataConfig = field(default_factory=DataConfig)
-    description: str = ""
-    backend: str = "torch"
+    description: Str = ""
+    backend: Literal["torch", "sklearn"] = "torch"
 
-    def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name.strip():
-            raise ConfigError(f"name: expected a non-empty string, got {self.name!r}")
-        if not isinstance(self.description, str):
-            raise ConfigError(f"description: expected a string, got {self.description!r}")
-        _choice("backend", self.backend)
+    @model_validator(mode="after")
+    def _backend_rules(self) -> "TrainConfig":
         if self.backend == "sklearn":
-            if self.model.activation == "elu":
-                raise ConfigError("model.activation: 'elu' is not available with backend: sklearn "
-                                  "(MLPRegressor has identity, logistic, tanh, relu)")
-            if self.trainer.lr_schedule == "cosine":
-                raise ConfigError("trainer.lr_schedule: 'cosine' is not available with backend: sklearn")
             if self.model.kind != "mlp":
-                raise ConfigError(f"backend: sklearn trains kind mlp only, got model.kind={self.model.kind!r}")
+                raise FieldError("backend", self.backend,
+                                 f"sklearn trains kind mlp only, not {self.model.kind!r}")
+            if self.model.activation == "elu":
+                raise FieldError("model.activation", "elu", "not available with backend: sklearn "
+                                 "(MLPRegressor has identity, logistic, tanh, relu)")
+            if self.trainer.lr_schedule == "cosine":
+                raise FieldError("trainer.lr_schedule", "cosine",
+                                 "not available with backend: sklearn")
+        return self
 
     def to_dict(self) -> dict[str, Any]:
         """The resolved config, plain JSON/YAML types; ``train_config_from_dict`` inverts it."""
         d = dataclasses.asdict(self)
-        mc = self.model
-        m: dict[str, Any] = {"kind": mc.kind, "direction": mc.direction}
-        if mc.hidden is not None:
-            m["hidden"] = list(mc.hidden)
-        if mc.family is not None:
-            m["family"], m["depth"] = mc.family, mc.depth
-        m.update(activation=mc.activation, inputs=list(mc.inputs or ()),
-                 orientation_encoding=mc.orientation_encoding)
-        m.update(mc.extra)
-        d["model"] = m
+        d["model"] = self.model.to_dict()
         return d
 
     def replace(self, **changes: Any) -> "TrainConfig":
-        """A copy with top-level fields replaced, e.g. ``cfg.replace(trainer=...)``."""
+        """A validated copy with top-level fields replaced, e.g. ``cfg.replace(trainer=...)``."""
         return dataclasses.replace(self, **changes)
 
     def with_overrides(self, epochs: int | None = None, seed: int | None = None) -> "TrainConfig":
-        """A copy with ``trainer.epochs`` and/or ``trainer.seed`` replaced (CLI overrides)."""
-        t = self.trainer
-        if epochs is not None:
-            t = dataclasses.replace(t, epochs=epochs)
-        if seed is not None:
-            t = dataclasses.replace(t, seed=seed)
-        return dataclasses.replace(self, trainer=t)
+        """A validated copy with the CLI-overridable fields named ``epochs``/``seed`` replaced.
+
+        For a hybrid model ``epochs`` sets the residual's epochs too.
+        """
+        return apply_overrides(self, {"epochs": epochs, "seed": seed})
 
 
-def _section(cls: type, prefix: str, data: Mapping[str, Any], **fixed: Any) -> Any:
-    known = {f.name for f in fields(cls)} - set(fixed) - {"extra"}
-    kwargs = dict(fixed)
-    for k, v in data.items():
-        if k in known:
-            kwargs[k] = v
-    try:
-        return cls(**kwargs)
-    except TypeError as exc:  # pragma: no cover - guarded by _check_keys
-        raise ConfigError(f"{prefix}: {exc}") from None
+def _allowed() -> dict[str, tuple[Any, ...]]:
+    """The allowed values of every choice key, read from the schema's Literal types."""
+    out: dict[str, tuple[Any, ...]] = {"model.kind": MODEL_KINDS}
+    for prefix, cls in (("", TrainConfig), ("model.", ModelConfig), ("trainer.", TrainerConfig),
+                        ("data.", DataConfig)):
+        for name, info in cls.__pydantic_fields__.items():
+            ann = info.annotation
+            args = get_args(ann)
+            if getattr(ann, "__origin__", None) is Literal or (args and all(isinstance(a, str) for a in args)):
+                out.setdefault(prefix + name, args)
+            elif args and getattr(args[0], "__origin__", None) is Literal:  # Optional[Literal]
+                out.setdefault(prefix + name, get_args(args[0]))
+    return out
 
 
-def train_config_from_dict(data: Mapping[str, Any]) -> TrainConfig:
+#: The allowed values of every choice key (read from the schema; scikit-learn's
+#: ``_parameter_constraints`` habit): e.g. ``ALLOWED["model.activation"]``.
+ALLOWED: dict[str, tuple[Any, ...]] = _allowed()
+
+
+def train_config_from_dict(data: Any) -> TrainConfig:
     """Build a validated :class:`TrainConfig` from a mapping (a parsed YAML file)."""
-    data = _mapping("config", data)
-    _check_keys("", data, {"name", "description", "backend", "model", "trainer", "data"})
-    if "model" not in data:
-        raise ConfigError("model: missing section")
-    model = dict(_mapping("model", data["model"]))
-    kind = model.get("kind", "mlp")
-    _choice("model.kind", kind)
-    model_known = {f.name for f in fields(ModelConfig)} - {"extra"}
-    _check_keys("model.", model, model_known | set(_KIND_EXTRA_KEYS.get(kind, ())))
-    extra = {k: model.pop(k) for k in list(model) if k not in model_known}
-    for key in ("hidden", "inputs"):
-        if key in model and model[key] is not None:
-            if not isinstance(model[key], (list, tuple)):
-                raise ConfigError(f"model.{key}: expected a list, got {model[key]!r}")
-            model[key] = tuple(model[key])
-    model_cfg = ModelConfig(**model, extra=extra)
-
-    trainer = dict(_mapping("trainer", data.get("trainer")))
-    _check_keys("trainer.", trainer, {f.name for f in fields(TrainerConfig)})
-    es = _mapping("trainer.early_stopping", trainer.pop("early_stopping", None))
-    _check_keys("trainer.early_stopping.", es, {f.name for f in fields(EarlyStoppingConfig)})
-    trainer_cfg = TrainerConfig(**trainer, early_stopping=EarlyStoppingConfig(**es))
-
-    dcfg = _mapping("data", data.get("data"))
-    _check_keys("data.", dcfg, {f.name for f in fields(DataConfig)})
-    return TrainConfig(
-        name=data.get("name"),  # type: ignore[arg-type]
-        description=data.get("description", "") or "",
-        backend=data.get("backend", "torch"),
-        model=model_cfg,
-        trainer=trainer_cfg,
-        data=DataConfig(**dcfg),
-    )
+    return validate_config(TrainConfig, data)
 
 
 def load_train_config(path: str | Path) -> TrainConfig:
-    """Load and validate a training config YAML; errors name the file, key and value."""
+    """Load and validate a training config YAML; errors name the file, key path, value and rule."""
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"config {path}: no such file")
