@@ -215,6 +215,15 @@ class FieldError(ValueError):
     def __init__(self, key: str, value: Any, rule: str) -> None:
         super().__init__(f"{key} = {show_value(value)}: {rule}")
         self.key, self.value, self.rule = key, value, rule
+        self.text: str | None = None
+
+    @classmethod
+    def nested(cls, key: str, message: str) -> "FieldError":
+        """A sub-schema's own one-line error (``alpha[0] = -1: ...``) re-rooted at ``key``."""
+        err = cls(key, None, message)
+        err.text = message
+        ValueError.__init__(err, f"{key}.{message}")
+        return err
 
 
 def schema(cls: type[T]) -> type[T]:
@@ -385,6 +394,8 @@ _RULES = {
     "string_type": "expected a string",
     "finite_number": "expected a finite number",
     "missing_argument": "a required key is missing",
+    "tuple_type": "expected a list",
+    "list_type": "expected a list",
 }
 
 
@@ -396,7 +407,10 @@ def _one(err: dict[str, Any], root: Any) -> tuple[str, str]:
     inner = ctx.get("error")
     if isinstance(inner, FieldError):
         parent, _ = _walk(root, loc)
-        key = f"{parent}.{inner.key}" if parent else inner.key
+        sep = "" if inner.key.startswith("[") or not inner.key else "."
+        key = f"{parent}{sep}{inner.key}" if parent else inner.key or "config"
+        if inner.text is not None:
+            return key, f"{key}.{inner.text}"
         return key, f"{key} = {show_value(inner.value)}: {inner.rule}"
     if kind in ("extra_forbidden", "unexpected_keyword_argument"):
         path, _ = _walk(root, loc)

@@ -14,7 +14,7 @@ _EXPORTS: dict[str, str] = {
     "ALLOWED": "config_train", "FAMILIES": "config_train", "TrainConfig": "config_train",
     "ModelConfig": "config_train", "TrainerConfig": "config_train", "DataConfig": "config_train",
     "EarlyStoppingConfig": "config_train", "load_train_config": "config_train",
-    "train_config_from_dict": "config_train", "register_config_kind": "config_train",
+    "train_config_from_dict": "config_train", "HybridModelConfig": "config_train",
     # architectures, encodings, numpy forward pass
     "family_hidden_sizes": "features", "NumpyMLP": "features", "fit_scaling": "features",
     "encode_inputs": "features", "decode_outputs": "features",

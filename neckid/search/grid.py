@@ -26,42 +26,35 @@ Engines:
     (dotted grid keys such as ``model.family``): the family study of Section 5.4.2
     (Figures 5.10/5.11) and neckid's own searches; histories are kept for the plots.
 
-YAML schema::
-
-    name: thesis-table-5-3
-    description: ...
-    engine: fast-mlp              # sklearn-mlp | fast-mlp | train
-    estimator: {activation: logistic, random_state: 0}   # MLPRegressor base params
-    base: configs/train/x.yaml    # engine train: a train config (path or mapping)
-    inputs: [inclination_deg, orientation_deg]           # mlp engines (payload_kg optional)
-    orientation_encoding: raw     # raw | sincos (mlp engines)
-    grid: {hidden_layer_sizes: [[5, 5], [100]], solver: [sgd, adam]}   # or a list of such
-    cv: {strategy: kfold, n_splits: 5, seed: 0}          # see neckid.search.folds
-    rows: all                     # all | train: the rows the folds are made from
-    scoring: r2                   # r2 | neg_mean_squared_error (the rank uses it)
-    refit: false                  # refit the best config on all rows (mlp engines)
-    dtype: float32                # fast-mlp precision
-    runner: {backend: local, n_jobs: -1}                  # see neckid.search.runners
+The config (its YAML schema and validation) is :mod:`neckid.search.config_grid`.
 """
 
 from __future__ import annotations
 
-import copy
 import itertools
 import json
 import math
 import time
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping
 
 import numpy as np
 import pandas as pd
 import yaml
 
-from neckid.errors import ConfigError
+from neckid.search.config_grid import (
+    ENGINES,
+    SCORINGS,
+    CVConfig,
+    GridConfig,
+    _label,
+    grid_config_from_dict,
+    load_grid_config,
+    train_config_for,
+)
 from neckid.search.fast import FitJob, MLPSpec, fit_batched, group_key, r2_uniform
-from neckid.search.folds import STRATEGIES, fold_note, make_folds
+from neckid.search.folds import fold_note, make_folds
 from neckid.search.runners import RunnerConfig, run_tasks
 
 __all__ = [
@@ -75,81 +68,8 @@ __all__ = [
     "run_grid",
 ]
 
-ENGINES = ("sklearn-mlp", "fast-mlp", "train")
-SCORINGS = ("r2", "neg_mean_squared_error")
 MOTOR_COLUMNS = ("theta1_rad", "theta2_rad", "theta3_rad")
 _DEG = 180.0 / math.pi
-
-
-@dataclass(frozen=True)
-class CVConfig:
-    strategy: str = "group-shuffled"
-    n_splits: int = 5
-    seed: int = 0
-
-    def __post_init__(self) -> None:
-        if self.strategy not in STRATEGIES:
-            raise ConfigError(f"cv.strategy: expected one of {', '.join(STRATEGIES)}, got {self.strategy!r}")
-        if self.strategy != "split" and (isinstance(self.n_splits, bool)
-                                         or not isinstance(self.n_splits, int) or self.n_splits < 2):
-            raise ConfigError(f"cv.n_splits: an integer >= 2, got {self.n_splits!r}")
-
-
-@dataclass(frozen=True)
-class GridConfig:
-    """A validated grid config (see the module docstring for the YAML schema)."""
-
-    name: str
-    engine: str
-    grid: tuple[Mapping[str, tuple[Any, ...]], ...]
-    description: str = ""
-    estimator: Mapping[str, Any] = field(default_factory=dict)
-    base: Mapping[str, Any] | None = None
-    inputs: tuple[str, ...] = ("inclination_deg", "orientation_deg")
-    orientation_encoding: str = "raw"
-    cv: CVConfig = field(default_factory=CVConfig)
-    rows: str = "all"
-    scoring: str = "r2"
-    refit: bool = False
-    dtype: str = "float32"
-    runner: RunnerConfig = field(default_factory=RunnerConfig)
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name:
-            raise ConfigError(f"name: a non-empty string, got {self.name!r}")
-        if self.engine not in ENGINES:
-            raise ConfigError(f"engine: expected one of {', '.join(ENGINES)}, got {self.engine!r}")
-        if self.scoring not in SCORINGS:
-            raise ConfigError(f"scoring: expected one of {', '.join(SCORINGS)}, got {self.scoring!r}")
-        if self.rows not in ("all", "train"):
-            raise ConfigError(f"rows: expected all or train, got {self.rows!r}")
-        if self.orientation_encoding not in ("raw", "sincos"):
-            raise ConfigError(f"orientation_encoding: raw or sincos, got {self.orientation_encoding!r}")
-        if self.dtype not in ("float32", "float64"):
-            raise ConfigError(f"dtype: float32 or float64, got {self.dtype!r}")
-        bad = [i for i in self.inputs if i not in ("inclination_deg", "orientation_deg", "payload_kg")]
-        if bad or tuple(self.inputs[:2]) != ("inclination_deg", "orientation_deg"):
-            raise ConfigError(f"inputs: inclination_deg, orientation_deg[, payload_kg], got {list(self.inputs)}")
-        if self.engine == "train" and self.base is None:
-            raise ConfigError("base: engine 'train' needs a base train config (path or mapping)")
-        if not self.grid:
-            raise ConfigError("grid: at least one parameter grid is required")
-
-    def to_dict(self) -> dict[str, Any]:
-        d: dict[str, Any] = {}
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if f.name == "grid":
-                v = [{k: [list(x) if isinstance(x, tuple) else x for x in vals] for k, vals in g.items()}
-                     for g in v]
-            elif f.name in ("cv", "runner"):
-                v = {g.name: getattr(v, g.name) for g in fields(v)}
-            elif f.name == "inputs":
-                v = list(v)
-            elif isinstance(v, Mapping):
-                v = _plain(v)
-            d[f.name] = v
-        return d
 
 
 def _plain(v: Any) -> Any:
@@ -162,64 +82,6 @@ def _plain(v: Any) -> Any:
     return v
 
 
-def grid_config_from_dict(data: Mapping[str, Any], *, base_dir: Path | None = None) -> GridConfig:
-    """Validate a parsed grid YAML; ``base`` given as a path is read relative to ``base_dir``."""
-    if not isinstance(data, Mapping):
-        raise ConfigError(f"grid config: expected a mapping, got {data!r}")
-    known = {f.name for f in fields(GridConfig)}
-    unknown = sorted(set(data) - known)
-    if unknown:
-        raise ConfigError(f"{unknown[0]}: unknown key (known: {', '.join(sorted(known))})")
-    d = dict(data)
-    grid = d.get("grid")
-    grids = grid if isinstance(grid, list) else [grid]
-    clean = []
-    for g in grids:
-        if not isinstance(g, Mapping) or not g:
-            raise ConfigError(f"grid: expected a mapping of parameter -> list of values, got {g!r}")
-        one = {}
-        for k, vals in g.items():
-            if not isinstance(vals, list) or not vals:
-                raise ConfigError(f"grid.{k}: expected a non-empty list of values, got {vals!r}")
-            one[str(k)] = tuple(tuple(v) if isinstance(v, list) else v for v in vals)
-        clean.append(one)
-    d["grid"] = tuple(clean)
-    for key, cls in (("cv", CVConfig), ("runner", RunnerConfig)):
-        sub = d.get(key) or {}
-        if not isinstance(sub, Mapping):
-            raise ConfigError(f"{key}: expected a mapping, got {sub!r}")
-        names = {f.name for f in fields(cls)}
-        bad = sorted(set(sub) - names)
-        if bad:
-            raise ConfigError(f"{key}.{bad[0]}: unknown key (known: {', '.join(sorted(names))})")
-        d[key] = cls(**sub)
-    base = d.get("base")
-    if isinstance(base, str):
-        path = Path(base)
-        if not path.is_absolute() and base_dir is not None and not path.is_file():
-            path = base_dir / base
-        if not path.is_file():
-            from neckid.necks.presets import configs_dir
-
-            path = configs_dir().parent / base
-        try:
-            d["base"] = yaml.safe_load(path.read_text())
-        except OSError as exc:
-            raise ConfigError(f"base: cannot read {base!r} ({exc.strerror})") from None
-    if "inputs" in d:
-        d["inputs"] = tuple(d["inputs"])
-    d.setdefault("estimator", {})
-    return GridConfig(**d)
-
-
-def load_grid_config(path: str | Path) -> GridConfig:
-    """Read and validate ``configs/grid/NAME.yaml``; errors name the file and the key."""
-    from neckid.configio import load_yaml_config
-
-    path = Path(path)
-    return load_yaml_config(path, lambda data: grid_config_from_dict(data, base_dir=path.parent))
-
-
 def expand_grid(config: GridConfig) -> list[dict[str, Any]]:
     """The list of parameter settings, in ``ParameterGrid`` order (keys sorted)."""
     out = []
@@ -228,37 +90,6 @@ def expand_grid(config: GridConfig) -> list[dict[str, Any]]:
         for values in itertools.product(*(g[k] for k in keys)):
             out.append(dict(zip(keys, values)))
     return out
-
-
-def _set_dotted(d: dict[str, Any], key: str, value: Any) -> None:
-    parts = key.split(".")
-    cur = d
-    for p in parts[:-1]:
-        cur = cur.setdefault(p, {})
-    cur[parts[-1]] = list(value) if isinstance(value, tuple) else value
-
-
-def train_config_for(config: GridConfig, params: Mapping[str, Any], index: int) -> dict[str, Any]:
-    """The train-config mapping of one grid point (engine ``train``)."""
-    d = copy.deepcopy(dict(config.base or {}))
-    for k, v in params.items():
-        _set_dotted(d, k, v)
-    model = d.get("model", {})
-    if "model.hidden" in params:          # an explicit architecture replaces a family
-        model.pop("family", None)
-        model.pop("depth", None)
-    if any(k in ("model.family", "model.depth") for k in params):
-        model.pop("hidden", None)
-    label = ",".join(f"{k.split('.')[-1]}={_label(v)}" for k, v in params.items())
-    d["name"] = f"{config.name}[{index}]"
-    d["description"] = label
-    return d
-
-
-def _label(v: Any) -> str:
-    if isinstance(v, (list, tuple)):
-        return "(" + ",".join(map(str, v)) + ")"
-    return str(v)
 
 
 # -- data -------------------------------------------------------------------------------------

@@ -15,46 +15,17 @@ tasks give the same results on either backend (tested on a Dask LocalCluster).
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
-from neckid.errors import ConfigError
+from neckid.search.config_grid import RunnerConfig
 
 __all__ = ["RunnerConfig", "run_tasks", "cpu_count"]
-
-BACKENDS = ("local", "dask")
-
 
 def cpu_count() -> int:
     try:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover - not Linux
         return os.cpu_count() or 1
-
-
-@dataclass(frozen=True)
-class RunnerConfig:
-    """``runner:`` section of a grid config."""
-
-    backend: str = "local"
-    n_jobs: int = -1
-    address: str | None = None
-    n_workers: int = 2
-    processes: bool = True
-    threads_per_worker: int = 1
-
-    def __post_init__(self) -> None:
-        if self.backend not in BACKENDS:
-            raise ConfigError(f"runner.backend: expected one of {', '.join(BACKENDS)}, got {self.backend!r}")
-        if isinstance(self.n_jobs, bool) or not isinstance(self.n_jobs, int) or self.n_jobs == 0 \
-                or self.n_jobs < -1:
-            raise ConfigError(f"runner.n_jobs: an integer >= 1 or -1 (all cores), got {self.n_jobs!r}")
-        if not isinstance(self.n_workers, int) or self.n_workers < 1:
-            raise ConfigError(f"runner.n_workers: an integer >= 1, got {self.n_workers!r}")
-
-    @property
-    def workers(self) -> int:
-        return cpu_count() if self.n_jobs == -1 else self.n_jobs
 
 
 def _call(fn: Callable[[Any], dict], payload: Any, threads: int) -> dict:
