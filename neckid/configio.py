@@ -323,12 +323,13 @@ def _discriminator_key(tp: Any) -> str | None:
     return None
 
 
-def _walk(root: Any, loc: tuple[Any, ...]) -> tuple[str, Any]:
+def _walk(root: Any, loc: tuple[Any, ...], unions: list[str] | None = None) -> tuple[str, Any]:
     """The user's key path for a pydantic ``loc``, and the type found at its end.
 
     pydantic adds a tag (``model.mlp.hidden``) for a discriminated union and a
     member label (``batch_size.int``) for a plain union; neither is a key the user
-    wrote, so both are dropped.
+    wrote, so both are dropped. The key paths where a plain union's label was
+    dropped are appended to ``unions``.
     """
     path = ""
     tp: Any = root
@@ -347,7 +348,11 @@ def _walk(root: Any, loc: tuple[Any, ...]) -> tuple[str, Any]:
                 tp = match
                 continue
             if isinstance(item, str) and not any(item in (_fields_of(m) or {}) for m in tagged):
-                tp = Any  # a plain union's member label
+                # A plain union's member label: the member itself when it is a schema.
+                named = [m for m in tagged if getattr(_unwrap(m), "__name__", None) == item]
+                tp = named[0] if named else Any
+                if unions is not None:
+                    unions.append(path)
                 continue
         elif members is not None and members:
             tp = members[0]
@@ -399,14 +404,18 @@ _RULES = {
 }
 
 
-def _one(err: dict[str, Any], root: Any) -> tuple[str, str]:
-    """(key path, message) of one pydantic error dict."""
+_MISMATCH = {"float_type", "int_type", "bool_type", "string_type", "list_type", "tuple_type",
+             "dict_type", "dataclass_type", "dataclass_exact_type", "literal_error", "is_instance_of"}
+
+
+def _one(err: dict[str, Any], root: Any, unions: list[str]) -> tuple[str, str]:
+    """(key path, message) of one pydantic error dict; plain unions met go to ``unions``."""
     loc = tuple(err.get("loc", ()))
     kind = err.get("type", "")
     ctx = err.get("ctx") or {}
     inner = ctx.get("error")
     if isinstance(inner, FieldError):
-        parent, _ = _walk(root, loc)
+        parent, _ = _walk(root, loc, unions)
         sep = "" if inner.key.startswith("[") or not inner.key else "."
         key = f"{parent}{sep}{inner.key}" if parent else inner.key or "config"
         if inner.text is not None:
@@ -424,7 +433,7 @@ def _one(err: dict[str, Any], root: Any) -> tuple[str, str]:
         n = len(get_args(_unwrap(ptp))) or "more"
         what = "numbers" if all(_unwrap(a) in (float, int) for a in get_args(_unwrap(ptp))) else "items"
         return parent, f"{parent or 'config'} = {show_value(err.get('input'))}: expected {n} {what}"
-    path, tp = _walk(root, loc)
+    path, tp = _walk(root, loc, unions)
     label = path or "config"
     if kind == "too_long" and get_origin(_unwrap(tp)) is tuple:
         args = get_args(_unwrap(tp))
@@ -451,18 +460,39 @@ def _one(err: dict[str, Any], root: Any) -> tuple[str, str]:
 def format_validation_error(exc: ValidationError, root: Any) -> str:
     """One line for a pydantic ``ValidationError`` of the schema ``root``.
 
-    The first error (key path, value, rule), then ``(and N more)``. The several
-    errors a plain union gives for one key (one per member) count as one, their
-    rules joined with "or".
+    The first error (key path, value, rule), then ``(and N more)``. A plain union
+    (``batch_size: 200 | full``) reports one error per member: where one member
+    matched the value's shape and failed on its content, only its errors are
+    kept; where none did, the rules are joined with "or" into one error.
     """
-    grouped: dict[str, list[str]] = {}
+    entries = []
     for err in exc.errors():
-        key, msg = _one(err, root)
+        unions: list[str] = []
+        key, msg = _one(err, root, unions)
+        entries.append((key, msg, unions[-1] if unions else None, err.get("type") in _MISMATCH))
+    # A member "matched" when its error lies deeper than the union or is about content.
+    content = {u for key, _, u, mismatch in entries
+               if u is not None and (key != u or not mismatch)}
+    entries = [e for e in entries if not (e[2] in content and e[3] and e[0] == e[2])]
+    grouped: dict[str, list[str]] = {}
+    for key, msg, _, _ in entries:
         grouped.setdefault(key, []).append(msg)
-    first_key, msgs = next(iter(grouped.items()))
+    msgs = next(iter(grouped.values()))
     text = msgs[0]
     if len(msgs) > 1:
-        rules = [m.split(": ", 1)[1] if ": " in m else m for m in msgs]
-        text = msgs[0].split(": ", 1)[0] + ": " + " or ".join(dict.fromkeys(rules))
+        head = msgs[0][: len(msgs[0]) - len(_rule(msgs[0]))]
+        rules = list(dict.fromkeys(_rule(m) for m in msgs))
+        if all(r.startswith("expected ") for r in rules):
+            rules = [rules[0]] + [r[len("expected "):] for r in rules[1:]]
+        text = head + (", ".join(rules[:-1]) + " or " + rules[-1])
     more = len(grouped) - 1
     return text + (f" (and {more} more)" if more else "")
+
+
+def _rule(msg: str) -> str:
+    """The rule part of ``"key = value: rule"`` (the text after the last ': ' that
+    follows the value; values may contain ': ' themselves)."""
+    for rule in (r for r in _RULES.values()):
+        if msg.endswith(": " + rule):
+            return rule
+    return msg.rsplit(": ", 1)[-1]

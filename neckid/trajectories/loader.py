@@ -5,8 +5,8 @@ Every config has ``name``, ``kind``, ``dwell_s``, ``sample_rate_hz`` and either
 pose sequence is repeated once per payload, in order: the thesis runs each
 experiment once per payload, Sections 6.3 to 6.4.1). Kinds:
 
-``grid``    inclination levels x orientations (thesis Section 5.3 and reference
-            section 7), inclination in the outer loop as the thesis commands it.
+``grid``    inclination levels x orientations (thesis Section 5.3), inclination
+            in the outer loop as the thesis commands it.
             Each axis is a list or ``{start, stop, step}`` with ``stop`` included.
 ``poses``   an explicit list ``poses_deg: [[inclination, orientation], ...]``,
             optionally a list of per-pose ``dwell_s``.
@@ -18,6 +18,10 @@ experiment once per payload, Sections 6.3 to 6.4.1). Kinds:
             and ``.max``), reproducible from ``seed``.
 ``spiral``  ``n_poses`` poses whose inclination rises linearly from ``min`` to
             ``max`` while the orientation makes ``turns`` turns.
+
+Each kind is one schema (:class:`GridSpec`, :class:`PosesSpec`, ...), a union
+discriminated by ``kind``; the whole file is validated when it is loaded and an
+error names the file, the key path, the value and the rule.
 """
 
 from __future__ import annotations
@@ -25,15 +29,27 @@ from __future__ import annotations
 import copy
 import os
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Annotated, Any, ClassVar, Literal, Mapping, Optional, Union
 
 import numpy as np
-import yaml
+from pydantic import Discriminator, Field, Tag, model_validator
+from pydantic_core import ArgsKwargs
 
+from neckid.configio import (
+    FieldError,
+    Float,
+    NonNegFloat,
+    PosFloat,
+    PosInt,
+    Str,
+    load_yaml,
+    schema,
+    validate_config,
+)
 from neckid.errors import ConfigError
 from neckid.trajectories.trajectory import Trajectory
 
-__all__ = ["KINDS", "trajectories_dir", "list_trajectories", "load_trajectory",
+__all__ = ["KINDS", "TrajectorySpec", "trajectories_dir", "list_trajectories", "load_trajectory",
            "trajectory_from_dict"]
 
 KINDS = ("grid", "poses", "steps", "random", "spiral")
@@ -51,139 +67,212 @@ def list_trajectories() -> list[str]:
     return sorted(p.stem for p in trajectories_dir().glob("*.yaml"))
 
 
-def _number(name: str, key: str, value: Any) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ConfigError(f"trajectory {name!r}: {key} expected a number, got {value!r}") from None
-    if not np.isfinite(v):
-        raise ConfigError(f"trajectory {name!r}: {key} must be finite, got {value!r}")
-    return v
+# -- the schema -------------------------------------------------------------------------------
+@schema
+class AxisRange:
+    """``{start, stop, step}`` with ``stop`` included."""
 
+    start: Float
+    stop: Float
+    step: PosFloat
 
-def _axis(name: str, key: str, spec: Any) -> np.ndarray:
-    """A list of values, or ``{start, stop, step}`` with ``stop`` included."""
-    if isinstance(spec, Mapping):
-        unknown = set(spec) - {"start", "stop", "step"}
-        if unknown or not {"start", "stop", "step"} <= set(spec):
-            raise ConfigError(
-                f"trajectory {name!r}: {key} needs exactly start, stop, step; got {sorted(spec)}")
-        start, stop, step = (_number(name, f"{key}.{k}", spec[k]) for k in ("start", "stop", "step"))
-        if step <= 0 or stop < start:
-            raise ConfigError(
-                f"trajectory {name!r}: {key} needs step > 0 and stop >= start, got {dict(spec)}")
-        count = int(np.floor((stop - start) / step + 1e-9)) + 1
+    @model_validator(mode="after")
+    def _ordered(self) -> "AxisRange":
+        if self.stop < self.start:
+            raise FieldError("stop", self.stop, f"must be >= start ({self.start})")
+        return self
+
+    def values(self) -> np.ndarray:
+        count = int(np.floor((self.stop - self.start) / self.step + 1e-9)) + 1
         # Rounded so that 0.1-kg steps read 0.3, not 0.30000000000000004.
-        return np.round(start + step * np.arange(count), 9)
-    if isinstance(spec, (list, tuple)) and spec:
-        return np.array([_number(name, f"{key}[{i}]", v) for i, v in enumerate(spec)])
-    if isinstance(spec, (int, float)):
-        return np.array([_number(name, key, spec)])
-    raise ConfigError(f"trajectory {name!r}: {key} expected a list or {{start, stop, step}}, got {spec!r}")
+        return np.round(self.start + self.step * np.arange(count), 9)
 
 
-def _range(name: str, key: str, spec: Any) -> tuple[float, float]:
-    if not isinstance(spec, Mapping) or set(spec) != {"min", "max"}:
-        raise ConfigError(f"trajectory {name!r}: {key} expected {{min, max}}, got {spec!r}")
-    lo, hi = _number(name, f"{key}.min", spec["min"]), _number(name, f"{key}.max", spec["max"])
-    if not 0.0 <= lo <= hi <= 90.0:
-        raise ConfigError(f"trajectory {name!r}: {key} needs 0 <= min <= max <= 90, got {dict(spec)}")
-    return lo, hi
+#: One axis of a grid: a list of values, one value, or ``{start, stop, step}``.
+Axis = Union[Annotated[list[Float], Field(min_length=1)], Float, AxisRange]
 
 
-def _poses(name: str, kind: str, cfg: Mapping[str, Any]) -> np.ndarray:
-    if kind == "grid":
-        inc = _axis(name, "inclination_deg", cfg.get("inclination_deg"))
-        ori = _axis(name, "orientation_deg", cfg.get("orientation_deg"))
-        ii, oo = np.meshgrid(inc, ori, indexing="ij")
+def _axis(spec: Any) -> np.ndarray:
+    if isinstance(spec, AxisRange):
+        return spec.values()
+    return np.atleast_1d(np.asarray(spec, dtype=float))
+
+
+@schema
+class InclinationRange:
+    """``{min, max}`` inclination in degrees, 0 <= min <= max <= 90."""
+
+    min: Annotated[Float, Field(ge=0.0, le=90.0)] = 0.0
+    max: Annotated[Float, Field(ge=0.0, le=90.0)] = 40.0
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "InclinationRange":
+        if self.max < self.min:
+            raise FieldError("max", self.max, f"must be >= min ({self.min})")
+        return self
+
+
+Dwell = Union[PosFloat, Annotated[list[PosFloat], Field(min_length=1)]]
+
+
+@schema
+class _Common:
+    """The keys every kind has; ``_required`` lists the keys a file must give."""
+
+    _required: ClassVar[tuple[str, ...]] = ("dwell_s", "sample_rate_hz")
+
+    name: Str = "unnamed"
+    description: Str = ""
+    dwell_s: Dwell = 1.0
+    sample_rate_hz: PosFloat = 50.0
+    payload_kg: Optional[NonNegFloat] = None
+    payload_schedule_kg: Optional[Axis] = None
+
+    @model_validator(mode="before")
+    @classmethod
+    def _present(cls, data: Any) -> Any:
+        given = data.kwargs if isinstance(data, ArgsKwargs) else data
+        if isinstance(given, Mapping):
+            for key in cls._required:
+                if key not in given:
+                    raise FieldError(key, None, f"a required key for kind {cls.kind!r} is missing")
+        return data
+
+    @model_validator(mode="after")
+    def _payload(self):
+        if self.payload_kg is not None and self.payload_schedule_kg is not None:
+            raise FieldError("payload_schedule_kg", "...", "give payload_kg or payload_schedule_kg, not both")
+        if self.payload_schedule_kg is not None and (_axis(self.payload_schedule_kg) < 0).any():
+            raise FieldError("payload_schedule_kg", _axis(self.payload_schedule_kg).tolist(),
+                             "payloads must be >= 0")
+        return self
+
+
+@schema
+class GridSpec(_Common):
+    """``kind: grid``: inclination levels x orientations."""
+
+    _required = _Common._required + ("inclination_deg", "orientation_deg")
+    kind: Literal["grid"] = "grid"
+    inclination_deg: Axis = 0.0
+    orientation_deg: Axis = 0.0
+
+    def poses(self) -> np.ndarray:
+        ii, oo = np.meshgrid(_axis(self.inclination_deg), _axis(self.orientation_deg), indexing="ij")
         return np.column_stack([ii.ravel(), oo.ravel()])
-    if kind == "poses":
-        raw = cfg.get("poses_deg")
-        try:
-            arr = np.array(raw, dtype=float)
-        except (TypeError, ValueError):
-            raise ConfigError(f"trajectory {name!r}: poses_deg must be [[inclination, orientation], ...]") from None
-        if arr.ndim != 2 or arr.shape[1] != 2:
-            raise ConfigError(f"trajectory {name!r}: poses_deg must be [[inclination, orientation], ...], got shape {arr.shape}")
-        return arr
-    if kind == "steps":
-        oris = _axis(name, "orientations_deg", cfg.get("orientations_deg"))
-        incs = _axis(name, "inclinations_deg", cfg.get("inclinations_deg"))
-        rest = cfg.get("rest_inclination_deg")
+
+
+@schema
+class PosesSpec(_Common):
+    """``kind: poses``: an explicit list of [inclination, orientation], degrees."""
+
+    _required = _Common._required + ("poses_deg",)
+    kind: Literal["poses"] = "poses"
+    poses_deg: Annotated[list[tuple[Float, Float]], Field(min_length=1)] = ((0.0, 0.0),)
+
+    @model_validator(mode="after")
+    def _inclinations(self) -> "PosesSpec":
+        for i, (inc, _) in enumerate(self.poses_deg):
+            if inc < 0:
+                raise FieldError(f"poses_deg[{i}]", list(self.poses_deg[i]), "inclination must be >= 0")
+        return self
+
+    def poses(self) -> np.ndarray:
+        return np.array(self.poses_deg, dtype=float).reshape(-1, 2)
+
+
+@schema
+class StepsSpec(_Common):
+    """``kind: steps``: for each orientation, the inclinations in turn, optionally
+    back to ``rest_inclination_deg`` after each step."""
+
+    _required = _Common._required + ("orientations_deg", "inclinations_deg")
+    kind: Literal["steps"] = "steps"
+    orientations_deg: Axis = 0.0
+    inclinations_deg: Axis = 0.0
+    rest_inclination_deg: Optional[NonNegFloat] = None
+
+    def poses(self) -> np.ndarray:
         rows = []
-        for o in oris:
-            for i in incs:
+        for o in _axis(self.orientations_deg):
+            for i in _axis(self.inclinations_deg):
                 rows.append((i, o))
-                if rest is not None:
-                    rows.append((_number(name, "rest_inclination_deg", rest), o))
+                if self.rest_inclination_deg is not None:
+                    rows.append((self.rest_inclination_deg, o))
         return np.array(rows)
-    n = cfg.get("n_poses")
-    if not isinstance(n, int) or isinstance(n, bool) or n < 1:
-        raise ConfigError(f"trajectory {name!r}: n_poses must be an integer >= 1, got {n!r}")
-    lo, hi = _range(name, "inclination_deg", cfg.get("inclination_deg", {"min": 0, "max": 40}))
-    if kind == "random":
-        seed = cfg.get("seed", 0)
-        if not isinstance(seed, int) or isinstance(seed, bool):
-            raise ConfigError(f"trajectory {name!r}: seed must be an integer, got {seed!r}")
-        rng = np.random.default_rng(seed)
+
+
+@schema
+class RandomSpec(_Common):
+    """``kind: random``: ``n_poses`` uniform on the spherical cap, seeded."""
+
+    _required = _Common._required + ("n_poses",)
+    kind: Literal["random"] = "random"
+    n_poses: PosInt = 1
+    inclination_deg: InclinationRange = InclinationRange()
+    seed: Annotated[int, Field(strict=True, ge=0)] = 0
+
+    def poses(self) -> np.ndarray:
+        lo, hi, n = self.inclination_deg.min, self.inclination_deg.max, self.n_poses
+        rng = np.random.default_rng(self.seed)
         # Uniform on the cap: cos(alpha) uniform between cos(hi) and cos(lo).
         c = rng.uniform(np.cos(np.radians(hi)), np.cos(np.radians(lo)), n)
         inc = np.degrees(np.arccos(np.clip(c, -1.0, 1.0)))
         ori = rng.uniform(0.0, 360.0, n)
         return np.column_stack([inc, ori])
-    # spiral
-    turns = _number(name, "turns", cfg.get("turns", 3))
-    s = np.linspace(0.0, 1.0, n)
-    return np.column_stack([lo + (hi - lo) * s, 360.0 * turns * s])
 
 
-_COMMON = {"name", "description", "kind", "dwell_s", "sample_rate_hz", "payload_kg",
-           "payload_schedule_kg"}
-_KEYS = {
-    "grid": {"inclination_deg", "orientation_deg"},
-    "poses": {"poses_deg"},
-    "steps": {"orientations_deg", "inclinations_deg", "rest_inclination_deg"},
-    "random": {"n_poses", "inclination_deg", "seed"},
-    "spiral": {"n_poses", "inclination_deg", "turns"},
-}
+@schema
+class SpiralSpec(_Common):
+    """``kind: spiral``: inclination rising linearly while the orientation turns."""
 
+    _required = _Common._required + ("n_poses",)
+    kind: Literal["spiral"] = "spiral"
+    n_poses: PosInt = 1
+    inclination_deg: InclinationRange = InclinationRange()
+    turns: Float = 3.0
+
+    def poses(self) -> np.ndarray:
+        lo, hi = self.inclination_deg.min, self.inclination_deg.max
+        s = np.linspace(0.0, 1.0, self.n_poses)
+        return np.column_stack([lo + (hi - lo) * s, 360.0 * self.turns * s])
+
+
+def _kind(value: Any) -> Any:
+    return value.get("kind") if isinstance(value, dict) else getattr(value, "kind", None)
+
+
+#: A trajectory config: one schema per kind, told apart by ``kind``.
+TrajectorySpec = Annotated[
+    Union[Annotated[GridSpec, Tag("grid")], Annotated[PosesSpec, Tag("poses")],
+          Annotated[StepsSpec, Tag("steps")], Annotated[RandomSpec, Tag("random")],
+          Annotated[SpiralSpec, Tag("spiral")]],
+    Discriminator(_kind),
+]
 
 def trajectory_from_dict(cfg: Mapping[str, Any]) -> Trajectory:
     """Build a :class:`Trajectory` from a config mapping (see the module docstring)."""
-    if not isinstance(cfg, Mapping):
-        raise ConfigError(f"trajectory config must be a mapping, got {type(cfg).__name__}")
-    name = str(cfg.get("name", "unnamed"))
-    kind = cfg.get("kind")
-    if kind not in KINDS:
-        raise ConfigError(f"trajectory {name!r}: kind={kind!r}, expected one of {', '.join(KINDS)}")
-    unknown = set(cfg) - _COMMON - _KEYS[kind]
-    if unknown:
-        raise ConfigError(f"trajectory {name!r}: unknown keys {sorted(unknown)} for kind {kind!r}")
-    if "sample_rate_hz" not in cfg or "dwell_s" not in cfg:
-        raise ConfigError(f"trajectory {name!r}: dwell_s and sample_rate_hz are required")
-    poses = _poses(name, kind, cfg)
-    dwell_cfg = cfg["dwell_s"]
-    if isinstance(dwell_cfg, (list, tuple)):
-        if len(dwell_cfg) != len(poses):
-            raise ConfigError(
-                f"trajectory {name!r}: dwell_s has {len(dwell_cfg)} values for {len(poses)} poses")
-        dwell = np.array([_number(name, f"dwell_s[{i}]", v) for i, v in enumerate(dwell_cfg)])
+    spec = validate_config(TrajectorySpec, cfg)
+    poses = spec.poses()
+    if isinstance(spec.dwell_s, list):
+        if len(spec.dwell_s) != len(poses):
+            raise ConfigError(f"dwell_s = {len(spec.dwell_s)} values: expected one per pose "
+                              f"({len(poses)} poses)")
+        dwell = np.array(spec.dwell_s, dtype=float)
     else:
-        dwell = np.full(len(poses), _number(name, "dwell_s", dwell_cfg))
-    if "payload_kg" in cfg and "payload_schedule_kg" in cfg:
-        raise ConfigError(f"trajectory {name!r}: give payload_kg or payload_schedule_kg, not both")
-    if "payload_schedule_kg" in cfg:
-        schedule = _axis(name, "payload_schedule_kg", cfg["payload_schedule_kg"])
+        dwell = np.full(len(poses), spec.dwell_s)
+    if spec.payload_schedule_kg is not None:
+        schedule = _axis(spec.payload_schedule_kg)
     else:
-        schedule = np.array([_number(name, "payload_kg", cfg.get("payload_kg", 0.0))])
+        schedule = np.array([spec.payload_kg or 0.0])
     k = schedule.size
     return Trajectory(
-        name=name,
+        name=spec.name,
         poses=np.tile(poses, (k, 1)),
         payload_kg=np.repeat(schedule, len(poses)),
         dwell_s=np.tile(dwell, k),
-        sample_rate_hz=_number(name, "sample_rate_hz", cfg["sample_rate_hz"]),
-        description=str(cfg.get("description", "")),
+        sample_rate_hz=spec.sample_rate_hz,
+        description=spec.description,
         config=copy.deepcopy(dict(cfg)),
     )
 
@@ -195,6 +284,7 @@ def load_trajectory(name_or_path: str | os.PathLike | Trajectory,
     ``overrides`` replace top-level config keys (e.g. ``payload_kg=0.5``,
     ``dwell_s=1.0``); the resolved config is kept in ``Trajectory.config``.
     """
+    path = None
     if isinstance(name_or_path, Trajectory):
         if not overrides:
             return name_or_path
@@ -210,15 +300,15 @@ def load_trajectory(name_or_path: str | os.PathLike | Trajectory,
             if not path.is_file():
                 raise ConfigError(
                     f"unknown trajectory {text!r}: known trajectories are {', '.join(list_trajectories())}")
-        try:
-            cfg = yaml.safe_load(path.read_text())
-        except yaml.YAMLError as exc:
-            raise ConfigError(f"trajectory file {str(path)!r}: invalid YAML ({exc})") from None
+        cfg = load_yaml(path)
         if not isinstance(cfg, Mapping):
-            raise ConfigError(f"trajectory file {str(path)!r}: expected a mapping at the top level")
+            raise ConfigError(f"{path}: expected a mapping at the top level, got {type(cfg).__name__}")
         cfg = dict(cfg)
         cfg.setdefault("name", path.stem)
     if "payload_kg" in overrides and overrides["payload_kg"] is not None:
         cfg.pop("payload_schedule_kg", None)
     cfg.update({k: v for k, v in overrides.items() if v is not None})
-    return trajectory_from_dict(cfg)
+    try:
+        return trajectory_from_dict(cfg)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}" if path is not None else str(exc)) from None

@@ -72,13 +72,13 @@ def test_every_preset_loads(name):
 
 @pytest.mark.parametrize("bad, words", [
     ({"kind": "grid", "dwell_s": 1, "sample_rate_hz": 10, "inclination_deg": [5],
-      "orientation_deg": [0], "colour": "red"}, "unknown keys"),
+      "orientation_deg": [0], "colour": "red"}, "unknown key"),
     ({"kind": "circle", "dwell_s": 1, "sample_rate_hz": 10}, "kind"),
     ({"kind": "poses", "poses_deg": [[5, 0]], "dwell_s": -1, "sample_rate_hz": 10}, "dwell_s"),
     ({"kind": "poses", "poses_deg": [[-5, 0]], "dwell_s": 1, "sample_rate_hz": 10}, "inclination"),
     ({"kind": "poses", "poses_deg": [[5, 0]], "dwell_s": 1, "sample_rate_hz": 0}, "sample_rate_hz"),
     ({"kind": "grid", "dwell_s": 1, "sample_rate_hz": 10, "inclination_deg": {"start": 5},
-      "orientation_deg": [0]}, "start, stop, step"),
+      "orientation_deg": [0]}, r"inclination_deg\.stop: a required key is missing"),
 ])
 def test_bad_configs_name_the_key(bad, words):
     with pytest.raises(ConfigError, match=words):
