@@ -32,32 +32,24 @@ def register(sub) -> None:
     p.add_argument("--config", required=True, help="grid config YAML (configs/grid/NAME.yaml)")
     p.add_argument("--data", required=True, help="dataset folder (samples.parquet + manifest.json)")
     p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--engine", choices=("sklearn-mlp", "fast-mlp", "train"),
-                   help="override the config's engine")
-    p.add_argument("--backend", choices=("local", "dask"), help="override runner.backend")
-    p.add_argument("--address", help="Dask scheduler address (with --backend dask)")
-    p.add_argument("--n-jobs", type=int, help="override runner.n_jobs (-1: all cores)")
+    from neckid.cli.overrides import add_override_flags
+    from neckid.search.config_grid import GridConfig
+
+    # --engine, --backend, --address, --n-jobs: from the schema's overridable fields
+    add_override_flags(p, GridConfig)
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
-    from dataclasses import replace
-
+    from neckid.cli.overrides import apply_args
     from neckid.datasets.schema import Dataset
-    from neckid.search.grid import load_grid_config, run_grid
+    from neckid.search.config_grid import load_grid_config
+    from neckid.search.grid import run_grid
 
     if not Path(args.data).is_dir():
         raise InputError(f"--data {args.data!r}: not a dataset folder")
-    config = load_grid_config(args.config)
-    runner = config.runner
-    if args.backend:
-        runner = replace(runner, backend=args.backend)
-    if args.address:
-        runner = replace(runner, address=args.address)
-    if args.n_jobs is not None:
-        runner = replace(runner, n_jobs=args.n_jobs)
-    config = replace(config, runner=runner, **({"engine": args.engine} if args.engine else {}))
+    config = apply_args(load_grid_config(args.config), args)
     result = run_grid(config, Dataset.load(args.data))
     out = result.save(args.out)
     best = result.table.loc[result.best_index]

@@ -27,9 +27,10 @@ def register(sub) -> None:
     p.add_argument("--config", required=True, metavar="FILE", help="training config YAML")
     p.add_argument("--data", required=True, metavar="DIR", help="dataset folder (samples.parquet + manifest.json)")
     p.add_argument("--out", required=True, metavar="DIR", help="run folder to write")
-    p.add_argument("--epochs", type=_positive_int("--epochs"), default=None,
-                   help="override trainer.epochs")
-    p.add_argument("--seed", type=_positive_int("--seed", 0), default=None, help="override trainer.seed")
+    from neckid.cli.overrides import add_override_flags
+    from neckid.models.config_train import TrainConfig
+
+    add_override_flags(p, TrainConfig)  # --epochs, --seed: from the schema's overridable fields
     p.add_argument("--neck", default=None, help="neck preset (default: the dataset manifest's neck)")
     p.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint if present")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -37,27 +38,13 @@ def register(sub) -> None:
     p.set_defaults(func=_run)
 
 
-def _positive_int(name: str, lo: int = 1):
-    import argparse
-
-    def parse(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name}={text!r}: expected an integer") from None
-        if v < lo:
-            raise argparse.ArgumentTypeError(f"{name}={v}: must be >= {lo}")
-        return v
-
-    parse.__name__ = name
-    return parse
-
-
 def _run(args) -> int:
+    from neckid.cli.overrides import apply_args
+    from neckid.models.config_train import load_train_config
     from neckid.models.run import run_training
 
-    summary = run_training(args.config, args.data, args.out, neck=args.neck, epochs=args.epochs,
-                           seed=args.seed, resume=args.resume,
+    config = apply_args(load_train_config(args.config), args)
+    summary = run_training(config, args.data, args.out, neck=args.neck, resume=args.resume,
                            progress=False if args.no_progress else None)
     if args.json:
         emit_json(summary)

@@ -24,7 +24,7 @@ from __future__ import annotations
 import json
 import sys
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -32,21 +32,9 @@ import numpy as np
 
 from neckid.ik import analytical_ik, load_model
 from neckid.necks import configs_dir, get_neck, list_necks
+from neckid.pipeline.config_demo import DemoConfig
 
 __all__ = ["DemoConfig", "run_demo"]
-
-
-@dataclass(frozen=True)
-class DemoConfig:
-    """What the demo runs (every field has a CLI flag)."""
-
-    out: str = "runs/demo"
-    neck: str = "thesis-soft"
-    seed: int = 0
-    quick: bool = False
-    train_config: str = "neckid-best"
-    epochs: int | None = None
-    eval_poses: int = 60
 
 
 def _kinematics_step(out: Path) -> dict:
