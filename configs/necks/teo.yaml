@@ -1,4 +1,4 @@
-# The soft neck mounted in the humanoid TEO (Section 3.5; reference section 10):
+# The soft neck mounted in the humanoid TEO (thesis Section 3.5):
 # anchor radius and link length from the group's code for the TEO neck.
 name: teo
 kind: soft-link

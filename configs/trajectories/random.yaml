@@ -1,5 +1,5 @@
-# Poses drawn uniformly over the workspace's spherical cap (0..40 deg, the
-# reference section 1 range), reproducible from the seed.
+# Poses drawn uniformly over the workspace's spherical cap (0..40 deg, the design
+# range of thesis Section 3.1), reproducible from the seed.
 description: 200 random poses, uniform over the 0..40 deg cap.
 kind: random
 n_poses: 200

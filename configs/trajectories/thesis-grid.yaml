@@ -1,4 +1,4 @@
-# Data-collection grid of thesis Section 5.3 (reference section 7): inclination
+# Data-collection grid of thesis Section 5.3: inclination
 # 5..35 deg in steps of 5 (7 levels), orientation 0..350 deg in steps of 10 (36),
 # 2 s per pose at 50 Hz = 100 samples: 252 poses, 25,200 samples.
 # The thesis states 28,800 points, which needs 8 levels: see thesis-grid-8.yaml.

@@ -1,7 +1,7 @@
 # Virtual neck defaults for the soft neck of TEO (configs/necks/teo.yaml), the same NinjaFlex link as thesis-soft.
 # Keys not given take the built-in defaults of neckid/twin/config.py (documented there).
 # Chosen so that, commanded by the constant-curvature IK, the twin shows what the thesis
-# and data/humasoft show (thesis-models.md section 7, data/humasoft/README.md):
+# and data/humasoft show (data/humasoft/README.md):
 # 20 deg / 90 deg lands at ~18.6 deg at 0 kg, ~0.85 deg higher at 1 kg (the soft 25 mm
 # step files: +0.8 deg), small inclinations within 0.3 deg, the deviation growing with
 # inclination (2.8 deg at 35 deg), orientation errors below 1 deg.
