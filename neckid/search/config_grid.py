@@ -32,7 +32,7 @@ import dataclasses
 import itertools
 from dataclasses import field
 from pathlib import Path
-from typing import Annotated, Any, Literal, Mapping, Optional, Union
+from typing import Annotated, Any, Literal, Mapping, Optional, Union, get_args
 
 from pydantic import BeforeValidator, Field, model_validator
 
@@ -40,7 +40,6 @@ from neckid.configio import (
     Bool,
     FieldError,
     Float,
-    Int,
     NonNegFloat,
     PosFloat,
     PosInt,
@@ -52,6 +51,7 @@ from neckid.configio import (
     validate_config,
 )
 from neckid.errors import ConfigError
+from neckid.search.folds import STRATEGIES
 
 __all__ = [
     "ENGINES",
@@ -65,10 +65,12 @@ __all__ = [
     "train_config_for",
 ]
 
-ENGINES = ("sklearn-mlp", "fast-mlp", "train")
-SCORINGS = ("r2", "neg_mean_squared_error")
-Strategy = Literal["kfold", "kfold-shuffled", "group", "group-shuffled", "split"]
+Strategy = Literal[STRATEGIES]  # the fold strategies neckid.search.folds implements
 Engine = Literal["sklearn-mlp", "fast-mlp", "train"]
+Scoring = Literal["r2", "neg_mean_squared_error"]
+#: The engines and scorings a grid config may name (from the schema's types).
+ENGINES = get_args(Engine)
+SCORINGS = get_args(Scoring)
 
 
 @schema
@@ -189,7 +191,7 @@ class GridConfig:
     orientation_encoding: Literal["raw", "sincos", "tilt"] = "raw"
     cv: CVConfig = field(default_factory=CVConfig)
     rows: Literal["all", "train"] = "all"
-    scoring: Literal["r2", "neg_mean_squared_error"] = "r2"
+    scoring: Scoring = "r2"
     refit: Bool = False
     dtype: Literal["float32", "float64"] = "float32"
     runner: RunnerConfig = field(default_factory=RunnerConfig)

@@ -45,7 +45,6 @@ import yaml
 
 from neckid.search.config_grid import (
     ENGINES,
-    SCORINGS,
     CVConfig,
     GridConfig,
     _label,
@@ -55,7 +54,7 @@ from neckid.search.config_grid import (
 )
 from neckid.search.fast import FitJob, MLPSpec, fit_batched, group_key, r2_uniform
 from neckid.search.folds import fold_note, make_folds
-from neckid.search.runners import RunnerConfig, run_tasks
+from neckid.search.runners import run_tasks
 
 __all__ = [
     "ENGINES",

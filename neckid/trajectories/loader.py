@@ -46,8 +46,9 @@ from neckid.configio import (
     schema,
     validate_config,
 )
-from neckid.errors import ConfigError
+from neckid.errors import ConfigError, InputError
 from neckid.trajectories.trajectory import Trajectory
+from neckid.units import wrap_deg
 
 __all__ = ["KINDS", "TrajectorySpec", "trajectories_dir", "list_trajectories", "load_trajectory",
            "trajectory_from_dict"]
@@ -254,6 +255,11 @@ def trajectory_from_dict(cfg: Mapping[str, Any]) -> Trajectory:
     """Build a :class:`Trajectory` from a config mapping (see the module docstring)."""
     spec = validate_config(TrajectorySpec, cfg)
     poses = spec.poses()
+    # Orientation enters from the user (or from turns of a spiral): the one exact wrap.
+    try:
+        poses[:, 1] = wrap_deg(poses[:, 1], "orientation_deg")
+    except InputError as exc:
+        raise ConfigError(str(exc)) from None
     if isinstance(spec.dwell_s, list):
         if len(spec.dwell_s) != len(poses):
             raise ConfigError(f"dwell_s = {len(spec.dwell_s)} values: expected one per pose "
