@@ -121,3 +121,37 @@ def test_allowed_table_is_the_one_source():
 def test_overrides():
     cfg = train_config_from_dict(yaml.safe_load(EXAMPLE)).with_overrides(epochs=3, seed=7)
     assert (cfg.trainer.epochs, cfg.trainer.seed) == (3, 7)
+
+
+def test_model_kinds_are_a_static_union():
+    # no import of neckid.ik here: the hybrid kind is part of the schema itself
+    from neckid.models.config_train import MODEL_KINDS, HybridModelConfig, ModelConfig
+
+    assert MODEL_KINDS == ALLOWED["model.kind"] == ("mlp", "hybrid")
+    h = train_config_from_dict({"name": "h", "model": {"kind": "hybrid"}})
+    assert isinstance(h.model, HybridModelConfig) and h.model.residual.hidden == (32, 32)
+    assert h.model.inputs == ("inclination_deg", "orientation_deg") and not h.model.payload_input
+    assert isinstance(train_config_from_dict({"name": "m", "model": {"hidden": [3]}}).model, ModelConfig)
+    assert train_config_from_dict(yaml.safe_load(yaml.safe_dump(h.to_dict()))) == h
+
+
+@pytest.mark.parametrize("model, needle", [
+    ({"kind": "hybrid", "hidden": [5]}, "model.hidden = [5]: unknown key"),
+    ({"kind": "hybrid", "family": "constant", "depth": 10}, "model.family = 'constant': unknown key"),
+    ({"kind": "hybrid", "activation": "tanh"}, "model.activation = 'tanh': unknown key"),
+    ({"kind": "hybrid", "direction": "forward"}, "model.direction = 'forward': must be 'inverse'"),
+    ({"kind": "hybrid", "residual": {"epochs": 0}}, "model.residual.epochs = 0"),
+    ({"kind": "hybrid", "residual": {"seed": 1}}, "model.residual.seed = 1: unknown key"),
+    ({"kind": "hybrid", "base": {"offsets": "all"}}, "model.base.offsets = 'all'"),
+])
+def test_hybrid_configs_carry_no_mlp_fields(model, needle):
+    with pytest.raises(ConfigError) as exc:
+        train_config_from_dict({"name": "h", "model": model})
+    assert str(exc.value).startswith(needle), str(exc.value)
+
+
+def test_hybrid_overrides_reach_the_residual():
+    h = train_config_from_dict({"name": "h", "model": {"kind": "hybrid"}}).with_overrides(epochs=4, seed=9)
+    assert (h.model.residual.epochs, h.trainer.seed) == (4, 9)
+    with pytest.raises(ConfigError, match=r"trainer\.epochs = 0"):
+        train_config_from_dict(yaml.safe_load(EXAMPLE)).with_overrides(epochs=0)

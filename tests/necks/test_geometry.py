@@ -77,3 +77,42 @@ def test_unknown_neck_lists_the_known_ones():
     with pytest.raises(ConfigError) as exc:
         get_neck("giraffe")
     assert "giraffe" in str(exc.value) and "thesis-soft" in str(exc.value)
+
+
+def test_every_preset_carries_its_limits_block():
+    import yaml as _yaml
+
+    from neckid.necks import Limits
+    from neckid.necks.presets import configs_dir
+
+    for name in list_necks():
+        raw = _yaml.safe_load((configs_dir() / "necks" / f"{name}.yaml").read_text())
+        assert set(raw["limits"]) == {"motor_position_max_rad", "payload_max_kg",
+                                      "motor_velocity_max_rad_s"}
+        g = get_neck(name)
+        assert isinstance(g.limits, Limits) and g.limits == Limits(**raw["limits"])
+        assert geometry_from_dict(g.to_dict()).limits == g.limits
+
+
+@pytest.mark.parametrize("limits, fragment", [
+    ({"payload_max_kg": 0}, "limits.payload_max_kg = 0: must be greater than 0"),
+    ({"motor_position_max_rad": "8"}, "limits.motor_position_max_rad = '8': expected a number"),
+    ({"motor_position_max_rad": float("inf")}, "limits.motor_position_max_rad = inf: expected a finite"),
+    ({"payload_max": 3}, "limits.payload_max = 3: unknown key (allowed: motor_position_max_rad, "
+                         "motor_velocity_max_rad_s, payload_max_kg)"),
+])
+def test_limits_are_validated_with_the_geometry(limits, fragment):
+    d = get_neck("thesis-soft").to_dict()
+    d["limits"] = limits
+    with pytest.raises(ConfigError) as exc:
+        geometry_from_dict(d)
+    assert str(exc.value).startswith(fragment), str(exc.value)
+
+
+def test_direct_construction_validates_too():
+    from neckid.necks import Limits
+
+    with pytest.raises(ConfigError, match=r"payload_max_kg = -1: must be greater than 0"):
+        Limits(payload_max_kg=-1)
+    with pytest.raises(ConfigError, match="spring = null: the 'spring' kind needs a spring block"):
+        dataclasses.replace(get_neck("thesis-soft"), kind="spring")
