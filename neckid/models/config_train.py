@@ -43,6 +43,18 @@ YAML schema (every key except ``name`` and ``model`` has a default)::
     data:
       pose_source: measured   # measured (IMU) | commanded
       motor_source: measured  # measured (encoders) | commanded
+
+A hybrid's model section (its trainer section sets only ``seed``)::
+
+    model:
+      kind: hybrid
+      base: {offsets: common}  # none | common | per-motor
+      residual: {hidden: [32, 32], activation: tanh, orientation_encoding: sincos,
+                 payload_input: false, weight_decay: 0.001, learning_rate: 0.003,
+                 epochs: 300, batch_size: 256, patience: 30, val_fraction: 0.2}
+
+``--epochs`` and ``--seed`` of ``neckid train`` are the fields marked
+overridable here (:func:`neckid.configio.overridable`).
 """
 
 from __future__ import annotations
