@@ -39,6 +39,7 @@ class VirtualNeck:
                  seed: int = 0) -> None:
         self.geometry = get_neck(geometry)
         self.config = config if config is not None else load_twin_config(self.geometry.name)
+        self.config.check_neck(self.geometry.name)
         self.seed = int(seed)
         rng = np.random.default_rng([self.seed, 0])
         self.built: AsBuilt = as_built(self.geometry, self.config.imperfections,
