@@ -34,32 +34,22 @@ def resolve_ik(neck: str, model: str | None) -> InverseKinematics:
     return common_resolve_ik(get_neck(neck), model)
 
 
-def read_poses_csv(path: str) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    """Read ``inclination_deg, orientation_deg[, payload_kg]`` columns; errors name row and value."""
-    import pandas as pd
+def read_poses_csv(path: str, limits=None) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Read ``inclination_deg, orientation_deg[, payload_kg]`` strictly (:mod:`neckid.csvio`).
 
-    try:
-        frame = pd.read_csv(path)
-    except FileNotFoundError:
-        raise InputError(f"--poses {path!r}: file not found") from None
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-        raise InputError(f"--poses {path!r}: not a readable CSV ({exc})") from None
-    required = ["inclination_deg", "orientation_deg"]
-    missing = [c for c in required if c not in frame.columns]
-    if missing:
-        raise InputError(f"--poses {path!r}: missing column(s) {missing}; found {list(frame.columns)}")
-    cols = required + (["payload_kg"] if "payload_kg" in frame.columns else [])
-    out = []
-    for col in cols:
-        values = pd.to_numeric(frame[col], errors="coerce")
-        bad = values.isna() & frame[col].notna() | frame[col].isna()
-        if bad.any():
-            row = int(np.flatnonzero(bad.to_numpy())[0])
-            raise InputError(
-                f"--poses {path!r}: row {row + 2}, column {col}: {frame[col].iloc[row]!r} is not a number"
-            )
-        out.append(values.to_numpy(float))
-    return out[0], out[1], (out[2] if len(out) == 3 else None)
+    Orientations are wrapped into [0, 360) deg; payloads, with ``limits`` (a
+    :class:`neckid.necks.limits.Limits`), are checked against ``payload_max_kg``.
+    Errors name the file line, the column and the value; the pose ranges are the IK's.
+    """
+    from neckid.csvio import read_numeric_csv
+
+    table = read_numeric_csv(path, required=("inclination_deg", "orientation_deg"),
+                             optional=("payload_kg",), label=f"--poses {path!r}")
+    pay = None
+    if "payload_kg" in table:
+        hi = limits.payload_max_kg if limits is not None else np.inf
+        pay = table.check_range("payload_kg", 0.0, hi, "kg")
+    return table["inclination_deg"], table.wrap_angle_deg("orientation_deg"), pay
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -69,7 +59,7 @@ def _run(args: argparse.Namespace) -> int:
         raise InputError("--poses cannot be combined with --inclination/--orientation")
     ik = resolve_ik(args.neck, args.model)
     if args.poses is not None:
-        inc, ori, pay = read_poses_csv(args.poses)
+        inc, ori, pay = read_poses_csv(args.poses, ik.geometry.limits)
         if pay is None and args.payload is not None:
             pay = np.full(inc.shape, args.payload)
         batch = True
