@@ -12,13 +12,14 @@ from neckid.logs.messages import (
     TOPIC_JOINT_STATES,
     TOPICS,
 )
-from neckid.logs.reader import DamagedLogWarning, LogData, read_log, read_logs
+from neckid.logs.reader import DamagedLogWarning, IncompleteLogWarning, LogData, read_log, read_logs
 from neckid.logs.recorder import REQUIRED_METADATA, Recorder
 from neckid.logs.session import record_run, run_metadata
 
 __all__ = [
     "COMMANDED_POSE_TYPE",
     "DamagedLogWarning",
+    "IncompleteLogWarning",
     "IMU_TYPE",
     "JOINT_STATE_TYPE",
     "LogData",

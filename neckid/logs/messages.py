@@ -16,7 +16,9 @@ topic                  type                             content
                                                         orientation, deg, payload, kg
 =====================  ===============================  ===========================
 
-and one metadata record ``neckid.run``. The definitions below are the standard
+one metadata record ``neckid.run`` written first (what was planned; it survives a
+crash) and one ``neckid.run.end`` written when the recorder closes (what was
+recorded: ``complete``, ``poses_recorded``, ``reason``). The definitions below are the standard
 ROS 2 ones (sensor_msgs, std_msgs, geometry_msgs, builtin_interfaces) in the
 concatenated form ROS 2 writes into MCAP schemas, plus the project's own
 ``neckid_msgs/msg/CommandedPose``; readers such as Foxglove and rosbags decode
@@ -43,7 +45,7 @@ from neckid.errors import InputError
 __all__ = [
     "TOPIC_IMU", "TOPIC_JOINT_STATES", "TOPIC_JOINT_COMMANDS", "TOPIC_COMMANDED_POSE",
     "TOPICS", "IMU_TYPE", "JOINT_STATE_TYPE", "COMMANDED_POSE_TYPE", "MSGDEFS",
-    "JOINT_NAMES", "METADATA_NAME", "Stamp",
+    "JOINT_NAMES", "METADATA_NAME", "END_METADATA_NAME", "Stamp",
     "encode_imu", "encode_joint_state", "encode_commanded_pose",
     "decode_imu", "decode_joint_state", "decode_commanded_pose", "DECODERS",
 ]
@@ -65,6 +67,9 @@ TOPICS = {
 }
 JOINT_NAMES = ("motor1", "motor2", "motor3")
 METADATA_NAME = "neckid.run"
+#: The record written when the recorder closes: whether the run is complete, how
+#: many poses were recorded, and why it stopped early (see neckid.logs.recorder).
+END_METADATA_NAME = "neckid.run.end"
 
 _SEP = "=" * 80 + "\n"
 _HEADER = """MSG: std_msgs/Header

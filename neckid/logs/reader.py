@@ -11,7 +11,12 @@ Files are scanned by :mod:`neckid.logs.salvage`: CRCs are validated, and from
 a truncated or damaged file every complete message is kept and a warning says
 how many bytes and messages were lost. An unknown schema on a used topic, a
 schema encoding other than ros2msg, or a missing topic is a
-:class:`~neckid.errors.ConfigError`.
+:class:`~neckid.errors.ConfigError`; so is a file too short to hold the MCAP
+header ("truncated") and a log with no messages ("empty").
+
+A run that stopped early (its end record says ``complete: false``) or that the
+recorder never closed is read as it is, with an :class:`IncompleteLogWarning`
+and its status in ``files[i]["recording"]`` (:func:`recording_status`).
 """
 
 from __future__ import annotations
@@ -32,11 +37,48 @@ from neckid.kinematics.imu import pose_from_quaternion
 from neckid.logs import messages as m
 from neckid.logs.salvage import ScanResult, scan_mcap_bytes
 
-__all__ = ["DamagedLogWarning", "LogData", "read_log", "read_logs", "scan_file", "salvage_summary"]
+__all__ = ["DamagedLogWarning", "IncompleteLogWarning", "LogData", "read_log", "read_logs",
+           "recording_status", "scan_file", "salvage_summary"]
 
 
 class DamagedLogWarning(UserWarning):
     """A log was truncated or damaged; its complete messages were salvaged."""
+
+
+class IncompleteLogWarning(UserWarning):
+    """A recording stopped before the end of its trajectory (or was never closed)."""
+
+
+def recording_status(name: str, start: dict[str, Any], end: dict[str, Any] | None,
+                     poses_found: int) -> dict[str, Any]:
+    """Whether a run is complete, from its metadata records (:mod:`neckid.logs.recorder`).
+
+    ``complete`` is True or False from the recorder's end record; False for a log
+    the recorder opened and never closed (start record ``status: recording``, no
+    end record); None for a log of another writer, which says nothing. ``summary``
+    is a plain line for a run that is not complete, else None.
+    """
+    trajectory = start.get("trajectory")
+    planned = trajectory.get("n_poses") if isinstance(trajectory, dict) else None
+    status: dict[str, Any] = {"complete": None, "closed": None, "poses_recorded": None,
+                              "poses_planned": planned, "poses_found": int(poses_found),
+                              "reason": None, "summary": None}
+    if end is not None:
+        status.update(closed=True, complete=bool(end.get("complete")),
+                      poses_recorded=end.get("poses_recorded"), reason=end.get("reason"))
+        if end.get("poses_planned") is not None:
+            status["poses_planned"] = end["poses_planned"]
+    elif start.get("status") == "recording":
+        status.update(closed=False, complete=False,
+                      reason="the recorder never closed the log (a crash, a kill or a power cut)")
+    if status["complete"] is False:
+        recorded = status["poses_recorded"]
+        got = (f"{recorded} of {planned} poses recorded" if recorded is not None and planned is not None
+               else f"{recorded} poses recorded" if recorded is not None
+               else f"{poses_found} of {planned} poses found" if planned is not None
+               else f"{poses_found} poses found")
+        status["summary"] = f"{name}: short log, {got} ({status['reason']})"
+    return status
 
 
 @dataclass
@@ -66,6 +108,8 @@ class LogData:
 def scan_file(path: str | os.PathLike) -> ScanResult:
     """Scan one file (CRC-checked, damage-tolerant); ConfigError if it is not MCAP."""
     path = Path(path)
+    if path.is_dir():
+        raise InputError(f"log {str(path)!r}: is a folder, expected an MCAP file")
     if not path.is_file():
         raise InputError(f"log {str(path)!r} does not exist")
     buf = path.read_bytes()
@@ -99,10 +143,19 @@ def _topic_messages(name: str, scan: ScanResult) -> dict[str, list[tuple[int, in
             got = None if schema is None else f"{schema['name']} ({schema['encoding']}/{ch['message_encoding']})"
             raise ConfigError(f"log {name}: topic {topic} has schema {got}, expected {want} (ros2msg/cdr)")
         by_topic.setdefault(topic, []).extend(msgs)
+    counts = {t: len(v) for t, v in by_topic.items() if v}
+    if not counts:
+        cut = "; the file is truncated or damaged" if scan.damaged else ""
+        raise ConfigError(f"log {name}: empty, no messages on any of the {len(m.TOPICS)} topics "
+                          f"({scan.size_bytes} bytes{cut})")
+    declared = {c["topic"] for c in scan.channels.values()}
     for topic in m.TOPICS:
-        if topic not in by_topic:
-            raise ConfigError(f"log {name}: topic {topic} ({m.TOPICS[topic]}) is missing; "
-                              f"found {sorted(c['topic'] for c in scan.channels.values())}")
+        if topic not in counts:
+            what = ("is missing (its channel is declared but holds no messages)" if topic in declared
+                    else "is missing (no channel)")
+            found = ", ".join(f"{t} ({n} message{'s' if n != 1 else ''})" for t, n in sorted(counts.items()))
+            raise ConfigError(f"log {name}: topic {topic} ({m.TOPICS[topic]}) {what}; "
+                              f"topics with messages: {found}")
     for msgs in by_topic.values():
         msgs.sort(key=lambda x: (x[0], x[1]))
     return by_topic
@@ -226,13 +279,23 @@ def read_logs(paths: Sequence[str | os.PathLike] | str | os.PathLike, *,
         frame["segment"] += offset
         seg.insert(0, "segment", np.arange(len(seg)) + offset)
         offset += len(seg)
-        meta = {}
+        meta: dict[str, Any] = {}
+        end: dict[str, Any] | None = None
         for mname, data in scan.metadata:
-            if mname == m.METADATA_NAME:
+            if mname in (m.METADATA_NAME, m.END_METADATA_NAME):
                 try:
-                    meta = {k: json.loads(v) for k, v in data.items()}
+                    decoded = {k: json.loads(v) for k, v in data.items()}
                 except json.JSONDecodeError:
-                    meta = dict(data)
+                    decoded = dict(data)
+                if mname == m.METADATA_NAME:
+                    meta = decoded
+                else:
+                    end = decoded
+        info["recording"] = recording_status(p.name, meta, end, len(seg))
+        if end is not None:
+            meta = {**meta, **end}
+        if info["recording"]["summary"]:
+            warnings.warn(info["recording"]["summary"], IncompleteLogWarning, stacklevel=2)
         metas.append(meta)
         frames.append(frame)
         segs.append(seg)

@@ -47,6 +47,7 @@ class ScanResult:
     metadata: list[tuple[str, dict[str, str]]] = field(default_factory=list)
     statistics: dict[str, Any] | None = None
     footer_found: bool = False
+    header_found: bool = False
     lost_bytes: int = 0
     lost_messages: int = 0           # counted exactly (damaged chunks with intact indexes)
     lost_messages_estimated: int = 0  # estimated from the time span of a truncated chunk
@@ -263,6 +264,8 @@ class _Scanner:
                     self._statistics(content)
                 elif op == _FOOTER:
                     self.res.footer_found = True
+                elif op == _HEADER:
+                    self.res.header_found = True
                 if op not in (_CHUNK, _MESSAGE_INDEX):
                     self.pending_bad_chunk = None
             except (ValueError, struct.error, UnicodeDecodeError):
@@ -312,8 +315,17 @@ def scan_mcap_bytes(buf: bytes) -> ScanResult:
     """Scan an MCAP file's bytes (see the module docstring).
 
     Raises:
-        ValueError: if the bytes do not start with the MCAP magic.
+        ValueError: if the bytes do not start with the MCAP magic ("not an MCAP
+            file"), or end before the header record is complete ("truncated":
+            nothing after it could be read).
     """
+    if len(buf) < len(MAGIC) and MAGIC.startswith(buf):
+        raise ValueError(f"truncated: {len(buf)} byte{'s' if len(buf) != 1 else ''}, too short to hold "
+                         f"the MCAP magic ({len(MAGIC)} bytes) and header record")
     if not buf.startswith(MAGIC):
-        raise ValueError(f"not an MCAP file (starts with {buf[:8]!r})")
-    return _Scanner(buf).run()
+        raise ValueError(f"not an MCAP file (it does not start with the MCAP magic {MAGIC!r})")
+    res = _Scanner(buf).run()
+    if not res.header_found and not res.channels and not res.messages:
+        raise ValueError(f"truncated: {len(buf)} bytes, too short to hold the MCAP magic and a "
+                         "complete header record")
+    return res

@@ -9,6 +9,10 @@ pose's dwell. Every sample writes the four topics: the command in force
 time, then the IMU and encoders after the plant has advanced one period. So a
 pose of dwell D at rate f gives exactly round(D f) samples, the first 1/f after
 the command.
+
+A run stopped early (Ctrl-C, a plant fault, any exception) still closes its
+log: the end record says ``complete: false``, the poses fully recorded and the
+reason (:mod:`neckid.logs.recorder`); the exception then goes on to the caller.
 """
 
 from __future__ import annotations
@@ -60,6 +64,10 @@ def record_run(plant: Plant, ik, trajectory: Trajectory | str, path: str | os.Pa
     All motor targets are computed (and validated by the IK interface) before
     the plant moves, so a pose outside the workspace stops the run before it
     starts. Returns the message counts per topic and the run's neck time.
+
+    Interrupted (KeyboardInterrupt, a plant error, ...), the log is closed with
+    ``complete: false``, the number of poses whose whole dwell was recorded and
+    the reason, and the exception is raised again.
     """
     traj = load_trajectory(trajectory)
     targets = np.asarray(ik.motor_angles(traj.inclination_deg, traj.orientation_deg,
@@ -76,6 +84,7 @@ def record_run(plant: Plant, ik, trajectory: Trajectory | str, path: str | os.Pa
     payload = None
     t_start = float(plant.time_s)
     with Recorder(path, metadata, start_ns=start_ns) as rec:
+        rec.poses_recorded = 0
         for k in iterator:
             if payload != traj.payload_kg[k]:
                 payload = float(traj.payload_kg[k])
@@ -101,6 +110,7 @@ def record_run(plant: Plant, ik, trajectory: Trajectory | str, path: str | os.Pa
                     t = float(t_abs) - t_start
                     rec.write_imu(t, imu.quaternion_xyzw, stamp_s=max(0.0, float(imu.t_s) - t_start))
                     rec.write_joint_state(t, pos, vel, eff)
+                rec.poses_recorded = k + 1
                 continue
             for _ in range(int(counts[k])):
                 t = float(plant.time_s) - t_start
@@ -113,6 +123,8 @@ def record_run(plant: Plant, ik, trajectory: Trajectory | str, path: str | os.Pa
                 rec.write_imu(t, imu.quaternion_xyzw,
                               stamp_s=max(0.0, float(imu.t_s) - t_start))
                 rec.write_joint_state(t, pos, vel, eff)
+            rec.poses_recorded = k + 1
         counts_out = dict(rec.counts)
     return {"path": str(path), "messages": counts_out, "neck_time_s": float(plant.time_s) - t_start,
-            "poses": traj.n_poses, "samples": int(counts.sum())}
+            "poses": traj.n_poses, "poses_recorded": traj.n_poses, "complete": True,
+            "samples": int(counts.sum())}
