@@ -73,15 +73,16 @@ def _build(args) -> int:
         ds, report = build_dataset(args.files, settle_s=args.settle, train_fraction=args.split,
                                    seed=args.seed, progress=True)
     ds.save(args.out)
-    for f in report["files"]:
-        if f.get("salvage"):
-            print(f"neckid: warning: {f['salvage']['summary']}", file=sys.stderr)
+    for line in build_warnings(report):
+        print(f"neckid: warning: {line}", file=sys.stderr)
     if args.json:
         emit_json({"out": args.out, **report})
         return 0
     c = report["counts"]
+    lo, hi = report["settle_s_range"]
+    window = f"{lo:g} s" if lo == hi else f"{lo:g} to {hi:g} s (per pose)"
     print(f"dataset {args.out}: {c['samples']} samples of {c['poses']} poses "
-          f"(train {c['train_samples']} / val {c['val_samples']}), settling window {report['settle_s']:g} s "
+          f"(train {c['train_samples']} / val {c['val_samples']}), settling window {window} "
           f"dropped {report['dropped_settling']} samples")
     for f in report["files"]:
         line = f"  {f['name']}: {f['imu_samples']} IMU samples, kept {f['kept']}"
@@ -89,8 +90,30 @@ def _build(args) -> int:
             s = f["salvage"]
             line += (f"; DAMAGED: salvaged {s['salvaged_messages']} messages, lost {s['lost_bytes']} bytes "
                      f"and {s['lost_messages']} messages")
+        if f["recording"]["summary"]:
+            line += "; SHORT LOG"
         print(line)
     return 0
+
+
+def _plural(n: int, word: str) -> str:
+    return f"{n} {word}{'' if n == 1 else 's'}"
+
+
+def build_warnings(report: dict) -> list[str]:
+    """The warning lines of a ``dataset build`` report: damaged files, short logs, damaged poses."""
+    lines = [f["salvage"]["summary"] for f in report["files"] if f.get("salvage")]
+    lines += [s["summary"] for s in report.get("short_logs", [])]
+    poses = report.get("poses", {})
+    damaged = report.get("damaged_poses", [])
+    if damaged or poses.get("dropped"):
+        reasons = ", ".join(f"{n} {why}" for why, n in sorted(poses.get("dropped_by_reason", {}).items()))
+        lines.append(f"{_plural(len(damaged), 'damaged pose')} of {poses['segments']}: "
+                     f"{poses['trimmed']} trimmed; {_plural(poses['dropped'], 'pose')} dropped"
+                     + (f" ({reasons})" if reasons else ""))
+    if poses.get("lost_entirely"):
+        lines.append(f"{_plural(poses['lost_entirely'], 'pose')} lost entirely (no command survived)")
+    return lines
 
 
 def _import(args) -> int:

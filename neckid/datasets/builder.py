@@ -4,17 +4,30 @@ Thesis Section 5.3: the IMU needs about 2 s to settle after each move (Figure
 5.4), the poses are held 2 s and the samples split 70 % / 30 %. Here:
 
 * each commanded pose (a segment of constant command in the log) keeps only the
-  samples taken at least ``settle_s`` after the command: the transient is dropped;
+  samples taken at least its settling window after the command: the transient
+  is dropped;
 * the split is grouped by commanded pose (inclination, orientation, payload), so
   the samples of one pose, even when the pose is visited twice, never straddle
   train and validation.
 
-Default settling window: a log recorded with the thesis dwell of 2 s would keep
-nothing with a 2 s window, and the thesis keeps 100 samples per 2 s pose; so the
-default is ``min(2 s, half of the shortest dwell)``, the 2 s IMU settling capped
-so that every pose keeps its settled second half. Deviation, named: the thesis
+Default settling window, per pose: ``min(2 s, half the pose's dwell)``. A log
+recorded with the thesis dwell of 2 s would keep nothing with a 2 s window, and
+the thesis keeps 100 samples per 2 s pose; so the 2 s IMU settling is capped so
+that every pose keeps its settled second half. Deviation, named: the thesis
 samples for 2 s *after* settling; the recorder can do the same with a longer
 dwell and ``settle_s=2``.
+
+Damage is handled pose by pose. The reader marks the segments next to lost
+command messages (:func:`neckid.logs.reader._command_losses`): a pose whose
+start was lost is measured from its first surviving command, which is later than
+the true one, so every sample it keeps is settled for at least the window; a pose
+whose end was lost (a damaged stretch, the cut tail of a short log) has an
+unknown dwell, and its window follows the dwell of its run's intact poses (the
+full 2 s when no pose is intact); so does a run's last pose, which no later
+command ends. A
+damaged pose never changes the window of another pose. A pose left with no
+settled sample is dropped alone; the report and the manifest count the poses
+dropped and trimmed, and why.
 """
 
 from __future__ import annotations
@@ -32,9 +45,9 @@ from neckid.datasets.schema import CMD_MOTOR_COLUMNS, MOTOR_COLUMNS, Dataset, gr
 from neckid.errors import ConfigError, InputError
 
 __all__ = ["IMU_SETTLING_S", "default_settle_s", "pose_groups", "assign_split",
-           "settle_mask", "build_dataset"]
+           "settle_mask", "pose_windows", "build_dataset"]
 
-#: IMU settling time after a move, s (thesis Figure 5.4, reference section 6).
+#: IMU settling time after a move, s (thesis Section 5.3, Figure 5.4).
 IMU_SETTLING_S = 2.0
 
 
@@ -49,7 +62,8 @@ def pose_groups(cmd_inclination_deg: np.ndarray, cmd_orientation_deg: np.ndarray
     """An integer group per sample: equal for equal commanded (pose, payload).
 
     Values are rounded to 1e-6 deg / 1e-6 kg; at inclination 0 the orientation
-    is meaningless (reference section 3) and all orientations form one pose.
+    is meaningless (the bending direction of a straight neck) and all orientations
+    form one pose.
     """
     inc = np.round(np.asarray(cmd_inclination_deg, float), 6)
     ori = np.where(inc == 0.0, 0.0, np.round(np.mod(np.asarray(cmd_orientation_deg, float), 360.0), 6))
@@ -68,9 +82,59 @@ def assign_split(frame: pd.DataFrame, train_fraction: float, seed: int) -> np.nd
 
 
 def settle_mask(t_s: np.ndarray, segment: np.ndarray, segment_start_s: np.ndarray,
-                settle_s: float) -> np.ndarray:
-    """True for samples taken at least ``settle_s`` after their segment's command."""
-    return np.asarray(t_s) >= np.asarray(segment_start_s)[np.asarray(segment)] + settle_s - 1e-9
+                settle_s: float | np.ndarray) -> np.ndarray:
+    """True for samples taken at least ``settle_s`` after their segment's command.
+
+    ``settle_s``: one window for all segments, or an array (n_segments,) s.
+    """
+    seg = np.asarray(segment)
+    window = np.broadcast_to(np.asarray(settle_s, dtype=float), np.shape(segment_start_s))
+    return np.asarray(t_s) >= np.asarray(segment_start_s)[seg] + window[seg] - 1e-9
+
+
+def pose_windows(segments: pd.DataFrame, end_known_at_last: dict[str, bool],
+                 settle_s: float | None) -> pd.DataFrame:
+    """The settling window of every segment, and what damage it has.
+
+    Args:
+        segments: :attr:`neckid.logs.reader.LogData.segments`.
+        end_known_at_last: per source, whether its last segment ended normally
+            (a complete, undamaged recording).
+        settle_s: one window for every pose, or None for the per-pose default.
+
+    Returns:
+        a frame aligned with ``segments``: ``dwell_s`` (NaN where unknown),
+        ``window_s``, ``damage`` (a tuple of "start lost", "messages lost inside",
+        "end lost"; empty for an intact pose).
+    """
+    last = segments["last"].to_numpy(bool)
+    source = segments["source"].to_numpy()
+    end_lost = segments["lost_after"].to_numpy(bool) | (
+        last & ~np.array([end_known_at_last.get(src, False) for src in source], dtype=bool))
+    start_lost = segments["lost_before"].to_numpy(bool)
+    inside = segments["lost_inside"].to_numpy(bool)
+    # No command follows a run's last pose, so even a complete run does not show
+    # when that pose ended: its dwell is taken as unknown, as for a damaged one.
+    dwell = np.where(start_lost | end_lost | last, np.nan, segments["duration_s"].to_numpy(float))
+    damage = [tuple(name for flag, name in ((a, "start lost"), (b, "messages lost inside"), (c, "end lost"))
+                    if flag) for a, b, c in zip(start_lost, inside, end_lost)]
+    if settle_s is not None:
+        window = np.full(len(segments), float(settle_s))
+    else:
+        # A pose of unknown dwell takes the typical dwell of the intact poses of its
+        # run (of all runs, if its run has none); a run's last pose, when the run
+        # ended normally, its own span; else the full 2 s IMU settling, since
+        # only a window that long is safe without knowing the dwell.
+        known = pd.Series(dwell).groupby(source).median()
+        fallback = np.array([known.get(src, np.nan) for src in source])
+        overall = np.nanmedian(dwell) if np.isfinite(dwell).any() else np.nan
+        fallback = np.where(np.isfinite(fallback), fallback, overall)
+        own = ~start_lost & ~end_lost
+        fallback = np.where(np.isfinite(fallback) | ~own, fallback, segments["duration_s"].to_numpy(float))
+        fallback = np.where(np.isfinite(fallback), fallback, 2.0 * IMU_SETTLING_S)
+        window = np.minimum(IMU_SETTLING_S, 0.5 * np.where(np.isfinite(dwell), dwell, fallback))
+        window = np.round(window, 9)  # log times are integer ns: no finer window is meant
+    return pd.DataFrame({"dwell_s": dwell, "window_s": window, "damage": damage})
 
 
 def _check_fraction(train_fraction: float) -> None:
@@ -104,27 +168,25 @@ def build_dataset(mcap_paths: Sequence[str | os.PathLike] | str | os.PathLike, *
         raise InputError("dataset build: no MCAP files given")
     _check_fraction(train_fraction)
     if settle_s is not None and not (math.isfinite(settle_s) and settle_s >= 0.0):
-        raise InputError(f"settle_s={settle_s!r}: must be a finite number >= 0")
+        raise InputError(f"settle_s={_plain(settle_s)}: out of range, must be a finite number >= 0")
 
     log = read_logs(paths, progress=progress)
     frame = log.frame
     if frame.empty:
         raise ConfigError("dataset build: the logs hold no IMU samples with a command before them")
-    # A segment is one commanded pose of one run: it starts at the command's time.
     seg = frame["segment"].to_numpy()
-    seg_start = log.segments["t_cmd_s"].to_numpy()
-    seg_dur = log.segments["duration_s"].to_numpy()
-    if settle_s is None:
-        # A run's last segment may be cut short (a crash, a damaged tail): the
-        # default follows the full segments when there are any.
-        last = log.segments.groupby("source")["segment"].transform("max").to_numpy()
-        full = seg_dur[log.segments["segment"].to_numpy() != last]
-        settle_s = default_settle_s(full if full.size else seg_dur) if seg_dur.size else 0.0
-    keep = settle_mask(frame["t_s"].to_numpy(), seg, seg_start, settle_s)
+    segments = log.segments
+    seg_start = segments["t_cmd_s"].to_numpy()
+    seg_dur = segments["duration_s"].to_numpy()
+    end_known = {p.name: (info.get("recording", {}).get("complete") is True and "salvage" not in info)
+                 for p, info in zip(paths, log.files)}
+    windows = pose_windows(segments, end_known, settle_s)
+    keep = settle_mask(frame["t_s"].to_numpy(), seg, seg_start, windows["window_s"].to_numpy())
     kept = frame[keep]
     if kept.empty:
         raise InputError(
-            f"settle_s={settle_s!r}: drops every sample (longest segment {seg_dur.max():.3g} s)")
+            f"settle_s={_plain(settle_s)}: drops every sample (longest segment {seg_dur.max():.3g} s)")
+    poses = _pose_outcomes(segments, windows, seg, keep)
     out = pd.DataFrame({
         "pose_id": kept["segment"].to_numpy(np.int64),
         "t_s": kept["t_s"].to_numpy(),
@@ -137,7 +199,8 @@ def build_dataset(mcap_paths: Sequence[str | os.PathLike] | str | os.PathLike, *
         **{c: kept[c].to_numpy() for c in CMD_MOTOR_COLUMNS},
         "source": kept["source"].to_numpy(),
     })
-    # Orientation is undefined at exactly zero inclination (reference section 6):
+    # Orientation is undefined at exactly zero inclination (thesis Section 6.2.2:
+    # beta = atan2(n_y, n_x) has no value when the normal is vertical):
     # such samples carry no usable label.
     undefined = ~np.isfinite(out["orientation_deg"].to_numpy())
     if undefined.any():
@@ -150,6 +213,10 @@ def build_dataset(mcap_paths: Sequence[str | os.PathLike] | str | os.PathLike, *
         n_kept = int((kept["source"] == name).sum())
         per_file.append({"path": str(p), "name": name, **info,
                          "imu_samples": n_rows, "kept": n_kept, "dropped_settling": n_rows - n_kept})
+    short = [{"name": p.name, **{k: v for k, v in info["recording"].items()}}
+             for p, info in zip(paths, log.files) if info["recording"]["complete"] is False]
+    window = windows["window_s"].to_numpy()
+    settle_value = float(window[0]) if np.all(window == window[0]) else None
     manifest = {
         "kind": "recorded",
         "generator": "neckid.datasets.builder.build_dataset",
@@ -157,14 +224,58 @@ def build_dataset(mcap_paths: Sequence[str | os.PathLike] | str | os.PathLike, *
         "neck": log.metadata[0].get("neck") if log.metadata else None,
         "sources": [{"path": str(p), "name": p.name, "sha256": sha256_file(p)} for p in paths],
         "run_metadata": log.metadata,
-        "settle_s": settle_s,
+        "settle_s": settle_value,
+        "settle_s_range": [float(window.min()), float(window.max())],
+        "settle_rule": "given" if settle_s is not None else "per pose: min(2 s, half its dwell)",
         "split": {"train_fraction": train_fraction, "seed": seed,
                   "grouped_by": "commanded pose (inclination, orientation, payload)"},
         "dropped_undefined_orientation": int(undefined.sum()),
+        "poses": poses["counts"],
+        "damaged_poses": poses["damaged"],
+        "short_logs": short,
     }
     dataset = Dataset(out, manifest)
-    report = {"files": per_file, "settle_s": settle_s, "counts": dataset.counts(),
+    report = {"files": per_file, "settle_s": settle_value,
+              "settle_s_range": manifest["settle_s_range"], "counts": dataset.counts(),
               "dropped_settling": int((~keep).sum()),
               "dropped_undefined_orientation": int(undefined.sum()),
+              "poses": poses["counts"], "damaged_poses": poses["damaged"], "short_logs": short,
               "salvage": [f.get("salvage") for f in log.files if f.get("salvage")]}
     return dataset, report
+
+
+def _plain(value: float | None) -> str:
+    return "default" if value is None else f"{float(value):g}"
+
+
+def _pose_outcomes(segments: pd.DataFrame, windows: pd.DataFrame, seg: np.ndarray,
+                   keep: np.ndarray) -> dict[str, Any]:
+    """Counts of poses kept, trimmed and dropped (and why), and the list of damaged ones."""
+    n_seg = len(segments)
+    samples = np.bincount(seg, minlength=n_seg)
+    kept = np.bincount(seg[keep], minlength=n_seg)
+    damaged = []
+    by_reason: dict[str, int] = {}
+    dropped = trimmed = 0
+    for i in range(n_seg):
+        damage = windows["damage"].iat[i]
+        if kept[i] == 0:
+            dropped += 1
+            reason = damage[0] if damage else "no sample after its settling window"
+            by_reason[reason] = by_reason.get(reason, 0) + 1
+        elif damage:
+            trimmed += 1
+        if damage:
+            damaged.append({"source": str(segments["source"].iat[i]),
+                            "pose_index": int(segments["pose_index"].iat[i]),
+                            "damage": list(damage), "samples": int(samples[i]), "kept": int(kept[i]),
+                            "window_s": float(windows["window_s"].iat[i])})
+    # Poses of a run with no surviving command at all (between the first and last found).
+    missing = 0
+    for _, idx in segments.groupby("source")["pose_index"]:
+        found = set(idx.tolist())
+        missing += len(set(range(min(found), max(found) + 1)) - found)
+    counts = {"segments": int(n_seg), "kept": int(n_seg - dropped), "dropped": int(dropped),
+              "trimmed": int(trimmed), "dropped_by_reason": by_reason,
+              "lost_entirely": int(missing)}
+    return {"counts": counts, "damaged": damaged}

@@ -3,7 +3,7 @@
 One row per IMU sample, with the latest (at or before its log time) measured
 motor angles, commanded motor angles and commanded pose of the same run, and
 the inclination/orientation derived from the IMU quaternion as in thesis
-Section 6.2.2 (reference section 6): the platform normal n = R(q) e_z, then
+Section 6.2.2: the platform normal n = R(q) e_z, then
 alpha = atan2(|n_xy|, n_z), beta = atan2(n_y, n_x). Rows before the first
 command of a run have no label and are left out (counted in ``files``).
 
@@ -70,7 +70,7 @@ def recording_status(name: str, start: dict[str, Any], end: dict[str, Any] | Non
             status["poses_planned"] = end["poses_planned"]
     elif start.get("status") == "recording":
         status.update(closed=False, complete=False,
-                      reason="the recorder never closed the log (a crash, a kill or a power cut)")
+                      reason="never closed by the recorder: a crash, a kill or a power cut")
     if status["complete"] is False:
         recorded = status["poses_recorded"]
         got = (f"{recorded} of {planned} poses recorded" if recorded is not None and planned is not None
@@ -94,7 +94,10 @@ class LogData:
         segments: one row per commanded pose of each run (``segment``,
             ``source``, ``pose_index``, ``t_cmd_s``, ``duration_s``): the
             segment starts at its first command message and lasts until the next
-            (the last one until the run's last IMU sample).
+            (the last one until the run's last IMU sample). ``lost_before``,
+            ``lost_inside``, ``lost_after``: command messages were lost just
+            before it (its true start is earlier than ``t_cmd_s``), inside it, or
+            just after it; ``last``: the last segment of its run.
         metadata: the ``neckid.run`` metadata of each file, JSON-decoded.
         files: per file: message counts per topic and the salvage report, if any.
     """
@@ -189,6 +192,33 @@ def _joint_arrays(datas: list[bytes]) -> tuple[np.ndarray, np.ndarray, np.ndarra
     return pos, vel, eff
 
 
+def _command_losses(seq: np.ndarray, t_ns: np.ndarray, starts: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per segment: were command messages lost just before it, inside it, just after it?
+
+    The recorder numbers each channel's messages 0, 1, 2, ... (the MCAP message
+    ``sequence``), so a jump in the commanded-pose sequence is a loss, and the
+    first message of a run is number 0. A writer whose sequence is not such a
+    counter is judged by time instead: a gap longer than 1.5 times the median
+    spacing of its commands. A loss between two segments is counted for both,
+    since the lost messages may belong to either.
+    """
+    n = seq.size
+    counter = n > 1 and bool((np.diff(seq) > 0).all())
+    if counter:
+        gap = np.diff(seq) > 1
+        lost_at_start = bool(seq[0] != 0)
+    else:
+        dt = np.diff(t_ns)
+        gap = dt > 1.5 * np.median(dt) if dt.size else np.zeros(0, bool)
+        lost_at_start = False
+    ends = np.r_[starts[1:] - 1, n - 1]
+    before = np.array([lost_at_start if a == 0 else bool(gap[a - 1]) for a in starts], dtype=bool)
+    inside = np.array([bool(gap[a:b].any()) for a, b in zip(starts, ends)], dtype=bool)
+    after = np.r_[before[1:], False]
+    return before, inside, after
+
+
 def _one_file(path: Path, scan: ScanResult) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
     name = path.name
     topics = _topic_messages(name, scan)
@@ -240,11 +270,16 @@ def _one_file(path: Path, scan: ScanResult) -> tuple[pd.DataFrame, pd.DataFrame,
     # Segments: runs of equal pose_index in the command stream.
     starts = np.flatnonzero(np.r_[True, np.diff(idx) != 0])
     seg_t = (cp_t[starts] - t0) * 1e-9
-    # The last segment lasts until one IMU period after the run's last sample.
-    period = float(np.median(np.diff(imu_t))) * 1e-9 if imu_t.size > 1 else 0.0
-    end_t = frame["t_s"].iloc[-1] + period if len(frame) else seg_t[-1]
+    # The last segment lasts until the run's last IMU sample: the recorder takes a
+    # pose's last sample at the instant the next pose would be commanded.
+    end_t = frame["t_s"].iloc[-1] if len(frame) else seg_t[-1]
+    lost_before, lost_inside, lost_after = _command_losses(
+        np.array([x[1] for x in topics[m.TOPIC_COMMANDED_POSE]], dtype=np.int64), cp_t, starts)
     segments = pd.DataFrame({"source": name, "pose_index": idx[starts], "t_cmd_s": seg_t,
-                             "duration_s": np.diff(np.r_[seg_t, max(end_t, seg_t[-1])])})
+                             "duration_s": np.diff(np.r_[seg_t, max(end_t, seg_t[-1])]),
+                             "lost_before": lost_before, "lost_inside": lost_inside,
+                             "lost_after": lost_after,
+                             "last": np.arange(starts.size) == starts.size - 1})
     frame["segment"] = np.searchsorted(starts, i_cp, side="right") - 1
     info = {"messages": {t: len(v) for t, v in topics.items()},
             "imu_before_first_command": int((~ok).sum())}
