@@ -134,7 +134,7 @@ def _number_error(label: str, line: int, column: str, text: str) -> InputError:
 
 def read_numeric_csv(path: str | os.PathLike, *, required: Sequence[str],
                      optional: Sequence[str] = (), extra: Literal["refuse", "ignore"] = "refuse",
-                     label: str | None = None) -> CsvTable:
+                     label: str | None = None, hint: str = "") -> CsvTable:
     """Read ``path`` by the rules of the module docstring.
 
     Args:
@@ -144,6 +144,7 @@ def read_numeric_csv(path: str | os.PathLike, *, required: Sequence[str],
         extra: "refuse": any other column is an error; "ignore": other columns are
             allowed and not parsed (their rows must still have the header's field count).
         label: how errors name the file; default ``CSV '<path>'``.
+        hint: appended to the error of a missing column (what such a file is).
 
     Returns:
         a :class:`CsvTable` with the required and present optional columns.
@@ -187,7 +188,7 @@ def read_numeric_csv(path: str | os.PathLike, *, required: Sequence[str],
     missing = [c for c in required if c not in header]
     if missing:
         raise InputError(f"{label}: line 1 (header): missing column{'s' if len(missing) > 1 else ''} "
-                         f"{', '.join(missing)}; found {', '.join(header)}")
+                         f"{', '.join(missing)}; found {', '.join(header)}" + (f" ({hint})" if hint else ""))
     if extra == "refuse":
         unknown = [h for h in header if h not in required and h not in optional]
         if unknown:

@@ -124,9 +124,24 @@ def _import(args) -> int:
                          keep_last=args.keep_last, train_fraction=args.split, seed=args.seed)
     ds.save(args.out)
     c = ds.counts()
+    sources = ds.manifest["sources"]
+    for n in sources:
+        if n["dropped_out_of_range"]:
+            print(f"neckid: warning: {n['name']}: {_plural(n['dropped_out_of_range'], 'row')} dropped, "
+                  f"a measured value out of range ({_by_column(n)})", file=sys.stderr)
     if args.json:
-        emit_json({"out": args.out, "counts": c, "sources": ds.manifest["sources"]})
+        emit_json({"out": args.out, "counts": c, "sources": sources})
         return 0
     print(f"dataset {args.out}: {c['samples']} samples of {c['poses']} poses "
-          f"(train {c['train_samples']} / val {c['val_samples']}) from {len(args.files)} files")
+          f"(train {c['train_samples']} / val {c['val_samples']}) from {_plural(len(args.files), 'file')}")
+    for n in sources:
+        line = (f"  {n['name']}: {n['rows']} rows, kept {n['kept']}, dropped {n['dropped_settling']} by "
+                f"settling, {n['dropped_out_of_range']} out of range")
+        if n["dropped_out_of_range"]:
+            line += f" ({_by_column(n)})"
+        print(line)
     return 0
+
+
+def _by_column(note: dict) -> str:
+    return ", ".join(f"{col}: {k}" for col, k in sorted(note["dropped_out_of_range_by_column"].items()))

@@ -8,7 +8,7 @@ import pytest
 
 from neckid.datasets.humasoft import import_humasoft, payload_from_name
 from neckid.datasets.schema import Dataset
-from neckid.errors import ConfigError, InputError
+from neckid.errors import InputError
 from neckid.ik import ConstantCurvatureIK
 from neckid.necks import get_neck
 
@@ -93,13 +93,13 @@ def test_payload_from_name_and_override(tmp_path):
 
 
 def test_bad_files_are_clear_errors(tmp_path):
-    with pytest.raises(ConfigError, match="missing columns"):
+    with pytest.raises(InputError, match="line 1 .*missing columns time, .*no motors"):
         import_humasoft([DATA / "mocap-vs-imu" / "00-mocap-imu.csv"], payload_kg=0)
     raw = pd.read_csv(DATA / "three-necks-step" / "test_spring_0gr.csv").astype(object)
     raw.loc[5, "encoder2"] = "oops"
     p = tmp_path / "bad_0gr.csv"
     raw.to_csv(p, index=False)
-    with pytest.raises(ConfigError, match="row 7 column encoder2"):
+    with pytest.raises(InputError, match="line 7, column encoder2: 'oops' is not a number"):
         import_humasoft([p])
-    with pytest.raises(InputError, match="does not exist"):
+    with pytest.raises(InputError, match="file not found"):
         import_humasoft([tmp_path / "none_0gr.csv"])
