@@ -14,7 +14,6 @@ from hypothesis import strategies as st
 
 from damaged_inputs import csv_bytes, damaged_csv, damaged_csv_cases
 from neckid.cli.main import main
-from neckid.csvio import read_numeric_csv
 from neckid.errors import InputError
 
 HEADER = ["inclination_deg", "orientation_deg"]
@@ -22,6 +21,8 @@ ROWS = [[10, 0], [20, 90.5], [15.25, 359], [5, 1e-3]]
 
 
 def _read(p, **kw):
+    from neckid.csvio import read_numeric_csv  # here, so the CLI tests below also run alone
+
     return read_numeric_csv(p, required=HEADER, optional=("payload_kg",), **kw)
 
 
@@ -73,6 +74,8 @@ def test_messages_name_column_value_and_kind(tmp_path):
     p.write_text("inclination_deg,orientation_deg,speed\n10,0,1\n")
     with pytest.raises(InputError, match="unknown column speed"):
         _read(p)
+    from neckid.csvio import read_numeric_csv
+
     assert "speed" not in read_numeric_csv(p, required=HEADER, extra="ignore")
 
 

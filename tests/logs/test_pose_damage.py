@@ -105,8 +105,9 @@ def test_one_damaged_chunk_changes_only_its_pose(intact, tmp_path, k):
     data[(s + e) // 2] ^= 0xFF
     p = tmp_path / "flip.mcap"
     p.write_bytes(bytes(data))
-    rep = _check_against_intact(p, intact)
+    _, rep = _build(p)
     assert rep["settle_s"] == 1.0  # one damaged pose does not shrink the others' window
+    rep = _check_against_intact(p, intact)
     damaged = rep["damaged_poses"]
     # A chunk is 1 s: it holds the first or the second half of one pose.
     pose = k // 2

@@ -16,7 +16,7 @@ from mcap.reader import make_reader
 
 from neckid.datasets.builder import build_dataset
 from neckid.ik import analytical_ik
-from neckid.logs import IncompleteLogWarning, Recorder, read_logs, record_run, run_metadata
+from neckid.logs import Recorder, read_logs, record_run, run_metadata
 from neckid.trajectories import load_trajectory
 
 START_NS = 1_700_000_000_000_000_000
@@ -72,6 +72,8 @@ def test_interrupted_record_run_closes_a_true_log(ideal_neck, tmp_path, exc):
     assert end["poses_recorded"] == 2 and end["poses_planned"] == traj.n_poses
     assert end["samples_recorded"] == stop
     assert type(exc).__name__ in end["reason"]
+    from neckid.logs import IncompleteLogWarning
+
     with pytest.warns(IncompleteLogWarning, match=rf"short log, 2 of {traj.n_poses} poses recorded"):
         log = read_logs(p)
     assert len(log.frame) == stop
@@ -118,6 +120,8 @@ def test_never_closed_log_is_reported_short(tmp_path):
         rec.write_imu(t + 0.01, [0, 0, 0, 1])
         rec.write_joint_state(t + 0.01, [0.1, 0.2, 0.3])
     rec.abandon()  # what a kill leaves: no end record, no summary
+    from neckid.logs import IncompleteLogWarning
+
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         log = read_logs(p)
