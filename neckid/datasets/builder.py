@@ -139,7 +139,7 @@ def pose_windows(segments: pd.DataFrame, end_known_at_last: dict[str, bool],
 
 def _check_fraction(train_fraction: float) -> None:
     if not (isinstance(train_fraction, (int, float)) and 0.0 < train_fraction < 1.0):
-        raise InputError(f"split: train fraction must be in (0, 1), got {train_fraction!r}")
+        raise InputError(f"split: train fraction must be in (0, 1), got {train_fraction}")
 
 
 def build_dataset(mcap_paths: Sequence[str | os.PathLike] | str | os.PathLike, *,

@@ -93,7 +93,8 @@ def validate_frame(frame: pd.DataFrame) -> pd.DataFrame:
     bad = ~np.isfinite(out[numeric].to_numpy())
     if bad.any():
         row, col = np.argwhere(bad)[0]
-        raise ConfigError(f"dataset: column {numeric[col]} row {row} is {out[numeric[col]].iloc[row]!r}")
+        raise ConfigError(f"dataset: column {numeric[col]}, sample {row} (0-based row of the table) is "
+                          f"{float(out[numeric[col]].iloc[row])}, expected a finite number")
     bad_split = ~out["split"].isin(["train", "val"])
     if bad_split.any():
         raise ConfigError(f"dataset: split must be train or val, got {out['split'][bad_split].iloc[0]!r}")
@@ -107,7 +108,7 @@ def grouped_split(pose_ids: np.ndarray, train_fraction: float, seed: int) -> np.
     go to training (thesis Section 5.3: 70 % / 30 %), so no pose straddles the split.
     """
     if not 0.0 < train_fraction < 1.0:
-        raise ConfigError(f"split: train fraction must be in (0, 1), got {train_fraction!r}")
+        raise ConfigError(f"split: train fraction must be in (0, 1), got {train_fraction}")
     unique = np.unique(pose_ids)
     rng = np.random.default_rng(seed)
     order = rng.permutation(unique)

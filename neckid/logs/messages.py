@@ -129,12 +129,14 @@ class Stamp:
 def _finite(topic: str, name: str, values: Sequence[float]) -> None:
     for i, v in enumerate(values):
         if not isinstance(v, (int, float, np.floating, np.integer)) or not math.isfinite(v):
-            raise InputError(f"{topic}: field {name}[{i}]={v!r} must be a finite number")
+            shown = float(v) if isinstance(v, (int, float, np.floating, np.integer)) else repr(v)
+            kind = "not finite" if isinstance(shown, float) else "wrong type"
+            raise InputError(f"{topic}: field {name}[{i}]={shown} must be a finite number ({kind})")
 
 
 def _header(stamp_ns: int, frame_id: str) -> bytearray:
     if not isinstance(stamp_ns, (int, np.integer)) or not 0 <= stamp_ns < 2**31 * 10**9:
-        raise InputError(f"header.stamp={stamp_ns!r} ns: must be an integer in [0, 2^31 s)")
+        raise InputError(f"header.stamp={stamp_ns} ns: must be an integer in [0, 2^31 s)")
     sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
     fid = frame_id.encode()
     buf = bytearray(_ENCAPSULATION)
@@ -160,7 +162,7 @@ def encode_imu(stamp_ns: int, quaternion_xyzw: Sequence[float], frame_id: str = 
     _finite(TOPIC_IMU, "orientation", q)
     norm = math.sqrt(sum(v * v for v in q))
     if abs(norm - 1.0) > 1e-6:
-        raise InputError(f"{TOPIC_IMU}: orientation quaternion norm {norm!r}, must be 1 (+-1e-6)")
+        raise InputError(f"{TOPIC_IMU}: orientation quaternion norm {norm:.9g}, must be 1 (+-1e-6)")
     buf = _header(stamp_ns, frame_id)
     _pad(buf, 8)
     unknown = (-1.0,) + (0.0,) * 8
@@ -209,12 +211,12 @@ def encode_commanded_pose(stamp_ns: int, inclination_deg: float, orientation_deg
     """CDR of a ``neckid_msgs/msg/CommandedPose``: finite values, inclination and payload >= 0."""
     if isinstance(pose_index, bool) or not isinstance(pose_index, (int, np.integer)) \
             or not 0 <= pose_index < 2**32:
-        raise InputError(f"{TOPIC_COMMANDED_POSE}: pose_index={pose_index!r} must be an integer >= 0")
+        raise InputError(f"{TOPIC_COMMANDED_POSE}: pose_index={pose_index} must be an integer >= 0")
     vals = [float(inclination_deg), float(orientation_deg), float(payload_kg)]
     _finite(TOPIC_COMMANDED_POSE, "inclination_deg/orientation_deg/payload_kg", vals)
     if vals[0] < 0.0 or vals[2] < 0.0:
-        raise InputError(f"{TOPIC_COMMANDED_POSE}: inclination_deg={vals[0]!r} and "
-                         f"payload_kg={vals[2]!r} must be >= 0")
+        raise InputError(f"{TOPIC_COMMANDED_POSE}: inclination_deg={vals[0]:g} and "
+                         f"payload_kg={vals[2]:g} must be >= 0")
     buf = _header(stamp_ns, frame_id)
     _pad(buf, 8)
     buf += struct.pack("<3dI", *vals, int(pose_index))

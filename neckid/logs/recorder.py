@@ -69,13 +69,17 @@ class Recorder:
                  start_ns: int | None = None, flush_interval_s: float = 1.0,
                  chunk_size: int = 4 * 1024 * 1024) -> None:
         if not 0.0 < flush_interval_s <= 1.0:
-            raise InputError(f"flush_interval_s={flush_interval_s!r}: must be in (0, 1] s")
+            raise InputError(f"flush_interval_s={flush_interval_s}: out of range, must be in (0, 1] s")
         meta = dict(metadata)
         meta.setdefault("software_version", f"neckid {neckid.__version__}")
         missing = [k for k in REQUIRED_METADATA if k not in meta]
         if missing:
             raise InputError(f"recorder metadata: missing keys {missing}")
         self.path = Path(path)
+        if self.path.is_dir():
+            raise InputError(f"recorder: {str(self.path)!r} is a folder, expected the path of a .mcap file")
+        if not self.path.parent.is_dir():
+            raise InputError(f"recorder: folder {str(self.path.parent)!r} of the log does not exist")
         self.start_ns = time.time_ns() if start_ns is None else int(start_ns)
         self._flush_ns = int(flush_interval_s * 1e9)
         self._file = open(self.path, "wb")
@@ -108,7 +112,7 @@ class Recorder:
     # -- writing ----------------------------------------------------------------------
     def _stamp(self, t_s: float) -> int:
         if not (t_s == t_s) or t_s < 0.0:  # NaN or negative
-            raise InputError(f"recorder: time {t_s!r} s must be a number >= 0")
+            raise InputError(f"recorder: time {t_s} s must be a number >= 0")
         return self.start_ns + int(round(t_s * 1e9))
 
     def _write(self, topic: str, log_ns: int, data: bytes) -> None:

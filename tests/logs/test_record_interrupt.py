@@ -154,3 +154,25 @@ def test_dataset_build_reports_the_short_log(ideal_neck, tmp_path, capsys):
     assert "KeyboardInterrupt" in warn[0]
     # The dataset holds exactly the settled samples of what was recorded.
     assert np.isin(ds.frame.cmd_inclination_deg.unique(), traj.inclination_deg).all()
+
+
+def test_recorder_refuses_a_folder_and_a_missing_parent(tmp_path):
+    from neckid.errors import InputError
+
+    with pytest.raises(InputError, match="is a folder"):
+        Recorder(tmp_path, META)
+    with pytest.raises(InputError, match="does not exist"):
+        Recorder(tmp_path / "no" / "r.mcap", META)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_bad_values_are_named_plainly(tmp_path):
+    from neckid.errors import InputError
+
+    with Recorder(tmp_path / "v.mcap", META, start_ns=0) as rec:
+        with pytest.raises(InputError) as err:
+            rec.write_joint_state(0.0, np.array([0.1, np.nan, 0.2]))
+        assert "position[1]=nan" in str(err.value) and "np." not in str(err.value)
+        with pytest.raises(InputError) as err:
+            rec.write_commanded_pose(0.0, np.float64(-1.0), 0.0, 0.0, np.int64(0))
+        assert "inclination_deg=-1" in str(err.value) and "np." not in str(err.value)
