@@ -76,7 +76,7 @@ def test_ik_unknown_neck(neckid_cli):
 def test_ik_bad_csv(neckid_cli, tmp_path):
     bad = tmp_path / "bad.csv"
     bad.write_text("inclination_deg,orientation_deg\n5,0\nfive,10\n")
-    assert_user_error(neckid_cli("ik", "--neck", "teo", "--poses", bad), "row 3", "'five'")
+    assert_user_error(neckid_cli("ik", "--neck", "teo", "--poses", bad), "line 3", "'five'")
     missing = tmp_path / "missing.csv"
     missing.write_text("inc,ori\n5,0\n")
     assert_user_error(neckid_cli("ik", "--neck", "teo", "--poses", missing), "inclination_deg")
