@@ -178,7 +178,7 @@ def build_dataset(mcap_paths: Sequence[str | os.PathLike] | str | os.PathLike, *
     segments = log.segments
     seg_start = segments["t_cmd_s"].to_numpy()
     seg_dur = segments["duration_s"].to_numpy()
-    end_known = {p.name: (info.get("recording", {}).get("complete") is True and "salvage" not in info)
+    end_known = {p.name: _last_pose_ended(info, segments[segments["source"] == p.name])
                  for p, info in zip(paths, log.files)}
     windows = pose_windows(segments, end_known, settle_s)
     keep = settle_mask(frame["t_s"].to_numpy(), seg, seg_start, windows["window_s"].to_numpy())
@@ -242,6 +242,18 @@ def build_dataset(mcap_paths: Sequence[str | os.PathLike] | str | os.PathLike, *
               "poses": poses["counts"], "damaged_poses": poses["damaged"], "short_logs": short,
               "salvage": [f.get("salvage") for f in log.files if f.get("salvage")]}
     return dataset, report
+
+
+def _last_pose_ended(info: dict[str, Any], segments: pd.DataFrame) -> bool:
+    """Whether a run's last pose was held to its end: an undamaged log that is
+    complete, or whose end record counts that pose among those fully recorded."""
+    if "salvage" in info or segments.empty:
+        return False
+    status = info.get("recording", {})
+    if status.get("complete") is True:
+        return True
+    recorded = status.get("poses_recorded")
+    return isinstance(recorded, int) and int(segments["pose_index"].iloc[-1]) < recorded
 
 
 def _plain(value: float | None) -> str:

@@ -77,7 +77,7 @@ def recording_status(name: str, start: dict[str, Any], end: dict[str, Any] | Non
                else f"{recorded} poses recorded" if recorded is not None
                else f"{poses_found} of {planned} poses found" if planned is not None
                else f"{poses_found} poses found")
-        status["summary"] = f"{name}: short log, {got} ({status['reason']})"
+        status["summary"] = f"{name}: short log, {got}; {status['reason']}"
     return status
 
 

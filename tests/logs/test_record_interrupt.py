@@ -146,6 +146,9 @@ def test_dataset_build_reports_the_short_log(ideal_neck, tmp_path, capsys):
     assert len(short) == 1 and short[0]["poses_recorded"] == 3
     assert short[0]["poses_planned"] == traj.n_poses
     assert ds.manifest["short_logs"] == short
+    # The three whole poses are intact; the cut fourth (2 samples) is dropped, counted.
+    assert [d["pose_index"] for d in report["damaged_poses"]] == [3]
+    assert report["poses"]["dropped_by_reason"] == {"end lost": 1}
     rc = main(["dataset", "build", str(p), "--out", str(tmp_path / "ds"), "--settle", "0.5"])
     err = capsys.readouterr().err
     assert rc == 0
