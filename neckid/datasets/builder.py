@@ -92,14 +92,15 @@ def settle_mask(t_s: np.ndarray, segment: np.ndarray, segment_start_s: np.ndarra
     return np.asarray(t_s) >= np.asarray(segment_start_s)[seg] + window[seg] - 1e-9
 
 
-def pose_windows(segments: pd.DataFrame, end_known_at_last: dict[str, bool],
+def pose_windows(segments: pd.DataFrame, end_known_at_last: dict[str, bool | None],
                  settle_s: float | None) -> pd.DataFrame:
     """The settling window of every segment, and what damage it has.
 
     Args:
         segments: :attr:`neckid.logs.reader.LogData.segments`.
-        end_known_at_last: per source, whether its last segment ended normally
-            (a complete, undamaged recording).
+        end_known_at_last: per source, whether its last segment ended normally:
+            True (a complete, undamaged recording), False (a short or damaged
+            one: its end is lost), None (a log that does not say: not damage).
         settle_s: one window for every pose, or None for the per-pose default.
 
     Returns:
@@ -110,7 +111,7 @@ def pose_windows(segments: pd.DataFrame, end_known_at_last: dict[str, bool],
     last = segments["last"].to_numpy(bool)
     source = segments["source"].to_numpy()
     end_lost = segments["lost_after"].to_numpy(bool) | (
-        last & ~np.array([end_known_at_last.get(src, False) for src in source], dtype=bool))
+        last & np.array([end_known_at_last.get(src) is False for src in source], dtype=bool))
     start_lost = segments["lost_before"].to_numpy(bool)
     inside = segments["lost_inside"].to_numpy(bool)
     # No command follows a run's last pose, so even a complete run does not show
@@ -244,12 +245,15 @@ def build_dataset(mcap_paths: Sequence[str | os.PathLike] | str | os.PathLike, *
     return dataset, report
 
 
-def _last_pose_ended(info: dict[str, Any], segments: pd.DataFrame) -> bool:
-    """Whether a run's last pose was held to its end: an undamaged log that is
-    complete, or whose end record counts that pose among those fully recorded."""
+def _last_pose_ended(info: dict[str, Any], segments: pd.DataFrame) -> bool | None:
+    """Whether a run's last pose was held to its end: True for an undamaged log
+    that is complete, or whose end record counts that pose among those fully
+    recorded; False for a damaged or short one; None for a log that does not say."""
     if "salvage" in info or segments.empty:
         return False
     status = info.get("recording", {})
+    if status.get("complete") is None:
+        return None
     if status.get("complete") is True:
         return True
     recorded = status.get("poses_recorded")
