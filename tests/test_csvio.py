@@ -5,6 +5,7 @@ come from tests/damaged_inputs.py and must be refused naming the file line.
 """
 
 import json
+import os
 import re
 
 import numpy as np
@@ -109,7 +110,7 @@ def test_round_trip_of_any_finite_numbers(tmp_path_factory, rows):
     assert t["orientation_deg"].tolist() == [b for _, b in rows]
 
 
-@settings(max_examples=200)
+@settings(max_examples=int(os.environ.get("NECKID_DAMAGE_EXAMPLES", 200)))
 @given(damaged_csv(HEADER, ROWS))
 def test_generated_damage_is_refused_or_read_exactly(tmp_path_factory, case):
     """Either an InputError naming the damaged line, or (a truncation that left whole

@@ -6,6 +6,7 @@ counted per file and column; nothing is dropped silently (rows = kept + dropped
 by settling + dropped out of range). The oracle is the intact file's import.
 """
 
+import os
 import re
 
 import numpy as np
@@ -107,7 +108,7 @@ def test_every_damage_kind_is_refused_with_its_line(tmp_path, case):
         assert re.search(rf"\bline {case.line}\b", str(err.value)), str(err.value)
 
 
-@settings(max_examples=100)
+@settings(max_examples=int(os.environ.get("NECKID_DAMAGE_EXAMPLES", 100)))
 @given(damaged_csv(HEADER, ROWS))
 def test_generated_damage_never_gives_a_bad_row(tmp_path_factory, case):
     p = tmp_path_factory.mktemp("hs") / "g_0gr.csv"
