@@ -18,7 +18,7 @@ samples for 2 s *after* settling; the recorder can do the same with a longer
 dwell and ``settle_s=2``.
 
 Damage is handled pose by pose. The reader marks the segments next to lost
-command messages (:func:`neckid.logs.reader._command_losses`): a pose whose
+command messages (:attr:`neckid.logs.reader.LogData.segments`): a pose whose
 start was lost is measured from its first surviving command, which is later than
 the true one, so every sample it keeps is settled for at least the window; a pose
 whose end was lost (a damaged stretch, the cut tail of a short log) has an

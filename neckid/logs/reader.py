@@ -98,8 +98,10 @@ class LogData:
             ``lost_inside``, ``lost_after``: command messages were lost just
             before it (its true start is earlier than ``t_cmd_s``), inside it, or
             just after it; ``last``: the last segment of its run.
-        metadata: the ``neckid.run`` metadata of each file, JSON-decoded.
-        files: per file: message counts per topic and the salvage report, if any.
+        metadata: the ``neckid.run`` metadata of each file, JSON-decoded, updated
+            by its ``neckid.run.end`` record where there is one.
+        files: per file: message counts per topic, the salvage report, if any,
+            and ``recording``: whether the run is complete (:func:`recording_status`).
     """
 
     frame: pd.DataFrame
@@ -210,7 +212,9 @@ def _command_losses(seq: np.ndarray, t_ns: np.ndarray, starts: np.ndarray
         lost_at_start = bool(seq[0] != 0)
     else:
         dt = np.diff(t_ns)
-        gap = dt > 1.5 * np.median(dt) if dt.size else np.zeros(0, bool)
+        med = float(np.median(dt)) if dt.size else 0.0
+        # Without a regular spacing there is nothing to compare a gap with.
+        gap = dt > 1.5 * med if med > 0 else np.zeros(dt.size, bool)
         lost_at_start = False
     ends = np.r_[starts[1:] - 1, n - 1]
     before = np.array([lost_at_start if a == 0 else bool(gap[a - 1]) for a in starts], dtype=bool)
