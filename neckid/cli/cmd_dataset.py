@@ -109,7 +109,7 @@ def build_warnings(report: dict) -> list[str]:
     if damaged or poses.get("dropped"):
         reasons = ", ".join(f"{n} {why}" for why, n in sorted(poses.get("dropped_by_reason", {}).items()))
         lines.append(f"{_plural(len(damaged), 'damaged pose')} of {poses['segments']}: "
-                     f"{poses['trimmed']} trimmed; {_plural(poses['dropped'], 'pose')} dropped"
+                     f"{poses['damaged_kept']} kept; {_plural(poses['dropped'], 'pose')} dropped"
                      + (f" ({reasons})" if reasons else ""))
     if poses.get("lost_entirely"):
         lines.append(f"{_plural(poses['lost_entirely'], 'pose')} lost entirely (no command survived)")

@@ -27,7 +27,7 @@ full 2 s when no pose is intact); so does a run's last pose, which no later
 command ends. A
 damaged pose never changes the window of another pose. A pose left with no
 settled sample is dropped alone; the report and the manifest count the poses
-dropped and trimmed, and why.
+dropped and the damaged ones kept, and why.
 """
 
 from __future__ import annotations
@@ -249,8 +249,8 @@ def _last_pose_ended(info: dict[str, Any], segments: pd.DataFrame) -> bool | Non
     """Whether a run's last pose was held to its end: True for an undamaged log
     that is complete, or whose end record counts that pose among those fully
     recorded; False for a damaged or short one; None for a log that does not say."""
-    if "salvage" in info or segments.empty:
-        return False
+    if segments.empty or ("salvage" in info and not info["salvage"]["summary_found"]):
+        return False  # the file's tail is lost: so is the end of its last pose
     status = info.get("recording", {})
     if status.get("complete") is None:
         return None
@@ -266,13 +266,14 @@ def _plain(value: float | None) -> str:
 
 def _pose_outcomes(segments: pd.DataFrame, windows: pd.DataFrame, seg: np.ndarray,
                    keep: np.ndarray) -> dict[str, Any]:
-    """Counts of poses kept, trimmed and dropped (and why), and the list of damaged ones."""
+    """Counts of poses kept and dropped (and why), of damaged poses kept (with the
+    samples they still have after their window), and the list of damaged poses."""
     n_seg = len(segments)
     samples = np.bincount(seg, minlength=n_seg)
     kept = np.bincount(seg[keep], minlength=n_seg)
     damaged = []
     by_reason: dict[str, int] = {}
-    dropped = trimmed = 0
+    dropped = damaged_kept = 0
     for i in range(n_seg):
         damage = windows["damage"].iat[i]
         if kept[i] == 0:
@@ -280,7 +281,7 @@ def _pose_outcomes(segments: pd.DataFrame, windows: pd.DataFrame, seg: np.ndarra
             reason = damage[0] if damage else "no sample after its settling window"
             by_reason[reason] = by_reason.get(reason, 0) + 1
         elif damage:
-            trimmed += 1
+            damaged_kept += 1
         if damage:
             damaged.append({"source": str(segments["source"].iat[i]),
                             "pose_index": int(segments["pose_index"].iat[i]),
@@ -292,6 +293,6 @@ def _pose_outcomes(segments: pd.DataFrame, windows: pd.DataFrame, seg: np.ndarra
         found = set(idx.tolist())
         missing += len(set(range(min(found), max(found) + 1)) - found)
     counts = {"segments": int(n_seg), "kept": int(n_seg - dropped), "dropped": int(dropped),
-              "trimmed": int(trimmed), "dropped_by_reason": by_reason,
+              "damaged_kept": int(damaged_kept), "dropped_by_reason": by_reason,
               "lost_entirely": int(missing)}
     return {"counts": counts, "damaged": damaged}

@@ -194,8 +194,8 @@ def _joint_arrays(datas: list[bytes]) -> tuple[np.ndarray, np.ndarray, np.ndarra
     return pos, vel, eff
 
 
-def _command_losses(seq: np.ndarray, t_ns: np.ndarray, starts: np.ndarray
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _command_losses(seq: np.ndarray, t_ns: np.ndarray, starts: np.ndarray,
+                    written: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per segment: were command messages lost just before it, inside it, just after it?
 
     The recorder numbers each channel's messages 0, 1, 2, ... (the MCAP message
@@ -203,7 +203,9 @@ def _command_losses(seq: np.ndarray, t_ns: np.ndarray, starts: np.ndarray
     first message of a run is number 0. A writer whose sequence is not such a
     counter is judged by time instead: a gap longer than 1.5 times the median
     spacing of its commands. A loss between two segments is counted for both,
-    since the lost messages may belong to either.
+    since the lost messages may belong to either. ``written``: how many command
+    messages the recorder wrote (its end record), so that a loss after the last
+    surviving one is seen too.
     """
     n = seq.size
     counter = n > 1 and bool((np.diff(seq) > 0).all())
@@ -219,11 +221,12 @@ def _command_losses(seq: np.ndarray, t_ns: np.ndarray, starts: np.ndarray
     ends = np.r_[starts[1:] - 1, n - 1]
     before = np.array([lost_at_start if a == 0 else bool(gap[a - 1]) for a in starts], dtype=bool)
     inside = np.array([bool(gap[a:b].any()) for a, b in zip(starts, ends)], dtype=bool)
-    after = np.r_[before[1:], False]
+    lost_at_end = bool(counter and written is not None and seq[-1] < int(written) - 1)
+    after = np.r_[before[1:], lost_at_end]
     return before, inside, after
 
 
-def _one_file(path: Path, scan: ScanResult) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
+def _one_file(path: Path, scan: ScanResult, commands_written: int | None = None) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
     name = path.name
     topics = _topic_messages(name, scan)
     t0 = min(msgs[0][0] for msgs in topics.values() if msgs)
@@ -278,7 +281,8 @@ def _one_file(path: Path, scan: ScanResult) -> tuple[pd.DataFrame, pd.DataFrame,
     # pose's last sample at the instant the next pose would be commanded.
     end_t = frame["t_s"].iloc[-1] if len(frame) else seg_t[-1]
     lost_before, lost_inside, lost_after = _command_losses(
-        np.array([x[1] for x in topics[m.TOPIC_COMMANDED_POSE]], dtype=np.int64), cp_t, starts)
+        np.array([x[1] for x in topics[m.TOPIC_COMMANDED_POSE]], dtype=np.int64), cp_t, starts,
+        commands_written)
     segments = pd.DataFrame({"source": name, "pose_index": idx[starts], "t_cmd_s": seg_t,
                              "duration_s": np.diff(np.r_[seg_t, max(end_t, seg_t[-1])]),
                              "lost_before": lost_before, "lost_inside": lost_inside,
@@ -310,14 +314,6 @@ def read_logs(paths: Sequence[str | os.PathLike] | str | os.PathLike, *,
         iterator = tqdm(paths, desc="reading logs", unit="file")
     for p in iterator:
         scan = scan_file(p)
-        frame, seg, info = _one_file(p, scan)
-        if scan.damaged:
-            info["salvage"] = scan.report()
-            info["salvage"]["summary"] = salvage_summary(p.name, scan)
-            warnings.warn(info["salvage"]["summary"], DamagedLogWarning, stacklevel=2)
-        frame["segment"] += offset
-        seg.insert(0, "segment", np.arange(len(seg)) + offset)
-        offset += len(seg)
         meta: dict[str, Any] = {}
         end: dict[str, Any] | None = None
         for mname, data in scan.metadata:
@@ -330,6 +326,17 @@ def read_logs(paths: Sequence[str | os.PathLike] | str | os.PathLike, *,
                     meta = decoded
                 else:
                     end = decoded
+        written = end.get("messages") if isinstance(end, dict) else None
+        written = written.get(m.TOPIC_COMMANDED_POSE) if isinstance(written, dict) else None
+        frame, seg, info = _one_file(
+            p, scan, written if isinstance(written, int) and not isinstance(written, bool) else None)
+        if scan.damaged:
+            info["salvage"] = scan.report()
+            info["salvage"]["summary"] = salvage_summary(p.name, scan)
+            warnings.warn(info["salvage"]["summary"], DamagedLogWarning, stacklevel=2)
+        frame["segment"] += offset
+        seg.insert(0, "segment", np.arange(len(seg)) + offset)
+        offset += len(seg)
         info["recording"] = recording_status(p.name, meta, end, len(seg))
         if end is not None:
             meta = {**meta, **end}
