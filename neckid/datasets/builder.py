@@ -187,7 +187,8 @@ def build_dataset(mcap_paths: Sequence[str | os.PathLike] | str | os.PathLike, *
     if kept.empty:
         raise InputError(
             f"settle_s={_plain(settle_s)}: drops every sample (longest segment {seg_dur.max():.3g} s)")
-    poses = _pose_outcomes(segments, windows, seg, keep)
+    recorded = {p.name: info["recording"]["poses_recorded"] for p, info in zip(paths, log.files)}
+    poses = _pose_outcomes(segments, windows, seg, keep, recorded)
     out = pd.DataFrame({
         "pose_id": kept["segment"].to_numpy(np.int64),
         "t_s": kept["t_s"].to_numpy(),
@@ -265,7 +266,7 @@ def _plain(value: float | None) -> str:
 
 
 def _pose_outcomes(segments: pd.DataFrame, windows: pd.DataFrame, seg: np.ndarray,
-                   keep: np.ndarray) -> dict[str, Any]:
+                   keep: np.ndarray, recorded: dict[str, int | None]) -> dict[str, Any]:
     """Counts of poses kept and dropped (and why), of damaged poses kept (with the
     samples they still have after their window), and the list of damaged poses."""
     n_seg = len(segments)
@@ -287,11 +288,14 @@ def _pose_outcomes(segments: pd.DataFrame, windows: pd.DataFrame, seg: np.ndarra
                             "pose_index": int(segments["pose_index"].iat[i]),
                             "damage": list(damage), "samples": int(samples[i]), "kept": int(kept[i]),
                             "window_s": float(windows["window_s"].iat[i])})
-    # Poses of a run with no surviving command at all (between the first and last found).
+    # Poses of a run with no surviving command at all: the trajectory's indexes run
+    # from 0 to the last found (or to the last the end record says was recorded).
     missing = 0
-    for _, idx in segments.groupby("source")["pose_index"]:
+    for src, idx in segments.groupby("source")["pose_index"]:
         found = set(idx.tolist())
-        missing += len(set(range(min(found), max(found) + 1)) - found)
+        n = recorded.get(src)
+        upper = max(max(found) + 1, n if isinstance(n, int) else 0)
+        missing += len(set(range(upper)) - found)
     counts = {"segments": int(n_seg), "kept": int(n_seg - dropped), "dropped": int(dropped),
               "damaged_kept": int(damaged_kept), "dropped_by_reason": by_reason,
               "lost_entirely": int(missing)}

@@ -112,6 +112,7 @@ def test_one_damaged_chunk_changes_only_its_pose(intact, tmp_path, k):
     # A chunk is 1 s: it holds the first or the second half of one pose.
     pose = k // 2
     assert pose in {d["pose_index"] for d in damaged}
+    assert rep["poses"]["lost_entirely"] == 0  # half a pose is lost, never a whole one
     if k % 2 == 0 and pose > 0:  # first half lost: the start is unknown, nothing is 1 s after it
         d = next(d for d in damaged if d["pose_index"] == pose)
         assert "start lost" in d["damage"] and d["kept"] == 0
@@ -133,3 +134,17 @@ def test_any_damage_keeps_intact_poses_exact(intact, tmp_path_factory):
             assert "\n" not in str(exc) and "np." not in str(exc)
 
     run()
+
+
+def test_a_pose_lost_entirely_is_counted(intact, tmp_path):
+    data = bytearray(intact.read_bytes())
+    chunks = [r for r in mcap_records(bytes(data)) if r[1] == 0x06]
+    for k in (4, 5):  # both halves of pose 2
+        s, _, e = chunks[k]
+        data[(s + e) // 2] ^= 0xFF
+    p = tmp_path / "two.mcap"
+    p.write_bytes(bytes(data))
+    ds, rep = _build(p)
+    assert rep["poses"]["lost_entirely"] == 1 and rep["settle_s"] == 1.0
+    assert 12.0 not in set(ds.frame.cmd_inclination_deg)
+    _check_against_intact(p, intact)
