@@ -3,7 +3,7 @@
 One row per IMU sample, with the latest (at or before its log time) measured
 motor angles, commanded motor angles and commanded pose of the same run, and
 the inclination/orientation derived from the IMU quaternion as in thesis
-Section 6.2.2 (reference section 6): the platform normal n = R(q) e_z, then
+Section 6.2.2: the platform normal n = R(q) e_z, then
 alpha = atan2(|n_xy|, n_z), beta = atan2(n_y, n_x). Rows before the first
 command of a run have no label and are left out (counted in ``files``).
 
@@ -11,7 +11,12 @@ Files are scanned by :mod:`neckid.logs.salvage`: CRCs are validated, and from
 a truncated or damaged file every complete message is kept and a warning says
 how many bytes and messages were lost. An unknown schema on a used topic, a
 schema encoding other than ros2msg, or a missing topic is a
-:class:`~neckid.errors.ConfigError`.
+:class:`~neckid.errors.ConfigError`; so is a file too short to hold the MCAP
+header ("truncated") and a log with no messages ("empty").
+
+A run that stopped early (its end record says ``complete: false``) or that the
+recorder never closed is read as it is, with an :class:`IncompleteLogWarning`
+and its status in ``files[i]["recording"]`` (:func:`recording_status`).
 """
 
 from __future__ import annotations
@@ -32,11 +37,48 @@ from neckid.kinematics.imu import pose_from_quaternion
 from neckid.logs import messages as m
 from neckid.logs.salvage import ScanResult, scan_mcap_bytes
 
-__all__ = ["DamagedLogWarning", "LogData", "read_log", "read_logs", "scan_file", "salvage_summary"]
+__all__ = ["DamagedLogWarning", "IncompleteLogWarning", "LogData", "read_log", "read_logs",
+           "recording_status", "scan_file", "salvage_summary"]
 
 
 class DamagedLogWarning(UserWarning):
     """A log was truncated or damaged; its complete messages were salvaged."""
+
+
+class IncompleteLogWarning(UserWarning):
+    """A recording stopped before the end of its trajectory (or was never closed)."""
+
+
+def recording_status(name: str, start: dict[str, Any], end: dict[str, Any] | None,
+                     poses_found: int) -> dict[str, Any]:
+    """Whether a run is complete, from its metadata records (:mod:`neckid.logs.recorder`).
+
+    ``complete`` is True or False from the recorder's end record; False for a log
+    the recorder opened and never closed (start record ``status: recording``, no
+    end record); None for a log of another writer, which says nothing. ``summary``
+    is a plain line for a run that is not complete, else None.
+    """
+    trajectory = start.get("trajectory")
+    planned = trajectory.get("n_poses") if isinstance(trajectory, dict) else None
+    status: dict[str, Any] = {"complete": None, "closed": None, "poses_recorded": None,
+                              "poses_planned": planned, "poses_found": int(poses_found),
+                              "reason": None, "summary": None}
+    if end is not None:
+        status.update(closed=True, complete=bool(end.get("complete")),
+                      poses_recorded=end.get("poses_recorded"), reason=end.get("reason"))
+        if end.get("poses_planned") is not None:
+            status["poses_planned"] = end["poses_planned"]
+    elif start.get("status") == "recording":
+        status.update(closed=False, complete=False,
+                      reason="never closed by the recorder: a crash, a kill or a power cut")
+    if status["complete"] is False:
+        recorded = status["poses_recorded"]
+        got = (f"{recorded} of {planned} poses recorded" if recorded is not None and planned is not None
+               else f"{recorded} poses recorded" if recorded is not None
+               else f"{poses_found} of {planned} poses found" if planned is not None
+               else f"{poses_found} poses found")
+        status["summary"] = f"{name}: short log, {got}; {status['reason']}"
+    return status
 
 
 @dataclass
@@ -52,9 +94,14 @@ class LogData:
         segments: one row per commanded pose of each run (``segment``,
             ``source``, ``pose_index``, ``t_cmd_s``, ``duration_s``): the
             segment starts at its first command message and lasts until the next
-            (the last one until the run's last IMU sample).
-        metadata: the ``neckid.run`` metadata of each file, JSON-decoded.
-        files: per file: message counts per topic and the salvage report, if any.
+            (the last one until the run's last IMU sample). ``lost_before``,
+            ``lost_inside``, ``lost_after``: command messages were lost just
+            before it (its true start is earlier than ``t_cmd_s``), inside it, or
+            just after it; ``last``: the last segment of its run.
+        metadata: the ``neckid.run`` metadata of each file, JSON-decoded, updated
+            by its ``neckid.run.end`` record where there is one.
+        files: per file: message counts per topic, the salvage report, if any,
+            and ``recording``: whether the run is complete (:func:`recording_status`).
     """
 
     frame: pd.DataFrame
@@ -66,6 +113,8 @@ class LogData:
 def scan_file(path: str | os.PathLike) -> ScanResult:
     """Scan one file (CRC-checked, damage-tolerant); ConfigError if it is not MCAP."""
     path = Path(path)
+    if path.is_dir():
+        raise InputError(f"log {str(path)!r}: is a folder, expected an MCAP file")
     if not path.is_file():
         raise InputError(f"log {str(path)!r} does not exist")
     buf = path.read_bytes()
@@ -99,10 +148,19 @@ def _topic_messages(name: str, scan: ScanResult) -> dict[str, list[tuple[int, in
             got = None if schema is None else f"{schema['name']} ({schema['encoding']}/{ch['message_encoding']})"
             raise ConfigError(f"log {name}: topic {topic} has schema {got}, expected {want} (ros2msg/cdr)")
         by_topic.setdefault(topic, []).extend(msgs)
+    counts = {t: len(v) for t, v in by_topic.items() if v}
+    if not counts:
+        cut = "; the file is truncated or damaged" if scan.damaged else ""
+        raise ConfigError(f"log {name}: empty, no messages on any of the {len(m.TOPICS)} topics "
+                          f"({scan.size_bytes} bytes{cut})")
+    declared = {c["topic"] for c in scan.channels.values()}
     for topic in m.TOPICS:
-        if topic not in by_topic:
-            raise ConfigError(f"log {name}: topic {topic} ({m.TOPICS[topic]}) is missing; "
-                              f"found {sorted(c['topic'] for c in scan.channels.values())}")
+        if topic not in counts:
+            what = ("is missing (its channel is declared but holds no messages)" if topic in declared
+                    else "is missing (no channel)")
+            found = ", ".join(f"{t} ({n} message{'s' if n != 1 else ''})" for t, n in sorted(counts.items()))
+            raise ConfigError(f"log {name}: topic {topic} ({m.TOPICS[topic]}) {what}; "
+                              f"topics with messages: {found}")
     for msgs in by_topic.values():
         msgs.sort(key=lambda x: (x[0], x[1]))
     return by_topic
@@ -136,7 +194,39 @@ def _joint_arrays(datas: list[bytes]) -> tuple[np.ndarray, np.ndarray, np.ndarra
     return pos, vel, eff
 
 
-def _one_file(path: Path, scan: ScanResult) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
+def _command_losses(seq: np.ndarray, t_ns: np.ndarray, starts: np.ndarray,
+                    written: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per segment: were command messages lost just before it, inside it, just after it?
+
+    The recorder numbers each channel's messages 0, 1, 2, ... (the MCAP message
+    ``sequence``), so a jump in the commanded-pose sequence is a loss, and the
+    first message of a run is number 0. A writer whose sequence is not such a
+    counter is judged by time instead: a gap longer than 1.5 times the median
+    spacing of its commands. A loss between two segments is counted for both,
+    since the lost messages may belong to either. ``written``: how many command
+    messages the recorder wrote (its end record), so that a loss after the last
+    surviving one is seen too.
+    """
+    n = seq.size
+    counter = n > 1 and bool((np.diff(seq) > 0).all())
+    if counter:
+        gap = np.diff(seq) > 1
+        lost_at_start = bool(seq[0] != 0)
+    else:
+        dt = np.diff(t_ns)
+        med = float(np.median(dt)) if dt.size else 0.0
+        # Without a regular spacing there is nothing to compare a gap with.
+        gap = dt > 1.5 * med if med > 0 else np.zeros(dt.size, bool)
+        lost_at_start = False
+    ends = np.r_[starts[1:] - 1, n - 1]
+    before = np.array([lost_at_start if a == 0 else bool(gap[a - 1]) for a in starts], dtype=bool)
+    inside = np.array([bool(gap[a:b].any()) for a, b in zip(starts, ends)], dtype=bool)
+    lost_at_end = bool(counter and written is not None and seq[-1] < int(written) - 1)
+    after = np.r_[before[1:], lost_at_end]
+    return before, inside, after
+
+
+def _one_file(path: Path, scan: ScanResult, commands_written: int | None = None) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
     name = path.name
     topics = _topic_messages(name, scan)
     t0 = min(msgs[0][0] for msgs in topics.values() if msgs)
@@ -187,11 +277,17 @@ def _one_file(path: Path, scan: ScanResult) -> tuple[pd.DataFrame, pd.DataFrame,
     # Segments: runs of equal pose_index in the command stream.
     starts = np.flatnonzero(np.r_[True, np.diff(idx) != 0])
     seg_t = (cp_t[starts] - t0) * 1e-9
-    # The last segment lasts until one IMU period after the run's last sample.
-    period = float(np.median(np.diff(imu_t))) * 1e-9 if imu_t.size > 1 else 0.0
-    end_t = frame["t_s"].iloc[-1] + period if len(frame) else seg_t[-1]
+    # The last segment lasts until the run's last IMU sample: the recorder takes a
+    # pose's last sample at the instant the next pose would be commanded.
+    end_t = frame["t_s"].iloc[-1] if len(frame) else seg_t[-1]
+    lost_before, lost_inside, lost_after = _command_losses(
+        np.array([x[1] for x in topics[m.TOPIC_COMMANDED_POSE]], dtype=np.int64), cp_t, starts,
+        commands_written)
     segments = pd.DataFrame({"source": name, "pose_index": idx[starts], "t_cmd_s": seg_t,
-                             "duration_s": np.diff(np.r_[seg_t, max(end_t, seg_t[-1])])})
+                             "duration_s": np.diff(np.r_[seg_t, max(end_t, seg_t[-1])]),
+                             "lost_before": lost_before, "lost_inside": lost_inside,
+                             "lost_after": lost_after,
+                             "last": np.arange(starts.size) == starts.size - 1})
     frame["segment"] = np.searchsorted(starts, i_cp, side="right") - 1
     info = {"messages": {t: len(v) for t, v in topics.items()},
             "imu_before_first_command": int((~ok).sum())}
@@ -218,7 +314,22 @@ def read_logs(paths: Sequence[str | os.PathLike] | str | os.PathLike, *,
         iterator = tqdm(paths, desc="reading logs", unit="file")
     for p in iterator:
         scan = scan_file(p)
-        frame, seg, info = _one_file(p, scan)
+        meta: dict[str, Any] = {}
+        end: dict[str, Any] | None = None
+        for mname, data in scan.metadata:
+            if mname in (m.METADATA_NAME, m.END_METADATA_NAME):
+                try:
+                    decoded = {k: json.loads(v) for k, v in data.items()}
+                except json.JSONDecodeError:
+                    decoded = dict(data)
+                if mname == m.METADATA_NAME:
+                    meta = decoded
+                else:
+                    end = decoded
+        written = end.get("messages") if isinstance(end, dict) else None
+        written = written.get(m.TOPIC_COMMANDED_POSE) if isinstance(written, dict) else None
+        frame, seg, info = _one_file(
+            p, scan, written if isinstance(written, int) and not isinstance(written, bool) else None)
         if scan.damaged:
             info["salvage"] = scan.report()
             info["salvage"]["summary"] = salvage_summary(p.name, scan)
@@ -226,13 +337,11 @@ def read_logs(paths: Sequence[str | os.PathLike] | str | os.PathLike, *,
         frame["segment"] += offset
         seg.insert(0, "segment", np.arange(len(seg)) + offset)
         offset += len(seg)
-        meta = {}
-        for mname, data in scan.metadata:
-            if mname == m.METADATA_NAME:
-                try:
-                    meta = {k: json.loads(v) for k, v in data.items()}
-                except json.JSONDecodeError:
-                    meta = dict(data)
+        info["recording"] = recording_status(p.name, meta, end, len(seg))
+        if end is not None:
+            meta = {**meta, **end}
+        if info["recording"]["summary"]:
+            warnings.warn(info["recording"]["summary"], IncompleteLogWarning, stacklevel=2)
         metas.append(meta)
         frames.append(frame)
         segs.append(seg)
