@@ -1,0 +1,83 @@
+"""The hardware layer's configuration: one frozen dataclass per neck on a bus.
+
+The values a real neck needs beyond its geometry (encoder resolution, node ids,
+the bus timing) live here, validated where they are built; the position and
+velocity limits are not repeated: they are the neck's own
+(:class:`neckid.necks.limits.Limits`, key ``limits`` of the neck's YAML).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+from neckid.errors import ConfigError
+
+__all__ = ["HardwareConfig"]
+
+
+@dataclass(frozen=True)
+class HardwareConfig:
+    """How the neck's three iPOS drives sit on the CAN bus.
+
+    Attributes:
+        encoder_lines: lines of the motor's incremental encoder (512 on the
+            final neck); the drive counts 4 edges per line (quadrature).
+        gear_ratio: motor turns per winch-shaft turn (24 on the final neck).
+        node_ids: CANopen node ids of the drives of motors 1, 2, 3 (the group
+            used 1..3 and 31..33).
+        sync_period_s: SYNC period, s: the CSP set-point rate and the sample
+            clock of every PDO (100 Hz).
+        heartbeat_producer_ms: the drives' heartbeat period, written to 0x1017.
+        heartbeat_timeout_s: a drive whose last heartbeat is older than this is
+            lost (a fault); it must stay below 100 ms so that the quick stop
+            follows a silent drive within 100 ms.
+        missed_pdo_limit: consecutive SYNC periods without a drive's TPDO that
+            make it lost (a fault).
+        imu_timeout_s: an IMU whose newest sample is older than this is silent.
+        profile_velocity_rad_s, profile_acceleration_rad_s2: profile position
+            mode's 0x6081 and 0x6083 at the winch shaft; the velocity is also the
+            speed of the CSP interpolation between poses. Both must stay below
+            the neck's ``motor_velocity_max_rad_s``.
+        rated_current_a: the motor's rated current (0x6075); current actual
+            (0x6078) is reported in thousandths of it.
+        sdo_timeout_s: how long an SDO request may wait for its answer.
+        pdo_timeout_s: wall-clock wait for a drive's TPDO after a SYNC (lock-step).
+    """
+
+    encoder_lines: int = 512
+    gear_ratio: float = 24.0
+    node_ids: tuple[int, int, int] = (1, 2, 3)
+    sync_period_s: float = 0.01
+    heartbeat_producer_ms: int = 20
+    heartbeat_timeout_s: float = 0.05
+    missed_pdo_limit: int = 3
+    imu_timeout_s: float = 0.05
+    profile_velocity_rad_s: float = 10.0
+    profile_acceleration_rad_s2: float = 60.0
+    rated_current_a: float = 2.0
+    sdo_timeout_s: float = 0.3
+    pdo_timeout_s: float = 0.5
+    extra: dict = field(default_factory=dict, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            if f.name in ("node_ids", "extra"):
+                continue
+            v = getattr(self, f.name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+                raise ConfigError(f"hardware.{f.name}: must be a finite number > 0, got {v!r}")
+        ids = tuple(self.node_ids)
+        if len(ids) != 3 or len(set(ids)) != 3 or not all(
+                isinstance(i, int) and not isinstance(i, bool) and 1 <= i <= 127 for i in ids):
+            raise ConfigError(f"hardware.node_ids: expected 3 distinct CANopen node ids in 1..127, "
+                              f"got {self.node_ids!r}")
+        object.__setattr__(self, "node_ids", ids)
+        if self.heartbeat_timeout_s * 1000.0 <= self.heartbeat_producer_ms:
+            raise ConfigError(f"hardware.heartbeat_timeout_s = {self.heartbeat_timeout_s} s: must exceed "
+                              f"the heartbeat period of {self.heartbeat_producer_ms} ms")
+
+    @property
+    def counts_per_turn(self) -> float:
+        """Encoder counts per winch-shaft turn: lines x 4 (quadrature) x gear."""
+        return self.encoder_lines * 4 * self.gear_ratio
