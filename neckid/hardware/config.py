@@ -9,7 +9,7 @@ velocity limits are not repeated: they are the neck's own
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 
 from neckid.errors import ConfigError
 
@@ -58,11 +58,10 @@ class HardwareConfig:
     rated_current_a: float = 2.0
     sdo_timeout_s: float = 0.3
     pdo_timeout_s: float = 0.5
-    extra: dict = field(default_factory=dict, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            if f.name in ("node_ids", "extra"):
+            if f.name == "node_ids":
                 continue
             v = getattr(self, f.name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:

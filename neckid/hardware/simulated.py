@@ -1,0 +1,478 @@
+"""Simulated iPOS drives: CANopen slaves on python-can's virtual bus, moving the virtual neck.
+
+Each :class:`SimulatedIpos` is a canopen :class:`~canopen.LocalNode` with the
+drive's own object dictionary (``ipos.eds``), so the host talks to it exactly as
+to a real drive: NMT, SDO, the PDO mapping the host writes at start-up, SYNC,
+heartbeat and EMCY. Behind it sits one axis of the virtual neck's drive model,
+so there is one motion model and not two (:mod:`neckid.twin`).
+
+Time is lock-step with SYNC by default: every SYNC the drives apply their
+synchronous RPDOs (CiA 301 transmission type 1), the neck advances one SYNC
+period, then every drive sends its heartbeat when due and its TPDOs. The host
+waits for those TPDOs before the next SYNC, so a run is deterministic whatever
+the threads do. With ``clock="wall"`` the neck advances by the wall time between
+SYNCs instead (for the bus benchmark).
+
+The CiA 402 state machine is the standard one (CiA 402-2 Figure 4) as the iPOS
+implements it, with two simplifications: QUICK STOP ACTIVE stays until the host
+disables the voltage (quick stop option code 6: stop, then stay), and a software
+position limit, like an over-current or a following error, puts the drive in
+FAULT (the motor is held, then unpowered) until the host resets it.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from dataclasses import dataclass
+
+import can
+import canopen
+import numpy as np
+from canopen.nmt import NMT_STATES
+from canopen.sdo import SdoAbortedError
+
+from neckid.errors import InputError
+from neckid.hardware.config import HardwareConfig
+from neckid.hardware.protocol import (
+    COB_HEARTBEAT, COB_SYNC, CW_FAULT_RESET, CW_NEW_SET_POINT, EDS_PATH, EMCY_FOLLOWING_ERROR,
+    EMCY_OVER_CURRENT, EMCY_SOFT_LIMIT_NEGATIVE, EMCY_SOFT_LIMIT_POSITIVE, ERR_REG_CURRENT,
+    ERR_REG_GENERIC, ERR_REG_PROFILE, OBJ, SDO_ABORT_CANNOT_TRANSFER, SW_REMOTE, SW_SET_POINT_ACK,
+    SW_TARGET_REACHED, OperationMode, State402,
+)
+from neckid.hardware.units import counts_per_rad
+
+__all__ = ["FAULT_KINDS", "FaultInjection", "parse_fault", "TwinAxes", "SimulatedIpos", "VirtualRig"]
+
+#: Faults the virtual bus can inject, ``KIND@SECONDS[:NODE]`` on the command line.
+FAULT_KINDS = ("overcurrent", "following-error", "limit", "silent", "sdo-abort", "bus-error",
+               "imu-silent")
+_NMT_CODE = {name: code for code, name in NMT_STATES.items()}
+_WINDOW_COUNTS = 8  # "target reached" window, counts (the twin's own is 2; the host allows a few more)
+
+
+@dataclass(frozen=True)
+class FaultInjection:
+    """One fault to inject: its kind (:data:`FAULT_KINDS`), when (s of simulated
+    time) and on which drive (its index 1..3 on the neck, not its node id)."""
+
+    kind: str
+    at_s: float
+    motor: int = 1
+
+    def __post_init__(self) -> None:
+        if self.kind not in FAULT_KINDS:
+            raise InputError(f"fault kind {self.kind!r}: expected one of {', '.join(FAULT_KINDS)}")
+        if not (math.isfinite(self.at_s) and self.at_s >= 0):
+            raise InputError(f"fault time {self.at_s!r} s: must be a finite number >= 0")
+        if self.motor not in (1, 2, 3):
+            raise InputError(f"fault motor {self.motor!r}: expected 1, 2 or 3")
+
+
+def parse_fault(text: str) -> FaultInjection:
+    """``KIND@SECONDS[:MOTOR]`` (e.g. ``overcurrent@2.5:2``) as a :class:`FaultInjection`."""
+    kind, sep, rest = text.partition("@")
+    if not sep:
+        raise InputError(f"--inject-fault {text!r}: expected KIND@SECONDS[:MOTOR], e.g. overcurrent@2.5:2")
+    when, _, motor = rest.partition(":")
+    try:
+        at = float(when)
+        m = int(motor) if motor else 1
+    except ValueError:
+        raise InputError(f"--inject-fault {text!r}: expected KIND@SECONDS[:MOTOR], e.g. overcurrent@2.5:2") from None
+    return FaultInjection(kind, at, m)
+
+
+class TwinAxes:
+    """Today's virtual neck (:class:`neckid.twin.NeckSimulator`) as three single-axis drives.
+
+    The one adapter between the simulated drives and the twin: each axis offers
+    ``set_target(rad)``, ``position_rad``, ``velocity_rad_s``, ``current_a``,
+    ``encoder_counts``, ``following_error_rad`` and ``reset()``, and the group
+    ``advance(duration_s)``; the twin couples the three axes through the neck's
+    statics, so it advances them together. A target the twin refuses (a holding
+    torque above the drive's current limit) raises :class:`InputError`, which the
+    drive reports as an over-current.
+    """
+
+    def __init__(self, simulator) -> None:
+        self.sim = simulator
+        pos, vel, cur = simulator.read_encoders()
+        self._targets = np.array(pos, float)
+        self._dirty = False
+        self._read = (np.array(pos, float), np.array(vel, float), np.array(cur, float))
+        self.axes = tuple(_TwinAxis(self, i) for i in range(3))
+
+    def _set(self, i: int, rad: float) -> None:
+        if self._targets[i] != rad:
+            self._targets[i] = rad
+            self._dirty = True
+
+    def commit(self) -> None:
+        """Hand the three latched targets to the twin (raises InputError if refused)."""
+        if self._dirty:
+            self._dirty = False
+            self.sim.command(self._targets.copy())
+
+    def advance(self, duration_s: float) -> None:
+        self.commit()
+        self.sim.advance(duration_s)
+        pos, vel, cur = self.sim.read_encoders()
+        self._read = (np.array(pos, float), np.array(vel, float), np.array(cur, float))
+
+    def hold(self) -> None:
+        """All axes hold where they are (their target becomes their position)."""
+        self._targets = self._read[0].copy()
+        self._dirty = True
+
+
+class _TwinAxis:
+    def __init__(self, group: TwinAxes, index: int) -> None:
+        self._g, self.index = group, index
+
+    def set_target(self, rad: float) -> None:
+        self._g._set(self.index, float(rad))
+
+    def reset(self) -> None:
+        self._g._set(self.index, float(self._g._read[0][self.index]))
+
+    @property
+    def target_rad(self) -> float:
+        return float(self._g._targets[self.index])
+
+    @property
+    def position_rad(self) -> float:
+        return float(self._g._read[0][self.index])
+
+    @property
+    def velocity_rad_s(self) -> float:
+        return float(self._g._read[1][self.index])
+
+    @property
+    def current_a(self) -> float:
+        return float(self._g._read[2][self.index])
+
+    @property
+    def encoder_counts(self) -> int:
+        return int(round(self.position_rad * self._g.sim.config.drive.counts_per_rad))
+
+    @property
+    def following_error_rad(self) -> float:
+        return self.target_rad - self.position_rad
+
+
+class _SimNetwork(canopen.Network):
+    """The drives' side of the bus: a silent drive's frames are dropped here (its
+    transmitter is dead; it still hears the bus)."""
+
+    def __init__(self, bus) -> None:
+        super().__init__(bus)
+        self.muted: set[int] = set()
+
+    def send_message(self, can_id: int, data: bytes, remote: bool = False) -> None:
+        if can_id & 0x7F in self.muted and can_id not in (0, COB_SYNC):
+            return
+        super().send_message(can_id, data, remote)
+
+
+class SimulatedIpos:
+    """One simulated iPOS drive (CANopen slave) driving one axis of the virtual neck."""
+
+    def __init__(self, node_id: int, axis, config: HardwareConfig) -> None:
+        self.node = canopen.LocalNode(node_id, EDS_PATH)
+        self.axis = axis
+        self.config = config
+        self._cpr = counts_per_rad(config)
+        self.state = "SWITCH ON DISABLED"
+        self.set_point_ack = False
+        self._prev_cw = 0
+        self._heartbeat_ms = 0
+        self._next_heartbeat_s = 0.0
+        self._abort_next_sdo = False
+        self._internal = False
+        self.faults: list[tuple[float, int]] = []   # (time, EMCY code) this drive reported
+        # Heartbeats are produced in simulated time by step(): keep canopen's slave
+        # from starting its wall-clock timer when 0x1017 is written or the state changes.
+        self.node.nmt.start_heartbeat = self._set_heartbeat
+        self.node.nmt.stop_heartbeat = lambda: self._set_heartbeat(0)
+        self.node.add_read_callback(self._sdo_hook)
+        self.node.add_write_callback(self._sdo_hook_write)
+
+    # -- SDO fault injection --------------------------------------------------------
+    def _sdo_hook(self, index, subindex, od):
+        if self._abort_next_sdo and not self._internal:
+            self._abort_next_sdo = False
+            raise SdoAbortedError(SDO_ABORT_CANNOT_TRANSFER)
+        return None
+
+    def _sdo_hook_write(self, index, subindex, od, data):
+        self._sdo_hook(index, subindex, od)
+
+    def _set_heartbeat(self, ms: int) -> None:
+        self._heartbeat_ms = int(ms)
+
+    def _get(self, index: int, subindex: int = 0) -> int:
+        self._internal = True
+        try:
+            return self.node.sdo[index].raw if subindex == 0 else self.node.sdo[index][subindex].raw
+        finally:
+            self._internal = False
+
+    def _put(self, index: int, value: int) -> None:
+        self._internal = True
+        try:
+            self.node.sdo[index].raw = value
+        finally:
+            self._internal = False
+
+    # -- NMT ------------------------------------------------------------------------
+    def on_nmt(self, can_id, data, timestamp) -> None:
+        """After canopen's slave changed state: entering OPERATIONAL, take the PDO
+        mapping the host wrote over SDO (the drive reads its mapping objects then)."""
+        if self.node.nmt.state == "OPERATIONAL":
+            self._internal = True
+            try:
+                self.node.rpdo.read()
+                self.node.tpdo.read()
+            finally:
+                self._internal = False
+            self._heartbeat_ms = int(self._get(OBJ["heartbeat_producer"]))
+
+    # -- the drive --------------------------------------------------------------------
+    def statusword(self) -> int:
+        sw = State402.SW_MASK[self.state][1] | SW_REMOTE
+        if self.set_point_ack:
+            sw |= SW_SET_POINT_ACK
+        if abs(self.axis.following_error_rad) * self._cpr <= _WINDOW_COUNTS and abs(self.axis.velocity_rad_s) < 1e-3:
+            sw |= SW_TARGET_REACHED
+        return sw
+
+    def fault(self, t_s: float, code: int, register: int) -> None:
+        """Enter FAULT: report the EMCY, hold the motor, drop the power stage."""
+        if self.state == "FAULT":
+            return
+        self.state = "FAULT"
+        self.set_point_ack = False
+        self.axis.reset()
+        self._put(OBJ["error_code"], code)
+        self._put(OBJ["error_register"], register)
+        self.faults.append((t_s, code))
+        self.node.emcy.send(code, register)
+
+    def latch(self, t_s: float) -> None:
+        """Apply the synchronous RPDOs received since the last SYNC (state machine,
+        set-points): called at every SYNC, before the neck advances."""
+        if self.node.nmt.state != "OPERATIONAL":
+            return
+        cw = int(self.node.rpdo[1]["Controlword"].raw)
+        rising = cw & ~self._prev_cw
+        self._prev_cw = cw
+        st = self.state
+        if st == "FAULT":
+            if rising & CW_FAULT_RESET:  # reset only when the host asks, and never re-enable
+                self.state = "SWITCH ON DISABLED"
+                self._put(OBJ["error_code"], 0)
+                self._put(OBJ["error_register"], 0)
+                self.node.emcy.reset()
+            return
+        shutdown = cw & 0x87 == State402.CW_SHUTDOWN
+        switch_on = cw & 0x8F == State402.CW_SWITCH_ON
+        enable = cw & 0x8F == State402.CW_OPERATION_ENABLED
+        disable_voltage = cw & 0x82 == State402.CW_DISABLE_VOLTAGE
+        quick_stop = cw & 0x86 == State402.CW_QUICK_STOP
+        was_enabled = st == "OPERATION ENABLED"
+        if st == "SWITCH ON DISABLED":
+            if shutdown:
+                self.state = "READY TO SWITCH ON"
+        elif st == "READY TO SWITCH ON":
+            if switch_on:
+                self.state = "SWITCHED ON"
+            elif disable_voltage or quick_stop:
+                self.state = "SWITCH ON DISABLED"
+        elif st == "SWITCHED ON":
+            if enable:
+                self.state = "OPERATION ENABLED"
+            elif shutdown:
+                self.state = "READY TO SWITCH ON"
+            elif disable_voltage or quick_stop:
+                self.state = "SWITCH ON DISABLED"
+        elif st == "OPERATION ENABLED":
+            if quick_stop:
+                self.state = "QUICK STOP ACTIVE"
+            elif disable_voltage:
+                self.state = "SWITCH ON DISABLED"
+            elif shutdown:
+                self.state = "READY TO SWITCH ON"
+            elif switch_on:
+                self.state = "SWITCHED ON"
+        elif st == "QUICK STOP ACTIVE":
+            if disable_voltage:
+                self.state = "SWITCH ON DISABLED"
+        if was_enabled and self.state != "OPERATION ENABLED":
+            self.axis.reset()  # quick stop / disable: the motor stops where it is
+            self.set_point_ack = False
+        if self.state != "OPERATION ENABLED":
+            return
+        mode = int(self._get(OBJ["modes_of_operation"]))
+        target = int(self.node.rpdo[2]["Target position"].raw)
+        if mode == OperationMode.PROFILED_POSITION:
+            if rising & CW_NEW_SET_POINT:
+                if self._within_limits(t_s, target):
+                    self.axis.set_target(target / self._cpr)
+                    self.set_point_ack = True
+            elif not cw & CW_NEW_SET_POINT:
+                self.set_point_ack = False
+        elif mode == OperationMode.CYCLIC_SYNCHRONOUS_POSITION:
+            if self._within_limits(t_s, target):
+                self.axis.set_target(target / self._cpr)
+                self.set_point_ack = True
+
+    def _within_limits(self, t_s: float, target: int) -> bool:
+        lo = int(self._get(OBJ["software_limit"], 1))
+        hi = int(self._get(OBJ["software_limit"], 2))
+        if target > hi:
+            self.fault(t_s, EMCY_SOFT_LIMIT_POSITIVE, ERR_REG_GENERIC | ERR_REG_PROFILE)
+            return False
+        if target < lo:
+            self.fault(t_s, EMCY_SOFT_LIMIT_NEGATIVE, ERR_REG_GENERIC | ERR_REG_PROFILE)
+            return False
+        return True
+
+    def report(self, t_s: float) -> None:
+        """After the neck advanced: heartbeat when due, then the TPDOs (last, so
+        the host holds every frame of this SYNC once it has them)."""
+        nmt = self.node.nmt.state
+        if self._heartbeat_ms and t_s + 1e-9 >= self._next_heartbeat_s:
+            self.node.network.send_message(COB_HEARTBEAT + self.node.id, bytes([_NMT_CODE[nmt]]))
+            self._next_heartbeat_s = t_s + self._heartbeat_ms / 1000.0
+        if nmt != "OPERATIONAL":
+            return
+        sw = self.statusword()
+        pos = int(round(self.axis.position_rad * self._cpr))
+        vel = int(round(self.axis.velocity_rad_s * self._cpr))
+        permille = int(np.clip(round(1000.0 * self.axis.current_a / self.config.rated_current_a),
+                               -32768, 32767))
+        self._internal = True
+        try:
+            for index, value in ((OBJ["statusword"], sw), (OBJ["position_actual"], pos),
+                                 (OBJ["velocity_actual"], vel), (OBJ["current_actual"], permille)):
+                self.node.sdo[index].raw = value
+        finally:
+            self._internal = False
+        t2 = self.node.tpdo[2]
+        t2["Velocity actual value"].raw = vel
+        t2["Current actual value"].raw = permille
+        t2.transmit()
+        t1 = self.node.tpdo[1]
+        t1["Statusword"].raw = sw
+        t1["Position actual value"].raw = pos
+        t1.transmit()
+
+
+class VirtualRig:
+    """Three simulated iPOS drives on a python-can virtual channel, moving one virtual neck.
+
+    Args:
+        simulator: a running virtual neck (:meth:`neckid.twin.VirtualNeck.simulator`).
+        channel: the virtual channel name; the host opens its own bus on it.
+        config: node ids, SYNC period and encoder of the drives.
+        faults: faults to inject (:class:`FaultInjection`), in simulated time.
+        clock: ``"sync"`` (lock-step: one SYNC period per SYNC) or ``"wall"``.
+
+    Use as a context manager, or call :meth:`close`.
+    """
+
+    def __init__(self, simulator, channel: str, config: HardwareConfig | None = None,
+                 faults: tuple[FaultInjection, ...] | list = (), clock: str = "sync") -> None:
+        if clock not in ("sync", "wall"):
+            raise InputError(f"clock {clock!r}: expected 'sync' or 'wall'")
+        self.config = config or HardwareConfig()
+        self.motion = TwinAxes(simulator)
+        self.simulator = simulator
+        self.clock = clock
+        self.faults = sorted(faults, key=lambda f: f.at_s)
+        self._pending = list(self.faults)
+        self.bus = can.Bus(interface="virtual", channel=channel)
+        self.network = _SimNetwork(self.bus)
+        self.drives = []
+        for nid, axis in zip(self.config.node_ids, self.motion.axes):
+            drive = SimulatedIpos(nid, axis, self.config)
+            self.network.add_node(drive.node)
+            self.network.subscribe(0, drive.on_nmt)
+            self.drives.append(drive)
+        self.network.subscribe(COB_SYNC, self._on_sync)
+        self.syncs = 0
+        self._t0 = simulator.time_s
+        self._wall = None
+        self.imu_frozen = None
+        self._lock = threading.Lock()
+        self.network.connect()
+
+    @property
+    def time_s(self) -> float:
+        """Simulated time since the rig started, s."""
+        return self.simulator.time_s - self._t0
+
+    def _inject(self, t_s: float) -> None:
+        while self._pending and self._pending[0].at_s <= t_s + 1e-9:
+            f = self._pending.pop(0)
+            d = self.drives[f.motor - 1]
+            if f.kind == "overcurrent":
+                d.fault(t_s, EMCY_OVER_CURRENT, ERR_REG_GENERIC | ERR_REG_CURRENT)
+            elif f.kind == "following-error":
+                d.fault(t_s, EMCY_FOLLOWING_ERROR, ERR_REG_GENERIC | ERR_REG_PROFILE)
+            elif f.kind == "limit":
+                d.fault(t_s, EMCY_SOFT_LIMIT_POSITIVE, ERR_REG_GENERIC | ERR_REG_PROFILE)
+            elif f.kind == "silent":
+                self.network.muted.add(d.node.id)
+            elif f.kind == "sdo-abort":
+                d._abort_next_sdo = True
+            elif f.kind == "bus-error":
+                # A burst of error frames, as a controller reports a disturbed bus.
+                for _ in range(16):
+                    self.bus.send(can.Message(is_error_frame=True, arbitration_id=0x20000004,
+                                              is_extended_id=True, data=bytes(8)))
+            elif f.kind == "imu-silent":
+                self.imu_frozen = self.simulator.read_imu()
+
+    def _on_sync(self, can_id, data, timestamp) -> None:
+        with self._lock:
+            period = self.config.sync_period_s
+            if self.clock == "wall":
+                now = time.perf_counter()
+                period = period if self._wall is None else min(max(now - self._wall, 0.0), 0.1)
+                self._wall = now
+            t = self.time_s
+            self._inject(t)
+            for d in self.drives:
+                d.latch(t)
+            try:
+                self.motion.commit()
+            except InputError:
+                # The twin refuses a target whose holding torque exceeds the current
+                # limit: a drive would trip on over-current there.
+                for d in self.drives:
+                    if d.axis.following_error_rad != 0.0:
+                        d.fault(t, EMCY_OVER_CURRENT, ERR_REG_GENERIC | ERR_REG_CURRENT)
+                        break
+                self.motion.hold()
+            self.motion.advance(period)
+            self.syncs += 1
+            t = self.time_s
+            self._inject(t)
+            for d in self.drives:
+                d.report(t)
+
+    def read_imu(self):
+        """The virtual neck's IMU (frozen once an ``imu-silent`` fault was injected)."""
+        return self.imu_frozen if self.imu_frozen is not None else self.simulator.read_imu()
+
+    def close(self) -> None:
+        self.network.disconnect()
+
+    def __enter__(self) -> "VirtualRig":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
