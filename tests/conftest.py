@@ -22,5 +22,5 @@ def pytest_collection_modifyitems(config, items):
         return
     skip = pytest.mark.skip(reason="needs a real neck on a CAN bus (use --hardware)")
     for item in items:
-        if "hardware" in item.keywords:
+        if item.get_closest_marker("hardware") is not None:  # not the tests/hardware folder name
             item.add_marker(skip)

@@ -435,10 +435,13 @@ class CanNeck:
         raise HardwareFault(self.stop_reason)
 
     # -- start and stop ------------------------------------------------------------------------
-    def _walk(self, cw: int, want: str) -> None:
-        """Send one state command and wait (SYNC periods) until every drive shows ``want``."""
+    def _walk(self, cw: int, want: str, then: Callable[[], None] | None = None) -> None:
+        """Send one state command (and ``then`` in the same SYNC period) and wait, SYNC
+        period by period, until every drive shows ``want``."""
         for d in self.drives:
             d.send_controlword(cw)
+        if then is not None:
+            then()
         for _ in range(_ENABLE_CYCLES):
             self._sync()
             if all(d.state == want for d in self.drives):
@@ -478,12 +481,13 @@ class CanNeck:
                 self._walk(State402.CW_SWITCH_ON_DISABLED, "SWITCH ON DISABLED")
             self._walk(State402.CW_SHUTDOWN, "READY TO SWITCH ON")
             self._walk(State402.CW_SWITCH_ON, "SWITCHED ON")
-            # The first target is where the motors are, so enabling moves nothing.
+            # The first target is where the motors are, sent with the enable command
+            # (both apply at the same SYNC), so enabling moves nothing.
             self._setpoint = np.array(self.read_encoders()[0])
             self._goal = self._setpoint.copy()
-            for d, c in zip(self.drives, rad_to_counts(self._setpoint, self.config)):
-                d.send_target_counts(int(c))
-            self._walk(State402.CW_OPERATION_ENABLED, "OPERATION ENABLED")
+            self._walk(State402.CW_OPERATION_ENABLED, "OPERATION ENABLED",
+                       then=lambda: self._send_setpoint(self._setpoint))
+            self.setpoints_sent = 0
             self._t_started = self.time_s
             for d in self.drives:
                 self._last_heartbeat.setdefault(d.node_id, self.time_s)
