@@ -84,8 +84,7 @@ class CanTrace:
         while queue is not None and not queue.empty() and time.monotonic() < deadline:
             time.sleep(0.01)
         time.sleep(0.1)
-        self.notifier.stop()
-        self.writer.stop()
+        self.notifier.stop()  # stops (flushes and closes) the writer too
         self.bus.shutdown()
 
 
