@@ -256,21 +256,27 @@ class CanNeck:
                 return target
         raise InputError(f"move_to {tuple(pose)}: target not reached within {timeout_s} s")
 
-    def follow(self, trajectory, path=None, *, metadata: dict | None = None, progress: bool = False):
-        """Follow a trajectory through the IK, recording to MCAP ``path``
-        (:func:`neckid.logs.session.record_run`, the same path as ``neckid record``)."""
-        from neckid.logs.session import record_run, run_metadata
-        from neckid.trajectories import load_trajectory
-
+    def follow(self, trajectory) -> np.ndarray:
+        """Follow a trajectory (a :class:`neckid.trajectories.Trajectory`) through the IK:
+        every pose's targets are computed and validated before the first moves, then
+        each is commanded and held for its dwell. Returns the motor angles (rad,
+        (n, 3)) measured at the end of each dwell. To record the run as well, hand
+        the neck to :func:`neckid.logs.session.record_run` (``neckid deploy`` does).
+        """
         if self.ik is None:
             raise InputError("follow: this neck was built without an IK")
-        traj = load_trajectory(trajectory)
+        traj = trajectory
         check = getattr(self.ik, "check_domain", None)
         if check is not None:
             check(traj.inclination_deg, traj.orientation_deg, traj.payload_kg, strict=self.strict_domain)
-        meta = metadata or run_metadata(self.geometry, self.ik, traj, payload_kg=None, seed=0,
-                                        plant=f"neckid.hardware.CanNeck({self.mode})")
-        return record_run(self, self.ik, traj, path, metadata=meta, progress=progress)
+        targets = np.asarray(self.ik.motor_angles(traj.inclination_deg, traj.orientation_deg,
+                                                  traj.payload_kg), float).reshape(-1, 3)
+        reached = np.empty_like(targets)
+        for k, target in enumerate(targets):
+            self.command(target)
+            self.advance(float(traj.dwell_s[k]))
+            reached[k] = self.read_encoders()[0]
+        return reached
 
     def _reached(self, target: np.ndarray) -> bool:
         if self.mode == "pp" and self._pp_pending is not None:

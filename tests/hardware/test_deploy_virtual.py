@@ -11,7 +11,7 @@ from hw_helpers import (
 )
 
 from neckid.hardware.config import HardwareConfig
-from neckid.hardware.deploy import deploy
+from neckid.cli.cmd_deploy import deploy
 from neckid.hardware.protocol import NMT_PRE_OPERATIONAL, NMT_START, State402, state_of
 from neckid.hardware.units import counts_per_rad
 from neckid.ik import analytical_ik, load_model

@@ -10,7 +10,7 @@ from hw_helpers import (
     sync_index_at, syncs_between, targets,
 )
 
-from neckid.hardware.deploy import deploy
+from neckid.cli.cmd_deploy import deploy
 from neckid.hardware.neck import HardwareFault
 from neckid.hardware.protocol import State402, state_of
 from neckid.hardware.simulated import FAULT_KINDS, FaultInjection, parse_fault
