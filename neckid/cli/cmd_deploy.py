@@ -95,6 +95,7 @@ def deploy(geometry, ik, trajectory, *, bus: str = "virtual", mode: str = "pp",
     from neckid.hardware.neck import CanNeck, HardwareFault
     from neckid.hardware.simulated import VirtualRig
     from neckid.logs.session import record_run, run_metadata
+    from neckid.necks.limits import validate_motor_angles
     from neckid.trajectories import load_trajectory
 
     spec = parse_bus(bus)
@@ -111,8 +112,10 @@ def deploy(geometry, ik, trajectory, *, bus: str = "virtual", mode: str = "pp",
     if check is not None:
         # The whole trajectory against the model's training domain, before anything moves.
         check(traj.inclination_deg, traj.orientation_deg, traj.payload_kg, strict=strict_domain)
-    # Every target before anything moves: the IK validates each pose (workspace).
-    np.asarray(ik.motor_angles(traj.inclination_deg, traj.orientation_deg, traj.payload_kg), float)
+    # Every target before the bus opens: the IK validates each pose (workspace), and the
+    # outputs must be finite and inside the neck's limits (a model can go wrong).
+    validate_motor_angles(ik.motor_angles(traj.inclination_deg, traj.orientation_deg, traj.payload_kg),
+                          geometry.limits)
 
     rig = None
     if spec.virtual:

@@ -183,6 +183,9 @@ class CanNeck:
                 np.array([d.current_a for d in self.drives]))
 
     def read_imu(self):
+        """The IMU source's latest sample."""
+        if self.imu is None:
+            raise InputError("this neck was built without an IMU source (imu=None)")
         return self.imu.read_imu()
 
     def command(self, motor_targets_rad) -> None:

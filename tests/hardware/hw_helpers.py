@@ -141,3 +141,45 @@ def model_folder(path):
 
 def motors_within(pos, target, counts: float = 8) -> bool:
     return bool(np.abs(np.asarray(pos) - np.asarray(target)).max() <= counts / (HardwareConfig().counts_per_turn / (2 * np.pi)))
+
+
+class VirtualSetup:
+    """A virtual neck, its simulated drives, the host's CanNeck and a tap on the bus
+    that keeps every frame (in memory), for the tests that inspect frames."""
+
+    def __init__(self, mode="pp", ik=None, faults=(), fault_reset=False, channel=None):
+        import uuid
+
+        from neckid.hardware.neck import CanNeck
+        from neckid.hardware.simulated import VirtualRig
+        from neckid.necks import get_neck
+        from neckid.twin import VirtualNeck
+
+        self.channel = channel or f"test-{uuid.uuid4().hex[:8]}"
+        self.geometry = get_neck("thesis-soft")
+        self.rig = VirtualRig(VirtualNeck(self.geometry).simulator(), self.channel, faults=faults)
+        self.tap = can.Bus(interface="virtual", channel=self.channel)
+        self.buffer = can.BufferedReader()
+        self.notifier = can.Notifier(self.tap, [self.buffer], timeout=0.05)
+        self.host = can.Bus(interface="virtual", channel=self.channel)
+        self.neck = CanNeck(self.geometry, self.host, self.rig, mode=mode, ik=ik, fault_reset=fault_reset)
+        self._frames = []
+
+    def frames(self) -> list[Frame]:
+        import time
+
+        time.sleep(0.1)
+        while True:
+            msg = self.buffer.get_message(timeout=0.05)
+            if msg is None:
+                break
+            self._frames.append(Frame(len(self._frames), msg.arbitration_id, bytes(msg.data),
+                                      bool(msg.is_error_frame)))
+        return list(self._frames)
+
+    def close(self):
+        self.neck.shutdown()
+        self.notifier.stop()
+        self.tap.shutdown()
+        self.host.shutdown()
+        self.rig.close()
