@@ -133,8 +133,9 @@ def deploy(geometry, ik, trajectory, *, bus: str = "virtual", mode: str = "pp",
                                "trajectory": traj.name, "poses": traj.n_poses, "log": str(log_path),
                                "can_trace": None if can_trace is None else str(can_trace),
                                "faults": [], "injected": [f"{f.kind}@{f.at_s}:{f.motor}" for f in faults]}
+    # Simulated drives run in lock-step with SYNC (deterministic); real ones on the wall clock.
     neck = CanNeck(geometry, host_bus, imu, config=config, mode=mode, ik=ik,
-                   strict_domain=strict_domain)
+                   strict_domain=strict_domain, clock="sync" if spec.virtual else "wall")
     tracked = _Tracked(neck)
     meta = run_metadata(geometry, ik, traj, payload_kg=None, seed=seed,
                         plant=f"neckid.hardware.CanNeck({spec.interface}, {mode})",

@@ -34,6 +34,7 @@ from __future__ import annotations
 import math
 import threading
 import time
+from collections import deque
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -108,6 +109,9 @@ class CanNeck:
         ik: the IK whose targets the neck follows in :meth:`move_to`.
         strict_domain: refuse poses outside the IK's training domain.
         fault_reset: reset a drive found in FAULT at start-up (never otherwise).
+        clock: ``"wall"`` (default): one SYNC per period on the wall clock, as real
+            drives need; ``"sync"``: lock-step, the next SYNC as soon as the TPDOs
+            of the last are in (simulated drives only: their time is the SYNC count).
 
     Use as a context manager: entering starts and enables the drives, leaving
     shuts them down.
@@ -115,9 +119,13 @@ class CanNeck:
 
     def __init__(self, geometry, bus: can.BusABC, imu, *, config: HardwareConfig | None = None,
                  mode: str = "pp", ik=None, strict_domain: bool = True,
-                 fault_reset: bool = False, on_cycle: Callable[["CanNeck"], None] | None = None) -> None:
+                 fault_reset: bool = False, clock: str = "wall",
+                 on_cycle: Callable[["CanNeck"], None] | None = None) -> None:
         if mode not in ("pp", "csp"):
             raise InputError(f"mode {mode!r}: expected 'pp' or 'csp'")
+        if clock not in ("wall", "sync"):
+            raise InputError(f"clock {clock!r}: expected 'wall' or 'sync'")
+        self.clock = clock
         self.geometry = geometry
         self.limits = geometry.limits
         self.config = config or HardwareConfig()
@@ -157,7 +165,11 @@ class CanNeck:
         self._imu_offset = 0.0
         self.setpoints_sent = 0
         self.stop_reason: list[Fault] = []
-        self.latency_s: list[float] = []
+        # Wall-clock instants of the SYNCs sent, and the time to hand the three
+        # set-points to the bus (for the bus benchmark; bounded).
+        self.sync_times = deque(maxlen=100_000)
+        self.send_s = deque(maxlen=100_000)
+        self._next_sync: float | None = None
 
     # -- events from the network thread ------------------------------------------------
     def _event(self, kind: str, drive: IposDrive, detail: Any) -> None:
@@ -208,22 +220,20 @@ class CanNeck:
         start = self._setpoint.copy() if self.mode == "csp" else np.array(self.read_encoders()[0])
         delta = np.abs(target - start)
         lead = float(delta.max())
-        try:
-            if self.mode == "pp":
-                # Synchronised arrival: each drive's profile scaled by its share of the move.
-                share = delta / lead if lead > 0 else np.ones(3)
-                for d, s in zip(self.drives, share):
-                    d.set_profile(max(s, 1e-3) * self.config.profile_velocity_rad_s,
-                                  max(s, 1e-3) * self.config.profile_acceleration_rad_s2)
-            else:
-                for d in self.drives:  # a health check per move: the error register must be clear
+        # Synchronised arrival (pp): each drive's profile scaled by its share of the move.
+        share = delta / lead if lead > 0 else np.ones(3)
+        for d, sh in zip(self.drives, share):
+            try:
+                if self.mode == "pp":
+                    d.set_profile(max(sh, 1e-3) * self.config.profile_velocity_rad_s,
+                                  max(sh, 1e-3) * self.config.profile_acceleration_rad_s2)
+                else:  # csp: a health check per move, the error register must be clear
                     reg = d.read_error_register()
                     if reg:
                         self._fault(Fault("error-register", d.node_id, self.time_s, f"0x1001 = 0x{reg:02X}"))
-        except (SdoAbortedError, SdoCommunicationError) as exc:
-            node = next((d.node_id for d in self.drives if str(d.node_id) in str(exc)), None)
-            kind = "sdo-abort" if isinstance(exc, SdoAbortedError) else "sdo-timeout"
-            self._fault(Fault(kind, node, self.time_s, str(exc)))
+            except (SdoAbortedError, SdoCommunicationError) as exc:
+                kind = "sdo-abort" if isinstance(exc, SdoAbortedError) else "sdo-timeout"
+                self._fault(Fault(kind, d.node_id, self.time_s, str(exc)))
         self._raise_if_faulted()
         if self.mode == "pp":
             self._pp_pending = target.copy()
@@ -312,7 +322,7 @@ class CanNeck:
         t0 = time.perf_counter()
         for d, c in zip(self.drives, counts):
             d.send_target_counts(int(c))
-        self.latency_s.append(time.perf_counter() - t0)
+        self.send_s.append(time.perf_counter() - t0)
         self._setpoint = th.copy()
         self.setpoints_sent += 1
 
@@ -369,7 +379,17 @@ class CanNeck:
     def _sync(self) -> None:
         """Send the SYNC and wait for the three drives' TPDOs (lock-step)."""
         before = {d.node_id: dict(d.received) for d in self.drives}
+        if self.clock == "wall":
+            now = time.perf_counter()
+            if self._next_sync is None or now - self._next_sync > self.config.sync_period_s:
+                self._next_sync = now  # first SYNC, or late by a whole period: restart the grid
+            if self._next_sync - now > 0.001:
+                time.sleep(self._next_sync - now - 0.0005)
+            while time.perf_counter() < self._next_sync:
+                time.sleep(0)  # the last half millisecond: sleep() alone is too coarse
+            self._next_sync += self.config.sync_period_s
         self.network.sync.transmit()
+        self.sync_times.append(time.perf_counter())
         self.cycles += 1
         deadline = time.monotonic() + self.config.pdo_timeout_s
         with self._cond:

@@ -379,16 +379,20 @@ class VirtualRig:
         config: node ids, SYNC period and encoder of the drives.
         faults: faults to inject (:class:`FaultInjection`), in simulated time.
         clock: ``"sync"`` (lock-step: one SYNC period per SYNC) or ``"wall"``.
+        motion: the three axes the drives move; default the virtual neck's
+            (:class:`TwinAxes` over ``simulator``). ``simulator`` may then be None
+            (no IMU), as in the bus benchmark, which measures the bus alone.
 
     Use as a context manager, or call :meth:`close`.
     """
 
     def __init__(self, simulator, channel: str, config: HardwareConfig | None = None,
-                 faults: tuple[FaultInjection, ...] | list = (), clock: str = "sync") -> None:
+                 faults: tuple[FaultInjection, ...] | list = (), clock: str = "sync",
+                 motion=None) -> None:
         if clock not in ("sync", "wall"):
             raise InputError(f"clock {clock!r}: expected 'sync' or 'wall'")
         self.config = config or HardwareConfig()
-        self.motion = TwinAxes(simulator)
+        self.motion = motion if motion is not None else TwinAxes(simulator)
         self.simulator = simulator
         self.clock = clock
         self.faults = sorted(faults, key=lambda f: f.at_s)
@@ -403,7 +407,7 @@ class VirtualRig:
             self.drives.append(drive)
         self.network.subscribe(COB_SYNC, self._on_sync)
         self.syncs = 0
-        self._t0 = simulator.time_s
+        self._time = 0.0
         self._wall = None
         self.imu_frozen = None
         self._lock = threading.Lock()
@@ -411,8 +415,8 @@ class VirtualRig:
 
     @property
     def time_s(self) -> float:
-        """Simulated time since the rig started, s."""
-        return self.simulator.time_s - self._t0
+        """Simulated time since the rig started, s (the SYNC periods it advanced)."""
+        return self._time
 
     def _inject(self, t_s: float) -> None:
         while self._pending and self._pending[0].at_s <= t_s + 1e-9:
@@ -433,7 +437,7 @@ class VirtualRig:
                 for _ in range(16):
                     self.bus.send(can.Message(is_error_frame=True, arbitration_id=0x20000004,
                                               is_extended_id=True, data=bytes(8)))
-            elif f.kind == "imu-silent":
+            elif f.kind == "imu-silent" and self.simulator is not None:
                 self.imu_frozen = self.simulator.read_imu()
 
     def _on_sync(self, can_id, data, timestamp) -> None:
@@ -458,6 +462,7 @@ class VirtualRig:
                         break
                 self.motion.hold()
             self.motion.advance(period)
+            self._time += period
             self.syncs += 1
             t = self.time_s
             self._inject(t)

@@ -162,7 +162,8 @@ class VirtualSetup:
         self.buffer = can.BufferedReader()
         self.notifier = can.Notifier(self.tap, [self.buffer], timeout=0.05)
         self.host = can.Bus(interface="virtual", channel=self.channel)
-        self.neck = CanNeck(self.geometry, self.host, self.rig, mode=mode, ik=ik, fault_reset=fault_reset)
+        self.neck = CanNeck(self.geometry, self.host, self.rig, mode=mode, ik=ik, fault_reset=fault_reset,
+                            clock="sync")
         self._frames = []
 
     def frames(self) -> list[Frame]:

@@ -156,7 +156,7 @@ def test_fault_reset_only_when_asked():
 
     for reset in (False, True):
         host = can.Bus(interface="virtual", channel=channel)
-        neck = CanNeck(GEOMETRY, host, rig, mode="pp", fault_reset=reset)
+        neck = CanNeck(GEOMETRY, host, rig, mode="pp", fault_reset=reset, clock="sync")
         try:
             if not reset:
                 with pytest.raises(HardwareFault, match="FAULT"):
