@@ -32,7 +32,7 @@ from canopen.emcy import EmcyError
 
 from neckid.hardware.config import HardwareConfig
 from neckid.hardware.protocol import (
-    COB_HEARTBEAT, COB_RPDO1, COB_RPDO2, COB_TPDO1, COB_TPDO2, CW_FAULT_RESET, EDS_PATH, MODE_OF,
+    COB_HEARTBEAT, COB_RPDO1, COB_RPDO2, COB_TPDO1, COB_TPDO2, EDS_PATH, MODE_OF,
     OBJ, State402, state_of,
 )
 from neckid.hardware.units import counts_per_rad, rad_to_counts
@@ -186,8 +186,3 @@ class IposDrive:
         pdo_map = self.node.rpdo[2]
         pdo_map["Target position"].raw = int(counts)
         pdo_map.transmit()
-
-    @staticmethod
-    def fault_reset_word() -> int:
-        """The controlword of a fault reset (bit 7); send it only when asked to."""
-        return CW_FAULT_RESET

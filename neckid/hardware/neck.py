@@ -47,7 +47,7 @@ from neckid.errors import InputError, NeckidError
 from neckid.hardware.config import HardwareConfig
 from neckid.hardware.ipos import IposDrive
 from neckid.hardware.protocol import (
-    CW_NEW_SET_POINT, EMCY_TEXT, SW_SET_POINT_ACK, SW_TARGET_REACHED, State402,
+    CW_FAULT_RESET, CW_NEW_SET_POINT, EMCY_TEXT, SW_SET_POINT_ACK, SW_TARGET_REACHED, State402,
 )
 from neckid.hardware.units import counts_per_rad, rad_to_counts
 from neckid.necks.limits import validate_motor_angles
@@ -154,7 +154,6 @@ class CanNeck:
         self._setpoint = np.zeros(3)          # last set-point sent (rad)
         self._goal = np.zeros(3)              # csp: where the stream is heading
         self._stream_v = 0.0                  # csp: progress speed along the move (rad/s of the lead axis)
-        self._move_from = np.zeros(3)
         self._pp_pending: np.ndarray | None = None
         self._pp_phase = 0
         self._started = False
@@ -239,7 +238,6 @@ class CanNeck:
             self._pp_pending = target.copy()
             self._pp_phase = 0
         else:
-            self._move_from = self._setpoint.copy()
             self._goal = target.copy()
 
     def advance(self, duration_s: float) -> None:
@@ -375,6 +373,13 @@ class CanNeck:
             for d in self.drives:
                 d.send_controlword(enabled)
             self._pp_pending = None
+        else:
+            self._pp_phase += 1
+            if self._pp_phase > 2 + _ENABLE_CYCLES:
+                late = [d.node_id for d in self.drives if not d.statusword & SW_SET_POINT_ACK]
+                self._faults.append(Fault("set-point", late[0], self.time_s,
+                                          f"set-point not acknowledged (statusword bit 12) in "
+                                          f"{_ENABLE_CYCLES} SYNC periods"))
 
     def _sync(self) -> None:
         """Send the SYNC and wait for the three drives' TPDOs (lock-step)."""
@@ -507,7 +512,7 @@ class CanNeck:
                 for d in faulted:
                     d.send_controlword(0)
                 self._sync()
-                self._walk(State402.CW_SWITCH_ON_DISABLED, "SWITCH ON DISABLED")
+                self._walk(CW_FAULT_RESET, "SWITCH ON DISABLED")  # bit 7 rises: fault reset
             self._walk(State402.CW_SHUTDOWN, "READY TO SWITCH ON")
             self._walk(State402.CW_SWITCH_ON, "SWITCHED ON")
             # The first target is where the motors are, sent with the enable command

@@ -169,3 +169,42 @@ def test_fault_reset_only_when_asked():
             neck.shutdown()
             host.shutdown()
     rig.close()
+
+
+def test_ctrl_c_shuts_down_cleanly_and_closes_the_log(tmp_path):
+    """A KeyboardInterrupt mid-run: quick stop, disable voltage, NMT pre-operational, and
+    the MCAP log up to it readable without salvage."""
+    import warnings
+
+    from hw_helpers import nmt_commands
+
+    from neckid.hardware.protocol import NMT_PRE_OPERATIONAL
+    from neckid.logs.reader import DamagedLogWarning, read_log
+    from neckid.logs.session import record_run, run_metadata
+
+    ik = analytical_ik(GEOMETRY)
+    s = VirtualSetup("csp", ik=ik)
+
+    def interrupt(neck):
+        if neck.time_s > 0.3:
+            raise KeyboardInterrupt
+
+    s.neck.on_cycle = interrupt
+    traj = short_trajectory(0.4)
+    meta = run_metadata(GEOMETRY, ik, traj, payload_kg=None, seed=0, plant="test")
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            with s.neck:
+                record_run(s.neck, ik, traj, tmp_path / "r.mcap", metadata=meta, start_ns=0)
+        frames = s.frames()
+        for n in NODES:
+            tail = [cw for _, cw in controlwords(frames, n)][-2:]
+            assert tail == [State402.CW_QUICK_STOP, State402.CW_DISABLE_VOLTAGE]
+        assert nmt_commands(frames)[-1][1] == NMT_PRE_OPERATIONAL
+        assert [d.node.nmt.state for d in s.rig.drives] == ["PRE-OPERATIONAL"] * 3
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", DamagedLogWarning)
+            log = read_log(tmp_path / "r.mcap")
+        assert 0.2 < log.frame["t_s"].max() <= 0.3
+    finally:
+        s.close()
