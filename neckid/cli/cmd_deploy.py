@@ -192,6 +192,8 @@ def register(sub) -> None:
     p.add_argument("--can-trace", default=None, help="write every CAN frame to this .asc or .blf file")
     p.add_argument("--inject-fault", action="append", default=[], metavar="KIND@SECONDS[:MOTOR]",
                    help="inject a fault on the virtual bus (repeatable)")
+    p.add_argument("--node-ids", default="1,2,3", metavar="ID,ID,ID",
+                   help="CANopen node ids of the drives of motors 1, 2, 3 (default 1,2,3; the group also used 31,32,33)")
     p.add_argument("--seed", type=int, default=0, help="seed of the virtual neck (0)")
     p.add_argument("--start-ns", type=int, default=None,
                    help="log time of t = 0, ns since the epoch (default: now)")
@@ -216,6 +218,7 @@ def _print(summary: dict, as_json: bool) -> None:
 def _run(args) -> int:
     import time
 
+    from neckid.hardware.config import HardwareConfig
     from neckid.hardware.neck import HardwareFault
     from neckid.hardware.simulated import parse_fault
     from neckid.necks import get_neck
@@ -224,12 +227,17 @@ def _run(args) -> int:
     geometry = get_neck(args.neck)
     traj = load_trajectory(args.trajectory, payload_kg=args.payload)
     faults = [parse_fault(text) for text in args.inject_fault]
+    try:
+        node_ids = tuple(int(x) for x in args.node_ids.split(","))
+    except ValueError:
+        raise InputError(f"--node-ids {args.node_ids!r}: expected three integers, e.g. 1,2,3") from None
+    config = HardwareConfig(node_ids=node_ids)
     ik = resolve_ik(geometry, args.ik)
     log = args.log or f"deploy-{geometry.name}-{traj.name}-{time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())}.mcap"
     try:
         summary = deploy(geometry, ik, traj, bus=args.bus, mode=args.mode, log_path=log,
                          can_trace=args.can_trace, faults=faults, seed=args.seed,
-                         start_ns=args.start_ns, progress=not args.json, ik_spec=args.ik)
+                         start_ns=args.start_ns, progress=not args.json, ik_spec=args.ik, config=config)
     except HardwareFault as exc:
         # The summary of what ran (stdout), then the fault as the one error line (exit 2).
         if hasattr(exc, "summary"):

@@ -42,7 +42,8 @@ def parse_bus(text: str) -> BusSpec:
     if not interface:
         raise InputError(f"--bus {text!r}: expected virtual, socketcan:can0, pcan:PCAN_USBBUS1, ...")
     if interface == "virtual":
-        return BusSpec("virtual", channel or f"neckid-{uuid.uuid4().hex[:8]}")
+        # A fresh channel per run; no trailing digits, which BLF would read as a channel number.
+        return BusSpec("virtual", channel or f"neckid-{uuid.uuid4().hex[:8]}-virtual")
     if interface not in can.VALID_INTERFACES:
         raise InputError(f"--bus {text!r}: unknown python-can interface {interface!r}")
     if not channel:
@@ -77,3 +78,6 @@ class CanTrace:
         time.sleep(0.1)
         self.notifier.stop()  # stops (flushes and closes) the writer too
         self.bus.shutdown()
+        if self.notifier.exception is not None:
+            raise ConfigError(f"--can-trace {str(self.path)!r}: the trace writer failed "
+                              f"({self.notifier.exception}); the trace is incomplete")
