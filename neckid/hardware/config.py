@@ -32,8 +32,9 @@ class HardwareConfig:
         heartbeat_timeout_s: a drive whose last heartbeat is older than this is
             lost (a fault); it must stay below 100 ms so that the quick stop
             follows a silent drive within 100 ms.
-        missed_pdo_limit: consecutive SYNC periods without a drive's TPDO that
-            make it lost (a fault).
+        missed_pdo_limit: consecutive SYNC periods without a drive's TPDOs that
+            make it lost (a fault); 1 by default: CAN retransmits lost frames, so a
+            missing TPDO means a silent drive, and no set-point may follow it.
         imu_timeout_s: an IMU whose newest sample is older than this is silent.
         profile_velocity_rad_s, profile_acceleration_rad_s2: profile position
             mode's 0x6081 and 0x6083 at the winch shaft; the velocity is also the
@@ -42,7 +43,8 @@ class HardwareConfig:
         rated_current_a: the motor's rated current (0x6075); current actual
             (0x6078) is reported in thousandths of it.
         sdo_timeout_s: how long an SDO request may wait for its answer.
-        pdo_timeout_s: wall-clock wait for a drive's TPDO after a SYNC (lock-step).
+        pdo_timeout_s: wall-clock wait for a drive's TPDOs after a SYNC in lock-step
+            (on the wall clock the wait ends at the next SYNC slot at the latest).
     """
 
     encoder_lines: int = 512
@@ -51,7 +53,7 @@ class HardwareConfig:
     sync_period_s: float = 0.01
     heartbeat_producer_ms: int = 20
     heartbeat_timeout_s: float = 0.05
-    missed_pdo_limit: int = 3
+    missed_pdo_limit: int = 1
     imu_timeout_s: float = 0.05
     profile_velocity_rad_s: float = 10.0
     profile_acceleration_rad_s2: float = 60.0

@@ -396,13 +396,15 @@ class CanNeck:
         self.network.sync.transmit()
         self.sync_times.append(time.perf_counter())
         self.cycles += 1
-        deadline = time.monotonic() + self.config.pdo_timeout_s
+        deadline = time.perf_counter() + self.config.pdo_timeout_s
+        if self.clock == "wall":
+            deadline = min(deadline, self._next_sync)
         with self._cond:
             while True:
                 waiting = [d for d in self.drives
                            if d.node_id not in self._not_waiting
                            and not all(d.received[k] > before[d.node_id][k] for k in (1, 2))]
-                left = deadline - time.monotonic()
+                left = deadline - time.perf_counter()
                 if not waiting or left <= 0:
                     break
                 self._cond.wait(left)

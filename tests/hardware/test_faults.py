@@ -26,11 +26,12 @@ EXPECTED = {"overcurrent": "emcy", "following-error": "emcy", "limit": "emcy", "
             "sdo-abort": "sdo-abort", "bus-error": "bus-error", "imu-silent": "imu"}
 
 
-@pytest.mark.parametrize("kind", FAULT_KINDS)
-def test_fault_stops_all_three(kind, tmp_path):
+@pytest.mark.parametrize("mode,kind", [("pp", k) for k in FAULT_KINDS]
+                         + [("csp", "silent"), ("csp", "overcurrent"), ("csp", "bus-error")])
+def test_fault_stops_all_three(mode, kind, tmp_path):
     ik = analytical_ik(GEOMETRY)
     with pytest.raises(HardwareFault) as info:
-        deploy(GEOMETRY, ik, TRAJ, mode="pp", log_path=tmp_path / "run.mcap",
+        deploy(GEOMETRY, ik, TRAJ, mode=mode, log_path=tmp_path / "run.mcap",
                can_trace=tmp_path / "run.asc", faults=[FaultInjection(kind, AT_S, 2)], start_ns=0)
     fault = info.value
     assert fault.faults[0].kind == EXPECTED[kind], fault.faults
@@ -75,3 +76,23 @@ def test_parse_fault():
     for bad in ("overcurrent", "melt@1", "silent@x", "silent@1:4", "silent@-1"):
         with pytest.raises(InputError):
             parse_fault(bad)
+
+
+def test_lost_heartbeat_alone_stops_the_neck(tmp_path):
+    """With the TPDO watch slackened, the heartbeat watch alone catches a silent drive
+    (20 ms heartbeat, lost after 50 ms), still within 100 ms; no set-point follows the
+    quick stop (those of the detection time went out before the host could know)."""
+    from neckid.hardware.config import HardwareConfig
+
+    cfg = HardwareConfig(missed_pdo_limit=1000)
+    with pytest.raises(HardwareFault) as info:
+        deploy(GEOMETRY, analytical_ik(GEOMETRY), TRAJ, mode="csp", log_path=tmp_path / "run.mcap",
+               can_trace=tmp_path / "run.asc", faults=[FaultInjection("silent", AT_S, 3)], config=cfg)
+    first = info.value.faults[0]
+    assert first.kind == "heartbeat" and first.node_id == NODES[2]
+    frames = read_trace(tmp_path / "run.asc")
+    t_fault_index = sync_index_at(frames, math.ceil(AT_S / PERIOD - 1e-9))
+    for node in NODES:
+        stops = [i for i, cw in controlwords(frames, node) if i > t_fault_index and cw == State402.CW_QUICK_STOP]
+        assert stops and syncs_between(frames, t_fault_index, stops[0]) * PERIOD <= 0.1
+        assert not [i for i, _ in targets(frames, node) if i > stops[0]]
