@@ -40,7 +40,7 @@ examples:
   neckid deploy --neck thesis-soft --ik analytical --trajectory quick --log runs/deploy.mcap
   neckid deploy --neck thesis-soft --ik models/elu-constant --trajectory quick --mode csp --log runs/csp.mcap --can-trace runs/csp.asc
   neckid deploy --neck thesis-soft --trajectory quick --log runs/fault.mcap --inject-fault overcurrent@2.0:2
-  neckid deploy --neck thesis-soft --trajectory quick --bus socketcan:can0 --log runs/real.mcap
+  neckid deploy --neck thesis-soft --trajectory quick --bus socketcan:can0 --imu arduino:/dev/ttyACM0 --log runs/real.mcap
 """
 
 
@@ -79,7 +79,8 @@ def deploy(geometry, ik, trajectory, *, bus: str = "virtual", mode: str = "pp",
            log_path: str | os.PathLike, can_trace: str | os.PathLike | None = None,
            faults: list | tuple = (), seed: int = 0, start_ns: int | None = None,
            config=None, strict_domain: bool = True,
-           progress: bool = False, ik_spec: str | None = None) -> dict[str, Any]:
+           progress: bool = False, ik_spec: str | None = None,
+           imu_spec: str | None = None) -> dict[str, Any]:
     """Run ``trajectory`` on the neck on ``bus`` through ``ik``, logging to ``log_path``.
 
     Returns the summary: poses, poses reached (every motor within
@@ -88,6 +89,8 @@ def deploy(geometry, ik, trajectory, *, bus: str = "virtual", mode: str = "pp",
     fault raises :class:`HardwareFault` after the drives stopped and the log was
     closed; its ``summary`` attribute holds the same summary.
     """
+    import time
+
     import can
 
     from neckid.hardware.bus import CanTrace, parse_bus
@@ -117,7 +120,9 @@ def deploy(geometry, ik, trajectory, *, bus: str = "virtual", mode: str = "pp",
     validate_motor_angles(ik.motor_angles(traj.inclination_deg, traj.orientation_deg, traj.payload_kg),
                           geometry.limits)
 
-    rig = None
+    rig = serial_imu = None
+    if imu_spec not in (None, "virtual") and spec.virtual:
+        raise InputError(f"--imu {imu_spec}: the virtual bus uses the virtual neck's IMU")
     if spec.virtual:
         from neckid.twin import VirtualNeck
 
@@ -125,8 +130,18 @@ def deploy(geometry, ik, trajectory, *, bus: str = "virtual", mode: str = "pp",
         rig = VirtualRig(sim, spec.channel, config, faults)
         imu = rig
     else:
-        raise ConfigError(f"--bus {bus}: a real neck needs an IMU source, and neckid has no serial "
-                          "IMU reader yet (MPU-9250, 3DM-GX5); run on the virtual bus")
+        kind, _, port = (imu_spec or "").partition(":")
+        if kind not in ("arduino", "gx5") or not port:
+            raise ConfigError(f"--bus {bus}: a real neck needs its IMU, --imu arduino:PORT or gx5:PORT "
+                              "(e.g. --imu arduino:/dev/ttyACM0)")
+        from neckid.hardware.imu_serial import SerialImu
+
+        imu = SerialImu(port, kind)
+        serial_imu = imu
+        # The first sample before anything moves (the IMU watch needs a clock to compare).
+        deadline = time.monotonic() + 2.0
+        while imu.samples == 0 and time.monotonic() < deadline:
+            time.sleep(0.01)
     trace = CanTrace(can_trace, spec) if can_trace is not None else None
     host_bus = can.Bus(interface=spec.interface, channel=spec.channel)
     summary: dict[str, Any] = {"bus": f"{spec.interface}:{spec.channel}", "mode": mode,
@@ -158,6 +173,8 @@ def deploy(geometry, ik, trajectory, *, bus: str = "virtual", mode: str = "pp",
             trace.close()
         if rig is not None:
             rig.close()
+        if serial_imu is not None:
+            serial_imu.close()
     errors = [float(np.abs(r - t).max()) for t, r in zip(tracked.targets, tracked.reached)]
     tol = 8.0 * 2.0 * np.pi / config.counts_per_turn
     summary.update(
@@ -192,6 +209,9 @@ def register(sub) -> None:
     p.add_argument("--can-trace", default=None, help="write every CAN frame to this .asc or .blf file")
     p.add_argument("--inject-fault", action="append", default=[], metavar="KIND@SECONDS[:MOTOR]",
                    help="inject a fault on the virtual bus (repeatable)")
+    p.add_argument("--imu", default=None, metavar="virtual|arduino:PORT|gx5:PORT",
+                   help="IMU source: the virtual neck's on the virtual bus (default); on a real bus "
+                        "arduino:/dev/ttyACM0 (MPU-9250 stream) or gx5:/dev/ttyACM0 (3DM-GX5, MIP)")
     p.add_argument("--node-ids", default="1,2,3", metavar="ID,ID,ID",
                    help="CANopen node ids of the drives of motors 1, 2, 3 (default 1,2,3; the group also used 31,32,33)")
     p.add_argument("--seed", type=int, default=0, help="seed of the virtual neck (0)")
@@ -237,7 +257,8 @@ def _run(args) -> int:
     try:
         summary = deploy(geometry, ik, traj, bus=args.bus, mode=args.mode, log_path=log,
                          can_trace=args.can_trace, faults=faults, seed=args.seed,
-                         start_ns=args.start_ns, progress=not args.json, ik_spec=args.ik, config=config)
+                         start_ns=args.start_ns, progress=not args.json, ik_spec=args.ik, config=config,
+                         imu_spec=args.imu)
     except HardwareFault as exc:
         # The summary of what ran (stdout), then the fault as the one error line (exit 2).
         if hasattr(exc, "summary"):

@@ -3,7 +3,8 @@
 Modules: ``config`` (:class:`HardwareConfig`), ``units`` (counts <-> rad),
 ``protocol`` (named CANopen values, the EDS), ``ipos`` (the host's drive),
 ``simulated`` (iPOS slaves on the virtual bus over the virtual neck), ``neck``
-(:class:`CanNeck`, the plant), ``bus`` (buses by name, CAN traces).
+(:class:`CanNeck`, the plant), ``bus`` (buses by name, CAN traces), ``imu_serial``
+(the Arduino MPU-9250 and 3DM-GX5 readers).
 """
 
 from neckid.hardware.config import HardwareConfig
