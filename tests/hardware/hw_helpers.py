@@ -24,7 +24,7 @@ PERIOD = HardwareConfig().sync_period_s
 
 def short_trajectory(dwell_s: float = 0.4):
     """Two poses, a short dwell: the fault and safety tests' run."""
-    return trajectory_from_dict({"name": "short", "kind": "poses", "poses_deg": [[15, 0], [15, 120]],
+    return trajectory_from_dict({"name": "short", "kind": "poses", "poses_deg": [[6, 0], [6, 120]],
                                  "dwell_s": dwell_s, "sample_rate_hz": 50, "payload_kg": 0.0})
 
 

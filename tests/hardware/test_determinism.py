@@ -17,7 +17,7 @@ def test_same_run_same_frames(tmp_path):
     cfg = HardwareConfig(node_ids=(31, 32, 33))
     runs = []
     for k in range(2):
-        deploy(g, ik, short_trajectory(0.3), mode="csp", log_path=tmp_path / f"{k}.mcap",
+        deploy(g, ik, short_trajectory(0.3), mode="pp", log_path=tmp_path / f"{k}.mcap",
                can_trace=tmp_path / f"{k}.asc", start_ns=0, config=cfg)
         frames = [(f.can_id, f.data) for f in read_trace(tmp_path / f"{k}.asc")]
         runs.append((frames, read_log(tmp_path / f"{k}.mcap").frame))
