@@ -212,8 +212,11 @@ def register(sub) -> None:
     p.add_argument("--imu", default=None, metavar="virtual|arduino:PORT|gx5:PORT",
                    help="IMU source: the virtual neck's on the virtual bus (default); on a real bus "
                         "arduino:/dev/ttyACM0 (MPU-9250 stream) or gx5:/dev/ttyACM0 (3DM-GX5, MIP)")
-    p.add_argument("--node-ids", default="1,2,3", metavar="ID,ID,ID",
-                   help="CANopen node ids of the drives of motors 1, 2, 3 (default 1,2,3; the group also used 31,32,33)")
+    p.add_argument("--hardware-config", default=None, metavar="FILE.yaml",
+                   help="the neck's hardware config (encoder lines, gear, node ids, SYNC period, heartbeat ...)")
+    p.add_argument("--node-ids", default=None, metavar="ID,ID,ID",
+                   help="CANopen node ids of the drives of motors 1, 2, 3 (default the config's, 1,2,3; "
+                        "the group also used 31,32,33)")
     p.add_argument("--seed", type=int, default=0, help="seed of the virtual neck (0)")
     p.add_argument("--start-ns", type=int, default=None,
                    help="log time of t = 0, ns since the epoch (default: now)")
@@ -238,7 +241,9 @@ def _print(summary: dict, as_json: bool) -> None:
 def _run(args) -> int:
     import time
 
-    from neckid.hardware.config import HardwareConfig
+    import dataclasses
+
+    from neckid.hardware.config import HardwareConfig, load_hardware_config
     from neckid.hardware.neck import HardwareFault
     from neckid.hardware.simulated import parse_fault
     from neckid.necks import get_neck
@@ -247,11 +252,13 @@ def _run(args) -> int:
     geometry = get_neck(args.neck)
     traj = load_trajectory(args.trajectory, payload_kg=args.payload)
     faults = [parse_fault(text) for text in args.inject_fault]
-    try:
-        node_ids = tuple(int(x) for x in args.node_ids.split(","))
-    except ValueError:
-        raise InputError(f"--node-ids {args.node_ids!r}: expected three integers, e.g. 1,2,3") from None
-    config = HardwareConfig(node_ids=node_ids)
+    config = load_hardware_config(args.hardware_config) if args.hardware_config else HardwareConfig()
+    if args.node_ids is not None:
+        try:
+            node_ids = tuple(int(x) for x in args.node_ids.split(","))
+        except ValueError:
+            raise InputError(f"--node-ids {args.node_ids!r}: expected three integers, e.g. 1,2,3") from None
+        config = dataclasses.replace(config, node_ids=node_ids)
     ik = resolve_ik(geometry, args.ik)
     log = args.log or f"deploy-{geometry.name}-{traj.name}-{time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())}.mcap"
     try:

@@ -9,11 +9,14 @@ velocity limits are not repeated: they are the neck's own
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any, Mapping
 
 from neckid.errors import ConfigError
 
-__all__ = ["HardwareConfig"]
+__all__ = ["HardwareConfig", "hardware_config_from_dict", "load_hardware_config"]
 
 
 @dataclass(frozen=True)
@@ -82,3 +85,34 @@ class HardwareConfig:
     def counts_per_turn(self) -> float:
         """Encoder counts per winch-shaft turn: lines x 4 (quadrature) x gear."""
         return self.encoder_lines * 4 * self.gear_ratio
+
+
+def hardware_config_from_dict(cfg: Mapping[str, Any]) -> HardwareConfig:
+    """A :class:`HardwareConfig` from a mapping (a YAML file's ``hardware`` keys); unknown
+    keys are refused, missing ones take the defaults."""
+    if not isinstance(cfg, Mapping):
+        raise ConfigError(f"hardware config: expected a mapping, got {type(cfg).__name__}")
+    known = {f.name for f in fields(HardwareConfig)}
+    unknown = sorted(set(cfg) - known)
+    if unknown:
+        raise ConfigError(f"hardware config: unknown keys {unknown}; known: {sorted(known)}")
+    values = dict(cfg)
+    if "node_ids" in values:
+        values["node_ids"] = tuple(values["node_ids"])
+    return HardwareConfig(**values)
+
+
+def load_hardware_config(path: str | os.PathLike) -> HardwareConfig:
+    """A :class:`HardwareConfig` from a YAML file (its top level, or its ``hardware`` key)."""
+    import yaml
+
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"hardware config {str(path)!r} does not exist")
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"hardware config {str(path)!r}: invalid YAML ({exc})") from None
+    if isinstance(data, Mapping) and "hardware" in data:
+        data = data["hardware"]
+    return hardware_config_from_dict(data)

@@ -33,7 +33,7 @@ import numpy as np
 from canopen.nmt import NMT_STATES
 from canopen.sdo import SdoAbortedError
 
-from neckid.errors import InputError
+from neckid.errors import ConfigError, InputError
 from neckid.hardware.config import HardwareConfig
 from neckid.hardware.protocol import (
     COB_HEARTBEAT, COB_SYNC, CW_FAULT_RESET, CW_NEW_SET_POINT, EDS_PATH, EMCY_FOLLOWING_ERROR,
@@ -392,7 +392,14 @@ class VirtualRig:
         if clock not in ("sync", "wall"):
             raise InputError(f"clock {clock!r}: expected 'sync' or 'wall'")
         self.config = config or HardwareConfig()
-        self.motion = motion if motion is not None else TwinAxes(simulator)
+        if motion is None:
+            twin_cpr = simulator.config.drive.counts_per_rad
+            if abs(twin_cpr - counts_per_rad(self.config)) > 1e-9 * twin_cpr:
+                raise ConfigError(
+                    f"encoder: the virtual neck's drives count {twin_cpr:.4f} counts/rad, the hardware "
+                    f"config {counts_per_rad(self.config):.4f}; give both the neck's encoder")
+            motion = TwinAxes(simulator)
+        self.motion = motion
         self.simulator = simulator
         self.clock = clock
         self.faults = sorted(faults, key=lambda f: f.at_s)

@@ -44,3 +44,22 @@ def test_refuses_non_finite_and_int32_overflow():
 def test_config_validated_where_built(kw):
     with pytest.raises(ConfigError):
         HardwareConfig(**kw)
+
+
+def test_config_from_yaml(tmp_path):
+    from neckid.hardware.config import hardware_config_from_dict, load_hardware_config
+
+    f = tmp_path / "hw.yaml"
+    f.write_text("hardware:\n  encoder_lines: 1024\n  node_ids: [31, 32, 33]\n")
+    cfg = load_hardware_config(f)
+    assert cfg.counts_per_turn == 1024 * 4 * 24 and cfg.node_ids == (31, 32, 33)
+    with pytest.raises(ConfigError, match="unknown keys"):
+        hardware_config_from_dict({"encoder_line": 512})
+
+
+def test_virtual_rig_refuses_another_encoder():
+    from neckid.hardware.simulated import VirtualRig
+    from neckid.twin import VirtualNeck
+
+    with pytest.raises(ConfigError, match="encoder"):
+        VirtualRig(VirtualNeck("thesis-soft").simulator(), "enc-check", HardwareConfig(encoder_lines=1000))
