@@ -9,10 +9,13 @@ import numpy as np
 
 __all__ = ["DESCRIPTION", "add_arguments", "run"]
 
+#: Orientation speed of the benchmark's circle, deg/s (one turn in 4 s, well inside the rate limit).
+_TURN_DEG_S = 90.0
+
 DESCRIPTION = """CAN layer timing: three simulated iPOS drives in CSP on the virtual bus, on the wall clock.
 
 Every SYNC period the host calls the IK for the next pose of a circle (inclination
-15 deg, one turn of orientation per run), validates the set-points, sends the three
+15 deg, a turn of orientation every 4 s), validates the set-points, sends the three
 RPDOs and the SYNC, and waits for the three drives' TPDOs. The simulated drives
 move ideal axes (the set-point is the position), so the figures are those of the
 bus stack (python-can virtual bus, canopen, the host's checks), not of the
@@ -90,7 +93,7 @@ def _one_run(geometry, rate_hz: float, seconds: float) -> dict:
     bus = can.Bus(interface="virtual", channel=channel)
     neck = CanNeck(geometry, bus, None, config=cfg, mode="csp", clock="wall")
     n = int(round(seconds * rate_hz))
-    orientation = np.linspace(0.0, 360.0, n, endpoint=False)
+    orientation = (_TURN_DEG_S * period * np.arange(n)) % 360.0
     ik_to_frame = np.empty(n)
     try:
         neck.start()
