@@ -27,7 +27,8 @@ virtual neck's physics. Figures:
     frames handed to the bus, p99, ms.
 Targets: 100 Hz, 99 % on time, jitter p99 <= 2 ms, IK-to-frame <= 1 ms. The
 baseline is the group's own C++ loop rate, 50 Hz, run the same way in the same
-process; ratios are against it.
+process; ratios are against it. The machine's floor (the same wall-clock pacing
+with nothing on the bus) is printed too: on a loaded machine it bounds the jitter.
 
 examples:
   neckid bench can
@@ -129,6 +130,23 @@ def _one_run(geometry, rate_hz: float, seconds: float) -> dict:
     }
 
 
+def _bare_loop(rate_hz: float, seconds: float) -> dict:
+    """The machine's floor: the same wall-clock pacing with nothing on the bus."""
+    period = 1.0 / rate_hz
+    n = int(round(seconds * rate_hz))
+    stamps = np.empty(n)
+    nxt = time.perf_counter()
+    for k in range(n):
+        if nxt - time.perf_counter() > 0.001:
+            time.sleep(nxt - time.perf_counter() - 0.0005)
+        while time.perf_counter() < nxt:
+            time.sleep(0)
+        stamps[k] = time.perf_counter()
+        nxt += period
+    d = np.abs(np.diff(stamps) - period)
+    return {"on_time_share": float(np.mean(d <= 1e-3)), "jitter_p99_ms": float(np.percentile(d, 99) * 1e3)}
+
+
 def run(args) -> dict:
     from neckid.necks import get_neck
 
@@ -137,7 +155,8 @@ def run(args) -> dict:
     main = _one_run(geometry, args.rate, args.seconds)
     targets = {"sustained_rate_hz": 100.0, "on_time_share": 0.99, "jitter_p99_ms": 2.0,
                "ik_to_frame_p99_ms": 1.0}
-    figures = {"baseline": base, "run": main, "targets": targets,
+    floor = _bare_loop(args.rate, args.seconds)
+    figures = {"baseline": base, "run": main, "machine_floor": floor, "targets": targets,
                "rate_ratio_to_baseline": main["sustained_rate_hz"] / base["sustained_rate_hz"],
                "meets": {
                    "sustained_rate_hz": main["sustained_rate_hz"] >= 0.99 * args.rate and args.rate >= 100.0,
@@ -155,4 +174,6 @@ def run(args) -> dict:
         print(f"{'IK-to-frame p99 (ms)':28s}{base['ik_to_frame_p99_ms']:12.3f}{main['ik_to_frame_p99_ms']:12.3f}"
               f"{1.0:10.1f}")
         print(f"rate ratio to the {base['rate_hz']:g} Hz baseline: {figures['rate_ratio_to_baseline']:.2f}x")
+        print(f"machine floor (the same pacing, no bus) at {args.rate:g} Hz: {floor['on_time_share']:.1%} on time, "
+              f"jitter p99 {floor['jitter_p99_ms']:.3f} ms")
     return figures

@@ -47,7 +47,7 @@ class HardwareConfig:
             (0x6078) is reported in thousandths of it.
         sdo_timeout_s: how long an SDO request may wait for its answer.
         pdo_timeout_s: wall-clock wait for a drive's TPDOs after a SYNC in lock-step
-            (on the wall clock the wait ends at the next SYNC slot at the latest).
+            (on the wall clock at most ``heartbeat_timeout_s``).
     """
 
     encoder_lines: int = 512

@@ -396,9 +396,12 @@ class CanNeck:
         self.network.sync.transmit()
         self.sync_times.append(time.perf_counter())
         self.cycles += 1
-        deadline = time.perf_counter() + self.config.pdo_timeout_s
+        wait = self.config.pdo_timeout_s
         if self.clock == "wall":
-            deadline = min(deadline, self._next_sync)
+            # Late TPDOs delay the next SYNC (the period grid restarts) rather than stop
+            # the neck, up to the heartbeat timeout, so a lost drive is still caught in time.
+            wait = min(wait, self.config.heartbeat_timeout_s)
+        deadline = time.perf_counter() + wait
         with self._cond:
             while True:
                 waiting = [d for d in self.drives
