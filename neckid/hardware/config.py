@@ -46,8 +46,9 @@ class HardwareConfig:
         rated_current_a: the motor's rated current (0x6075); current actual
             (0x6078) is reported in thousandths of it.
         sdo_timeout_s: how long an SDO request may wait for its answer.
-        pdo_timeout_s: wall-clock wait for a drive's TPDOs after a SYNC in lock-step
-            (on the wall clock at most ``heartbeat_timeout_s``).
+        pdo_timeout_s: wall-clock wait for a drive's TPDOs after a SYNC in lock-step,
+            long enough that a busy machine never passes for a silent drive (on the
+            wall clock the wait is at most ``heartbeat_timeout_s``).
     """
 
     encoder_lines: int = 512
@@ -62,7 +63,7 @@ class HardwareConfig:
     profile_acceleration_rad_s2: float = 60.0
     rated_current_a: float = 2.0
     sdo_timeout_s: float = 0.3
-    pdo_timeout_s: float = 0.5
+    pdo_timeout_s: float = 2.0
 
     def __post_init__(self) -> None:
         for f in fields(self):

@@ -238,6 +238,7 @@ class SimulatedIpos:
             finally:
                 self._internal = False
             self._heartbeat_ms = int(self._get(OBJ["heartbeat_producer"]))
+            self._put(OBJ["modes_display"], int(self._get(OBJ["modes_of_operation"])))
 
     # -- the drive --------------------------------------------------------------------
     def statusword(self) -> int:
