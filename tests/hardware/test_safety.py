@@ -31,7 +31,7 @@ class _NanIK:
 
 
 class _DomainIK:
-    """The analytical IK with a training domain of inclinations up to 12 degrees."""
+    """The analytical IK with a training domain of inclinations up to 3 degrees."""
 
     def __init__(self):
         self.base = analytical_ik(GEOMETRY)
@@ -46,8 +46,8 @@ class _DomainIK:
 
     def check_domain(self, inclination_deg, orientation_deg, payload_kg=None, *, strict=False):
         self.strict_seen.append(strict)
-        if np.max(inclination_deg) > 12 and strict:
-            raise InputError(f"inclination {float(np.max(inclination_deg))} deg: outside the training domain 0..12 deg")
+        if np.max(inclination_deg) > 3 and strict:
+            raise InputError(f"inclination {float(np.max(inclination_deg))} deg: outside the training domain 0..3 deg")
 
 
 def _setpoints(frames):
