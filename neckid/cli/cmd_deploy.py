@@ -12,6 +12,7 @@ because it joins three layer-3 packages (hardware, twin, logs).
 
 from __future__ import annotations
 
+import contextlib
 import os
 from pathlib import Path
 from typing import Any
@@ -120,61 +121,55 @@ def deploy(geometry, ik, trajectory, *, bus: str = "virtual", mode: str = "pp",
     validate_motor_angles(ik.motor_angles(traj.inclination_deg, traj.orientation_deg, traj.payload_kg),
                           geometry.limits)
 
-    rig = serial_imu = None
     if imu_spec not in (None, "virtual") and spec.virtual:
         raise InputError(f"--imu {imu_spec}: the virtual bus uses the virtual neck's IMU")
-    if spec.virtual:
-        from neckid.twin import VirtualNeck
-
-        sim = VirtualNeck(geometry, seed=seed).simulator(payload_kg=float(traj.payload_kg[0]))
-        rig = VirtualRig(sim, spec.channel, config, faults)
-        imu = rig
-    else:
-        kind, _, port = (imu_spec or "").partition(":")
-        if kind not in ("arduino", "gx5") or not port:
-            raise ConfigError(f"--bus {bus}: a real neck needs its IMU, --imu arduino:PORT or gx5:PORT "
-                              "(e.g. --imu arduino:/dev/ttyACM0)")
-        from neckid.hardware.imu_serial import SerialImu
-
-        imu = SerialImu(port, kind)
-        serial_imu = imu
-        # The first sample before anything moves (the IMU watch needs a clock to compare).
-        deadline = time.monotonic() + 2.0
-        while imu.samples == 0 and time.monotonic() < deadline:
-            time.sleep(0.01)
-    trace = CanTrace(can_trace, spec) if can_trace is not None else None
-    host_bus = can.Bus(interface=spec.interface, channel=spec.channel)
     summary: dict[str, Any] = {"bus": f"{spec.interface}:{spec.channel}", "mode": mode,
                                "trajectory": traj.name, "poses": traj.n_poses, "log": str(log_path),
                                "can_trace": None if can_trace is None else str(can_trace),
                                "faults": [], "injected": [f"{f.kind}@{f.at_s}:{f.motor}" for f in faults]}
-    # Simulated drives run in lock-step with SYNC (deterministic); real ones on the wall clock.
-    neck = CanNeck(geometry, host_bus, imu, config=config, mode=mode, ik=ik,
-                   strict_domain=strict_domain, clock="sync" if spec.virtual else "wall")
-    tracked = _Tracked(neck)
-    meta = run_metadata(geometry, ik, traj, payload_kg=None, seed=seed,
-                        plant=f"neckid.hardware.CanNeck({spec.interface}, {mode})",
-                        extra={"ik_spec": ik_spec, "bus": summary["bus"], "can_mode": mode,
-                               "node_ids": list(config.node_ids), "injected_faults": summary["injected"]})
     fault = None
-    try:
-        with neck:
-            try:
-                out = record_run(tracked, ik, traj, log_path, metadata=meta, start_ns=start_ns,
-                                 progress=progress)
-                summary.update(messages=out["messages"], neck_time_s=out["neck_time_s"])
-            finally:
-                tracked._close_pose()
-    except HardwareFault as exc:
-        fault = exc
-    finally:
-        host_bus.shutdown()
-        if trace is not None:
-            trace.close()
-        if rig is not None:
-            rig.close()
-        if serial_imu is not None:
-            serial_imu.close()
+    with contextlib.ExitStack() as stack:  # closes, in reverse, whatever was opened
+        if spec.virtual:
+            from neckid.twin import VirtualNeck
+
+            sim = VirtualNeck(geometry, seed=seed).simulator(payload_kg=float(traj.payload_kg[0]))
+            imu = stack.enter_context(VirtualRig(sim, spec.channel, config, faults))
+        else:
+            kind, _, port = (imu_spec or "").partition(":")
+            if kind not in ("arduino", "gx5") or not port:
+                raise ConfigError(f"--bus {bus}: a real neck needs its IMU, --imu arduino:PORT or gx5:PORT "
+                                  "(e.g. --imu arduino:/dev/ttyACM0)")
+            from neckid.hardware.imu_serial import SerialImu
+
+            imu = SerialImu(port, kind)
+            stack.callback(imu.close)
+            # The first sample before anything moves (the IMU watch needs a clock to compare).
+            deadline = time.monotonic() + 2.0
+            while imu.samples == 0 and time.monotonic() < deadline:
+                time.sleep(0.01)
+        if can_trace is not None:
+            stack.callback(CanTrace(can_trace, spec).close)
+        host_bus = can.Bus(interface=spec.interface, channel=spec.channel)
+        stack.callback(host_bus.shutdown)
+        # Simulated drives run in lock-step with SYNC (deterministic); real ones on the wall clock.
+        neck = CanNeck(geometry, host_bus, imu, config=config, mode=mode, ik=ik,
+                       strict_domain=strict_domain, clock="sync" if spec.virtual else "wall")
+        tracked = _Tracked(neck)
+        meta = run_metadata(geometry, ik, traj, payload_kg=None, seed=seed,
+                            plant=f"neckid.hardware.CanNeck({spec.interface}, {mode})",
+                            extra={"ik_spec": ik_spec, "bus": summary["bus"], "can_mode": mode,
+                                   "node_ids": list(config.node_ids),
+                                   "injected_faults": summary["injected"]})
+        try:
+            with neck:
+                try:
+                    out = record_run(tracked, ik, traj, log_path, metadata=meta, start_ns=start_ns,
+                                     progress=progress)
+                    summary.update(messages=out["messages"], neck_time_s=out["neck_time_s"])
+                finally:
+                    tracked._close_pose()
+        except HardwareFault as exc:
+            fault = exc
     errors = [float(np.abs(r - t).max()) for t, r in zip(tracked.targets, tracked.reached)]
     tol = 8.0 * 2.0 * np.pi / config.counts_per_turn
     summary.update(
