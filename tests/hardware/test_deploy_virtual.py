@@ -1,7 +1,6 @@
 """End to end on the virtual bus, both modes: every pose reached, the MCAP log complete,
 and the CAN trace (read back with can.LogReader) following CiA 301 / CiA 402."""
 
-import struct
 
 import numpy as np
 import pytest
