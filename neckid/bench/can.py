@@ -42,6 +42,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--baseline-rate", type=float, default=50.0,
                         help="baseline SYNC rate, Hz (default 50, the group's C++ loop)")
     parser.add_argument("--seconds", type=float, default=3.0, help="length of each run, s (default 3)")
+    parser.add_argument("--heartbeat-timeout", type=float, default=0.05,
+                        help="drive lost after this long without heartbeat or TPDO, s (default 0.05; "
+                             "raise it on a loaded machine)")
 
 
 class _IdealAxes:
@@ -78,7 +81,7 @@ class _IdealAxis:
         return self.target_rad - self.position_rad
 
 
-def _one_run(geometry, rate_hz: float, seconds: float) -> dict:
+def _one_run(geometry, rate_hz: float, seconds: float, heartbeat_timeout_s: float) -> dict:
     import can
 
     from neckid.hardware.config import HardwareConfig
@@ -87,7 +90,7 @@ def _one_run(geometry, rate_hz: float, seconds: float) -> dict:
     from neckid.ik import analytical_ik
 
     period = 1.0 / rate_hz
-    cfg = HardwareConfig(sync_period_s=period)
+    cfg = HardwareConfig(sync_period_s=period, heartbeat_timeout_s=heartbeat_timeout_s)
     ik = analytical_ik(geometry)
     channel = f"bench-{uuid.uuid4().hex[:8]}"
     rig = VirtualRig(None, channel, cfg, clock="wall", motion=_IdealAxes())
@@ -151,8 +154,9 @@ def run(args) -> dict:
     from neckid.necks import get_neck
 
     geometry = get_neck(args.neck)
-    base = _one_run(geometry, args.baseline_rate, args.seconds)
-    main = _one_run(geometry, args.rate, args.seconds)
+    hb = getattr(args, "heartbeat_timeout", 0.05)
+    base = _one_run(geometry, args.baseline_rate, args.seconds, hb)
+    main = _one_run(geometry, args.rate, args.seconds, hb)
     targets = {"sustained_rate_hz": 100.0, "on_time_share": 0.99, "jitter_p99_ms": 2.0,
                "ik_to_frame_p99_ms": 1.0}
     floor = _bare_loop(args.rate, args.seconds)

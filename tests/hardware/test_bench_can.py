@@ -7,7 +7,9 @@ import argparse
 def test_bench_can_smoke():
     from neckid.bench import can as bench
 
-    args = argparse.Namespace(neck="thesis-soft", rate=100.0, baseline_rate=50.0, seconds=0.2, json=True)
+    # A generous heartbeat timeout: on the wall clock a busy test machine must not pass for a lost drive.
+    args = argparse.Namespace(neck="thesis-soft", rate=100.0, baseline_rate=50.0, seconds=0.2,
+                              heartbeat_timeout=1.0, json=True)
     figures = bench.run(args)
     for run in (figures["baseline"], figures["run"]):
         assert run["setpoints"] == round(0.2 * run["rate_hz"])
