@@ -169,7 +169,12 @@ class VirtualSetup:
     def frames(self) -> list[Frame]:
         import time
 
-        time.sleep(0.1)
+        # Every frame sent is already queued on the tap (the virtual bus copies it on
+        # send); wait until the tap's listener has taken them all.
+        deadline = time.monotonic() + 5.0
+        while not self.tap.queue.empty() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        time.sleep(0.05)
         while True:
             msg = self.buffer.get_message(timeout=0.05)
             if msg is None:
