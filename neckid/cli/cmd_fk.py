@@ -62,17 +62,17 @@ def forward_pose(neck: str, lengths=None, motor_angles=None, payload: float | No
                 f"(limit {ik.rest_length_m / g.winch_radius_m:.4g} rad)"
             )
     res = ik.forward(theta[None, :], None if payload is None else np.array([payload]))
-    inc = math.degrees(float(res.inclination_rad[0]))
+    inc = float(res.inclination_deg[0])
     hi = g.workspace.inclination_max_deg
     if not math.isfinite(inc) or inc > hi + _SLACK_DEG:
         raise InputError(
             f"{name}={arr.tolist()}: gives inclination {inc:.6g} deg, above the workspace maximum {hi} deg"
         )
-    ori = float(res.orientation_rad[0])
+    ori = float(res.orientation_deg[0])
     return {
         "neck": g.name,
         "inclination_deg": inc,
-        "orientation_deg": None if math.isnan(ori) else math.degrees(ori),
+        "orientation_deg": None if math.isnan(ori) else ori,
         "cc_residual_m": float(res.residual[0]),
         "motor_angles_rad": theta.tolist(),
         "cable_lengths_m": lengths_from_motor_angles(theta, ik.rest_length_m, g.winch_radius_m).tolist(),

@@ -61,15 +61,7 @@ def finite_float(name: str):
 
 
 def resolve_ik(geometry, model: str | None):
-    """The analytical IK of ``geometry`` (``model`` None or ``"analytical"``), or the
-    model folder ``model`` loaded for that geometry: a folder made for another neck
-    or another geometry is refused (:func:`neckid.ik.load_model`)."""
-    from pathlib import Path
+    """The IK that ``--ik`` / ``--model`` names (:func:`neckid.ik.resolve_ik`)."""
+    from neckid.ik import resolve_ik as _resolve
 
-    from neckid.ik import analytical_ik, load_model
-
-    if model is None or model == "analytical":
-        return analytical_ik(geometry)
-    if not Path(model).is_dir():
-        raise InputError(f"{model!r}: expected 'analytical' or a model folder")
-    return load_model(model, geometry=geometry)
+    return _resolve(model, geometry)

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from neckid.errors import InputError
-from neckid.ik.base import InverseKinematics, validate_poses
+from neckid.ik.base import ForwardPose, InverseKinematics, forward_pose_deg, validate_poses
 from neckid.kinematics import constant_curvature as cc
 from neckid.kinematics import routed
 from neckid.necks.geometry import NeckGeometry, Workspace
@@ -46,8 +46,13 @@ class AnalyticalIK(InverseKinematics):
         """L_rest of Equation 4.26: the cable length that reads as motor angle 0."""
         raise NotImplementedError
 
-    def forward(self, theta_rad: ArrayLike, payload_kg: ArrayLike | None = None) -> cc.ForwardResult:
-        """Direct kinematics of this model: motor angles (..., 3) rad to the pose (rad)."""
+    def forward(self, theta_rad: ArrayLike, payload_kg: ArrayLike | None = None) -> ForwardPose:
+        """Direct kinematics of this model: motor angles (..., 3), rad, to the pose in
+        DEGREES (the public convention of :mod:`neckid.ik.base`), orientation NaN at
+        zero inclination."""
+        return forward_pose_deg(self._forward_rad(np.asarray(theta_rad, float), payload_kg))
+
+    def _forward_rad(self, theta_rad: np.ndarray, payload_kg: ArrayLike | None) -> cc.ForwardResult:
         raise NotImplementedError
 
 
@@ -98,7 +103,7 @@ class ConstantCurvatureIK(AnalyticalIK):
             return cc.cable_lengths_chord(alpha, beta, g.length_m, g.base_radius_m, g.cable_angles_rad)
         return cc.cable_lengths(alpha, beta, self.geometry)
 
-    def forward(self, theta_rad, payload_kg=None):
+    def _forward_rad(self, theta_rad, payload_kg=None):
         """DK: the closed form from motor angles when a = b, Gauss-Newton otherwise."""
         if self.geometry.symmetric:
             return cc.forward_from_motor_angles(theta_rad, self.geometry)
@@ -133,7 +138,7 @@ class RoutedTendonIK(AnalyticalIK):
     def _cable_lengths(self, alpha, beta, payload):
         return routed.routed_lengths(alpha, beta, self.geometry)
 
-    def forward(self, theta_rad, payload_kg=None):
+    def _forward_rad(self, theta_rad, payload_kg=None):
         """DK in closed form (see :func:`neckid.kinematics.routed.routed_forward`)."""
         return routed.routed_forward(theta_rad, self.geometry)
 
@@ -193,7 +198,7 @@ class SpringIK(AnalyticalIK):
             return out[0]
         return out
 
-    def forward(self, theta_rad, payload_kg=None):
+    def _forward_rad(self, theta_rad, payload_kg=None):
         """DK by Gauss-Newton on the static model's cable lengths at the given payload."""
         th = np.asarray(theta_rad, float)
         flat = th.reshape(-1, 3)

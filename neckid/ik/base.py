@@ -1,12 +1,18 @@
 """The one inverse-kinematics interface every neckid model implements.
 
-In: inclination and orientation in degrees (arrays or scalars), optionally the
-payload in kg. Out: the three motor angles in rad, theta_i = (L_rest - L_i) / r
-(thesis Equation 4.26; positive winds cable i in).
+The public convention: poses are in DEGREES both ways, motor angles in rad.
+:meth:`InverseKinematics.motor_angles` takes inclination and orientation in
+degrees (arrays or scalars), optionally the payload in kg, and returns the three
+motor angles in rad, theta_i = (L_rest - L_i) / r (thesis Equation 4.26;
+positive winds cable i in). ``forward`` (the analytical models' direct
+kinematics) takes motor angles in rad and returns a :class:`ForwardPose` in
+degrees. Inside, everything is SI (rad).
 
 Every call goes through :meth:`InverseKinematics.motor_angles`, which validates
-the poses against the model's workspace *before* any subclass code runs, so no
-implementation can turn a bad pose into a motor command. Subclasses implement
+the poses against the model's workspace and the neck's payload limit *before*
+any subclass code runs, and every output against the neck's motor position
+limit (:func:`neckid.necks.limits.validate_motor_angles`), so no implementation
+can turn a bad pose into a motor command. Subclasses implement
 ``_motor_angles`` (arrays, SI units) and may implement ``_motor_angles_one``
 (one pose, plain floats) for low latency.
 """
@@ -15,23 +21,29 @@ from __future__ import annotations
 
 import abc
 import math
+import warnings
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from neckid.errors import InputError
+from neckid.errors import InputError, OutOfDomainWarning
+from neckid.ik.domain import TrainingDomain
 from neckid.necks.geometry import NeckGeometry, Workspace
+from neckid.necks.limits import validate_motor_angles
+from neckid.units import DEG2RAD, RAD2DEG, wrap_deg
 
 __all__ = [
     "INPUT_NAMES",
     "OUTPUT_NAMES",
     "IKDescription",
     "Poses",
+    "ForwardPose",
+    "forward_pose_deg",
     "validate_poses",
     "validate_pose",
-    "validate_motor_angles",
     "InverseKinematics",
 ]
 
@@ -40,7 +52,31 @@ INPUT_NAMES = ("inclination_deg", "orientation_deg", "payload_kg")
 #: Names of the interface's outputs, rad.
 OUTPUT_NAMES = ("theta1_rad", "theta2_rad", "theta3_rad")
 
-_DEG = math.pi / 180.0
+
+class ForwardPose(NamedTuple):
+    """The pose that motor angles give (an IK's ``forward``), degrees.
+
+    Attributes:
+        inclination_deg: alpha, deg.
+        orientation_deg: beta in [0, 360) deg; NaN where alpha == 0 (undefined).
+        residual: how far the input is from any pose of the model (the
+            kinematics' residual, m of cable length).
+    """
+
+    inclination_deg: np.ndarray
+    orientation_deg: np.ndarray
+    residual: np.ndarray
+
+
+def forward_pose_deg(result) -> ForwardPose:
+    """A :class:`neckid.kinematics.ForwardResult` (rad) as a :class:`ForwardPose` (deg)."""
+    inc = np.asarray(result.inclination_rad, float) * RAD2DEG
+    ori_rad = np.asarray(result.orientation_rad, float)
+    ori = np.full(ori_rad.shape, np.nan)
+    ok = np.isfinite(ori_rad)
+    if ok.any():
+        ori[ok] = wrap_deg(ori_rad[ok] * RAD2DEG, "orientation_deg")
+    return ForwardPose(inc, ori, np.asarray(result.residual, float))
 
 
 @dataclass(frozen=True)
@@ -97,6 +133,9 @@ def validate_poses(
 ) -> Poses:
     """Check poses against a workspace and convert them to SI.
 
+    Orientation is wrapped into [0, 360) deg by :func:`neckid.units.wrap_deg`
+    (which refuses magnitudes above 2**32 deg) before it becomes rad.
+
     Raises:
         InputError: naming the first bad value, its index and the limit: NaN or
             inf anywhere, inclination outside the workspace, negative payload or
@@ -135,11 +174,11 @@ def validate_poses(
         if pay.size and pay.max() > payload_max_kg:
             i = int(np.argmax(pay))
             raise InputError(
-                f"payload_kg={float(pay[i])!r} (index {i}): above the model's maximum {payload_max_kg} kg"
+                f"payload_kg={float(pay[i])!r} (index {i}): above the neck's maximum {payload_max_kg} kg"
             )
         pay = np.broadcast_to(pay, (n,))
-    inc_rad = np.broadcast_to(inc * _DEG, (n,))
-    ori_rad = np.broadcast_to(ori * _DEG, (n,))
+    inc_rad = np.broadcast_to(inc * DEG2RAD, (n,))
+    ori_rad = np.broadcast_to(wrap_deg(ori, "orientation_deg") * DEG2RAD, (n,))
     return Poses(inc_rad, ori_rad, pay)
 
 
@@ -170,21 +209,10 @@ def validate_pose(
     elif not math.isfinite(payload_kg) or payload_kg < 0.0:
         raise InputError(f"payload_kg={payload_kg!r}: must be a finite number >= 0")
     elif payload_kg > payload_max_kg:
-        raise InputError(f"payload_kg={payload_kg!r}: above the model's maximum {payload_max_kg} kg")
-    return inclination_deg * _DEG, orientation_deg * _DEG, float(payload_kg)
-
-
-def validate_motor_angles(theta: np.ndarray, limit_rad: float | None = None) -> np.ndarray:
-    """Check a model's output before it can become a command: finite, (n, 3), within limit."""
-    if theta.ndim != 2 or theta.shape[1] != 3:
-        raise InputError(f"motor angles: expected shape (n, 3), got {theta.shape}")
-    _check_finite("motor angle", theta.reshape(-1))
-    if limit_rad is not None and theta.size and np.abs(theta).max() > limit_rad:
-        i = int(np.argmax(np.abs(theta).max(axis=1)))
-        raise InputError(
-            f"motor angles {theta[i].tolist()} (pose {i}): beyond the limit of +-{limit_rad} rad"
-        )
-    return theta
+        raise InputError(f"payload_kg={payload_kg!r}: above the neck's maximum {payload_max_kg} kg")
+    if not 0.0 <= orientation_deg < 360.0:  # the common case needs no wrap
+        orientation_deg = float(wrap_deg(orientation_deg, "orientation_deg"))
+    return inclination_deg * DEG2RAD, orientation_deg * DEG2RAD, float(payload_kg)
 
 
 class InverseKinematics(abc.ABC):
@@ -195,20 +223,26 @@ class InverseKinematics(abc.ABC):
     with the same input give the same output.
 
     Attributes:
-        geometry: the neck this model is for.
+        geometry: the neck this model is for; its ``limits`` bound the payload
+            accepted and the motor angles returned.
         workspace: the inclination range it accepts (by default the neck's).
-        payload_aware: whether the payload input changes the output.
-        payload_max_kg: the largest payload accepted.
+        payload_aware: whether the payload input changes the output (the one
+            definition: a class attribute, which a model kind whose folders
+            differ, such as ``mlp``, sets per instance from its folder).
+        payload_max_kg: the largest payload accepted (``geometry.limits``).
+        training_domain: what a fitted model was trained on (None for
+            analytical models, whose domain is the workspace).
     """
 
     model_kind: ClassVar[str] = "abstract"
-    payload_aware: ClassVar[bool] = False
+    payload_aware: bool = False
+    training_domain: TrainingDomain | None = None
 
-    def __init__(self, geometry: NeckGeometry, workspace: Workspace | None = None,
-                 payload_max_kg: float = 5.0) -> None:
+    def __init__(self, geometry: NeckGeometry, workspace: Workspace | None = None) -> None:
         self.geometry = geometry
         self.workspace = workspace if workspace is not None else geometry.workspace
-        self.payload_max_kg = float(payload_max_kg)
+        self.payload_max_kg = float(geometry.limits.payload_max_kg)
+        self._position_max_rad = float(geometry.limits.motor_position_max_rad)
 
     # -- the public, validated entry point -------------------------------------------
     def motor_angles(
@@ -221,14 +255,17 @@ class InverseKinematics(abc.ABC):
 
         Args:
             inclination_deg: scalar or array (n,), deg, within :attr:`workspace`.
-            orientation_deg: scalar or array (n,), deg (any value; periodic).
-            payload_kg: None (0 kg), a scalar, or an array (n,), kg, >= 0.
+            orientation_deg: scalar or array (n,), deg (any value up to 2**32 deg; periodic).
+            payload_kg: None (0 kg), a scalar, or an array (n,), kg, in
+                [0, ``geometry.limits.payload_max_kg``]; ignored by models that
+                are not :attr:`payload_aware`.
 
         Returns:
-            Array of shape (3,) for scalar inputs, (n, 3) for arrays.
+            Array of shape (3,) for scalar inputs, (n, 3) for arrays, rad.
 
         Raises:
-            InputError: for any pose outside the workspace, NaN, inf or a bad payload.
+            InputError: for any pose outside the workspace, NaN, inf, a bad
+                payload, or motor angles beyond the neck's position limit.
         """
         scalar = (isinstance(inclination_deg, (int, float))
                   and isinstance(orientation_deg, (int, float))
@@ -238,16 +275,43 @@ class InverseKinematics(abc.ABC):
                                     None if payload_kg is None else float(payload_kg),
                                     self.workspace, self.payload_max_kg)
             t1, t2, t3 = self._motor_angles_one(a, b, p)
-            if not (math.isfinite(t1) and math.isfinite(t2) and math.isfinite(t3)):
-                raise InputError(f"{self.model_kind}: non-finite motor angles {[t1, t2, t3]}")
+            lim = self._position_max_rad
+            if not (-lim <= t1 <= lim and -lim <= t2 <= lim and -lim <= t3 <= lim):  # NaN fails too
+                validate_motor_angles((t1, t2, t3), self.geometry.limits)
             return np.array((t1, t2, t3))
         poses = validate_poses(inclination_deg, orientation_deg, payload_kg,
                                self.workspace, self.payload_max_kg)
         out = self._motor_angles(*poses)
-        validate_motor_angles(out)
+        if out.ndim != 2 or out.shape[1] != 3:  # a bug of the model, not of the input
+            raise RuntimeError(f"{self.model_kind}: motor angles of shape {out.shape}, not (n, 3)")
+        validate_motor_angles(out, self.geometry.limits)
         if np.ndim(inclination_deg) == 0 and np.ndim(orientation_deg) == 0 and np.ndim(payload_kg) == 0:
             return out[0]
         return out
+
+    def check_domain(self, inclination_deg: ArrayLike, orientation_deg: ArrayLike,
+                     payload_kg: ArrayLike | None = None, *, strict: bool = False) -> bool:
+        """Whether poses lie in the model's training domain.
+
+        Outside it, warns with :class:`~neckid.errors.OutOfDomainWarning` naming the
+        first value and the range, or raises :class:`~neckid.errors.InputError` when
+        ``strict``. Models without a training domain (analytical) always return True.
+        The poses themselves are validated as by :meth:`motor_angles`.
+        """
+        poses = validate_poses(inclination_deg, orientation_deg, payload_kg,
+                               self.workspace, self.payload_max_kg)
+        dom = self.training_domain
+        if dom is None:
+            return True
+        pay = poses.payload_kg if (self.payload_aware and payload_kg is not None) else None
+        msg = dom.outside(poses.inclination_rad * RAD2DEG, pay)
+        if msg is None:
+            return True
+        msg = f"{self.model_kind} model: {msg}"
+        if strict:
+            raise InputError(msg)
+        warnings.warn(msg, OutOfDomainWarning, stacklevel=2)
+        return False
 
     __call__ = motor_angles
 
@@ -263,6 +327,28 @@ class InverseKinematics(abc.ABC):
         out = self._motor_angles(np.array([inclination_rad]), np.array([orientation_rad]),
                                  np.array([payload_kg]))
         return tuple(out[0].tolist())  # type: ignore[return-value]
+
+    # -- model folders ------------------------------------------------------------------------
+    @classmethod
+    def load(cls, folder: str | Path, geometry: NeckGeometry | None = None, **kwargs: Any):
+        """Load a model folder of this class's kind (any kind: :func:`neckid.ik.load_model`).
+
+        Raises:
+            ModelFolderError: see :func:`neckid.ik.folder.read_model_folder`, or a
+                folder of another kind.
+        """
+        from neckid.ik.folder import ModelFolderError, read_model_folder
+
+        mf = read_model_folder(folder, geometry)
+        if mf.model_kind != cls.model_kind:
+            raise ModelFolderError(f"model folder {folder}: model_kind {mf.model_kind!r}, "
+                                   f"{cls.__name__} serves {cls.model_kind!r} (use load_model)")
+        return cls.from_folder(mf, geometry, **kwargs)
+
+    @classmethod
+    def from_folder(cls, mf, geometry: NeckGeometry | None = None, **kwargs: Any):
+        """Build the model from a verified :class:`~neckid.ik.folder.ModelFolder`."""
+        raise NotImplementedError(f"{cls.__name__} is not stored in model folders")
 
     # -- self-description ---------------------------------------------------------------------
     @property
@@ -295,7 +381,9 @@ class InverseKinematics(abc.ABC):
             },
             payload_aware=self.payload_aware,
             payload_max_kg=self.payload_max_kg,
-            extra=self._describe_extra(),
+            extra={**self._describe_extra(),
+                   "training_domain": (None if self.training_domain is None
+                                       else self.training_domain.to_dict())},
         )
 
     def _describe_extra(self) -> dict[str, Any]:

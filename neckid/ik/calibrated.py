@@ -31,6 +31,7 @@ import numpy as np
 
 from neckid.errors import ConfigError, InputError
 from neckid.ik.base import InverseKinematics
+from neckid.ik.domain import TrainingDomain
 from neckid.necks.geometry import NeckGeometry, Workspace
 
 __all__ = [
@@ -178,7 +179,9 @@ class CalibratedAnalyticalIK(InverseKinematics):
         frame = dataset.frame if split is None else dataset.subset(split)
         ik = cls.fit(geometry, frame["inclination_deg"].to_numpy(), frame["orientation_deg"].to_numpy(),
                      frame[["theta1_rad", "theta2_rad", "theta3_rad"]].to_numpy(), **kwargs)
-        ik.fit_info["dataset_manifest_hash"] = getattr(dataset, "manifest_hash", None)
+        ik.training_domain = TrainingDomain.from_samples(
+            frame["inclination_deg"].to_numpy(), frame["orientation_deg"].to_numpy(), None,
+            getattr(dataset, "manifest_hash", None))
         return ik
 
     def _motor_angles(self, alpha, beta, payload):
@@ -190,27 +193,23 @@ class CalibratedAnalyticalIK(InverseKinematics):
     # -- model folder -----------------------------------------------------------------------
     def export(self, folder: str | Path, metrics: Mapping[str, Any] | None = None) -> Path:
         """Write a model folder (config.json only: the parameters are the model)."""
-        from neckid.models.folder import write_model_folder
+        from neckid.ik.folder import write_model_folder
 
         return write_model_folder(folder, MODEL_KIND, {"params": self.params.to_dict(),
                                                        "fit": self.fit_info},
-                                  None, self.geometry,
-                                  dataset_manifest_hash=self.fit_info.get("dataset_manifest_hash"),
+                                  None, self.geometry, training_domain=self.training_domain,
                                   metrics=metrics)
 
     @classmethod
-    def load(cls, folder: str | Path, geometry: NeckGeometry | None = None) -> "CalibratedAnalyticalIK":
-        from neckid.models.folder import read_model_folder
-        from neckid.necks.presets import get_neck
+    def from_folder(cls, mf, geometry: NeckGeometry | None = None, **kwargs: Any) -> "CalibratedAnalyticalIK":
+        from neckid.ik.folder import folder_geometry
 
-        mf = read_model_folder(folder, geometry, required_keys=("params",))
-        if geometry is None:
-            geometry = get_neck(mf.config["geometry"]["name"])
-            from neckid.models.folder import check_geometry
-
-            check_geometry(mf.config, geometry, folder)
-        return cls(geometry, CalibrationParams.from_dict(mf.config["params"]),
-                   fit_info=mf.config.get("fit"))
+        rec = mf.record
+        ik = cls(folder_geometry(mf, geometry), CalibrationParams.from_dict(rec.params),
+                 fit_info=rec.fit)
+        if rec.training_domain is not None:
+            ik.training_domain = TrainingDomain.from_dict(rec.training_domain.model_dump())
+        return ik
 
     @property
     def model_id(self) -> str:
@@ -219,16 +218,3 @@ class CalibratedAnalyticalIK(InverseKinematics):
 
         h = hashlib.sha256(json.dumps(self.params.to_dict(), sort_keys=True).encode()).hexdigest()
         return f"{MODEL_KIND}:{self.geometry.name}:{h[:12]}"
-
-
-def _register() -> None:
-    try:
-        from neckid.models.registry import register_model_kind, model_kinds
-
-        if MODEL_KIND not in model_kinds():
-            register_model_kind(MODEL_KIND, "neckid.ik.calibrated:CalibratedAnalyticalIK.load")
-    except ImportError:  # pragma: no cover - models not installed
-        pass
-
-
-_register()

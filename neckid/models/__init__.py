@@ -1,7 +1,7 @@
 """Learned models of the neck: config, torch MLP, trainer, model folder, sklearn wrapper.
 
-Names are imported lazily, so ``import neckid.models.features`` (numpy only, used
-by :mod:`neckid.ik.learned`) never pulls in torch.
+Names are imported lazily, so importing one module (say the numpy-only
+``neckid.models.features``) never pulls in torch. Serving lives in :mod:`neckid.ik`.
 """
 
 from __future__ import annotations
@@ -15,8 +15,8 @@ _EXPORTS: dict[str, str] = {
     "ModelConfig": "config_train", "TrainerConfig": "config_train", "DataConfig": "config_train",
     "EarlyStoppingConfig": "config_train", "load_train_config": "config_train",
     "train_config_from_dict": "config_train", "register_config_kind": "config_train",
-    # architectures, encodings, numpy forward pass
-    "family_hidden_sizes": "features", "NumpyMLP": "features", "fit_scaling": "features",
+    # architectures, encodings, scaling
+    "family_hidden_sizes": "features", "fit_scaling": "features",
     "encode_inputs": "features", "decode_outputs": "features",
     # torch model and trainer
     "NeckMLP": "model_mlp", "build_model": "model_mlp", "architecture_from_config": "model_mlp",
@@ -27,8 +27,10 @@ _EXPORTS: dict[str, str] = {
     # model folder
     "FORMAT_VERSION": "folder", "export_model": "folder", "read_model_folder": "folder",
     "geometry_id": "folder", "ModelFolder": "folder", "write_model_folder": "folder",
-    "load_torch_model": "folder",
-    "register_model_kind": "registry", "load_model": "registry", "model_kinds": "registry",
+    "load_torch_model": "folder", "predict_folder": "folder",
+    # hybrid training
+    "fit_hybrid": "train_hybrid", "fit_residual_mlp": "train_hybrid",
+    "train_hybrid_from_dict": "train_hybrid",
     # scikit-learn
     "NeckMLPRegressor": "sklearn",
     # onnx

@@ -74,11 +74,11 @@ FORWARD_INPUTS = ("theta1_rad", "theta2_rad", "theta3_rad", "payload_kg")
 #: The one table of allowed values (scikit-learn's ``_parameter_constraints`` habit).
 ALLOWED: dict[str, tuple[Any, ...]] = {
     "backend": ("torch", "sklearn"),
-    "model.kind": ("mlp",),
+    "model.kind": ("mlp", "hybrid"),
     "model.direction": ("inverse", "forward"),
     "model.family": FAMILIES,
     "model.activation": ("tanh", "elu", "logistic", "relu"),
-    "model.orientation_encoding": ("raw", "sincos"),
+    "model.orientation_encoding": ("raw", "sincos", "tilt"),
     "trainer.optimizer": ("adam", "sgd"),
     "trainer.lr_schedule": ("constant", "adaptive", "cosine"),
     "trainer.device": ("auto", "cpu", "cuda"),
@@ -88,7 +88,7 @@ ALLOWED: dict[str, tuple[Any, ...]] = {
 }
 
 #: Extra model keys accepted for kinds registered by other modules (kind -> keys).
-_KIND_EXTRA_KEYS: dict[str, tuple[str, ...]] = {"mlp": ()}
+_KIND_EXTRA_KEYS: dict[str, tuple[str, ...]] = {"mlp": (), "hybrid": ("base", "residual")}
 
 
 def register_config_kind(kind: str, extra_keys: tuple[str, ...] = ()) -> None:

@@ -129,6 +129,11 @@ class NeckMLP(nn.Module):
         if j is None:
             return x
         ori = x[:, j]
+        if self.architecture["orientation_encoding"] == "tilt":  # mirrors neckid.ik.encoding
+            r = torch.deg2rad(torch.remainder(ori, 360.0))
+            inc = x[:, j - 1]
+            return torch.cat([x[:, :j - 1], (inc * torch.cos(r))[:, None],
+                              (inc * torch.sin(r))[:, None], x[:, j + 1:]], dim=1)
         if self.architecture["orientation_encoding"] == "sincos":
             r = torch.deg2rad(ori)
             return torch.cat([x[:, :j], torch.sin(r)[:, None], torch.cos(r)[:, None],
@@ -136,6 +141,10 @@ class NeckMLP(nn.Module):
         return torch.cat([x[:, :j], torch.remainder(ori, 360.0)[:, None], x[:, j + 1:]], dim=1)
 
     def decode(self, t: torch.Tensor) -> torch.Tensor:
+        if (self.architecture["direction"] == "forward"
+                and self.architecture["orientation_encoding"] == "tilt"):
+            ori = torch.remainder(torch.rad2deg(torch.atan2(t[:, 1], t[:, 0])), 360.0)
+            return torch.stack([torch.hypot(t[:, 0], t[:, 1]), ori], dim=1)
         if (self.architecture["direction"] == "forward"
                 and self.architecture["orientation_encoding"] == "sincos"):
             ori = torch.remainder(torch.rad2deg(torch.atan2(t[:, 1], t[:, 2])), 360.0)

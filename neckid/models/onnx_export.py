@@ -29,14 +29,13 @@ def export_onnx(folder: str | Path, path: str | Path, opset: int = 17) -> Path:
         from onnx import TensorProto, helper, numpy_helper
     except ImportError:  # pragma: no cover - optional extra
         raise ConfigError("ONNX export needs the onnx package: pip install 'neckid[onnx]'") from None
-    from neckid.models.folder import MLP_REQUIRED_KEYS, _check_mlp, read_model_folder
+    from neckid.models.folder import read_mlp_folder
 
-    mf = read_model_folder(folder, required_keys=MLP_REQUIRED_KEYS)
-    ws, bs, sc = _check_mlp(mf)
+    mf, ws, bs, sc = read_mlp_folder(folder)
     arch = mf.config["architecture"]
-    if arch["direction"] == "forward" and arch["orientation_encoding"] == "sincos":
-        raise ConfigError("ONNX export: a forward model with sincos orientation needs atan2, "
-                          "which ONNX lacks; export a raw-orientation model")
+    if arch["direction"] == "forward" and arch["orientation_encoding"] != "raw":
+        raise ConfigError(f"ONNX export: a forward model with {arch['orientation_encoding']} "
+                          f"orientation needs atan2, which ONNX lacks; export a raw-orientation model")
     inits, nodes = [], []
 
     def const(name: str, value) -> str:
@@ -52,9 +51,17 @@ def export_onnx(folder: str | Path, path: str | Path, opset: int = 17) -> Path:
     nodes.append(helper.make_node("Split", ["inputs", "split_ones"], split, axis=1, name="split"))
     inits.append(numpy_helper.from_array(np.ones(len(inputs), dtype=np.int64), "split_ones"))
     cols = []
+    enc = arch["orientation_encoding"]
     for n, c in zip(inputs, split):
-        if n == "orientation_deg":
-            if arch["orientation_encoding"] == "sincos":
+        if n == "inclination_deg" and enc == "tilt":  # (alpha cos beta, alpha sin beta)
+            r = node("Mul", [split[inputs.index("orientation_deg")],
+                             const("deg2rad", math.pi / 180.0)], "ori_rad")
+            cols += [node("Mul", [c, node("Cos", [r], "ori_cos")], "tilt_x"),
+                     node("Mul", [c, node("Sin", [r], "ori_sin")], "tilt_y")]
+        elif n == "orientation_deg":
+            if enc == "tilt":
+                continue
+            if enc == "sincos":
                 r = node("Mul", [c, const("deg2rad", math.pi / 180.0)], "ori_rad")
                 cols += [node("Sin", [r], "ori_sin"), node("Cos", [r], "ori_cos")]
             else:  # wrap into [0, 360): x - 360 floor(x / 360)
@@ -67,7 +74,7 @@ def export_onnx(folder: str | Path, path: str | Path, opset: int = 17) -> Path:
     h = node("Div", [h, const("x_scale", sc["x_scale"])], "scaled")
     last = len(ws) - 1
     for i, (w, b) in enumerate(zip(ws, bs)):
-        h = node("MatMul", [h, const(f"W{i}", w.T)], f"mm{i}")
+        h = node("MatMul", [h, const(f"W{i}", w)], f"mm{i}")
         h = node("Add", [h, const(f"b{i}", b)], f"lin{i}")
         if i < last:
             h = node(_ACT[arch["activation"]], [h], f"act{i}")

@@ -92,7 +92,7 @@ def run_training(config: TrainConfig | str | Path, data_dir: str | Path, out_dir
     if result.metrics["finished"]:
         export_model(result, out / "model", geometry)
         summary["model"] = str(out / "model")
-    from neckid.models.folder import _jsonable
+    from neckid.ik.folder import jsonable as _jsonable
 
     (out / "run.json").write_text(json.dumps(_jsonable(summary), indent=2, sort_keys=True) + "\n")
     return summary
@@ -101,13 +101,13 @@ def run_training(config: TrainConfig | str | Path, data_dir: str | Path, out_dir
 def _run_hybrid(cfg: TrainConfig, dataset, geometry, out: Path, data_dir,
                 epochs: int | None) -> dict[str, Any]:
     """``model.kind: hybrid``: the calibrated CC model plus a residual MLP
-    (:func:`neckid.ik.hybrid.train_hybrid_from_dict`), scored on the grouped
+    (:func:`neckid.models.train_hybrid.train_hybrid_from_dict`), scored on the grouped
     validation poses and exported as a model folder of kind ``hybrid-cc``."""
     import time
 
-    from neckid.ik.hybrid import train_hybrid_from_dict
-    from neckid.models.folder import _jsonable
-    from neckid.report.compare import evaluate_ik
+    from neckid.ik.folder import jsonable as _jsonable
+    from neckid.ik.metrics import evaluate_ik
+    from neckid.models.train_hybrid import train_hybrid_from_dict
 
     t0 = time.perf_counter()
     ik = train_hybrid_from_dict(cfg.to_dict(), dataset, geometry, epochs=epochs)

@@ -4,8 +4,8 @@
 ``MLPRegressor`` (the thesis's tool for Table 5.3's grid search), so a grid
 written for one runs on the other, and trains with neckid's torch loop
 (:func:`neckid.models.trainer.fit_tensors`). Inputs and targets are
-standardised inside (the scaling is learned state); prediction is a numpy
-forward pass.
+standardised inside (the scaling is learned state); prediction is the numpy
+forward pass of :func:`neckid.ik.mlp.mlp_forward`.
 
 Differences from MLPRegressor: ``activation`` also accepts ``"elu"``;
 ``learning_rate`` also accepts ``"cosine"`` and ``"adaptive"`` applies to Adam
@@ -23,7 +23,8 @@ from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.utils import check_random_state
 from sklearn.utils.validation import check_is_fitted
 
-from neckid.models.features import activation_numpy, fit_scaling
+from neckid.ik.mlp import mlp_forward
+from neckid.models.features import fit_scaling
 
 try:  # scikit-learn >= 1.6
     from sklearn.utils.validation import validate_data as _validate_data
@@ -204,12 +205,7 @@ class NeckMLPRegressor(RegressorMixin, BaseEstimator):
         """Predictions, (n_samples,) when fitted on a 1-D y, else (n_samples, n_outputs)."""
         check_is_fitted(self, "coefs_")
         X = _validate_data(self, X, reset=False, dtype=np.float64)
-        act = activation_numpy(self.activation)
-        h = (X - self.x_mean_) / self.x_scale_
-        last = len(self.coefs_) - 1
-        for i, (w, b) in enumerate(zip(self.coefs_, self.intercepts_)):
-            h = h @ w + b
-            if i < last:
-                h = act(h)
+        h = mlp_forward((X - self.x_mean_) / self.x_scale_, self.coefs_, self.intercepts_,
+                        self.activation)
         out = h * self.y_scale_ + self.y_mean_
         return out.ravel() if self._y_1d else out

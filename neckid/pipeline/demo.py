@@ -66,9 +66,9 @@ def _kinematics_step(out: Path) -> dict:
         ik = analytical_ik(get_neck(name))
         theta = ik.motor_angles(I.ravel(), O.ravel())
         back = ik.forward(theta)
-        a_err = np.abs(np.degrees(back.inclination_rad) - I.ravel()).max()
+        a_err = np.abs(back.inclination_deg - I.ravel()).max()
         moving = I.ravel() > 0
-        b_err = np.abs((np.degrees(back.orientation_rad[moving]) - O.ravel()[moving] + 180) % 360 - 180).max()
+        b_err = np.abs((back.orientation_deg[moving] - O.ravel()[moving] + 180) % 360 - 180).max()
         summary[name] = {"model": ik.model_id, "poses": int(I.size),
                          "max_roundtrip_error_deg": float(max(a_err, b_err))}
         for k in range(3):

@@ -1,6 +1,6 @@
 """Comparison of IK models and runs: one table, thesis-style plots.
 
-* :func:`evaluate_ik`: any :class:`~neckid.ik.base.InverseKinematics` on a dataset
+* :func:`evaluate_ik` (from :mod:`neckid.ik.metrics`): any IK on a dataset
   frame: MSE (rad^2), R^2 and motor-angle RMSE in deg against the measured motor
   angles (thesis Section 5.3: measured pose in, measured motor angles out).
 * :func:`compare_runs`: model folders and grid-run folders to a table (validation
@@ -12,7 +12,6 @@
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -20,26 +19,12 @@ import numpy as np
 import pandas as pd
 
 from neckid.errors import InputError
+from neckid.ik.metrics import evaluate_ik
 
 __all__ = ["evaluate_ik", "comparison_table", "plot_loss_curves", "plot_motor_angles_over_grid",
            "compare_runs"]
 
 MOTORS = ["theta1_rad", "theta2_rad", "theta3_rad"]
-_DEG = 180.0 / math.pi
-
-
-def evaluate_ik(ik, frame: pd.DataFrame) -> dict[str, float]:
-    """Errors of ``ik`` on the rows of ``frame`` (measured pose -> measured motors)."""
-    payload = frame["payload_kg"].to_numpy() if getattr(ik, "payload_aware", False) else None
-    p = np.asarray(ik.motor_angles(frame["inclination_deg"].to_numpy(),
-                                   frame["orientation_deg"].to_numpy(), payload), float).reshape(-1, 3)
-    y = frame[MOTORS].to_numpy()
-    err = p - y
-    ss_res = (err ** 2).sum(axis=0)
-    ss_tot = ((y - y.mean(axis=0)) ** 2).sum(axis=0)
-    r2 = float(np.mean(1.0 - ss_res / np.where(ss_tot > 0, ss_tot, 1.0)))
-    mse = float(np.mean(err ** 2))
-    return {"mse": mse, "r2": r2, "rmse_deg": math.sqrt(mse) * _DEG, "n": int(len(frame))}
 
 
 def comparison_table(entries: Sequence[Mapping[str, Any]]) -> pd.DataFrame:
@@ -123,7 +108,7 @@ def plot_motor_angles_over_grid(models: Mapping[str, Any], out: Path, frame: pd.
         ax = axes[k, 0]
         lo, hi = ik.workspace.inclination_min_deg, ik.workspace.inclination_max_deg
         keep = (inc >= lo) & (inc <= hi)
-        p = ik.motor_angles(inc[keep], ori[keep], 0.0 if getattr(ik, "payload_aware", False) else None)
+        p = ik.motor_angles(inc[keep], ori[keep], 0.0 if ik.payload_aware else None)
         ax.plot(p, lw=0.8)
         ax.set_title(name, fontsize=9)
         ax.set_ylabel("rad")
@@ -153,10 +138,7 @@ def compare_runs(runs: Sequence[str | Path], out: str | Path, *, dataset=None, s
         dataset: evaluate the model folders on this dataset (rows ``split``; ``all`` for all).
         geometry: the neck the model folders must serve (None: the one each names).
     """
-    from neckid.models.registry import load_model
-
-    import neckid.ik.calibrated  # noqa: F401  (registers the model kinds)
-    import neckid.ik.hybrid  # noqa: F401
+    from neckid.ik import load_model
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

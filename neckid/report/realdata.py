@@ -44,11 +44,11 @@ def fit_model_from_config(path: str | Path, dataset, geometry, *, epochs: int | 
     kind = (data.get("model") or {}).get("kind", "mlp")
     t0 = time.perf_counter()
     if kind == "hybrid":
-        from neckid.ik.hybrid import train_hybrid_from_dict
+        from neckid.models.train_hybrid import train_hybrid_from_dict
 
         ik = train_hybrid_from_dict(data, dataset, geometry, epochs=epochs)
         return ik, {"train_time_s": time.perf_counter() - t0, "n_params": ik.n_params}
-    from neckid.ik.learned import load_model
+    from neckid.ik import load_model
     from neckid.models.config_train import train_config_from_dict
     from neckid.models.folder import export_model
     from neckid.models.trainer import train

@@ -45,7 +45,7 @@ def test_fit_recovers_the_geometry(truth):
 
 def test_export_load_round_trip_and_cli(truth, tmp_path):
     from neckid.cli.main import main
-    from neckid.models.registry import load_model
+    from neckid.ik import load_model
 
     g, p, inc, ori, theta = truth
     ik = CalibratedAnalyticalIK.fit(g, inc, ori, theta)

@@ -35,15 +35,35 @@ def test_contract(factory, check):
 
 
 class _Broken(ConstantCurvatureIK):
-    """A model that ignores orientation periodicity by using raw degrees linearly."""
+    """A model with hidden mutable state: each call drifts a little."""
+
+    calls = 0
 
     def _motor_angles(self, alpha, beta, payload):
-        out = super()._motor_angles(alpha, beta, payload)
-        return out + beta[:, None] * 1e-3
+        type(self).calls += 1
+        return super()._motor_angles(alpha, beta, payload) + 1e-3 * type(self).calls
 
 
 def test_contract_catches_a_broken_model():
-    # The suite must be able to fail: a model that is not periodic in orientation.
+    # The suite must be able to fail. (Orientation periodicity cannot be broken any
+    # more: the interface wraps orientation into [0, 360) deg before a model sees it.)
     broken = _Broken(get_neck("thesis-soft"), method="eq4.11")
-    with pytest.raises(AssertionError, match="check_orientation_periodic"):
+    with pytest.raises(AssertionError):
         check_ik_contract(broken)
+
+
+def test_orientation_reaches_models_wrapped():
+    seen = []
+
+    class Spy(ConstantCurvatureIK):
+        def _motor_angles(self, alpha, beta, payload):
+            seen.append(beta.copy())
+            return super()._motor_angles(alpha, beta, payload)
+
+    ik = Spy(get_neck("thesis-soft"))
+    a = ik.motor_angles([10.0, 10.0, 10.0], [-90.0, 720.0 + 45.0, 1e9])
+    assert ((seen[0] >= 0) & (seen[0] < 2 * 3.141592653589794)).all()
+    import numpy as np
+
+    np.testing.assert_allclose(a, ik.motor_angles([10.0, 10.0, 10.0], [270.0, 45.0, 1e9 % 360.0]),
+                               atol=1e-12)

@@ -5,8 +5,9 @@ import pytest
 
 from neckid.ik import ConstantCurvatureIK
 from neckid.ik.hybrid import HybridIK, ResidualConfig
+from neckid.models.train_hybrid import fit_hybrid
 from neckid.necks import get_neck
-from neckid.report.compare import evaluate_ik
+from neckid.ik.metrics import evaluate_ik
 
 
 def virtual_neck_dataset(samples_per_pose: int = 4, seed: int = 0):
@@ -24,7 +25,7 @@ def twin_ds():
 
 @pytest.fixture(scope="module")
 def hybrid(twin_ds):
-    return HybridIK.fit_dataset(get_neck("thesis-soft"), twin_ds,
+    return fit_hybrid(get_neck("thesis-soft"), twin_ds,
                                 config=ResidualConfig(hidden=(16, 16), epochs=60, patience=15))
 
 
@@ -38,7 +39,7 @@ def test_hybrid_beats_calibrated_beats_analytical_on_grouped_val(twin_ds, hybrid
 
 
 def test_export_load_round_trip(hybrid, tmp_path):
-    from neckid.models.registry import load_model
+    from neckid.ik import load_model
 
     folder = hybrid.export(tmp_path / "hyb")
     back = load_model(folder, geometry=get_neck("thesis-soft"))
@@ -49,7 +50,7 @@ def test_export_load_round_trip(hybrid, tmp_path):
 
 
 def test_payload_aware_variant_takes_payload(twin_ds):
-    h = HybridIK.fit_dataset(get_neck("thesis-soft"), twin_ds,
+    h = fit_hybrid(get_neck("thesis-soft"), twin_ds,
                              config=ResidualConfig(hidden=(4,), epochs=3, payload_input=True))
     assert h.payload_aware and "payload_kg" in h.input_names
     assert h.motor_angles([10.0], [0.0], [0.5]).shape == (1, 3)
