@@ -1,4 +1,5 @@
-"""The model folder: contents, checksum, and refusal of tampered or foreign folders."""
+"""The model folder: contents, checksum, typed schema, self-containedness, and refusal
+of tampered, malformed, outdated or foreign folders."""
 
 from __future__ import annotations
 
@@ -46,14 +47,20 @@ def test_folder_contents(exported_folder, small_dataset):
     assert cfg["architecture"]["outputs"] == ["theta1_rad", "theta2_rad", "theta3_rad"]
     assert cfg["units"]["inclination_deg"] == "deg" and cfg["units"]["theta1_rad"] == "rad"
     assert set(cfg["scaling"]) == {"x_mean", "x_scale", "y_mean", "y_scale"}
-    assert cfg["dataset_manifest_hash"] == small_dataset.manifest_hash
+    dom = cfg["training_domain"]
+    assert dom["dataset_manifest_hash"] == small_dataset.manifest_hash
+    train_rows = small_dataset.subset("train")
+    assert dom["inclination_deg"] == [train_rows["inclination_deg"].min(),
+                                      train_rows["inclination_deg"].max()]
+    assert dom["payload_kg"] is None  # not a payload model
     assert cfg["metrics"]["n_params"] == 8 * 2 + 8 + 8 * 8 + 8 + 3 * 8 + 3
     assert cfg["train_config"]["model"]["hidden"] == [8, 8]
     # geometry id: an independent recomputation of SHA-256 over the canonical to_dict() JSON
     g = get_neck("thesis-soft")
     text = json.dumps(g.to_dict(), sort_keys=True, separators=(",", ":"))
-    assert cfg["geometry"] == {"name": "thesis-soft",
-                               "sha256": hashlib.sha256(text.encode()).hexdigest()}
+    assert cfg["geometry"]["name"] == "thesis-soft"
+    assert cfg["geometry"]["sha256"] == hashlib.sha256(text.encode()).hexdigest()
+    assert cfg["geometry"]["params"] == json.loads(text)  # the full geometry, not only its id
     assert geometry_id(g) == cfg["geometry"]
     # checksum: SHA-256 over the weights bytes and the canonical config without it
     body = {k: v for k, v in cfg.items() if k != "checksum"}
@@ -81,7 +88,7 @@ def test_changed_config_is_refused(exported_folder, tmp_path):
 def test_wrong_geometry_id_is_refused(exported_folder, tmp_path):
     f = _copy(exported_folder, tmp_path)
     _edit(f, lambda c: c["geometry"].__setitem__("sha256", "0" * 64))
-    with pytest.raises(ModelFolderError, match="geometry id mismatch"):
+    with pytest.raises(ModelFolderError, match="stored geometry does not match its SHA-256"):
         LearnedIK.load(f)
     # the same name with other parameters: the geometry changed since training
     moved = dataclasses.replace(get_neck("thesis-soft"), length_m=0.2)
@@ -92,15 +99,56 @@ def test_wrong_geometry_id_is_refused(exported_folder, tmp_path):
 def test_missing_scaling_is_refused(exported_folder, tmp_path):
     f = _copy(exported_folder, tmp_path)
     _edit(f, lambda c: c.pop("scaling"))
-    with pytest.raises(ModelFolderError, match="no 'scaling'"):
+    with pytest.raises(ModelFolderError, match="config.json: scaling: Field required"):
         LearnedIK.load(f)
     g = _copy(exported_folder, tmp_path / "b")
     _edit(g, lambda c: c["scaling"].pop("x_scale"))
-    with pytest.raises(ModelFolderError, match="scaling.x_scale missing"):
+    with pytest.raises(ModelFolderError, match="scaling.x_scale: Field required"):
         LearnedIK.load(g)
 
 
-@pytest.mark.parametrize("version", [0, 2, "1", None])
+@pytest.mark.parametrize("change, message", [
+    (lambda c: c.__setitem__("colour", "blue"), r"colour: Extra inputs are not permitted"),
+    (lambda c: c["architecture"].__setitem__("hidden", ["8", 8]), r"architecture.hidden.0: Input should be a valid integer"),
+    (lambda c: c["architecture"].__setitem__("activation", "swish"), r"architecture.activation: Input should be"),
+    (lambda c: c["scaling"]["x_mean"].__setitem__(0, "1e-3"), r"scaling.x_mean.0: Input should be a valid number"),
+    (lambda c: c["training_domain"].__setitem__("inclination_deg", [0.0]), r"training_domain.inclination_deg"),
+    (lambda c: c["geometry"].pop("params"), r"geometry.params: Field required"),
+])
+def test_schema_violations_are_refused_in_one_line(exported_folder, tmp_path, change, message):
+    f = _copy(exported_folder, tmp_path)
+    _edit(f, change)
+    with pytest.raises(ModelFolderError, match=message) as info:
+        LearnedIK.load(f)
+    assert "\n" not in str(info.value)
+
+
+def test_the_folder_serves_without_the_preset(exported_folder, tmp_path, monkeypatch):
+    # The geometry is stored in full: with no preset folder at all it still loads.
+    preset = get_neck("thesis-soft")
+    monkeypatch.setenv("NECKID_CONFIGS", str(tmp_path / "nowhere"))
+    with pytest.raises(NeckidError):
+        get_neck("thesis-soft")
+    ik = LearnedIK.load(exported_folder)
+    assert ik.geometry == preset
+    assert ik.geometry.limits == preset.limits and ik.payload_max_kg == preset.limits.payload_max_kg
+
+
+def test_stored_geometry_must_match_its_hash(exported_folder, tmp_path):
+    f = _copy(exported_folder, tmp_path)
+    _edit(f, lambda c: c["geometry"]["params"].__setitem__("length_m", 0.3))
+    with pytest.raises(ModelFolderError, match="stored geometry does not match its SHA-256"):
+        LearnedIK.load(f)
+
+
+def test_version_1_folders_are_refused_with_a_hint(exported_folder, tmp_path):
+    f = _copy(exported_folder, tmp_path)
+    _edit(f, lambda c: c.__setitem__("format_version", 1))
+    with pytest.raises(ModelFolderError, match="unknown format_version 1; .*re-export"):
+        LearnedIK.load(f)
+
+
+@pytest.mark.parametrize("version", [0, 1, 3, "2", None])
 def test_unknown_format_version_is_refused(exported_folder, tmp_path, version):
     f = _copy(exported_folder, tmp_path)
     _edit(f, lambda c: c.__setitem__("format_version", version))
@@ -133,3 +181,12 @@ def test_shape_mismatch_is_refused(exported_folder, tmp_path):
 def test_read_model_folder_generic(exported_folder):
     mf = read_model_folder(exported_folder, get_neck("thesis-soft"))
     assert mf.model_kind == "mlp" and "layers.0.weight" in mf.tensors
+    assert mf.record.architecture.hidden == [8, 8]
+
+
+def test_reader_lives_in_serving():
+    import neckid.ik.folder as serving
+    import neckid.models.folder as training
+
+    assert training.read_model_folder is serving.read_model_folder  # re-exported, not copied
+    assert training.ModelFolderError is serving.ModelFolderError

@@ -1,5 +1,6 @@
-"""LearnedIK: the numpy forward pass equals the torch model, passes the IK contract,
-loads without torch, and dispatches through the model-kind registry."""
+"""LearnedIK: the numpy forward pass equals the torch model for every encoding, passes
+the IK contract, loads without torch, dispatches through the static kind table, and
+knows its training domain."""
 
 from __future__ import annotations
 
@@ -12,12 +13,11 @@ import pytest
 import torch
 from models_helpers import quick_config
 
-from neckid.errors import NeckidError
+from neckid.errors import InputError, NeckidError, OutOfDomainWarning
+from neckid.ik import MODEL_KINDS, LearnedIK, load_model, model_kinds
 from neckid.ik.base import InverseKinematics
 from neckid.ik.checks import check_ik_contract
-from neckid.ik.learned import LearnedIK, load_model
-from neckid.models.folder import ModelFolderError, export_model, load_numpy_model, load_torch_model
-from neckid.models.registry import model_kinds, register_model_kind
+from neckid.models.folder import ModelFolderError, export_model, load_torch_model, predict_folder
 from neckid.models.trainer import train
 from neckid.necks import get_neck
 
@@ -32,6 +32,10 @@ MODELS = {
                     "inputs": ["inclination_deg", "orientation_deg", "payload_kg"]},
     "relu-sincos-payload": {"hidden": [6], "activation": "relu", "orientation_encoding": "sincos",
                             "inputs": ["inclination_deg", "orientation_deg", "payload_kg"]},
+    "tanh-tilt": {"hidden": [12, 12], "activation": "tanh", "orientation_encoding": "tilt"},
+    "logistic-tilt-payload": {"hidden": [7, 5], "activation": "logistic",
+                              "orientation_encoding": "tilt",
+                              "inputs": ["inclination_deg", "orientation_deg", "payload_kg"]},
 }
 
 
@@ -66,7 +70,7 @@ def test_numpy_equals_torch(folders, name):
     one = np.array([ik.motor_angles(float(a), float(b), None if pay is None else float(p))
                     for a, b, p in zip(inc[:100], ori[:100], pay[:100] if pay is not None else [0] * 100)])
     np.testing.assert_allclose(one, ref[:100], rtol=0, atol=1e-6)
-    np.testing.assert_allclose(load_numpy_model(folder).predict(x), ref, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(predict_folder(folder, x), ref, rtol=0, atol=1e-6)
     # float32 batches are documented as ~1e-6 rad
     ik32 = LearnedIK.load(folder, batch_dtype="float32")
     np.testing.assert_allclose(ik32.motor_angles(inc, ori, pay), ref, rtol=0, atol=2e-5)
@@ -102,7 +106,7 @@ def test_learned_ik_needs_no_torch(folders):
     folder = folders["grid-best-logistic"][1]
     code = (
         "import sys\n"
-        "from neckid.ik.learned import load_model\n"
+        "from neckid.ik import load_model\n"
         f"ik = load_model({str(folder)!r})\n"
         "print(ik.motor_angles(20.0, 90.0).tolist())\n"
         "assert 'torch' not in sys.modules, 'torch was imported'\n"
@@ -113,25 +117,61 @@ def test_learned_ik_needs_no_torch(folders):
     np.testing.assert_allclose(json.loads(out.stdout), expected, atol=1e-12)
 
 
-def test_load_model_dispatch_and_registry(folders, tmp_path):
+def test_load_model_dispatch_and_static_kinds(folders, tmp_path):
     folder = folders["simple-logistic-raw"][1]
     assert isinstance(load_model(folder), LearnedIK)
-    assert "mlp" in model_kinds()
+    assert model_kinds() == ("calibrated-cc", "hybrid-cc", "mlp")
+    assert all(cls.model_kind == kind for kind, cls in MODEL_KINDS.items())
+    import neckid.ik.registry as registry
+
+    assert not [n for n in dir(registry) if n.startswith("register")]  # no plug-in by side effect
     cfg = json.loads((folder / "config.json").read_text())
     (tmp_path / "config.json").write_text(json.dumps(dict(cfg, model_kind="no-such-kind")))
     with pytest.raises(NeckidError, match="unknown model_kind 'no-such-kind'"):
         load_model(tmp_path)
-    seen = []
-    register_model_kind("test-kind", lambda f, geometry=None: seen.append((f, geometry)) or "ok")
-    (tmp_path / "config.json").write_text(json.dumps(dict(cfg, model_kind="test-kind")))
-    assert load_model(tmp_path) == "ok" and seen[0][0] == tmp_path
-    with pytest.raises(ValueError, match="already registered"):
-        register_model_kind("test-kind", print)
 
 
-def test_forward_models_are_not_ik(small_dataset, tmp_path):
+def test_training_domain_and_check_domain(folders, small_dataset):
+    ik = LearnedIK.load(folders["simple-logistic-raw"][1])
+    train_rows = small_dataset.subset("train")
+    lo, hi = ik.training_domain.inclination_deg
+    assert (lo, hi) == (train_rows["inclination_deg"].min(), train_rows["inclination_deg"].max())
+    assert ik.training_domain.dataset_manifest_hash == small_dataset.manifest_hash
+    assert ik.check_domain([lo, 0.5 * (lo + hi), hi], [0.0, 100.0, 359.0])
+    with pytest.warns(OutOfDomainWarning, match=r"inclination_deg=1.0 \(index 1\): outside the training domain"):
+        assert not ik.check_domain([10.0, 1.0], [0.0, 0.0])
+    with pytest.raises(InputError, match="outside the training domain"):
+        ik.check_domain(1.0, 0.0, strict=True)
+    # the payload model: trained at 0 kg only
+    pk = LearnedIK.load(folders["elu-payload"][1])
+    assert pk.training_domain.payload_kg == (0.0, 0.0)
+    with pytest.raises(InputError, match=r"payload_kg=0.5 \(index 0\): outside"):
+        pk.check_domain(10.0, 0.0, 0.5, strict=True)
+    assert ik.check_domain(10.0, 0.0, 0.5)  # a model without payload ignores it
+    assert ik.describe().extra["training_domain"]["inclination_deg"] == [lo, hi]
+
+
+def test_tilt_encoding_is_continuous_at_zero_inclination(folders):
+    # every orientation is the same pose at alpha = 0: a tilt model gives one answer
+    ik = LearnedIK.load(folders["tanh-tilt"][1])
+    ori = np.linspace(0, 360, 37)
+    out = ik.motor_angles(np.zeros_like(ori), ori)
+    np.testing.assert_allclose(out, np.broadcast_to(out[0], out.shape), atol=1e-12)
+    raw = LearnedIK.load(folders["simple-logistic-raw"][1]).motor_angles(np.zeros_like(ori), ori)
+    assert np.ptp(raw, axis=0).max() > 1e-6  # the raw encoding does not have this property
+
+
+def test_limits_come_from_the_geometry(folders):
+    ik = LearnedIK.load(folders["elu-payload"][1])
+    assert ik.payload_max_kg == THESIS.limits.payload_max_kg
+    with pytest.raises(InputError, match="above the neck's maximum"):
+        ik.motor_angles(10.0, 0.0, THESIS.limits.payload_max_kg + 0.1)
+
+
+@pytest.mark.parametrize("encoding", ["raw", "sincos", "tilt"])
+def test_forward_models_are_not_ik(small_dataset, tmp_path, encoding):
     res = train(quick_config({"hidden": [8], "direction": "forward",
-                              "orientation_encoding": "sincos"}, epochs=5), small_dataset,
+                              "orientation_encoding": encoding}, epochs=5), small_dataset,
                 progress=False)
     folder = export_model(res, tmp_path / "fwd", THESIS)
     with pytest.raises(ModelFolderError, match="not an IK"):
@@ -139,7 +179,7 @@ def test_forward_models_are_not_ik(small_dataset, tmp_path):
     x = small_dataset.subset("val")[["theta1_rad", "theta2_rad", "theta3_rad"]].to_numpy()
     with torch.no_grad():
         ref = res.model(torch.as_tensor(x)).numpy()
-    got = load_numpy_model(folder).predict(x)
+    got = predict_folder(folder, x)
     np.testing.assert_allclose(got[:, 0], ref[:, 0], atol=1e-9)
     dori = np.mod(got[:, 1] - ref[:, 1] + 180, 360) - 180
     np.testing.assert_allclose(dori, 0, atol=1e-7)
