@@ -1,13 +1,16 @@
 """Named neck presets: ``configs/necks/NAME.yaml``.
 
-The configs folder is found, in order, from ``$NECKID_CONFIGS``, then beside the
-package (a source checkout or an editable install, the supported setups).
+The configs folder is found, in order, from ``$NECKID_CONFIGS``; then inside the
+installed package (``neckid/configs``, package data of the wheel: the top-level
+``configs/`` folder shipped by ``setup.py``), through :mod:`importlib.resources`;
+then beside the package (a source checkout or an editable install).
 """
 
 from __future__ import annotations
 
 import functools
 import os
+from importlib import resources
 from pathlib import Path
 
 from neckid.errors import ConfigError
@@ -17,18 +20,29 @@ __all__ = ["configs_dir", "list_necks", "get_neck"]
 
 
 def configs_dir() -> Path:
-    """The project's ``configs/`` folder."""
+    """The project's ``configs/`` folder (see the module docstring for the search order)."""
     env = os.environ.get("NECKID_CONFIGS")
     if env:
         path = Path(env)
     else:
-        path = Path(__file__).resolve().parents[2] / "configs"
+        path = _packaged_configs() or Path(__file__).resolve().parents[2] / "configs"
     if not path.is_dir():
         raise ConfigError(
-            f"configs folder not found at {path}: set NECKID_CONFIGS or install neckid "
-            "from a checkout (pip install -e .)"
+            f"configs folder not found at {path}: set NECKID_CONFIGS or reinstall neckid "
+            "(the wheel ships its configs)"
         )
     return path
+
+
+def _packaged_configs() -> Path | None:
+    """``neckid/configs`` of an installed wheel, or None (a source tree has none)."""
+    try:
+        found = resources.files("neckid") / "configs"
+    except ModuleNotFoundError:  # pragma: no cover - neckid is being imported
+        return None
+    # wheels install unzipped, so the resource is a real folder on disk
+    path = Path(str(found))
+    return path if (path / "necks").is_dir() else None
 
 
 def list_necks() -> list[str]:

@@ -10,7 +10,7 @@ import yaml
 from models_helpers import make_dataset
 
 from neckid.cli.main import main
-from neckid.ik.learned import LearnedIK, load_model
+from neckid.ik import LearnedIK, load_model
 from neckid.models.config_train import load_train_config
 
 CONFIG = {
