@@ -9,7 +9,8 @@
 (b) The 18-run family study (configs/grid/thesis-families.yaml) at 100 epochs:
     total wall time (no baseline: the thesis gives none).
 (c) LearnedIK inference of a (50,50,50) logistic net: single-pose latency and batch
-    throughput against scikit-learn ``predict`` and torch eager.
+    throughput (float64, and float32 like the torch baseline) against scikit-learn
+    ``predict`` and torch eager (float32), all in the same process.
 
 examples:
   neckid bench train --quick
@@ -163,6 +164,7 @@ def _inference(args) -> dict[str, Any]:
     with tempfile.TemporaryDirectory() as tmp:
         export_model(res, Path(tmp) / "m", geometry)
         ik = LearnedIK.load(Path(tmp) / "m", geometry=geometry)
+        ik32 = LearnedIK.load(Path(tmp) / "m", geometry=geometry, batch_dtype="float32")
     X = np.stack([inc, ori], axis=1)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -183,6 +185,7 @@ def _inference(args) -> dict[str, Any]:
         single["torch_eager_s"] = _timeit(lambda: net(t1), max(reps // 4, 100))
         batch = {
             "learned_ik_s": _timeit(lambda: ik.motor_angles(inc, ori), 3),
+            "learned_ik_float32_s": _timeit(lambda: ik32.motor_angles(inc, ori), 3),
             "sklearn_predict_s": _timeit(lambda: sk.predict(X), 3),
             "torch_eager_s": _timeit(lambda: net(tb), 3),
         }
@@ -192,7 +195,8 @@ def _inference(args) -> dict[str, Any]:
             "single_speedup_vs_sklearn": single["sklearn_predict_s"] / single["learned_ik_s"],
             "single_speedup_vs_torch": single["torch_eager_s"] / single["learned_ik_s"],
             "batch_speedup_vs_sklearn": batch["sklearn_predict_s"] / batch["learned_ik_s"],
-            "batch_speedup_vs_torch": batch["torch_eager_s"] / batch["learned_ik_s"]}
+            "batch_speedup_vs_torch": batch["torch_eager_s"] / batch["learned_ik_s"],
+            "batch_float32_speedup_vs_torch": batch["torch_eager_s"] / batch["learned_ik_float32_s"]}
 
 
 def run(args) -> dict[str, Any]:
@@ -226,5 +230,7 @@ def run(args) -> dict[str, Any]:
               f"(x{i['single_speedup_vs_torch']:.1f})")
         print(f"    batch of {i['n_batch']}: LearnedIK {b['learned_ik_s'] / 1e6:.2f} M poses/s, sklearn "
               f"{b['sklearn_predict_s'] / 1e6:.2f} M/s (x{i['batch_speedup_vs_sklearn']:.1f}), torch eager "
-              f"{b['torch_eager_s'] / 1e6:.2f} M/s (x{i['batch_speedup_vs_torch']:.1f})")
+              f"{b['torch_eager_s'] / 1e6:.2f} M/s (x{i['batch_speedup_vs_torch']:.1f}); LearnedIK float32 "
+              f"{b['learned_ik_float32_s'] / 1e6:.2f} M/s (x{i['batch_float32_speedup_vs_torch']:.1f} torch eager, "
+              f"both float32)")
     return figures

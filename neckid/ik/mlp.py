@@ -12,10 +12,10 @@ One implementation serves every numpy-side prediction: :class:`neckid.ik.learned
   layer, a linear output layer.
 * :func:`fold_affine` and :class:`CompiledMLP`: the same function, rearranged for
   speed. Input gain, standardisation and output scaling are folded into the first
-  and last layers; a logistic or tanh net is rewritten so each hidden unit is
-  ``1 / (1 + exp(z))`` (numpy's float64 ``exp`` is SIMD-vectorised, ``tanh`` is
-  not); a single pose runs ``np.dot`` into preallocated buffers with the bias as
-  an extra weight column. All exact up to rounding (about 1e-15 relative).
+  and last layers; a logistic net is rewritten as a tanh net (one SIMD ufunc per
+  layer, no overflow); a batch runs in cache-sized chunks into preallocated
+  buffers; a single pose runs ``np.dot`` into preallocated buffers with the bias
+  as an extra weight column. All exact up to rounding (about 1e-15 relative).
 """
 
 from __future__ import annotations
@@ -132,22 +132,18 @@ def fold_affine(weights: Sequence[np.ndarray], biases: Sequence[np.ndarray], *,
     return ws, bs
 
 
-def _exp_form(ws: list[np.ndarray], bs: list[np.ndarray], activation: str):
-    """Rewrite a logistic or tanh net so every hidden unit is ``u = 1 / (1 + exp(z))``.
+def _tanh_form(ws: list[np.ndarray], bs: list[np.ndarray]):
+    """Rewrite a logistic net as a tanh net: logistic(s) = 0.5 + 0.5 tanh(s / 2).
 
-    logistic(s) = 1 / (1 + exp(-s)): the layer is negated. tanh(s) = 1 - 2 / (1 + exp(2 s)):
-    the layer is doubled and its consumer takes ``-2 W`` and ``b + W 1``.
+    Each hidden layer is halved; its consumer takes ``0.5 W`` and ``b + 0.5 (1 @ W)``.
+    One SIMD ufunc per layer instead of three (negate-exp, add, reciprocal).
     """
     ws, bs = [w.copy() for w in ws], [b.copy() for b in bs]
     for k in range(len(ws) - 1):
-        if activation == "logistic":
-            ws[k] = -ws[k]
-            bs[k] = -bs[k]
-        else:
-            ws[k] = 2.0 * ws[k]
-            bs[k] = 2.0 * bs[k]
-            bs[k + 1] = bs[k + 1] + ws[k + 1].sum(axis=0)
-            ws[k + 1] = -2.0 * ws[k + 1]
+        ws[k] *= 0.5
+        bs[k] *= 0.5
+        bs[k + 1] = bs[k + 1] + 0.5 * ws[k + 1].sum(axis=0)
+        ws[k + 1] = 0.5 * ws[k + 1]
     return ws, bs
 
 
@@ -175,10 +171,9 @@ class CompiledMLP:
         self.n_in = ws[0].shape[0]
         self.n_out = ws[-1].shape[1]
         self.chunk = int(chunk)
-        sig = activation in ("logistic", "tanh")
-        if sig:
-            ws, bs = _exp_form(ws, bs, activation)
-        self._kind = "exp" if sig else activation
+        if activation == "logistic":
+            ws, bs = _tanh_form(ws, bs)
+        self._kind = "tanh" if activation == "logistic" else activation
         # single pose: buffers [units..., 1]; the bias is the last column of W^T
         self.x_one = np.zeros(self.n_in + 1)
         self.x_one[-1] = 1.0
@@ -198,10 +193,8 @@ class CompiledMLP:
 
     def _hidden(self, z: np.ndarray, tmp: np.ndarray | None) -> None:
         kind = self._kind
-        if kind == "exp":
-            np.exp(z, out=z)
-            z += 1.0
-            np.reciprocal(z, out=z)
+        if kind == "tanh":
+            np.tanh(z, out=z)
         elif kind == "relu":
             np.maximum(z, 0.0, out=z)
         elif kind == "elu":
@@ -209,16 +202,20 @@ class CompiledMLP:
             np.expm1(tmp, out=tmp)
             np.maximum(z, 0.0, out=z)
             z += tmp
-        elif kind == "tanh":  # pragma: no cover - tanh nets run in exp form
-            np.tanh(z, out=z)
 
     def forward_one(self) -> tuple[float, ...]:
         """The outputs for the features in ``x_one[:n_in]``, as floats."""
         dot = np.dot
-        with np.errstate(over="ignore"):
+        if self._kind == "tanh":  # the common case, without a call per layer
+            tanh = np.tanh
+            for w, inp, h in self._plan:
+                dot(w, inp, out=h)
+                tanh(h, out=h)
+        else:
+            hidden = self._hidden
             for (w, inp, h), t in zip(self._plan, self._tmp):
                 dot(w, inp, out=h)
-                self._hidden(h, t)
+                hidden(h, t)
         w, inp = self._last
         dot(w, inp, out=self._out_one)
         return tuple(self._out_one.tolist())
@@ -236,20 +233,19 @@ class CompiledMLP:
         tmps = [np.empty((c, w.shape[1]), dtype=dt) if self._kind == "elu" else None
                 for w in self._w[:-1]]
         wl, bl = self._w[-1], self._b[-1]
-        with np.errstate(over="ignore"):
-            for s in range(0, n, c):
-                e = min(s + c, n)
-                m = e - s
-                h = x[s:e] if x.dtype == dt else x[s:e].astype(dt)
-                for w, b, buf, t in zip(self._w[:-1], self._b[:-1], bufs, tmps):
-                    z = buf[:m]
-                    np.matmul(h, w, out=z)
-                    z += b
-                    self._hidden(z, None if t is None else t[:m])
-                    h = z
-                o = res[s:e]
-                np.matmul(h, wl, out=o)
-                o += bl
+        for s in range(0, n, c):
+            e = min(s + c, n)
+            m = e - s
+            h = x[s:e] if x.dtype == dt else x[s:e].astype(dt)
+            for w, b, buf, t in zip(self._w[:-1], self._b[:-1], bufs, tmps):
+                z = buf[:m]
+                np.matmul(h, w, out=z)
+                z += b
+                self._hidden(z, None if t is None else t[:m])
+                h = z
+            o = res[s:e]
+            np.matmul(h, wl, out=o)
+            o += bl
         if dt != np.float64:
             res = res.astype(np.float64)
             if out is not None:
