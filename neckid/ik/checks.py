@@ -142,6 +142,28 @@ def check_payload(ik: InverseKinematics) -> None:
                         "payload above the model's maximum")
 
 
+def check_limits_are_the_necks(ik: InverseKinematics) -> None:
+    lim = ik.geometry.limits
+    assert ik.payload_max_kg == lim.payload_max_kg, (
+        f"payload_max_kg {ik.payload_max_kg} is not the neck's limit {lim.payload_max_kg}")
+    inc, ori = workspace_grid(ik, 5, 8)
+    out = ik.motor_angles(inc, ori)
+    assert np.abs(out).max() <= lim.motor_position_max_rad, "an output beyond the position limit"
+
+
+def check_forward_is_in_degrees(ik: InverseKinematics) -> None:
+    forward = getattr(ik, "forward", None)
+    if forward is None:  # only analytical models have a direct kinematics
+        return
+    inc, ori = workspace_grid(ik, 4, 6)
+    keep = inc > 1.0
+    back = forward(ik.motor_angles(inc[keep], ori[keep]))
+    np.testing.assert_allclose(back.inclination_deg, inc[keep], atol=1e-6,
+                               err_msg="forward(motor_angles(pose)) != pose, deg")
+    d = (back.orientation_deg - np.mod(ori[keep], 360.0) + 180.0) % 360.0 - 180.0
+    np.testing.assert_allclose(d, 0.0, atol=1e-6, err_msg="forward orientation, deg")
+
+
 _CHECKS: tuple[Check, ...] = (
     check_shapes,
     check_scalar_matches_batch,
@@ -150,6 +172,8 @@ _CHECKS: tuple[Check, ...] = (
     check_rejects_bad_input,
     check_describes_itself,
     check_payload,
+    check_limits_are_the_necks,
+    check_forward_is_in_degrees,
 )
 
 
