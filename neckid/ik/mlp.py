@@ -20,6 +20,8 @@ One implementation serves every numpy-side prediction: :class:`neckid.ik.learned
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from typing import Callable, Sequence
 
 import numpy as np
@@ -27,6 +29,21 @@ import numpy as np
 from neckid.errors import ConfigError
 
 __all__ = ["ACTIVATIONS", "mlp_forward", "check_activation", "fold_affine", "CompiledMLP"]
+
+#: Multiply-adds per layer product of a chunk: small enough that the chunk's
+#: activations stay in the L2 cache and that OpenBLAS runs each product on the
+#: calling thread (measured: its own threads cost more than they give at this size,
+#: ten times more on a loaded machine); large batches use threads of our own.
+_CHUNK_MACS = 655_360
+#: Fewest rows worth a thread of their own.
+_ROWS_PER_THREAD = 16384
+
+
+def _default_threads() -> int:
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
 
 
 def _tanh(z: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
@@ -154,14 +171,16 @@ class CompiledMLP:
         weights, biases: ``x @ W + b`` layout (fold scaling in first with :func:`fold_affine`).
         activation: a key of :data:`ACTIVATIONS`.
         batch_dtype: ``"float64"`` or ``"float32"`` (faster, about 1e-6 relative error).
-        chunk: rows per batch chunk (the chunk's activations stay in the cache).
+        chunk: rows per batch chunk (None: about 650,000 multiply-adds per layer).
+        threads: threads for large batches (None: the CPUs this process may use).
 
     Single pose: write the features into :attr:`x_one` (``x_one[:n_in]``) and call
     :meth:`forward_one`. Batch: :meth:`forward` on an (n, n_in) array.
     """
 
     def __init__(self, weights: Sequence[np.ndarray], biases: Sequence[np.ndarray],
-                 activation: str, batch_dtype: str = "float64", chunk: int = 2048) -> None:
+                 activation: str, batch_dtype: str = "float64", chunk: int | None = None,
+                 threads: int | None = None) -> None:
         check_activation(activation)
         if batch_dtype not in ("float64", "float32"):
             raise ConfigError(f"batch_dtype: expected float64 or float32, got {batch_dtype!r}")
@@ -170,7 +189,9 @@ class CompiledMLP:
         self.activation = activation
         self.n_in = ws[0].shape[0]
         self.n_out = ws[-1].shape[1]
-        self.chunk = int(chunk)
+        widest = max(w.shape[0] * w.shape[1] for w in ws)
+        self.chunk = int(chunk) if chunk is not None else int(np.clip(_CHUNK_MACS // widest, 16, 4096))
+        self.threads = _default_threads() if threads is None else max(1, int(threads))
         if activation == "logistic":
             ws, bs = _tanh_form(ws, bs)
         self._kind = "tanh" if activation == "logistic" else activation
@@ -221,13 +242,35 @@ class CompiledMLP:
         return tuple(self._out_one.tolist())
 
     def forward(self, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """Features (n, n_in) to outputs (n, n_out), float64 (computed in ``batch_dtype``)."""
+        """Features (n, n_in) to outputs (n, n_out), float64 (computed in ``batch_dtype``).
+
+        Large batches are split into one contiguous block per thread (numpy releases
+        the GIL in matmul and ufuncs); every row is computed the same way whatever
+        the split, up to BLAS rounding (about 1e-16 relative).
+        """
         x = np.asarray(x)
         n = x.shape[0]
         dt = self.dtype
-        res = np.empty((n, self.n_out), dtype=dt) if out is None or out.dtype != dt else out
-        if n == 0:
-            return res.astype(np.float64, copy=False)
+        res = np.empty((n, self.n_out), dtype=dt)
+        if n:
+            workers = min(self.threads, max(1, n // _ROWS_PER_THREAD))
+            if workers == 1:
+                self._forward_block(x, res)
+            else:
+                edges = np.linspace(0, n, workers + 1).astype(int)
+                jobs = [(x[a:b], res[a:b]) for a, b in zip(edges[:-1], edges[1:])]
+                with ThreadPoolExecutor(workers) as pool:
+                    list(pool.map(lambda job: self._forward_block(*job), jobs))
+        if dt != np.float64:
+            res = res.astype(np.float64)
+        if out is not None:
+            out[...] = res
+            return out
+        return res
+
+    def _forward_block(self, x: np.ndarray, res: np.ndarray) -> None:
+        n = x.shape[0]
+        dt = self.dtype
         c = min(self.chunk, n)
         bufs = [np.empty((c, w.shape[1]), dtype=dt) for w in self._w[:-1]]
         tmps = [np.empty((c, w.shape[1]), dtype=dt) if self._kind == "elu" else None
@@ -246,9 +289,3 @@ class CompiledMLP:
             o = res[s:e]
             np.matmul(h, wl, out=o)
             o += bl
-        if dt != np.float64:
-            res = res.astype(np.float64)
-            if out is not None:
-                out[...] = res
-                return out
-        return res

@@ -163,3 +163,12 @@ def test_compiled_and_folded_equal_mlp_forward(activation):
     assert got32.dtype == np.float64
     np.testing.assert_allclose(got32, ref, rtol=1e-3, atol=1e-3 * np.abs(ref).max())
     assert net.forward(x[:0]).shape == (0, 3)
+
+
+def test_threaded_batches_equal_one_thread():
+    ws, bs = _net([3, 20, 20, 3], seed=5)
+    x = np.random.default_rng(2).normal(size=(3 * 16384 + 17, 3))
+    one = CompiledMLP(ws, bs, "elu", threads=1).forward(x)
+    three = CompiledMLP(ws, bs, "elu", threads=3).forward(x)
+    np.testing.assert_allclose(three, one, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(one, mlp_forward(x, ws, bs, "elu"), rtol=0, atol=1e-12)
