@@ -21,7 +21,7 @@ from neckid.kinematics import (
     rest_cable_length,
     rotation_matrix,
 )
-from neckid.kinematics.constant_curvature import _SERIES_BELOW
+from neckid.kinematics.constant_curvature import _SERIES_BELOW, ForwardResult
 from neckid.necks import geometry_from_dict, get_neck, list_necks
 
 SOFT = ("thesis-soft", "teo")
@@ -33,8 +33,16 @@ def _angle_diff_deg(a, b):
 
 
 def _forward_for(neck_name):
-    """The DK of each preset, from motor angles (rad) to (alpha, beta) rad."""
-    return analytical_ik(get_neck(neck_name)).forward
+    """The DK of each preset, from motor angles (rad) to (alpha, beta) rad (the IK's
+    ``forward`` returns degrees, the public convention; converted back here)."""
+    forward = analytical_ik(get_neck(neck_name)).forward
+
+    def in_rad(theta, payload_kg=None):
+        res = forward(theta, payload_kg)
+        return ForwardResult(np.radians(res.inclination_deg), np.radians(res.orientation_deg),
+                             res.residual)
+
+    return in_rad
 
 
 # -- DK(IK(x)) = x ------------------------------------------------------------------------
