@@ -2,7 +2,7 @@
 
 * :class:`ConstantCurvatureIK`: the soft-link neck, thesis Section 4.2 (chord
   form when a = b, Equation 4.11 otherwise).
-* :class:`RoutedTendonIK`: the soft arm, Section 3.6 (reference section 5).
+* :class:`RoutedTendonIK`: the soft arm, thesis Section 3.6.
 * :class:`SpringIK`: the spring-based neck, Section 4.1, payload-aware (its static
   model is in :mod:`neckid.kinematics.spring`).
 
@@ -115,7 +115,7 @@ class ConstantCurvatureIK(AnalyticalIK):
 
 
 class RoutedTendonIK(AnalyticalIK):
-    """Routed-tendon CC IK of the soft arm (thesis Section 3.6, reference section 5)."""
+    """Routed-tendon CC IK of the soft arm (thesis Section 3.6)."""
 
     model_kind = "analytical-routed"
     payload_aware = False

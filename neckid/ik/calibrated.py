@@ -1,7 +1,7 @@
 """Calibrated analytical IK: the constant-curvature model with its geometry fitted to data.
 
 The chord form of the CC model (thesis Equations 4.36-4.39 in Equation 4.26,
-reference section 3), with an orientation offset and motor offsets:
+see :mod:`neckid.kinematics.constant_curvature`), with an orientation offset and motor offsets:
 
     theta_i = [L0 (1 - sinc(alpha/2)) + 2 a sin(alpha/2) cos(beta + delta - phi_i)] / r + c_i
 
