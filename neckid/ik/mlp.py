@@ -39,6 +39,12 @@ _CHUNK_MACS = 655_360
 _ROWS_PER_THREAD = 16384
 
 
+#: ``np.dot`` without its ``__array_function__`` dispatcher (the single-pose path only
+#: ever passes plain float64 ndarrays; the dispatch is a measurable part of a 50-unit
+#: layer's cost).
+_DOT = getattr(np.dot, "_implementation", np.dot)
+
+
 def _default_threads() -> int:
     try:
         return max(1, len(os.sched_getaffinity(0)))
@@ -226,19 +232,19 @@ class CompiledMLP:
 
     def forward_one(self) -> tuple[float, ...]:
         """The outputs for the features in ``x_one[:n_in]``, as floats."""
-        dot = np.dot
+        dot = _DOT
         if self._kind == "tanh":  # the common case, without a call per layer
             tanh = np.tanh
             for w, inp, h in self._plan:
-                dot(w, inp, out=h)
-                tanh(h, out=h)
+                dot(w, inp, h)
+                tanh(h, h)
         else:
             hidden = self._hidden
             for (w, inp, h), t in zip(self._plan, self._tmp):
-                dot(w, inp, out=h)
+                dot(w, inp, h)
                 hidden(h, t)
         w, inp = self._last
-        dot(w, inp, out=self._out_one)
+        dot(w, inp, self._out_one)
         return tuple(self._out_one.tolist())
 
     def forward(self, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
