@@ -7,7 +7,6 @@ numbers. They do not call the module's private solver.
 
 import dataclasses
 import math
-import time
 
 import numpy as np
 import pytest
@@ -317,7 +316,7 @@ def test_planar_curve_shape_vs_fitted_line(neck):
 
 # -- SpringIK through the public interface ---------------------------------------------------
 
-def test_spring_ik_is_payload_aware_and_fast(neck):
+def test_spring_ik_is_payload_aware_and_batched(neck):
     ik = SpringIK(neck)
     th0 = ik.motor_angles(20.0, 90.0)
     th1 = ik.motor_angles(20.0, 90.0, 1.0)
@@ -327,10 +326,11 @@ def test_spring_ik_is_payload_aware_and_fast(neck):
     assert np.all(ik.tensions(20.0, 90.0, 0.0) >= 0)
     rng = np.random.default_rng(0)
     n = 1000
-    inc, ori, pay = rng.uniform(0, 40, n), rng.uniform(0, 360, n), rng.uniform(0, 2, n)
-    ik.motor_angles(inc[:10], ori[:10], pay[:10])  # warm up
-    t = time.perf_counter()
+    # The whole rated payload range of the neck (its limits), solved as one batch;
+    # speed is the benchmark's business (neckid bench kinematics), not a test's.
+    pay_max = neck.limits.payload_max_kg
+    inc, ori, pay = rng.uniform(0, 40, n), rng.uniform(0, 360, n), rng.uniform(0, pay_max, n)
     out = ik.motor_angles(inc, ori, pay)
-    elapsed = time.perf_counter() - t
     assert out.shape == (n, 3) and np.isfinite(out).all()
-    assert elapsed < 1.0, elapsed
+    one = np.array([ik.motor_angles(inc[k], ori[k], pay[k]) for k in (0, 1, n - 1)])
+    np.testing.assert_allclose(out[[0, 1, n - 1]], one, atol=1e-12)
