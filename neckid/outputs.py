@@ -40,11 +40,23 @@ from typing import Iterable, Iterator
 
 from neckid.errors import InputError
 
-__all__ = ["MARKER_NAME", "OutputPlan", "output_folder", "output_file", "read_marker",
-           "check_sources", "write_text_atomic"]
+__all__ = ["MARKER_NAME", "OutputPlan", "check_output_folder", "output_folder", "output_file", "read_marker",
+           "check_sources", "staged_subfolder", "write_text_atomic"]
 
 #: The marker file of a folder neckid wrote (JSON: command, time, files).
 MARKER_NAME = ".neckid-output"
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def _usual_mode(path: Path, folder: bool = False) -> None:
+    """mkstemp/mkdtemp create private (0600/0700) entries; give the result the mode a
+    plain ``open``/``mkdir`` would have had under the user's umask."""
+    os.chmod(path, (0o777 if folder else 0o666) & ~_umask())
 
 
 def _rel_files(folder: Path) -> set[str]:
@@ -86,6 +98,7 @@ def write_text_atomic(path: str | Path, text: str) -> Path:
             fh.write(text)
             fh.flush()
             os.fsync(fh.fileno())
+        _usual_mode(Path(tmp))
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -201,6 +214,7 @@ def _install(plan: OutputPlan, work: Path) -> None:
         raise InputError(f"{plan.option} {str(p)!r}: the result file {bad[0]!r} would replace a file "
                          "neckid did not write there; nothing was changed (choose another folder)")
     (work / MARKER_NAME).write_text(_marker_text(plan.command, new_files))
+    _usual_mode(work, folder=True)
     if not plan.existed:
         os.rename(work, p)
         return
@@ -249,6 +263,14 @@ def _discard(work: Path) -> None:
         _rmtree_empty(work)
 
 
+def check_output_folder(path: str | Path, *, command: str, force: bool = False,
+                        sources: Iterable[tuple[str, str | Path | None]] = (),
+                        option: str = "--out") -> None:
+    """Apply :func:`output_folder`'s refusals now, creating nothing: commands call it
+    before long work, so a refused ``--out`` costs no computation."""
+    _plan(path, command, force, sources, option)
+
+
 @contextmanager
 def output_folder(path: str | Path, *, command: str, force: bool = False,
                   sources: Iterable[tuple[str, str | Path | None]] = (), option: str = "--out",
@@ -292,7 +314,13 @@ def output_folder(path: str | Path, *, command: str, force: bool = False,
             yield p
         finally:
             ours = (_rel_files(p) - before) | (kept & _rel_files(p))
-            write_text_atomic(p / MARKER_NAME, _marker_text(command, ours))
+            ours.discard(MARKER_NAME)
+            if not plan.existed and not ours and not before:
+                # Refused before anything was written: leave no folder behind.
+                (p / MARKER_NAME).unlink(missing_ok=True)
+                _rmtree_empty(p)
+            else:
+                write_text_atomic(p / MARKER_NAME, _marker_text(command, ours))
         return
     work = Path(tempfile.mkdtemp(prefix=f"{p.resolve().name}.tmp-", dir=parent))
     try:
@@ -304,15 +332,49 @@ def output_folder(path: str | Path, *, command: str, force: bool = False,
 
 
 @contextmanager
+def staged_subfolder(folder: str | Path) -> Iterator[Path]:
+    """Write the sub-folder ``folder`` of an in-place output (a run's ``model/``) under a
+    temporary sibling name and rename it into place, so it is whole or absent.
+
+    An older ``folder`` is moved aside and only the files the parent's marker lists are
+    removed from it (a file neckid did not write stays, in the moved-aside folder).
+    """
+    dst = Path(folder)
+    work = Path(tempfile.mkdtemp(prefix=f".{dst.name}.tmp-", dir=dst.parent))
+    try:
+        yield work
+    except BaseException:
+        _discard(work)
+        raise
+    _usual_mode(work, folder=True)
+    if not dst.exists():
+        os.rename(work, dst)
+        return
+    marker = read_marker(dst.parent)
+    listed = set(marker["files"]) if marker else set()
+    prefix = dst.name + "/"
+    old = Path(tempfile.mkdtemp(prefix=f".{dst.name}.old-", dir=dst.parent))
+    old.rmdir()
+    os.rename(dst, old)
+    os.rename(work, dst)
+    _remove_owned(old, {f[len(prefix):] for f in listed if f.startswith(prefix)})
+    _rmtree_empty(old)
+
+
+@contextmanager
 def output_file(path: str | Path, *, command: str, force: bool = False,
                 sources: Iterable[tuple[str, str | Path | None]] = (),
-                option: str = "--out") -> Iterator[Path]:
+                option: str = "--out", keep_partial: bool = False) -> Iterator[Path]:
     """Prepare the single output file ``path`` and yield a temporary sibling to write.
 
     An existing folder is refused (a file is never written into it); an existing
     file is refused unless ``force``; a source is never the output. On success
     the temporary file is renamed onto ``path`` (atomic); on any exception it is
     removed and ``path`` is left as it was. ``command`` names the writer in messages.
+
+    ``keep_partial``: a writer that closes its file honestly when interrupted (the
+    MCAP recorder writes how many poses it recorded) has that partial file renamed
+    into place too, when it is not empty.
 
     Raises:
         InputError: the output is refused.
@@ -332,7 +394,12 @@ def output_file(path: str | Path, *, command: str, force: bool = False,
     tmp = Path(tmp_name)
     try:
         yield tmp
+        _usual_mode(tmp)
         os.replace(tmp, p)
     except BaseException:
-        tmp.unlink(missing_ok=True)
+        if keep_partial and tmp.is_file() and tmp.stat().st_size > 0:
+            _usual_mode(tmp)
+            os.replace(tmp, p)
+        else:
+            tmp.unlink(missing_ok=True)
         raise

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from neckid.cli.common import add_command, emit_json
+from neckid.cli.common import add_command, add_output_args, emit_json
 from neckid.errors import InputError
 
 __all__ = ["register", "run"]
@@ -30,8 +30,9 @@ def register(sub) -> None:
     p = add_command(sub, "compare", help="compare model folders and grid runs (table + plots)",
                     description=DESCRIPTION)
     p.add_argument("runs", nargs="+", metavar="RUN", help="model folder or grid output folder")
-    p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--data", help="dataset folder to evaluate the model folders on")
+    add_output_args(p, help="output folder (never around a RUN or --data)")
+    p.add_argument("--data", help="dataset folder to evaluate the model folders on (of their neck; "
+                                  "a dataset of another neck is refused)")
     p.add_argument("--split", default="val", choices=("train", "val", "all"),
                    help="rows of --data to evaluate on (default val)")
     p.add_argument("--neck", help="neck the model folders must serve (default: the one each names)")
@@ -53,7 +54,8 @@ def run(args) -> int:
             raise InputError(f"--data {args.data!r}: not a dataset folder")
         dataset = Dataset.load(args.data)
     geometry = get_neck(args.neck) if args.neck else None
-    summary = compare_runs(args.runs, args.out, dataset=dataset, split=args.split, geometry=geometry)
+    summary = compare_runs(args.runs, args.out, dataset=dataset, split=args.split, geometry=geometry,
+                           force=args.force, data_dir=args.data)
     if args.json:
         emit_json(summary)
     else:

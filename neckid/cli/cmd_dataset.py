@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 import warnings
 
-from neckid.cli.common import add_command, emit_json, finite_float
+from neckid.cli.common import add_command, add_output_args, emit_json, finite_float, positive_int, seed_int
 
 __all__ = ["register"]
 
@@ -42,37 +42,58 @@ def register(sub) -> None:
     inner = parser.add_subparsers(dest="dataset_command", metavar="ACTION", parser_class=type(parser))
     b = add_command(inner, "build", help="recorded MCAP logs to a dataset", description=BUILD)
     b.add_argument("files", nargs="+", metavar="FILE", help="MCAP files")
-    b.add_argument("--out", required=True, help="dataset folder to write")
-    b.add_argument("--settle", type=finite_float("--settle"), default=None,
+    add_output_args(b, help="dataset folder to write")
+    b.add_argument("--settle", type=finite_float("--settle", 0.0), default=None,
                    help="seconds dropped after each command (default: min(2 s, half the shortest dwell))")
-    b.add_argument("--split", type=finite_float("--split"), default=0.7, help="train fraction (0.7)")
-    b.add_argument("--seed", type=int, default=0, help="seed of the split (0)")
+    b.add_argument("--split", type=finite_float("--split", 0.0, 1.0, lo_open=True, hi_open=True),
+                   default=0.7, help="train fraction, in (0, 1) (0.7)")
+    b.add_argument("--seed", type=seed_int(), default=0, help="seed of the split, 0 .. 2**32-1 (0)")
     b.add_argument("--json", action="store_true", help="print the report as JSON")
     b.set_defaults(func=_build)
     h = add_command(inner, "import-humasoft", help="HumaSoft CSVs to a dataset", description=IMPORT)
     h.add_argument("files", nargs="+", metavar="FILE", help="CSV files from data/humasoft")
-    h.add_argument("--out", required=True, help="dataset folder to write")
-    h.add_argument("--payload", type=finite_float("--payload"), default=None,
+    add_output_args(h, help="dataset folder to write")
+    h.add_argument("--payload", type=finite_float("--payload", 0.0), default=None,
                    help="payload in kg for every file (default: from _<N>gr in the name)")
-    h.add_argument("--settle", type=finite_float("--settle"), default=None,
+    h.add_argument("--settle", type=finite_float("--settle", 0.0), default=None,
                    help="seconds dropped after each commanded pose (0.5)")
-    h.add_argument("--keep-last", type=int, default=None, help="keep the last N rows of each pose instead")
-    h.add_argument("--split", type=finite_float("--split"), default=0.7, help="train fraction (0.7)")
-    h.add_argument("--seed", type=int, default=0, help="seed of the split (0)")
+    h.add_argument("--keep-last", type=positive_int("--keep-last"), default=None,
+                   help="keep the last N rows of each pose instead")
+    h.add_argument("--split", type=finite_float("--split", 0.0, 1.0, lo_open=True, hi_open=True),
+                   default=0.7, help="train fraction, in (0, 1) (0.7)")
+    h.add_argument("--seed", type=seed_int(), default=0, help="seed of the split, 0 .. 2**32-1 (0)")
     h.add_argument("--json", action="store_true", help="print the counts as JSON")
     h.set_defaults(func=_import)
     parser.set_defaults(func=lambda args: (parser.print_help(sys.stderr), 2)[1])
 
 
+def _check_out(args, command: str) -> None:
+    """Refuse a bad --out before any file is read (the rules of neckid.outputs)."""
+    from neckid.outputs import check_output_folder
+
+    check_output_folder(args.out, command=command, force=args.force,
+                        sources=[("FILE", f) for f in args.files])
+
+
+def _save(ds, args, command: str) -> None:
+    """Write the dataset folder through a temporary folder renamed into place."""
+    from neckid.outputs import output_folder
+
+    with output_folder(args.out, command=command, force=args.force,
+                       sources=[("FILE", f) for f in args.files]) as work:
+        ds.save(work)
+
+
 def _build(args) -> int:
     from neckid.datasets.builder import build_dataset
 
+    _check_out(args, "neckid dataset build")
     with warnings.catch_warnings():
         # The salvage lines are printed below, once, as part of the report.
         warnings.simplefilter("ignore")
         ds, report = build_dataset(args.files, settle_s=args.settle, train_fraction=args.split,
                                    seed=args.seed, progress=True)
-    ds.save(args.out)
+    _save(ds, args, "neckid dataset build")
     for f in report["files"]:
         if f.get("salvage"):
             print(f"neckid: warning: {f['salvage']['summary']}", file=sys.stderr)
@@ -96,10 +117,11 @@ def _build(args) -> int:
 def _import(args) -> int:
     from neckid.datasets.humasoft import DEFAULT_SETTLE_S, import_humasoft
 
+    _check_out(args, "neckid dataset import-humasoft")
     ds = import_humasoft(args.files, payload_kg=args.payload,
                          settle_s=DEFAULT_SETTLE_S if args.settle is None else args.settle,
                          keep_last=args.keep_last, train_fraction=args.split, seed=args.seed)
-    ds.save(args.out)
+    _save(ds, args, "neckid dataset import-humasoft")
     c = ds.counts()
     if args.json:
         emit_json({"out": args.out, "counts": c, "sources": ds.manifest["sources"]})

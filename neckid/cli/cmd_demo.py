@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from neckid.cli.common import add_command, emit_json
+from neckid.cli.common import add_command, add_output_args, emit_json, positive_int, seed_int
 
 __all__ = ["register"]
 
@@ -26,14 +26,9 @@ def _run(args) -> int:
 
     from pathlib import Path
 
-    from neckid.errors import InputError
-
-    if args.eval_poses < 1:
-        raise InputError(f"--eval-poses {args.eval_poses}: must be >= 1")
-    if args.epochs is not None and args.epochs < 1:
-        raise InputError(f"--epochs {args.epochs}: must be >= 1")
     cfg = DemoConfig(out=args.out, neck=args.neck, seed=args.seed, quick=args.quick,
-                     train_config=args.train_config, epochs=args.epochs, eval_poses=args.eval_poses)
+                     train_config=args.train_config, epochs=args.epochs, eval_poses=args.eval_poses,
+                     force=args.force)
     summary = run_demo(cfg, progress=not args.json)
     if args.json:
         emit_json(summary)
@@ -45,12 +40,13 @@ def _run(args) -> int:
 
 def register(sub) -> None:
     p = add_command(sub, "demo", help="run the main job on the default neck", description=DESCRIPTION)
-    p.add_argument("--out", default="runs/demo", help="output folder")
+    add_output_args(p, required=False, default="runs/demo", help="output folder (default runs/demo)")
     p.add_argument("--neck", default="thesis-soft", help="neck preset")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=seed_int(), default=0, help="seed, 0 .. 2**32-1 (default 0)")
     p.add_argument("--quick", action="store_true", help="smallest budgets (for tests)")
     p.add_argument("--train-config", default="neckid-best", help="a configs/train/ name")
-    p.add_argument("--epochs", type=int, help="override the training epochs")
-    p.add_argument("--eval-poses", type=int, default=60, help="random poses to evaluate")
+    p.add_argument("--epochs", type=positive_int("--epochs"), help="override the training epochs (>= 1)")
+    p.add_argument("--eval-poses", type=positive_int("--eval-poses"), default=60,
+                   help="random poses to evaluate (>= 1)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_run)

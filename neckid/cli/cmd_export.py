@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from neckid.cli.common import add_command, emit_json
+from neckid.cli.common import add_command, add_output_args, emit_json
 
 __all__ = ["register"]
 
@@ -25,9 +25,12 @@ def register(sub) -> None:
     p = add_command(sub, "export", help="export a run or checkpoint as a model folder (ONNX too)",
                     description=DESCRIPTION)
     p.add_argument("--run", required=True, metavar="DIR", help="run folder, model folder or checkpoint")
-    p.add_argument("--out", required=True, metavar="DIR", help="model folder to write (replaced)")
+    add_output_args(p, help="model folder to write (an earlier export there is replaced; never "
+                            "around --run)")
     p.add_argument("--onnx", action="store_true", help="also write DIR/model.onnx")
-    p.add_argument("--neck", default=None, help="neck preset, when a checkpoint does not record it")
+    p.add_argument("--neck", default=None,
+                   help="neck the model must serve: a run or model folder of another neck is refused; "
+                        "the neck of a checkpoint that does not record it")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=_run)
 
@@ -35,7 +38,11 @@ def register(sub) -> None:
 def _run(args) -> int:
     from neckid.models.run import export_run
 
-    summary = export_run(args.run, args.out, onnx=args.onnx, neck=args.neck)
+    if args.neck is not None:
+        from neckid.necks import get_neck
+
+        get_neck(args.neck)  # an unknown neck is refused before anything is read
+    summary = export_run(args.run, args.out, onnx=args.onnx, neck=args.neck, force=args.force)
     if args.json:
         emit_json(summary)
     else:

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from neckid.cli.common import add_command, emit_json, finite_float
+from neckid.cli.common import add_command, check_payload, emit_json, finite_float, printable_pose_deg
 from neckid.errors import InputError
 from neckid.ik import analytical_ik
 from neckid.kinematics import lengths_from_motor_angles, motor_angles_from_lengths
@@ -45,8 +45,7 @@ def forward_pose(neck: str, lengths=None, motor_angles=None, payload: float | No
     for k, v in enumerate(arr):
         if not math.isfinite(v):
             raise InputError(f"{name}[{k}]={float(v)!r}: must be a finite number")
-    if payload is not None and (not math.isfinite(payload) or payload < 0):
-        raise InputError(f"payload_kg={payload!r}: must be a finite number >= 0")
+    check_payload(payload, g, "payload_kg", ik=ik)
     if lengths is not None:
         if arr.min() <= 0:
             k = int(np.argmin(arr))
@@ -62,17 +61,21 @@ def forward_pose(neck: str, lengths=None, motor_angles=None, payload: float | No
                 f"(limit {ik.rest_length_m / g.winch_radius_m:.4g} rad)"
             )
     res = ik.forward(theta[None, :], None if payload is None else np.array([payload]))
-    inc = math.degrees(float(res.inclination_rad[0]))
+    # The IK's forward() speaks degrees at the public edge (fields *_deg); older
+    # results carry radians (*_rad).
+    deg = hasattr(res, "inclination_deg")
+    inc = float(res.inclination_deg[0]) if deg else math.degrees(float(res.inclination_rad[0]))
     hi = g.workspace.inclination_max_deg
     if not math.isfinite(inc) or inc > hi + _SLACK_DEG:
         raise InputError(
             f"{name}={arr.tolist()}: gives inclination {inc:.6g} deg, above the workspace maximum {hi} deg"
         )
-    ori = float(res.orientation_rad[0])
+    ori = float(res.orientation_deg[0]) if deg else math.degrees(float(res.orientation_rad[0]))
+    inc, ori = printable_pose_deg(inc, ori)
     return {
         "neck": g.name,
         "inclination_deg": inc,
-        "orientation_deg": None if math.isnan(ori) else math.degrees(ori),
+        "orientation_deg": ori,
         "cc_residual_m": float(res.residual[0]),
         "motor_angles_rad": theta.tolist(),
         "cable_lengths_m": lengths_from_motor_angles(theta, ik.rest_length_m, g.winch_radius_m).tolist(),
@@ -100,6 +103,7 @@ def register(sub) -> None:
     p.add_argument("--motor-angles", nargs=3, type=finite_float("motor_angle_rad"),
                    metavar=("T1", "T2", "T3"), help="motor angles, rad")
     p.add_argument("--payload", type=finite_float("payload_kg"), metavar="KG",
-                   help="payload, kg (the spring neck's DK depends on it)")
+                   help="payload, kg, within the neck's limits.payload_max_kg (the spring neck's DK "
+                        "depends on it; necks whose model takes no payload refuse one other than 0)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_run)

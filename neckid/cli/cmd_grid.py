@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from neckid.cli.common import add_command, emit_json
+from neckid.cli.common import add_command, add_output_args, emit_json, finite_float, int_arg
 from neckid.errors import InputError
 
 __all__ = ["register", "run"]
@@ -31,14 +31,34 @@ def register(sub) -> None:
                     description=DESCRIPTION)
     p.add_argument("--config", required=True, help="grid config YAML (configs/grid/NAME.yaml)")
     p.add_argument("--data", required=True, help="dataset folder (samples.parquet + manifest.json)")
-    p.add_argument("--out", required=True, help="output folder")
+    add_output_args(p, help="output folder (never around --data or --config)")
     p.add_argument("--engine", choices=("sklearn-mlp", "fast-mlp", "train"),
                    help="override the config's engine")
     p.add_argument("--backend", choices=("local", "dask"), help="override runner.backend")
     p.add_argument("--address", help="Dask scheduler address (with --backend dask)")
-    p.add_argument("--n-jobs", type=int, help="override runner.n_jobs (-1: all cores)")
+    p.add_argument("--connect-timeout", type=finite_float("--connect-timeout", 0.0, 600.0, lo_open=True),
+                   default=10.0, metavar="S",
+                   help="seconds to wait for the Dask scheduler at --address (default 10)")
+    p.add_argument("--n-jobs", type=int_arg("--n-jobs", -1, exclude=(0,)),
+                   help="override runner.n_jobs (-1: all cores)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=run)
+
+
+def _probe_scheduler(address: str, timeout_s: float) -> None:
+    """Connect to the Dask scheduler once, within ``timeout_s``: an address that cannot
+    be reached fails here with one clear line, not after the whole grid is prepared."""
+    try:
+        from distributed import Client
+    except ImportError:
+        raise InputError("--backend dask needs the 'dask' extra: pip install 'neckid[dask]'") from None
+    try:
+        client = Client(address, timeout=f"{timeout_s}s")
+    except Exception as exc:  # dask raises OSError, TimeoutError or ValueError by transport
+        reason = " ".join(str(exc).split()) or type(exc).__name__
+        raise InputError(f"--address {address!r}: no Dask scheduler reachable within {timeout_s:g} s "
+                         f"({reason[:200]})") from None
+    client.close()
 
 
 def run(args) -> int:
@@ -47,6 +67,10 @@ def run(args) -> int:
     from neckid.datasets.schema import Dataset
     from neckid.search.grid import load_grid_config, run_grid
 
+    from neckid.outputs import check_output_folder, output_folder
+
+    sources = [("--data", args.data), ("--config", args.config)]
+    check_output_folder(args.out, command="neckid grid", force=args.force, sources=sources)
     if not Path(args.data).is_dir():
         raise InputError(f"--data {args.data!r}: not a dataset folder")
     config = load_grid_config(args.config)
@@ -58,8 +82,13 @@ def run(args) -> int:
     if args.n_jobs is not None:
         runner = replace(runner, n_jobs=args.n_jobs)
     config = replace(config, runner=runner, **({"engine": args.engine} if args.engine else {}))
-    result = run_grid(config, Dataset.load(args.data))
-    out = result.save(args.out)
+    dataset = Dataset.load(args.data)
+    if runner.backend == "dask" and runner.address:
+        _probe_scheduler(runner.address, args.connect_timeout)
+    result = run_grid(config, dataset)
+    with output_folder(args.out, command="neckid grid", force=args.force, sources=sources) as work:
+        result.save(work)
+    out = Path(args.out)
     best = result.table.loc[result.best_index]
     summary = {"out": str(out), "n_configs": int(len(result.table)), "best": best["label"],
                "best_score": float(best["mean_test_score"]), "scoring": config.scoring,

@@ -7,11 +7,12 @@ from pathlib import Path
 
 import numpy as np
 
-from neckid.cli.common import add_command, emit_json, finite_float
+from neckid.cli.common import add_command, check_payload, check_training_domain, emit_json, finite_float
 from neckid.cli.common import resolve_ik as common_resolve_ik
 from neckid.errors import InputError
 from neckid.ik import AnalyticalIK, InverseKinematics
 from neckid.necks import get_neck
+from neckid.units import wrap_deg
 
 __all__ = ["register", "resolve_ik", "read_poses_csv"]
 
@@ -26,7 +27,9 @@ examples:
   neckid ik --neck thesis-soft --model runs/best/model --inclination 20 --orientation 90
 
 Bad input (NaN, inf, an inclination outside the workspace, an unknown neck, a malformed
-CSV) exits with status 2 and one line on stderr; nothing reaches stdout."""
+CSV, a payload above the neck's limit or given to a model that takes none) exits with
+status 2 and one line on stderr; nothing reaches stdout. A learned model warns outside
+its training domain; --strict refuses instead."""
 
 
 def resolve_ik(neck: str, model: str | None) -> InverseKinematics:
@@ -68,8 +71,10 @@ def _run(args: argparse.Namespace) -> int:
     if args.poses is not None and (args.inclination is not None or args.orientation is not None):
         raise InputError("--poses cannot be combined with --inclination/--orientation")
     ik = resolve_ik(args.neck, args.model)
+    check_payload(args.payload, ik.geometry, "--payload", ik=ik)
     if args.poses is not None:
         inc, ori, pay = read_poses_csv(args.poses)
+        check_payload(pay, ik.geometry, f"--poses {args.poses} payload_kg", ik=ik)
         if pay is None and args.payload is not None:
             pay = np.full(inc.shape, args.payload)
         batch = True
@@ -77,6 +82,10 @@ def _run(args: argparse.Namespace) -> int:
         inc, ori = args.inclination, args.orientation
         pay = args.payload
         batch = False
+    # Exact wrap into [0, 360); a magnitude that cannot keep 1e-6 deg is refused
+    # (1e20 would give motor angles that contradict the cable lengths).
+    ori = wrap_deg(ori, "orientation_deg") if batch else float(wrap_deg(ori, "orientation_deg"))
+    check_training_domain(ik, inc, ori, pay, strict=args.strict)
     theta = ik.motor_angles(inc, ori, pay)
     lengths = ik.cable_lengths(inc, ori, pay) if isinstance(ik, AnalyticalIK) else None
     result = {
@@ -115,8 +124,12 @@ def register(sub) -> None:
     p.add_argument("--inclination", type=finite_float("inclination_deg"), metavar="DEG")
     p.add_argument("--orientation", type=finite_float("orientation_deg"), metavar="DEG")
     p.add_argument("--payload", type=finite_float("payload_kg"), metavar="KG",
-                   help="payload on the platform, kg (payload-aware models use it)")
+                   help="payload on the platform, kg, within the neck's limits.payload_max_kg; a model "
+                        "that takes no payload refuses one other than 0")
     p.add_argument("--poses", metavar="FILE.csv", help="batch of poses (CSV)")
     p.add_argument("--model", metavar="DIR", help="an exported model folder (default: analytical)")
+    p.add_argument("--strict", action="store_true",
+                   help="refuse a pose or payload outside a learned model's training domain "
+                        "(default: a warning on stderr)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_run)

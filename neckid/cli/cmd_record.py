@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 
-from neckid.cli.common import add_command, emit_json, finite_float, resolve_ik
+from neckid.cli.common import (add_command, add_output_args, check_payload, emit_json, finite_float,
+                               int_arg, resolve_ik, seed_int)
 
 __all__ = ["register"]
 
@@ -24,12 +25,13 @@ def register(sub) -> None:
                     description=DESCRIPTION)
     p.add_argument("--neck", required=True, help="neck preset or YAML (e.g. thesis-soft)")
     p.add_argument("--trajectory", required=True, help="trajectory preset or YAML (e.g. quick)")
-    p.add_argument("--payload", type=finite_float("--payload"), default=None,
-                   help="payload in kg for every pose (default: the trajectory's)")
+    p.add_argument("--payload", type=finite_float("--payload", 0.0), default=None,
+                   help="payload in kg for every pose (default: the trajectory's), within the "
+                        "neck's limits.payload_max_kg")
     p.add_argument("--ik", default="analytical", help="'analytical' (default) or a model folder")
-    p.add_argument("--out", required=True, help="MCAP file to write")
-    p.add_argument("--seed", type=int, default=0, help="seed of the virtual neck (0)")
-    p.add_argument("--start-ns", type=int, default=None,
+    add_output_args(p, kind="file", help="MCAP file to write")
+    p.add_argument("--seed", type=seed_int(), default=0, help="seed of the virtual neck, 0 .. 2**32-1 (0)")
+    p.add_argument("--start-ns", type=int_arg("--start-ns", 0, 2**63 - 1), default=None,
                    help="log time of t = 0, ns since the epoch (default: now; fix it for reproducible files)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=_run)
@@ -38,24 +40,31 @@ def register(sub) -> None:
 def _run(args) -> int:
     from pathlib import Path
 
-    from neckid.errors import InputError
     from neckid.logs.session import record_run, run_metadata
     from neckid.necks import get_neck
+    from neckid.outputs import output_file
     from neckid.trajectories import load_trajectory
     from neckid.twin import VirtualNeck
 
     geometry = get_neck(args.neck)
+    check_payload(args.payload, geometry)
     traj = load_trajectory(args.trajectory, payload_kg=args.payload)
+    check_payload(traj.payload_kg, geometry, f"--trajectory {args.trajectory} payload_kg")
     ik = resolve_ik(geometry, args.ik)
     out = Path(args.out)
-    if not out.parent.is_dir():
-        raise InputError(f"--out {args.out!r}: folder {str(out.parent)!r} does not exist")
+    sources = [("--ik", None if args.ik == "analytical" else args.ik),
+               ("--trajectory", args.trajectory if Path(args.trajectory).exists() else None)]
     neck = VirtualNeck(geometry, seed=args.seed)
     sim = neck.simulator(payload_kg=float(traj.payload_kg[0]))
     meta = run_metadata(geometry, ik, traj, payload_kg=args.payload, seed=args.seed,
                         plant="neckid.twin.VirtualNeck", extra={"ik_spec": args.ik})
-    summary = record_run(sim, ik, traj, out, metadata=meta, start_ns=args.start_ns,
-                         progress=not args.json)
+    # An interrupted recording closes its log saying how many poses it holds, so
+    # that partial log is kept (neckid.outputs.output_file, keep_partial).
+    with output_file(out, command="neckid record", force=args.force, sources=sources,
+                     keep_partial=True) as tmp:
+        summary = record_run(sim, ik, traj, tmp, metadata=meta, start_ns=args.start_ns,
+                             progress=not args.json)
+    summary["path"] = str(out)
     summary["bytes"] = out.stat().st_size
     if args.json:
         emit_json(summary)

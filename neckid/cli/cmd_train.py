@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from neckid.cli.common import add_command, emit_json
+from neckid.cli.common import add_command, add_output_args, emit_json, positive_int, seed_int
 
 __all__ = ["register"]
 
@@ -26,10 +26,10 @@ def register(sub) -> None:
                     description=DESCRIPTION)
     p.add_argument("--config", required=True, metavar="FILE", help="training config YAML")
     p.add_argument("--data", required=True, metavar="DIR", help="dataset folder (samples.parquet + manifest.json)")
-    p.add_argument("--out", required=True, metavar="DIR", help="run folder to write")
-    p.add_argument("--epochs", type=_positive_int("--epochs"), default=None,
+    add_output_args(p, help="run folder to write (never around --data or --config)")
+    p.add_argument("--epochs", type=positive_int("--epochs"), default=None,
                    help="override trainer.epochs")
-    p.add_argument("--seed", type=_positive_int("--seed", 0), default=None, help="override trainer.seed")
+    p.add_argument("--seed", type=seed_int(), default=None, help="override trainer.seed (0 .. 2**32-1)")
     p.add_argument("--neck", default=None, help="neck preset (default: the dataset manifest's neck)")
     p.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint if present")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -37,28 +37,12 @@ def register(sub) -> None:
     p.set_defaults(func=_run)
 
 
-def _positive_int(name: str, lo: int = 1):
-    import argparse
-
-    def parse(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name}={text!r}: expected an integer") from None
-        if v < lo:
-            raise argparse.ArgumentTypeError(f"{name}={v}: must be >= {lo}")
-        return v
-
-    parse.__name__ = name
-    return parse
-
-
 def _run(args) -> int:
     from neckid.models.run import run_training
 
     summary = run_training(args.config, args.data, args.out, neck=args.neck, epochs=args.epochs,
                            seed=args.seed, resume=args.resume,
-                           progress=False if args.no_progress else None)
+                           progress=False if args.no_progress else None, force=args.force)
     if args.json:
         emit_json(summary)
     else:

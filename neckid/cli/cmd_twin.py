@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import math
 
-from neckid.cli.common import add_command, emit_json, finite_float
+from neckid.errors import InputError
+from neckid.cli.common import (add_command, check_payload, emit_json, finite_float,
+                               printable_pose_deg, seed_int)
 
-__all__ = ["register"]
+__all__ = ["register", "load_twin_config_for"]
 
 DESCRIPTION = """Settle the virtual neck (rod statics, cables, gravity) at three motor angles.
 
@@ -27,29 +29,62 @@ def register(sub) -> None:
     p.add_argument("--neck", required=True, help="neck preset name or YAML path")
     p.add_argument("--motor-angles", nargs=3, required=True, metavar=("T1", "T2", "T3"),
                    type=finite_float("--motor-angles"), help="motor angles, rad")
-    p.add_argument("--payload", type=finite_float("--payload"), default=0.0,
-                   help="payload on the platform, kg (default 0)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the manufacturing offsets")
+    p.add_argument("--payload", type=finite_float("--payload", 0.0), default=0.0,
+                   help="payload on the platform, kg (default 0), within the neck's limits.payload_max_kg")
+    p.add_argument("--seed", type=seed_int(), default=0,
+                   help="seed of the manufacturing offsets, 0 .. 2**32-1 (default 0)")
     p.add_argument("--config", default=None,
-                   help="twin config YAML (default configs/twin/<neck>.yaml)")
+                   help="twin config YAML of this neck (default configs/twin/<neck>.yaml); "
+                        "an empty file or one naming another neck is refused")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_run)
 
 
-def _run(args) -> int:
-    from neckid.twin import VirtualNeck, load_twin_config
+def load_twin_config_for(path: str, neck: str):
+    """The twin config ``path``, refused when it is empty or names another neck than ``neck``.
 
-    config = load_twin_config(args.config) if args.config else None
-    neck = VirtualNeck(args.neck, config, seed=args.seed)
+    An empty file would silently give the built-in defaults, and a config of
+    another neck (its stiffness, play, pretension) would simulate the wrong neck."""
+    from pathlib import Path
+
+    import yaml
+
+    from neckid.twin import load_twin_config
+
+    p = Path(path)
+    if p.is_file():
+        try:
+            data = yaml.safe_load(p.read_text())
+        except (OSError, UnicodeDecodeError, yaml.YAMLError):
+            data = True  # the loader reports the read or syntax error with its details
+        if data is None or data == {}:
+            raise InputError(f"--config {path!r}: the file is empty (no keys); give a twin config "
+                             f"with at least 'neck: {neck}', or leave --config out for the defaults")
+    config = load_twin_config(path)
+    if config.neck and config.neck != neck:
+        raise InputError(f"--config {path!r} is the twin config of neck {config.neck!r}, "
+                         f"not of --neck {neck!r}")
+    return config
+
+
+def _run(args) -> int:
+    from neckid.necks import get_neck
+    from neckid.twin import VirtualNeck
+
+    geometry = get_neck(args.neck)
+    check_payload(args.payload, geometry)
+    config = load_twin_config_for(args.config, geometry.name) if args.config else None
+    neck = VirtualNeck(geometry, config, seed=args.seed)
     res = neck.settle(list(args.motor_angles), args.payload)
-    ori = float(res.orientation_rad[0])
+    inc_deg, ori_deg = printable_pose_deg(math.degrees(float(res.inclination_rad[0])),
+                                          math.degrees(float(res.orientation_rad[0])))
     out = {
         "neck": neck.geometry.name,
         "seed": args.seed,
         "motor_angles_rad": list(args.motor_angles),
         "payload_kg": args.payload,
-        "inclination_deg": math.degrees(float(res.inclination_rad[0])),
-        "orientation_deg": None if math.isnan(ori) else math.degrees(ori),
+        "inclination_deg": inc_deg,
+        "orientation_deg": ori_deg,
         "tensions_n": res.tensions_n[0],
         "position_m": res.position_m[0],
         "converged": bool(res.converged[0]),

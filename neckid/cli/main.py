@@ -5,22 +5,29 @@ Each sub-command lives in its own module ``neckid/cli/cmd_<name>.py`` with a
 ``func=callable(args) -> int``. Commands are discovered, so adding one touches no
 other file.
 
-Errors a user can cause (:class:`neckid.errors.NeckidError`, argparse errors)
-print one line on stderr and exit with status 2; nothing is printed on stdout.
+Errors a user can cause (:class:`neckid.errors.NeckidError`, argparse errors, a
+path the OS refuses) print one line on stderr and exit with status 2; nothing is
+printed on stdout (a command's output is held until it has finished). The global
+``--debug`` flag shows the traceback. A closed pipe (``| head``) ends quietly.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import io
+import os
 import pkgutil
+import re
 import sys
+import traceback
+import warnings
 from typing import Sequence
 
 import neckid
 from neckid.errors import NeckidError
 
-__all__ = ["main", "build_parser", "UsageError"]
+__all__ = ["main", "build_parser", "error_line", "UsageError", "EXIT_BROKEN_PIPE", "EXIT_USER_ERROR"]
 
 EPILOG = """examples:
   neckid ik --neck thesis-soft --inclination 20 --orientation 90 --json
@@ -48,6 +55,8 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"neckid {neckid.__version__}")
+    parser.add_argument("--debug", action="store_true",
+                        help="show the full traceback of an error instead of one line")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     import neckid.cli as cli_pkg
 
@@ -58,19 +67,92 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``neckid`` script; returns the exit status."""
-    parser = build_parser()
+# numpy scalars' reprs (np.float64(nan), np.int64(3), np.str_('a')) as the plain
+# values they stand for: the safety net of the error printer.
+_NP_REPR = re.compile(r"\bnp\.(?:float|int|uint|complex|bool|str|bytes)_?(?:\d+)?_?\((.*?)\)")
+
+#: Exit status of a process whose output pipe was closed (killed by SIGPIPE, 128 + 13).
+EXIT_BROKEN_PIPE = 128 + 13
+
+#: Exit status of a user error.
+EXIT_USER_ERROR = 2
+
+
+def error_line(exc: BaseException) -> str:
+    """The one stderr line of a user error: plain numbers, no newline."""
+    if isinstance(exc, OSError) and not isinstance(exc, NeckidError):
+        where = f"{exc.filename!s}: " if exc.filename is not None else ""
+        text = f"{where}{exc.strerror or exc}"
+    else:
+        text = str(exc)
+    text = _NP_REPR.sub(r"\1", text)
+    return "neckid: error: " + " ".join(text.split())
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning as one stderr line, ``neckid: warning: ...`` (no source line)."""
+    text = _NP_REPR.sub(r"\1", " ".join(str(message).split()))
+    print(f"neckid: warning: {text}", file=sys.stderr)
+
+
+def _silence_stdout() -> None:
+    """After a closed pipe: point stdout at /dev/null so the final flush cannot fail again."""
     try:
-        args = parser.parse_args(argv)
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):  # stdout is not a real file (tests)
+        pass
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``neckid`` script; returns the exit status.
+
+    A command's stdout is held back until it has finished, so an error can never
+    leave half a result (half a JSON document) on stdout: a user error
+    (:class:`NeckidError`, an argparse error, a file the OS refuses) prints one
+    line on stderr, nothing on stdout, and returns 2; ``--debug`` shows the
+    traceback instead. A closed output pipe (``neckid ... | head``) ends quietly
+    with status 141, as Unix tools killed by SIGPIPE do. Anything else is a bug
+    and keeps its traceback.
+    """
+    argv = list(sys.argv[1:] if argv is None else argv)
+    # --debug is global wherever it is written (before or after the sub-command).
+    head = argv[: argv.index("--")] if "--" in argv else argv
+    debug = "--debug" in head
+    if debug:
+        argv = [a for a in head if a != "--debug"] + argv[len(head):]
+    real_stdout = sys.stdout
+    buffer = io.StringIO()
+    try:
+        parser = build_parser()
+        try:
+            args = parser.parse_args(argv)
+        except SystemExit as done:  # --help and --version print and exit 0
+            return int(done.code or 0)
         if not getattr(args, "func", None):
             parser.print_help(sys.stderr)
-            return 2
-        return int(args.func(args) or 0)
-    except NeckidError as exc:
-        print(f"neckid: error: {exc}", file=sys.stderr)
-        return 2
+            return EXIT_USER_ERROR
+        sys.stdout = buffer
+        try:
+            with warnings.catch_warnings():
+                warnings.showwarning = _show_warning
+                status = int(args.func(args) or 0)
+        finally:
+            sys.stdout = real_stdout
+        real_stdout.write(buffer.getvalue())
+        real_stdout.flush()
+        return status
+    except BrokenPipeError:
+        _silence_stdout()
+        return EXIT_BROKEN_PIPE
+    except (NeckidError, OSError) as exc:
+        if debug:
+            traceback.print_exc(file=sys.stderr)
+        print(error_line(exc), file=sys.stderr)
+        return EXIT_USER_ERROR
     except KeyboardInterrupt:
+        if debug:
+            traceback.print_exc(file=sys.stderr)
         print("neckid: interrupted", file=sys.stderr)
         return 130
 

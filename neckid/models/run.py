@@ -21,6 +21,7 @@ import yaml
 
 from neckid.errors import ConfigError
 from neckid.models.config_train import TrainConfig, load_train_config
+from neckid.outputs import staged_subfolder, write_text_atomic
 
 __all__ = ["run_training", "export_run", "plot_history"]
 
@@ -51,13 +52,32 @@ def plot_history(history: list[dict[str, float]], path: str | Path, title: str =
 
 def run_training(config: TrainConfig | str | Path, data_dir: str | Path, out_dir: str | Path, *,
                  neck: str | None = None, epochs: int | None = None, seed: int | None = None,
-                 resume: bool = False, progress: bool | None = None) -> dict[str, Any]:
+                 resume: bool = False, progress: bool | None = None,
+                 force: bool = False) -> dict[str, Any]:
     """Train from a config and a dataset folder and write a run folder (module docstring).
 
     The neck is the dataset manifest's ``neck`` unless ``neck`` is given (then
     both must agree when the manifest names one). Returns the run summary
     (also written to ``run.json``).
+
+    The run folder follows :mod:`neckid.outputs`: a non-empty folder neckid did not
+    write (or another command wrote) is refused unless ``force``, the dataset and
+    the config never lie inside it, and every file the run creates is listed in its
+    marker, also when training is interrupted (the checkpoint is written in place so
+    that ``resume`` finds it). Without ``resume`` the files of an earlier run there
+    are removed first; files neckid did not write are never touched.
     """
+    from neckid.outputs import output_folder
+
+    sources = [("--data", data_dir),
+               ("--config", None if isinstance(config, TrainConfig) else config)]
+    with output_folder(out_dir, command="neckid train", force=force, sources=sources,
+                       in_place=True, keep=resume):
+        return _run_training(config, data_dir, out_dir, neck=neck, epochs=epochs, seed=seed,
+                             resume=resume, progress=progress)
+
+
+def _run_training(config, data_dir, out_dir, *, neck, epochs, seed, resume, progress) -> dict[str, Any]:
     from neckid.datasets import Dataset
     from neckid.models.folder import export_model
     from neckid.models.trainer import train
@@ -73,12 +93,11 @@ def run_training(config: TrainConfig | str | Path, data_dir: str | Path, out_dir
         raise ConfigError(f"--neck {neck!r}: the dataset {data_dir} is for neck {dataset.neck!r}")
     geometry = get_neck(name)
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "config.yaml").write_text(yaml.safe_dump(cfg.to_dict(), sort_keys=False))
+    write_text_atomic(out / "config.yaml", yaml.safe_dump(cfg.to_dict(), sort_keys=False))
     ck = out / "checkpoint" if cfg.backend == "torch" else None
-    (out / "run.json").write_text(json.dumps({"name": cfg.name, "neck": geometry.name,
-                                              "dataset": str(Path(data_dir)), "finished": False},
-                                             indent=2, sort_keys=True) + "\n")
+    write_text_atomic(out / "run.json", json.dumps({"name": cfg.name, "neck": geometry.name,
+                                                   "dataset": str(Path(data_dir)), "finished": False},
+                                                  indent=2, sort_keys=True) + "\n")
     if cfg.model.kind == "hybrid":
         return _run_hybrid(cfg, dataset, geometry, out, data_dir, epochs)
     result = train(cfg, dataset, progress=progress, checkpoint_dir=ck, resume=resume)
@@ -90,11 +109,12 @@ def run_training(config: TrainConfig | str | Path, data_dir: str | Path, out_dir
         "metrics": result.metrics,
     }
     if result.metrics["finished"]:
-        export_model(result, out / "model", geometry)
+        with staged_subfolder(out / "model") as work:
+            export_model(result, work, geometry)
         summary["model"] = str(out / "model")
     from neckid.models.folder import _jsonable
 
-    (out / "run.json").write_text(json.dumps(_jsonable(summary), indent=2, sort_keys=True) + "\n")
+    write_text_atomic(out / "run.json", json.dumps(_jsonable(summary), indent=2, sort_keys=True) + "\n")
     return summary
 
 
@@ -113,16 +133,17 @@ def _run_hybrid(cfg: TrainConfig, dataset, geometry, out: Path, data_dir,
     ik = train_hybrid_from_dict(cfg.to_dict(), dataset, geometry, epochs=epochs)
     metrics = {**evaluate_ik(ik, dataset.subset("val")), "train_time_s": time.perf_counter() - t0,
                "n_params": ik.n_params, "finished": True}
-    ik.export(out / "model", metrics=metrics)
+    with staged_subfolder(out / "model") as work:
+        ik.export(work, metrics=metrics)
     summary = {"name": cfg.name, "neck": geometry.name, "dataset": str(Path(data_dir)),
                "dataset_manifest_hash": dataset.manifest_hash, "finished": True,
                "metrics": metrics, "model": str(out / "model")}
-    (out / "run.json").write_text(json.dumps(_jsonable(summary), indent=2, sort_keys=True) + "\n")
+    write_text_atomic(out / "run.json", json.dumps(_jsonable(summary), indent=2, sort_keys=True) + "\n")
     return summary
 
 
 def export_run(run: str | Path, out: str | Path, *, onnx: bool = False,
-               neck: str | None = None) -> dict[str, Any]:
+               neck: str | None = None, force: bool = False) -> dict[str, Any]:
     """Turn a run folder, a model folder or a checkpoint into a model folder at ``out``.
 
     * a model folder (``config.json``): verified, then copied;
@@ -132,15 +153,22 @@ def export_run(run: str | Path, out: str | Path, *, onnx: bool = False,
       early stopping is on), with ``metrics`` empty.
 
     With ``onnx``, ``model.onnx`` is written next to it (float32, raw inputs in,
-    raw outputs out; derived from the weights, outside the checksum). Returns a
-    summary (source kind, folder, checksum).
+    raw outputs out; derived from the weights, outside the checksum). ``neck``
+    names the neck the result must serve: a model folder or run of another neck is
+    refused; for a checkpoint that does not record its neck, it is the neck.
+    Returns a summary (source kind, folder, checksum).
+
+    ``out`` follows :mod:`neckid.outputs`: it never contains or lies inside ``run``;
+    a non-empty folder neckid did not write, or an existing file, is refused unless
+    ``force`` (and even then only neckid's own files are replaced); the folder is
+    written under a temporary name and renamed into place.
     """
     from neckid.models.checkpoint import checkpoint_exists
     from neckid.models.folder import read_model_folder
+    from neckid.outputs import check_output_folder, output_folder
 
     run, out = Path(run), Path(out)
-    if out.resolve() == run.resolve():
-        raise ConfigError(f"--out {out}: must differ from the source folder")
+    check_output_folder(out, command="neckid export", force=force, sources=[("--run", run)])
     if (run / "config.json").is_file():
         source, kind = run, "model folder"
     elif (run / "model" / "config.json").is_file():
@@ -150,19 +178,32 @@ def export_run(run: str | Path, out: str | Path, *, onnx: bool = False,
     else:
         raise ConfigError(f"{run}: neither a model folder, a run folder nor a checkpoint")
     if source is not None:
-        mf = read_model_folder(source)
-        if out.exists():
-            shutil.rmtree(out)
-        shutil.copytree(source, out)
-    else:
-        mf = _export_checkpoint(run, out, neck)
-    if onnx:
-        from neckid.models.onnx_export import export_onnx
+        read_model_folder(source)
+        if neck is not None:
+            _check_neck(source, neck)
+    with output_folder(out, command="neckid export", force=force, sources=[("--run", run)]) as work:
+        if source is not None:
+            shutil.copytree(source, work, dirs_exist_ok=True)
+        else:
+            _export_checkpoint(run, work, neck)
+        if onnx:
+            from neckid.models.onnx_export import export_onnx
 
-        export_onnx(out, out / "model.onnx")
+            export_onnx(work, work / "model.onnx")
+        read_model_folder(work)
     mf = read_model_folder(out)
     return {"source": kind, "folder": str(out), "model_kind": mf.model_kind,
             "checksum": mf.checksum, "onnx": str(out / "model.onnx") if onnx else None}
+
+
+def _check_neck(folder: Path, neck: str) -> None:
+    """Refuse a model folder that does not serve ``neck`` (the loader's own check)."""
+    import neckid.ik.calibrated  # noqa: F401  (registers the model kinds)
+    import neckid.ik.hybrid  # noqa: F401
+    from neckid.ik import load_model
+    from neckid.necks import get_neck
+
+    load_model(folder, geometry=get_neck(neck))
 
 
 def _export_checkpoint(run: Path, out: Path, neck: str | None):
@@ -181,7 +222,10 @@ def _export_checkpoint(run: Path, out: Path, neck: str | None):
     cfg_dict = dict(cfg_dict, trainer=dict(cfg_dict["trainer"], epochs=meta.get("epochs", 1)))
     cfg = train_config_from_dict(cfg_dict)
     run_json = ck_dir.parent / "run.json"
-    name = neck or (json.loads(run_json.read_text()).get("neck") if run_json.is_file() else None)
+    recorded = json.loads(run_json.read_text()).get("neck") if run_json.is_file() else None
+    if neck is not None and recorded is not None and neck != recorded:
+        raise ConfigError(f"--neck {neck!r}: the checkpoint {ck_dir} was trained for neck {recorded!r}")
+    name = neck or recorded
     if name is None:
         raise ConfigError(f"checkpoint {ck_dir}: the neck is not recorded; pass --neck NAME")
     model = build_model(cfg.model, dtype=cfg.trainer.dtype)

@@ -47,6 +47,7 @@ class DemoConfig:
     train_config: str = "neckid-best"
     epochs: int | None = None
     eval_poses: int = 60
+    force: bool = False
 
 
 def _kinematics_step(out: Path) -> dict:
@@ -101,13 +102,10 @@ def _trajectories(cfg: DemoConfig):
 
 
 def run_demo(config: DemoConfig, progress: bool = False) -> dict[str, Any]:
-    """Run the demo pipeline; writes ``summary.json``, ``report.md`` and plots under ``config.out``."""
-    from neckid.datasets.builder import build_dataset
-    from neckid.logs.session import record_run, run_metadata
-    from neckid.models.run import run_training
-    from neckid.pipeline.evaluate import evaluate_on_twin, plot_evaluation
-    from neckid.twin import VirtualNeck
+    """Run the demo pipeline; writes ``summary.json``, ``report.md`` and plots under ``config.out``.
 
+    ``config.out`` follows :mod:`neckid.outputs` (``config.force`` for a non-empty
+    folder neckid did not write)."""
     from neckid.errors import ConfigError
     from neckid.models.config_train import load_train_config
 
@@ -118,8 +116,26 @@ def run_demo(config: DemoConfig, progress: bool = False) -> dict[str, Any]:
         known = ", ".join(sorted(p.stem for p in train_cfg.parent.glob("*.yaml")))
         raise ConfigError(f"unknown train config {config.train_config!r}: known configs are {known}")
     load_train_config(train_cfg)
-    out = Path(config.out)
-    out.mkdir(parents=True, exist_ok=True)
+    from neckid.outputs import output_folder
+
+    # Every step writes into a temporary folder renamed into place at the end
+    # (neckid.outputs): an interrupted demo leaves the previous one or nothing.
+    with output_folder(config.out, command="neckid demo", force=config.force) as work:
+        summary = _run_steps(config, geometry, train_cfg, Path(work), Path(config.out), progress)
+        (Path(work) / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
+        (Path(work) / "report.md").write_text(_report(summary))
+    return summary
+
+
+def _run_steps(config: DemoConfig, geometry, train_cfg: Path, out: Path, final: Path,
+               progress: bool) -> dict[str, Any]:
+    """The demo's steps, writing under ``out``; paths in the summary name ``final``."""
+    from neckid.datasets.builder import build_dataset
+    from neckid.logs.session import record_run, run_metadata
+    from neckid.models.run import run_training
+    from neckid.pipeline.evaluate import evaluate_on_twin, plot_evaluation
+    from neckid.twin import VirtualNeck
+
     timings: dict[str, float] = {}
     summary: dict[str, Any] = {"config": asdict(config)}
 
@@ -146,7 +162,7 @@ def run_demo(config: DemoConfig, progress: bool = False) -> dict[str, Any]:
                           start_ns=1_700_000_000_000_000_000, progress=progress)
 
     rec = step("collect", collect_step)
-    summary["collect"] = {"log": str(log), "poses": rec["poses"], "samples": rec["samples"],
+    summary["collect"] = {"log": str(final / log.name), "poses": rec["poses"], "samples": rec["samples"],
                           "neck_time_s": rec["neck_time_s"], "bytes": log.stat().st_size}
 
     # 3. dataset
@@ -156,7 +172,7 @@ def run_demo(config: DemoConfig, progress: bool = False) -> dict[str, Any]:
         return ds
 
     ds = step("dataset", dataset_step)
-    summary["dataset"] = {"folder": str(out / "dataset"), **ds.counts(),
+    summary["dataset"] = {"folder": str(final / "dataset"), **ds.counts(),
                           "settle_s": ds.manifest.get("settle_s")}
 
     # 4. train and export
@@ -165,7 +181,7 @@ def run_demo(config: DemoConfig, progress: bool = False) -> dict[str, Any]:
                                              neck=geometry.name, epochs=epochs, seed=config.seed,
                                              progress=progress))
     model_dir = Path(run["model"])
-    summary["train"] = {"config": str(train_cfg), "model": str(model_dir),
+    summary["train"] = {"config": str(train_cfg), "model": str(final / model_dir.relative_to(out)),
                         "metrics": {k: run["metrics"][k] for k in
                                     ("rmse_deg", "r2", "train_time_s", "n_params", "epochs_run")}}
 
@@ -178,13 +194,12 @@ def run_demo(config: DemoConfig, progress: bool = False) -> dict[str, Any]:
             ik, evaluation, out / "evaluation", seed=config.seed, name=name, settle_s=2.5,
             progress=progress))
         evals[label] = res.pop("errors")
+        res.update({k: str(final / Path(res[k]).relative_to(out)) for k in ("log", "poses_csv") if k in res})
         summary.setdefault("evaluation", {})[name] = res
     plot_evaluation(evals, out / "evaluation.png",
                     f"{geometry.name}: {len(next(iter(evals.values())))} random poses on the virtual neck")
     summary["timings_s"] = timings
     summary["wall_time_s"] = sum(timings.values())
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
-    (out / "report.md").write_text(_report(summary))
     return summary
 
 

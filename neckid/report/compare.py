@@ -144,22 +144,47 @@ def _folder_meta(folder: Path) -> dict[str, Any]:
 
 
 def compare_runs(runs: Sequence[str | Path], out: str | Path, *, dataset=None, split: str = "val",
-                 geometry=None) -> dict[str, Any]:
+                 geometry=None, force: bool = False,
+                 data_dir: str | Path | None = None) -> dict[str, Any]:
     """Compare model folders and grid-run folders; write ``comparison.csv/json`` and PNGs.
 
     Args:
         runs: model folders (``config.json``) and/or grid output folders (``results.json``).
-        out: output folder.
+        out: output folder (the rules of :mod:`neckid.outputs`: never around a run or
+            the dataset; a foreign non-empty folder needs ``force``; written under a
+            temporary name and renamed into place).
         dataset: evaluate the model folders on this dataset (rows ``split``; ``all`` for all).
-        geometry: the neck the model folders must serve (None: the one each names).
+            A dataset of another neck than ``geometry`` is refused, and its neck is the
+            one every model folder must serve.
+        geometry: the neck the model folders must serve (None: the dataset's, else the
+            one each names).
+        data_dir: the dataset's folder (a source ``out`` must stay clear of).
     """
+    from neckid.outputs import check_output_folder, output_folder
     from neckid.models.registry import load_model
 
     import neckid.ik.calibrated  # noqa: F401  (registers the model kinds)
     import neckid.ik.hybrid  # noqa: F401
 
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    sources = [("RUN", r) for r in runs] + [("--data", data_dir)]
+    check_output_folder(out, command="neckid compare", force=force, sources=sources)
+    if dataset is not None and dataset.neck is not None:
+        from neckid.necks import get_neck
+
+        if geometry is None:
+            geometry = get_neck(dataset.neck)
+        elif geometry.name != dataset.neck:
+            raise InputError(f"--data: the dataset is of neck {dataset.neck!r}, not of --neck "
+                             f"{geometry.name!r}")
+    with output_folder(out, command="neckid compare", force=force, sources=sources) as work:
+        summary = _compare_into(runs, Path(work), dataset, split, geometry, load_model)
+        # The plots are named where they will be, not in the temporary folder.
+        summary["plots"] = [str(Path(out) / Path(p).relative_to(work)) for p in summary["plots"]]
+        (Path(work) / "comparison.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+def _compare_into(runs, out: Path, dataset, split, geometry, load_model) -> dict[str, Any]:
     entries: list[dict[str, Any]] = []
     models: dict[str, Any] = {}
     plots: list[str] = []
@@ -197,7 +222,5 @@ def compare_runs(runs: Sequence[str | Path], out: str | Path, *, dataset=None, s
     table.to_csv(out / "comparison.csv", index=False)
     if models:
         plots.append(str(plot_motor_angles_over_grid(models, out)))
-    summary = {"rows": json.loads(table.to_json(orient="records")), "plots": plots,
-               "split": split if dataset is not None else None}
-    (out / "comparison.json").write_text(json.dumps(summary, indent=2) + "\n")
-    return summary
+    return {"rows": json.loads(table.to_json(orient="records")), "plots": plots,
+            "split": split if dataset is not None else None}
