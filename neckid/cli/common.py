@@ -54,6 +54,11 @@ def _fmt(v: float) -> str:
     return f"{float(v):g}"
 
 
+def _label(name: str, text) -> str:
+    """``--seed=-1``, ``inclination_deg=nan``: the name and the value as typed."""
+    return f"{name}={text}"
+
+
 def finite_float(name: str, lo: float | None = None, hi: float | None = None, *,
                  lo_open: bool = False, hi_open: bool = False):
     """An argparse ``type``: a finite float, optionally within [lo, hi] (open ends on request).
@@ -66,15 +71,15 @@ def finite_float(name: str, lo: float | None = None, hi: float | None = None, *,
         try:
             v = float(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{name}={text!r}: wrong type, expected a number") from None
+            raise argparse.ArgumentTypeError(f"{_label(name, repr(text))}: wrong type, expected a number") from None
         if not math.isfinite(v):
-            raise argparse.ArgumentTypeError(f"{name}={text}: wrong type, expected a finite number")
+            raise argparse.ArgumentTypeError(f"{_label(name, text)}: wrong type, expected a finite number")
         if lo is not None and (v < lo or (lo_open and v == lo)):
-            raise argparse.ArgumentTypeError(f"{name}={text}: out of range, must be "
+            raise argparse.ArgumentTypeError(f"{_label(name, text)}: out of range, must be "
                                              f"{'>' if lo_open else '>='} {_fmt(lo)}"
                                              + (f" and {'<' if hi_open else '<='} {_fmt(hi)}" if hi is not None else ""))
         if hi is not None and (v > hi or (hi_open and v == hi)):
-            raise argparse.ArgumentTypeError(f"{name}={text}: out of range, must be "
+            raise argparse.ArgumentTypeError(f"{_label(name, text)}: out of range, must be "
                                              f"{'<' if hi_open else '<='} {_fmt(hi)}"
                                              + (f" and {'>' if lo_open else '>='} {_fmt(lo)}" if lo is not None else ""))
         return v
@@ -94,12 +99,12 @@ def int_arg(name: str, lo: int | None = None, hi: int | None = None, *, exclude:
         try:
             v = int(text, 10)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{name}={text!r}: wrong type, expected an integer") from None
+            raise argparse.ArgumentTypeError(f"{_label(name, repr(text))}: wrong type, expected an integer") from None
         rng = (f"in [{lo}, {hi}]" if lo is not None and hi is not None
                else f">= {lo}" if lo is not None else f"<= {hi}" if hi is not None else "")
         if (lo is not None and v < lo) or (hi is not None and v > hi) or v in exclude:
             extra = f" other than {', '.join(map(str, exclude))}" if exclude else ""
-            raise argparse.ArgumentTypeError(f"{name}={v}: out of range, must be an integer {rng}{extra}")
+            raise argparse.ArgumentTypeError(f"{_label(name, v)}: out of range, must be an integer {rng}{extra}")
         return v
 
     parse.__name__ = name

@@ -125,10 +125,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     buffer = io.StringIO()
     try:
         parser = build_parser()
-        try:
-            args = parser.parse_args(argv)
-        except SystemExit as done:  # --help and --version print and exit 0
-            return int(done.code or 0)
+        args = parser.parse_args(argv)  # --help and --version print and raise SystemExit(0)
         if not getattr(args, "func", None):
             parser.print_help(sys.stderr)
             return EXIT_USER_ERROR

@@ -45,6 +45,10 @@ def test_ik_batch_csv(neckid_cli, tmp_path):
     assert theta.shape == (3, 3) and np.array(out["cable_lengths_m"]).shape == (3, 3)
     ik = analytical_ik(get_neck("spring"))
     np.testing.assert_allclose(theta, ik.motor_angles([5, 20, 35], [0, 90, 270], [0, 0.5, 1]), rtol=1e-12)
+    # The constant-curvature model takes no payload: a payload column other than 0 is refused.
+    res = neckid_cli("ik", "--neck", "thesis-soft", "--poses", csv, "--json")
+    assert_user_error(res, "payload_kg=0.5", "does not take a payload")
+    csv.write_text("inclination_deg,orientation_deg,payload_kg\n5,0,0\n20,90,0\n35,270,0\n")
     out2 = neckid_cli("ik", "--neck", "thesis-soft", "--poses", csv, "--json").json()
     assert np.array(out2["motor_angles_rad"]).shape == (3, 3)
 
@@ -60,7 +64,7 @@ def test_ik_human_output(neckid_cli):
     (("--inclination", 10, "--orientation=-inf"), ("orientation_deg=-inf",)),
     (("--inclination", 40.5, "--orientation", 0), ("inclination_deg=40.5", "maximum 40")),
     (("--inclination", -1, "--orientation", 0), ("inclination_deg=-1.0", "minimum 0")),
-    (("--inclination", 10, "--orientation", 0, "--payload", -0.5), ("payload_kg=-0.5",)),
+    (("--inclination", 10, "--orientation", 0, "--payload", -0.5), ("--payload=-0.5", "[0, 3] kg")),
     (("--inclination", "ten", "--orientation", 0), ("'ten'",)),
     (("--inclination", 10), ("--orientation",)),
 ])
@@ -89,10 +93,10 @@ def test_ik_bad_csv(neckid_cli, tmp_path):
 @pytest.mark.parametrize("args,fragments", [
     (("--motor-angles", 1, 2), ("expected 3",)),
     (("--motor-angles", 1, 2, 3, 4), ("unrecognized",)),
-    (("--cable-lengths", 0.1, "nan", 0.1), ("cable_lengths_m[1]=nan",)),
+    (("--cable-lengths", 0.1, "nan", 0.1), ("cable_length_m=nan", "finite")),
     (("--cable-lengths", 0.1, -0.2, 0.1), ("cable_lengths_m[1]=-0.2",)),
     (("--cable-lengths", 0.05, 0.15, 0.15), ("above the workspace maximum 40",)),
-    (("--motor-angles", "inf", 0, 0), ("motor_angles_rad[0]=inf",)),
+    (("--motor-angles", "inf", 0, 0), ("motor_angle_rad=inf", "finite")),
     ((), ("exactly one of",)),
 ])
 def test_fk_bad_input(neckid_cli, args, fragments):
