@@ -39,8 +39,12 @@ META = dict(neck="bench", geometry={}, payload_kg=0.0, ik_model="none", ik_model
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("--minutes", type=float, default=10.0, help="length of the log (10)")
-    parser.add_argument("--rate-hz", type=float, default=50.0, help="rate of every topic (50)")
+    from neckid.cli.common import finite_float
+
+    parser.add_argument("--minutes", type=finite_float("--minutes", 0.0, 24 * 60.0, lo_open=True),
+                        default=10.0, help="length of the log (10)")
+    parser.add_argument("--rate-hz", type=finite_float("--rate-hz", 0.0, 10_000.0, lo_open=True),
+                        default=50.0, help="rate of every topic (50)")
     parser.add_argument("--skip-baseline", action="store_true", help="neckid only")
 
 

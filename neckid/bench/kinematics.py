@@ -70,10 +70,12 @@ def _latency_us(fn, n_calls: int) -> float:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--poses", type=int, default=1_000_000, help="batch size (default 1e6)")
-    p.add_argument("--repeat", type=int, default=7, help="timed repetitions, best kept")
+    from neckid.cli.common import positive_int, seed_int
+
+    p.add_argument("--poses", type=positive_int("--poses"), default=1_000_000, help="batch size (default 1e6)")
+    p.add_argument("--repeat", type=positive_int("--repeat"), default=7, help="timed repetitions, best kept")
     p.add_argument("--neck", default="thesis-soft")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=seed_int(), default=0)
 
 
 def run(args: argparse.Namespace) -> dict:

@@ -25,13 +25,15 @@ examples:
 
 
 def add_arguments(parser) -> None:
+    from neckid.cli.common import finite_float, positive_int
+
     parser.add_argument("--neck", default="thesis-soft", help="neck preset (default thesis-soft)")
-    parser.add_argument("--poses", type=int, default=2000, help="batch size of the forward map")
-    parser.add_argument("--scipy-poses", type=int, default=20,
+    parser.add_argument("--poses", type=positive_int("--poses"), default=2000, help="batch size of the forward map")
+    parser.add_argument("--scipy-poses", type=positive_int("--scipy-poses"), default=20,
                         help="poses for the scipy per-pose baseline (default 20)")
-    parser.add_argument("--sim-poses", type=int, default=252,
+    parser.add_argument("--sim-poses", type=positive_int("--sim-poses"), default=252,
                         help="poses of the trajectory to simulate (default all 252)")
-    parser.add_argument("--dwell", type=float, default=2.0, help="seconds per pose (default 2)")
+    parser.add_argument("--dwell", type=finite_float("--dwell", 0.0, lo_open=True), default=2.0, help="seconds per pose (default 2)")
 
 
 def _scipy_baseline(neck, theta: np.ndarray) -> float:

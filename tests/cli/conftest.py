@@ -50,3 +50,54 @@ def assert_user_error(res, *fragments):
     assert len(lines) == 1, res.err
     for f in fragments:
         assert f in lines[0], (f, lines[0])
+
+
+# --- Sources the bad-input suite runs commands on, built once per session ------
+
+TINY_TRAIN = {
+    "name": "cli-tiny", "description": "a tiny MLP for the CLI bad-input suite",
+    "model": {"kind": "mlp", "hidden": [8], "activation": "tanh", "orientation_encoding": "sincos"},
+    "trainer": {"epochs": 3, "batch_size": "full", "learning_rate": 0.01, "seed": 0,
+                "checkpoint_every": 1},
+}
+
+TINY_GRID = """name: tiny
+engine: fast-mlp
+estimator: {activation: logistic, random_state: 0, max_iter: 5}
+inputs: [inclination_deg, orientation_deg]
+grid:
+  hidden_layer_sizes: [[4]]
+  alpha: [ALPHA]
+cv: {strategy: group-shuffled, n_splits: 2, seed: 0}
+rows: train
+scoring: neg_mean_squared_error
+runner: {backend: local, n_jobs: 1}
+"""
+
+
+@pytest.fixture(scope="session")
+def cli_sources(tmp_path_factory):
+    """A real dataset (the HumaSoft spring CSV at 0 g, imported), a tiny train config,
+    a trained run and its exported model folder, a tiny grid config, a recorded log."""
+    import yaml
+
+    from .inproc import run_cli
+
+    root = tmp_path_factory.mktemp("sources")
+    repo = Path(__file__).resolve().parents[2]
+    csv = repo / "data" / "humasoft" / "spring-open-loop" / "spring_test_0gr.csv"
+    res = run_cli("dataset", "import-humasoft", csv, "--out", root / "data")
+    assert res.rc == 0, res
+    (root / "train.yaml").write_text(yaml.safe_dump(TINY_TRAIN))
+    (root / "grid.yaml").write_text(TINY_GRID.replace("ALPHA", "0.1"))
+    res = run_cli("train", "--config", root / "train.yaml", "--data", root / "data",
+                  "--out", root / "run", "--neck", "spring", "--no-progress", "--json")
+    assert res.rc == 0, res
+    res = run_cli("export", "--run", root / "run", "--out", root / "model")
+    assert res.rc == 0, res
+    res = run_cli("record", "--neck", "thesis-soft", "--trajectory", "quick", "--out", root / "quick.mcap",
+                  "--start-ns", 0, "--json")
+    assert res.rc == 0, res
+    return {"root": root, "csv": csv, "data": root / "data", "train": root / "train.yaml",
+            "grid": root / "grid.yaml", "run": root / "run", "model": root / "model",
+            "log": root / "quick.mcap", "repo": repo}
