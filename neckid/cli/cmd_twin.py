@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from neckid.errors import InputError
 from neckid.cli.common import (add_command, check_payload, emit_json, finite_float,
                                printable_pose_deg, seed_int)
@@ -76,6 +78,12 @@ def _run(args) -> int:
     config = load_twin_config_for(args.config, geometry.name) if args.config else None
     neck = VirtualNeck(geometry, config, seed=args.seed)
     res = neck.settle(list(args.motor_angles), args.payload)
+    if not (np.all(np.isfinite(res.inclination_rad)) and np.all(np.isfinite(res.position_m))):
+        # A NaN pose is no answer: it comes from a config whose values overflow the
+        # statics (e.g. gravity 1e308), never from a pose the neck can take.
+        raise InputError(f"the virtual neck gave no finite pose for motor angles "
+                         f"{[float(t) for t in args.motor_angles]} rad"
+                         + (f" with --config {args.config!r} (check its values)" if args.config else ""))
     inc_deg, ori_deg = printable_pose_deg(math.degrees(float(res.inclination_rad[0])),
                                           math.degrees(float(res.orientation_rad[0])))
     out = {

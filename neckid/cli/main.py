@@ -36,12 +36,24 @@ EPILOG = """examples:
 run 'neckid COMMAND --help' for a command's options and a full example."""
 
 
+_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infinity|nan)$", re.IGNORECASE)
+
+
 class UsageError(NeckidError):
     """Bad command-line usage (exit status 2)."""
 
 
 class _Parser(argparse.ArgumentParser):
-    """An ArgumentParser whose errors raise instead of printing usage and exiting."""
+    """An ArgumentParser whose errors raise instead of printing usage and exiting.
+
+    Negative numbers in any float notation (``-1.5e-06``, ``-inf``) are values, not
+    options: argparse's own pattern knows only ``-12`` and ``-1.5``, so
+    ``--motor-angles 1e-6 -1e-06 0`` (what ``ik`` prints) failed to parse.
+    """
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = _NEGATIVE_NUMBER
 
     def error(self, message: str) -> None:  # noqa: D401 - argparse API
         raise UsageError(f"{self.prog}: {message}")
@@ -89,10 +101,17 @@ def error_line(exc: BaseException) -> str:
     return "neckid: error: " + " ".join(text.split())
 
 
-def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    """A warning as one stderr line, ``neckid: warning: ...`` (no source line)."""
-    text = _NP_REPR.sub(r"\1", " ".join(str(message).split()))
-    print(f"neckid: warning: {text}", file=sys.stderr)
+def _print_warnings(caught) -> None:
+    """The warnings of a command that finished, each once, as ``neckid: warning: ...``.
+
+    They are held like stdout: a command that fails prints its one error line only
+    (``--debug`` prints them anyway)."""
+    seen = set()
+    for w in caught:
+        text = _NP_REPR.sub(r"\1", " ".join(str(w.message).split()))
+        if text not in seen:
+            seen.add(text)
+            print(f"neckid: warning: {text}", file=sys.stderr)
 
 
 def _silence_stdout() -> None:
@@ -131,11 +150,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             return EXIT_USER_ERROR
         sys.stdout = buffer
         try:
-            with warnings.catch_warnings():
-                warnings.showwarning = _show_warning
-                status = int(args.func(args) or 0)
+            with warnings.catch_warnings(record=True) as caught:
+                try:
+                    status = int(args.func(args) or 0)
+                finally:
+                    if debug:
+                        _print_warnings(caught)
         finally:
             sys.stdout = real_stdout
+        if not debug:
+            _print_warnings(caught)
         real_stdout.write(buffer.getvalue())
         real_stdout.flush()
         return status
