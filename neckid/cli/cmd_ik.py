@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import re
 from pathlib import Path
 
 import numpy as np
@@ -65,6 +67,22 @@ def read_poses_csv(path: str) -> tuple[np.ndarray, np.ndarray, np.ndarray | None
     return out[0], out[1], (out[2] if len(out) == 3 else None)
 
 
+_INDEX = re.compile(r"\(index (\d+)\)")
+
+
+@contextlib.contextmanager
+def _file_lines(path: str | None):
+    """Errors about pose ``(index i)`` of a --poses file name its file line instead
+    (1-based, the header is line 1), as the CSV reader's own errors do."""
+    try:
+        yield
+    except InputError as exc:
+        if path is None:
+            raise
+        text = _INDEX.sub(lambda m: f"(line {int(m.group(1)) + 2} of {path})", str(exc))
+        raise InputError(text) from None
+
+
 def _run(args: argparse.Namespace) -> int:
     if args.poses is None and (args.inclination is None or args.orientation is None):
         raise InputError("give --inclination and --orientation, or --poses FILE.csv")
@@ -74,7 +92,8 @@ def _run(args: argparse.Namespace) -> int:
     check_payload(args.payload, ik.geometry, "--payload", ik=ik)
     if args.poses is not None:
         inc, ori, pay = read_poses_csv(args.poses)
-        check_payload(pay, ik.geometry, f"--poses {args.poses} payload_kg", ik=ik)
+        with _file_lines(args.poses):
+            check_payload(pay, ik.geometry, f"--poses {args.poses} payload_kg", ik=ik)
         if pay is None and args.payload is not None:
             pay = np.full(inc.shape, args.payload)
         batch = True
@@ -82,12 +101,13 @@ def _run(args: argparse.Namespace) -> int:
         inc, ori = args.inclination, args.orientation
         pay = args.payload
         batch = False
-    # Exact wrap into [0, 360); a magnitude that cannot keep 1e-6 deg is refused
-    # (1e20 would give motor angles that contradict the cable lengths).
-    ori = wrap_deg(ori, "orientation_deg") if batch else float(wrap_deg(ori, "orientation_deg"))
-    check_training_domain(ik, inc, ori, pay, strict=args.strict)
-    theta = ik.motor_angles(inc, ori, pay)
-    lengths = ik.cable_lengths(inc, ori, pay) if isinstance(ik, AnalyticalIK) else None
+    with _file_lines(args.poses if batch else None):
+        # Exact wrap into [0, 360); a magnitude that cannot keep 1e-6 deg is refused
+        # (1e20 would give motor angles that contradict the cable lengths).
+        ori = wrap_deg(ori, "orientation_deg") if batch else float(wrap_deg(ori, "orientation_deg"))
+        check_training_domain(ik, inc, ori, pay, strict=args.strict)
+        theta = ik.motor_angles(inc, ori, pay)
+        lengths = ik.cable_lengths(inc, ori, pay) if isinstance(ik, AnalyticalIK) else None
     result = {
         "neck": ik.geometry.name,
         "model": ik.model_id,

@@ -168,7 +168,7 @@ def check_payload(payload_kg, geometry, option: str = "--payload", *, ik=None) -
     bad = ~np.isfinite(p) | (p < 0) | (p > geometry.limits.payload_max_kg)
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
-        where = f" (index {i})" if p.size > 1 else ""
+        where = f" (index {i})" if np.ndim(payload_kg) > 0 else ""
         raise InputError(f"{option}={float(p[i]):g}{where}: out of range, the payload of neck "
                          f"{geometry.name!r} must be in [0, {geometry.limits.payload_max_kg:g}] kg")
     if ik is not None and not getattr(ik, "payload_aware", False) and np.any(p != 0):

@@ -86,7 +86,7 @@ def test_ik_bad_csv(neckid_cli, tmp_path):
     assert_user_error(neckid_cli("ik", "--neck", "teo", "--poses", missing), "inclination_deg")
     out_of_range = tmp_path / "range.csv"
     out_of_range.write_text("inclination_deg,orientation_deg\n5,0\n45,10\n")
-    assert_user_error(neckid_cli("ik", "--neck", "teo", "--poses", out_of_range), "45.0", "index 1")
+    assert_user_error(neckid_cli("ik", "--neck", "teo", "--poses", out_of_range), "45.0", "(line 3 of")
     assert_user_error(neckid_cli("ik", "--neck", "teo", "--poses", tmp_path / "nope.csv"), "not found")
 
 

@@ -387,6 +387,22 @@ def test_messages_say_out_of_range_or_wrong_type(argv, fragments, tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize("rows,fragments", [
+    ("5,0\n45,10\n", ("inclination_deg=45.0", "(line 3 of")),
+    ("5,0\n10,1e20\n", ("orientation_deg=1e+20", "(line 3 of")),
+])
+def test_poses_file_errors_name_the_file_line(tmp_path, rows, fragments):
+    csv = tmp_path / "p.csv"
+    csv.write_text("inclination_deg,orientation_deg\n" + rows)
+    assert_one_line_error(run_cli("ik", "--neck", "teo", "--poses", csv), *fragments)
+
+
+def test_poses_file_payload_errors_name_the_file_line(tmp_path):
+    csv = tmp_path / "p.csv"
+    csv.write_text("inclination_deg,orientation_deg,payload_kg\n5,0,9\n")
+    assert_one_line_error(run_cli("ik", "--neck", "spring", "--poses", csv), "payload_kg=9", "(line 2 of")
+
+
 def test_plurals_in_refusals(cli_sources, tmp_path):
     (tmp_path / "one").mkdir()
     (tmp_path / "one" / "a").write_text("x")
