@@ -274,7 +274,8 @@ def check_output_folder(path: str | Path, *, command: str, force: bool = False,
 @contextmanager
 def output_folder(path: str | Path, *, command: str, force: bool = False,
                   sources: Iterable[tuple[str, str | Path | None]] = (), option: str = "--out",
-                  in_place: bool = False, keep: bool = False) -> Iterator[Path]:
+                  in_place: bool = False, keep: bool = False,
+                  writes: Iterable[str] = ()) -> Iterator[Path]:
     """Prepare the output folder ``path`` and yield the folder to write into.
 
     Args:
@@ -290,6 +291,8 @@ def output_folder(path: str | Path, *, command: str, force: bool = False,
             file created since, also when the block raises (training's checkpoints).
         keep: with ``in_place``, keep neckid's old files (``--resume``); otherwise they
             are removed before the block runs.
+        writes: with ``in_place``, the files and folders the block will write (relative):
+            one that a foreign file holds is refused before anything is written.
 
     Without ``in_place`` the block writes into ``DIR.tmp-XXXX``; on success the result
     replaces ``path`` (module rule 4); on any exception, Ctrl-C included, the
@@ -303,6 +306,11 @@ def output_folder(path: str | Path, *, command: str, force: bool = False,
     parent = p.resolve().parent
     parent.mkdir(parents=True, exist_ok=True)
     if in_place:
+        taken = [w for w in writes if _collisions(plan, [w]) or
+                 any(f == w or f.startswith(w.rstrip("/") + "/") for f in plan.foreign)]
+        if taken:
+            raise InputError(f"{option} {str(p)!r}: {taken[0]!r} there is not neckid's; it would be "
+                             "replaced (choose another folder)")
         p.mkdir(exist_ok=True)
         if not keep:
             _remove_owned(p, plan.owned)

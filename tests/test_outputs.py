@@ -165,3 +165,18 @@ def test_a_damaged_marker_counts_as_foreign(tmp_path):
         _write(out)
     m = json.loads(json.dumps(read_marker(tmp_path) or {}))
     assert m == {}
+
+
+def test_in_place_refuses_to_write_over_a_foreign_file_even_with_force(tmp_path):
+    (tmp_path / "run.json").write_text("mine")
+    (tmp_path / "model").mkdir()
+    (tmp_path / "model" / "x").write_text("mine")
+    before = _tree(tmp_path)
+    for writes in (["run.json"], ["model"]):
+        with pytest.raises(InputError, match="not neckid's"):
+            with output_folder(tmp_path, command="neckid train", force=True, in_place=True, writes=writes):
+                raise AssertionError("not reached")
+    assert _tree(tmp_path) == before
+    with output_folder(tmp_path, command="neckid train", force=True, in_place=True, writes=["loss.png"]) as w:
+        (w / "loss.png").write_text("png")
+    assert read_marker(tmp_path)["files"] == ["loss.png"]

@@ -23,7 +23,11 @@ from neckid.errors import ConfigError
 from neckid.models.config_train import TrainConfig, load_train_config
 from neckid.outputs import staged_subfolder, write_text_atomic
 
-__all__ = ["run_training", "export_run", "plot_history"]
+__all__ = ["RUN_FILES", "run_training", "export_run", "plot_history"]
+
+#: What a run folder holds (module docstring): a file neckid did not write under one
+#: of these names refuses the folder, even with ``force``.
+RUN_FILES = ("config.yaml", "run.json", "history.csv", "loss.png", "checkpoint", "model")
 
 
 def plot_history(history: list[dict[str, float]], path: str | Path, title: str = "") -> Path:
@@ -72,7 +76,7 @@ def run_training(config: TrainConfig | str | Path, data_dir: str | Path, out_dir
     sources = [("--data", data_dir),
                ("--config", None if isinstance(config, TrainConfig) else config)]
     with output_folder(out_dir, command="neckid train", force=force, sources=sources,
-                       in_place=True, keep=resume):
+                       in_place=True, keep=resume, writes=RUN_FILES):
         return _run_training(config, data_dir, out_dir, neck=neck, epochs=epochs, seed=seed,
                              resume=resume, progress=progress)
 
