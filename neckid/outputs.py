@@ -206,7 +206,24 @@ def _collisions(plan: OutputPlan, new_files: Iterable[str]) -> list[str]:
     return bad
 
 
+def _only_owned_there(p: Path, owned: set[str]) -> bool:
+    """True when removing ``owned`` (and the marker) would leave ``p`` empty: no foreign
+    file and no folder that holds none of neckid's files (an empty folder of the user's)."""
+    if _rel_files(p) - owned - {MARKER_NAME}:
+        return False
+    needed = {Path(f).parent.as_posix() for f in owned}
+    ancestors = {Path(*Path(d).parts[:k]).as_posix() for d in needed if d != "."
+                 for k in range(1, len(Path(d).parts) + 1)}
+    for root, dirs, _ in os.walk(p):
+        for d in dirs:
+            if (Path(root) / d).relative_to(p).as_posix() not in ancestors:
+                return False
+    return True
+
+
 def _install(plan: OutputPlan, work: Path) -> None:
+    # The folder may have changed while the command ran: look again.
+    plan = _plan(plan.path, plan.command, True, (), plan.option)
     p = plan.path
     new_files = _rel_files(work) - {MARKER_NAME}
     bad = _collisions(plan, new_files)
@@ -219,7 +236,7 @@ def _install(plan: OutputPlan, work: Path) -> None:
         os.rename(work, p)
         return
     cwd = Path.cwd().resolve()
-    swap = not plan.foreign and not _is_within(cwd, p.resolve())
+    swap = _only_owned_there(p, plan.owned) and not _is_within(cwd, p.resolve())
     if swap:
         # Only neckid's own files are there: swap the folders, then remove the old one.
         old = Path(tempfile.mkdtemp(prefix=f"{p.resolve().name}.old-", dir=p.resolve().parent))
@@ -365,7 +382,8 @@ def staged_subfolder(folder: str | Path) -> Iterator[Path]:
     old.rmdir()
     os.rename(dst, old)
     os.rename(work, dst)
-    _remove_owned(old, {f[len(prefix):] for f in listed if f.startswith(prefix)})
+    # Only entries that are really files under it (a marker naming '../x' removes nothing).
+    _remove_owned(old, {f[len(prefix):] for f in listed if f.startswith(prefix)} & _rel_files(old))
     _rmtree_empty(old)
 
 

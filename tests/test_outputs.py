@@ -2,7 +2,6 @@
 
 import hashlib
 import json
-import os
 from pathlib import Path
 
 import pytest
@@ -180,3 +179,21 @@ def test_in_place_refuses_to_write_over_a_foreign_file_even_with_force(tmp_path)
     with output_folder(tmp_path, command="neckid train", force=True, in_place=True, writes=["loss.png"]) as w:
         (w / "loss.png").write_text("png")
     assert read_marker(tmp_path)["files"] == ["loss.png"]
+
+
+def test_a_marker_naming_paths_outside_removes_nothing_there(tmp_path):
+    outside = tmp_path / "outside.txt"
+    outside.write_text("precious")
+    out = _write(tmp_path / "o")
+    (out / MARKER_NAME).write_text(json.dumps({"command": "neckid test",
+                                               "files": ["a.txt", "../outside.txt", str(outside)]}))
+    _write(out, files=("c.txt",))
+    assert outside.read_text() == "precious"
+
+
+def test_an_empty_folder_of_the_user_is_kept(tmp_path):
+    out = _write(tmp_path / "o")
+    (out / "mine").mkdir()
+    _write(out, files=("c.txt",))
+    assert (out / "mine").is_dir()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o"]

@@ -8,8 +8,6 @@ Cases owned elsewhere: strict CSV / MCAP parsing and the importer's ranges
 
 from __future__ import annotations
 
-import json
-import math
 import os
 import signal
 import subprocess
