@@ -20,6 +20,11 @@ examples:
 """
 
 
+# ROS 2 stamps (builtin_interfaces/Time) hold seconds in an int32: the last stamp of
+# a log must stay below 2**31 s.
+_STAMP_MAX_NS = 2**31 * 10**9 - 1
+
+
 def register(sub) -> None:
     p = add_command(sub, "record", help="record a trajectory on the virtual neck to MCAP",
                     description=DESCRIPTION)
@@ -31,7 +36,7 @@ def register(sub) -> None:
     p.add_argument("--ik", default="analytical", help="'analytical' (default) or a model folder")
     add_output_args(p, kind="file", help="MCAP file to write")
     p.add_argument("--seed", type=seed_int(), default=0, help="seed of the virtual neck, 0 .. 2**32-1 (0)")
-    p.add_argument("--start-ns", type=int_arg("--start-ns", 0, 2**63 - 1), default=None,
+    p.add_argument("--start-ns", type=int_arg("--start-ns", 0, _STAMP_MAX_NS), default=None,
                    help="log time of t = 0, ns since the epoch (default: now; fix it for reproducible files)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=_run)
@@ -40,6 +45,7 @@ def register(sub) -> None:
 def _run(args) -> int:
     from pathlib import Path
 
+    from neckid.errors import InputError
     from neckid.logs.session import record_run, run_metadata
     from neckid.necks import get_neck
     from neckid.outputs import output_file
@@ -50,6 +56,9 @@ def _run(args) -> int:
     check_payload(args.payload, geometry)
     traj = load_trajectory(args.trajectory, payload_kg=args.payload)
     check_payload(traj.payload_kg, geometry, f"--trajectory {args.trajectory} payload_kg")
+    if args.start_ns is not None and args.start_ns + traj.duration_s * 1e9 > _STAMP_MAX_NS:
+        raise InputError(f"--start-ns={args.start_ns}: out of range, the log of {traj.duration_s:g} s "
+                         f"must end before {_STAMP_MAX_NS} ns (ROS 2 stamps hold seconds in an int32)")
     ik = resolve_ik(geometry, args.ik)
     out = Path(args.out)
     sources = [("--ik", None if args.ik == "analytical" else args.ik),

@@ -55,6 +55,13 @@ class _Parser(argparse.ArgumentParser):
         super().__init__(*args, **kwargs)
         self._negative_number_matcher = _NEGATIVE_NUMBER
 
+    def _get_values(self, action, arg_strings):
+        # argparse drops a value '--' (its end-of-options marker) even when written
+        # ``--seed=--``, and then hands the command an empty list instead of a number.
+        if action.nargs is None and arg_strings == ["--"]:
+            return self._get_value(action, "--")
+        return super()._get_values(action, arg_strings)
+
     def error(self, message: str) -> None:  # noqa: D401 - argparse API
         raise UsageError(f"{self.prog}: {message}")
 

@@ -169,9 +169,13 @@ def test_record_numbers(workdir, payload, seed, start):
                   *opt("--payload", payload), *opt("--seed", seed), *opt("--start-ns", start), "--json",
                   cwd=workdir)
     _unchanged(workdir, before, allowed=(out,))
-    if assert_ok_or_refused(res):
+    ok = assert_ok_or_refused(res)
+    if ok:
         assert (workdir / out).stat().st_size == res.json()["bytes"]
-        (workdir / out).unlink()
+    else:
+        # Refused before recording: no log. (An interrupted recording keeps its closed log.)
+        assert not (workdir / out).exists(), res
+    (workdir / out).unlink(missing_ok=True)
 
 
 @budget(6)

@@ -409,3 +409,27 @@ def test_plurals_in_refusals(cli_sources, tmp_path):
     (tmp_path / "one" / "b").write_text("x")
     line = assert_one_line_error(run_cli("compare", cli_sources["model"], "--out", tmp_path / "one"))
     assert "(2 files," in line
+
+
+@pytest.mark.parametrize("argv", [
+    ["ik", "--neck", "thesis-soft", "--inclination=0", "--orientation=--"],
+    ["bench", "kinematics", "--repeat=--"],
+    ["twin", "--neck", "thesis-soft", "--motor-angles", "1", "0", "0", "--seed=--"],
+])
+def test_a_value_of_double_dash_is_a_wrong_type_not_a_crash(argv):
+    """argparse drops a value '--' and passed an empty list on (found by the property suite)."""
+    assert_one_line_error(run_cli(*argv), "'--'", "wrong type")
+
+
+def test_fk_accepts_negative_numbers_in_exponent_notation():
+    """What ik prints (-1.5e-06) must parse back as a value, not as an option (found by the
+    property suite)."""
+    res = run_cli("fk", "--neck", "thesis-soft", "--motor-angles", "1e-6", "-1.5e-06", "5e-07", "--json")
+    assert res.rc == 0, res
+
+
+def test_record_start_ns_beyond_ros_stamps_is_refused_before_recording(tmp_path):
+    res = run_cli("record", "--neck", "thesis-soft", "--trajectory", "quick", "--out", tmp_path / "x.mcap",
+                  "--start-ns", 2**31 * 10**9 - 10**9)
+    assert_one_line_error(res, "--start-ns", "out of range")
+    assert list(tmp_path.iterdir()) == []
