@@ -305,7 +305,10 @@ def test_a_learned_model_warns_outside_its_training_domain_and_strict_refuses(cl
 
     ik = load_model(cli_sources["model"])
     dom = ik.training_domain
-    far = dom.inclination_deg[1] + 5.0 if dom.inclination_deg[1] + 5.0 <= 40 else dom.inclination_deg[0] - 5.0
+    lo, hi = dom.inclination_deg
+    ws = ik.geometry.workspace
+    # A pose inside the workspace (the IK serves it) but outside the recorded domain.
+    far = (hi + ws.inclination_max_deg) / 2 if ws.inclination_max_deg - hi > 1 else (ws.inclination_min_deg + lo) / 2
     res = run_cli("ik", "--neck", "spring", "--model", cli_sources["model"], "--inclination", far,
                   "--orientation", 90, "--json")
     assert res.rc == 0 and "warning" in res.err and "training" in res.err
