@@ -52,6 +52,15 @@ def assert_user_error(res, *fragments):
         assert f in lines[0], (f, lines[0])
 
 
+def pytest_terminal_summary(terminalreporter):
+    from .inproc import RUNS
+
+    if RUNS:
+        terminalreporter.write_line(
+            f"neckid in-process runs: {sum(RUNS.values())} ("
+            + ", ".join(f"exit {rc}: {n}" for rc, n in sorted(RUNS.items())) + ")")
+
+
 # --- Sources the bad-input suite runs commands on, built once per session ------
 
 TINY_TRAIN = {

@@ -30,6 +30,10 @@ class Run:
         return f"Run(rc={self.rc}, out={self.out[:200]!r}, err={self.err[-500:]!r})"
 
 
+#: How many commands ran in-process this session, by exit status (reported at the end).
+RUNS: dict[int, int] = {}
+
+
 def run_cli(*argv, cwd: str | Path | None = None) -> Run:
     """``main(argv)`` with stdout/stderr captured; SystemExit (argparse --help) becomes rc."""
     out, err = io.StringIO(), io.StringIO()
@@ -42,6 +46,7 @@ def run_cli(*argv, cwd: str | Path | None = None) -> Run:
             rc = main([str(a) for a in argv])
         except SystemExit as done:
             rc = int(done.code or 0)
+    RUNS[rc] = RUNS.get(rc, 0) + 1
     return Run(rc, out.getvalue(), err.getvalue())
 
 

@@ -102,7 +102,8 @@ def test_ik_numbers(workdir, neck, inc, ori, payload):
         fk = run_cli("fk", "--neck", neck, "--motor-angles", *map(repr, theta.tolist()), "--json")
         assert fk.rc == 0, fk
         back = fk.json()
-        assert abs(back["inclination_deg"] - a) < 1e-6
+        # fk reports inclinations below 1e-6 deg as 0 (ZERO_INCLINATION_DEG).
+        assert abs(back["inclination_deg"] - a) < 2e-6
         if a > 1e-3:
             assert _circ(back["orientation_deg"], b) < 1e-4
 
@@ -278,11 +279,16 @@ def test_ik_poses_csv_damaged(tmp_path_factory, header, rows, cut):
     out = res.json()
     theta = np.array(out["motor_angles_rad"], float).reshape(-1, 3)
     assert np.all(np.isfinite(theta))
+    import csv
+    import io
+
+    parsed = list(csv.reader(io.StringIO(text)))
     n_fields = len(header.split(","))
-    if cut is None and all(len(r) == n_fields for r in rows):
-        # A well-formed file: the poses served are the file's own, in order.
+    if cut is None and all(len(r) == n_fields for r in parsed[1:]):
+        # A well-formed file: the poses served are the file's own (read by the csv
+        # module, the oracle), in order.
         col = header.split(",").index("inclination_deg")
-        assert out["inclination_deg"] == [float(r[col]) for r in rows]
+        assert out["inclination_deg"] == [float(r[col]) for r in parsed[1:]]
 
 
 @budget(25)
