@@ -181,6 +181,7 @@ def _run_steps(config: DemoConfig, geometry, train_cfg: Path, out: Path, final: 
                                              neck=geometry.name, epochs=epochs, seed=config.seed,
                                              progress=progress))
     model_dir = Path(run["model"])
+    _name_final_paths(out / "train" / "run.json", out, final)
     summary["train"] = {"config": str(train_cfg), "model": str(final / model_dir.relative_to(out)),
                         "metrics": {k: run["metrics"][k] for k in
                                     ("rmse_deg", "r2", "train_time_s", "n_params", "epochs_run")}}
@@ -201,6 +202,16 @@ def _run_steps(config: DemoConfig, geometry, train_cfg: Path, out: Path, final: 
     summary["timings_s"] = timings
     summary["wall_time_s"] = sum(timings.values())
     return summary
+
+
+def _name_final_paths(run_json: Path, work: Path, final: Path) -> None:
+    """The run record names the dataset and model where they will be after the demo's
+    folder is renamed into place, not in the temporary folder."""
+    data = json.loads(run_json.read_text())
+    for key in ("dataset", "model"):
+        if isinstance(data.get(key), str) and Path(data[key]).is_relative_to(work):
+            data[key] = str(final / Path(data[key]).relative_to(work))
+    run_json.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
 
 
 def _report(s: dict[str, Any]) -> str:
