@@ -17,9 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from neckid.cli.main import error_line
 from neckid.errors import InputError
-from neckid.outputs import MARKER_NAME
 
 from .inproc import assert_one_line_error, run_cli, tree_hashes
 
@@ -44,6 +42,8 @@ def test_export_into_a_foreign_folder_is_refused_and_deletes_nothing(cli_sources
     assert res.rc == 0, res
     after = tree_hashes(tmp_path / "dir")
     assert {k: after[k] for k in before} == before
+    from neckid.outputs import MARKER_NAME
+
     assert "config.json" in after and MARKER_NAME in after
 
 
@@ -370,6 +370,8 @@ def _umask() -> int:
 # --- Messages ----------------------------------------------------------------------------
 
 def test_error_lines_carry_plain_numbers():
+    from neckid.cli.main import error_line
+
     msg = error_line(InputError(f"payload_kg={np.float64('nan')!r} and n={np.int64(3)!r}\nsecond line"))
     assert msg == "neckid: error: payload_kg=nan and n=3 second line"
 
