@@ -40,10 +40,13 @@ TABLE_5_3 = {
 
 
 def add_arguments(parser) -> None:
+    from neckid.cli.common import int_arg
+
     parser.add_argument("--quick", action="store_true",
                         help="small data, small grid, few epochs (a smoke run of every part)")
     parser.add_argument("--part", choices=("all", "grid", "family", "inference"), default="all")
-    parser.add_argument("--n-jobs", type=int, default=-1, help="cores for both sides (-1: all)")
+    parser.add_argument("--n-jobs", type=int_arg("--n-jobs", -1, exclude=(0,)), default=-1,
+                        help="cores for both sides (-1: all)")
     parser.add_argument("--skip-sklearn", action="store_true",
                         help="grid: skip the scikit-learn baseline (about 15 minutes on 2 cores)")
     parser.add_argument("--dtype", choices=("float32", "float64"), default="float32",

@@ -383,6 +383,8 @@ def test_error_lines_carry_plain_numbers():
     (["dataset", "build", "f.mcap", "--out", "o", "--settle=-1"], ("--settle=-1", "out of range", ">= 0")),
     (["grid", "--config", "c", "--data", "d", "--out", "o", "--n-jobs", "0"], ("--n-jobs=0", "other than 0")),
     (["train", "--config", "c", "--data", "d", "--out", "o", "--epochs", "0"], ("--epochs=0", ">= 1")),
+    (["bench", "train", "--n-jobs", "0"], ("--n-jobs=0", "other than 0")),
+    (["bench", "io", "--minutes", "0"], ("--minutes=0", "> 0")),
 ])
 def test_messages_say_out_of_range_or_wrong_type(argv, fragments, tmp_path):
     res = run_cli(*argv, cwd=tmp_path)
