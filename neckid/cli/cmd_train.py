@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from neckid.cli.common import add_command, emit_json
+from neckid.cli.common import add_command, add_output_args, emit_json
 
 __all__ = ["register"]
 
@@ -26,7 +26,7 @@ def register(sub) -> None:
                     description=DESCRIPTION)
     p.add_argument("--config", required=True, metavar="FILE", help="training config YAML")
     p.add_argument("--data", required=True, metavar="DIR", help="dataset folder (samples.parquet + manifest.json)")
-    p.add_argument("--out", required=True, metavar="DIR", help="run folder to write")
+    add_output_args(p, help="run folder to write (never around --data or --config)")
     from neckid.cli.overrides import add_override_flags
     from neckid.models.config_train import TrainConfig
 
@@ -45,7 +45,8 @@ def _run(args) -> int:
 
     config = apply_args(load_train_config(args.config), args)
     summary = run_training(config, args.data, args.out, neck=args.neck, resume=args.resume,
-                           progress=False if args.no_progress else None)
+                           progress=False if args.no_progress else None, force=args.force,
+                           config_path=args.config)
     if args.json:
         emit_json(summary)
     else:

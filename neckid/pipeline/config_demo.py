@@ -23,12 +23,15 @@ class DemoConfig:
         train_config: a preset name in ``configs/train``.
         epochs: overrides the train config's epochs (None: keep them).
         eval_poses: random evaluation poses.
+        force: write into a non-empty folder neckid did not write, adding only its
+            own files (:mod:`neckid.outputs`).
     """
 
     out: Annotated[Str, Field(min_length=1)] = "runs/demo"
     neck: Annotated[Str, Field(min_length=1)] = "thesis-soft"
-    seed: Annotated[int, Field(strict=True, ge=0)] = 0
+    seed: Annotated[int, Field(strict=True, ge=0, lt=2**32)] = 0
     quick: Bool = False
     train_config: Annotated[Str, Field(min_length=1)] = "neckid-best"
     epochs: Optional[PosInt] = None
     eval_poses: PosInt = 60
+    force: Bool = False
