@@ -7,4 +7,4 @@ backend: sklearn
 model: {kind: mlp, direction: inverse, hidden: [5, 5, 5], activation: logistic,
         inputs: [inclination_deg, orientation_deg], orientation_encoding: raw}
 trainer: {optimizer: adam, learning_rate: 0.001, lr_schedule: constant, weight_decay: 0.0001,
-          epochs: 200, batch_size: 200, seed: 0}
+          epochs: 200, batch_size: 200, seed: 0, checkpoint_every: 10}

@@ -6,4 +6,4 @@ backend: torch
 model: {kind: mlp, direction: inverse, family: constant, depth: 10, activation: elu,
         inputs: [inclination_deg, orientation_deg], orientation_encoding: raw}
 trainer: {optimizer: adam, learning_rate: 0.001, lr_schedule: constant, weight_decay: 0.0001,
-          epochs: 100, batch_size: 200, seed: 0}
+          epochs: 100, batch_size: 200, seed: 0, checkpoint_every: 10}

@@ -31,7 +31,8 @@ def register(sub) -> None:
                    help="override trainer.epochs")
     p.add_argument("--seed", type=_positive_int("--seed", 0), default=None, help="override trainer.seed")
     p.add_argument("--neck", default=None, help="neck preset (default: the dataset manifest's neck)")
-    p.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint if present")
+    p.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint (refused when there is none, or when the "
+                        "config or the dataset differs from the checkpoint's)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print the run summary as JSON")
     p.set_defaults(func=_run)
@@ -62,6 +63,8 @@ def _run(args) -> int:
     if args.json:
         emit_json(summary)
     else:
+        if summary.get("resumed_from_epoch") is not None:
+            print(f"resumed from epoch {summary['resumed_from_epoch']}")
         m = summary["metrics"]
         epochs = f"{m['epochs_run']} epochs " if "epochs_run" in m else ""
         print(f"{summary['name']}: val RMSE {m['rmse_deg']:.3f} deg, R2 {m['r2']:.5f}, "

@@ -23,7 +23,7 @@ from neckid.errors import ConfigError
 
 __all__ = ["CHECKPOINT_VERSION", "save_checkpoint", "load_checkpoint", "checkpoint_exists"]
 
-CHECKPOINT_VERSION = 1
+CHECKPOINT_VERSION = 2  # 2: the lr schedule is a torch scheduler state
 _TENSORS, _STATE = "checkpoint.safetensors", "checkpoint.json"
 
 

@@ -260,7 +260,7 @@ class TrainerConfig:
     ``lr_patience`` epochs, down to ``min_lr``. ``batch_size: full`` is one step
     per epoch. ``num_threads: 0`` picks the torch thread count from the problem
     size (1 for small nets, where threads cost more than they give).
-    ``checkpoint_every`` (epochs, 0 = never) applies when a checkpoint folder is given.
+    ``checkpoint_every`` (epochs, 0 = never; default 10) applies when a checkpoint folder is given.
     """
 
     optimizer: str = "adam"
@@ -280,7 +280,7 @@ class TrainerConfig:
     lr_patience: int = 10
     lr_min_delta: float = 1e-4
     min_lr: float = 1e-6
-    checkpoint_every: int = 0
+    checkpoint_every: int = 10
 
     def __post_init__(self) -> None:
         _choice("trainer.optimizer", self.optimizer)

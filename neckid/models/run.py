@@ -6,7 +6,8 @@ A run folder holds:
 ``run.json``          neck, dataset folder and manifest hash, status, metrics
 ``history.csv``       per-epoch train and validation loss, learning rate, time
 ``loss.png``          the loss curves (matplotlib, Agg)
-``checkpoint/``       the resumable checkpoint (torch backend)
+``checkpoint/``       the resumable checkpoint (torch backend; every
+                      ``trainer.checkpoint_every`` epochs and on Ctrl-C)
 ``model/``            the exported model folder (when training finished)
 """
 
@@ -19,7 +20,7 @@ from typing import Any
 
 import yaml
 
-from neckid.errors import ConfigError
+from neckid.errors import ConfigError, InputError
 from neckid.models.config_train import TrainConfig, load_train_config
 
 __all__ = ["run_training", "export_run", "plot_history"]
@@ -73,9 +74,17 @@ def run_training(config: TrainConfig | str | Path, data_dir: str | Path, out_dir
         raise ConfigError(f"--neck {neck!r}: the dataset {data_dir} is for neck {dataset.neck!r}")
     geometry = get_neck(name)
     out = Path(out_dir)
+    ck = out / "checkpoint" if cfg.backend == "torch" else None
+    if resume:
+        # Refused before anything in the run folder is written: no checkpoint, or one
+        # of another resolved config or dataset.
+        from neckid.models.trainer import check_resumable, resume_meta
+
+        if ck is None:
+            raise InputError(f"--resume: backend {cfg.backend!r} writes no checkpoint to resume from")
+        check_resumable(ck, resume_meta(cfg, dataset.manifest_hash))
     out.mkdir(parents=True, exist_ok=True)
     (out / "config.yaml").write_text(yaml.safe_dump(cfg.to_dict(), sort_keys=False))
-    ck = out / "checkpoint" if cfg.backend == "torch" else None
     (out / "run.json").write_text(json.dumps({"name": cfg.name, "neck": geometry.name,
                                               "dataset": str(Path(data_dir)), "finished": False},
                                              indent=2, sort_keys=True) + "\n")
@@ -87,7 +96,7 @@ def run_training(config: TrainConfig | str | Path, data_dir: str | Path, out_dir
     summary: dict[str, Any] = {
         "name": cfg.name, "neck": geometry.name, "dataset": str(Path(data_dir)),
         "dataset_manifest_hash": dataset.manifest_hash, "finished": result.metrics["finished"],
-        "metrics": result.metrics,
+        "metrics": result.metrics, "resumed_from_epoch": result.extra.get("resumed_from_epoch"),
     }
     if result.metrics["finished"]:
         export_model(result, out / "model", geometry)

@@ -8,7 +8,14 @@ early stopping and for the reported metrics.
 The loop works on whole tensors (no DataLoader, no per-sample Python): a
 shuffled index per epoch and slices of it, or one full-batch step per epoch.
 The loss is the MSE on the standardised outputs plus sklearn's L2 term
-(``weight_decay`` = sklearn's ``alpha``, see :class:`TrainerConfig`).
+(``weight_decay`` = sklearn's ``alpha``, see :class:`TrainerConfig`); one step is
+:func:`train_step`, the schedules are ``torch.optim.lr_scheduler``'s
+(:func:`make_scheduler`).
+
+Interrupted work: checkpoints every ``trainer.checkpoint_every`` epochs; Ctrl-C
+finishes the running epoch, writes a checkpoint and re-raises
+``KeyboardInterrupt``; ``resume=True`` continues bitwise as the uninterrupted run
+would, and refuses a missing checkpoint or one of another config or dataset.
 Deviations from sklearn's MLPRegressor: the ``adaptive`` schedule applies to
 Adam as well as SGD (sklearn ignores ``learning_rate`` for Adam), and training
 runs for ``epochs`` unless early stopping on the grouped validation set stops it
@@ -24,14 +31,14 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any, Callable, Iterator
 
 import numpy as np
 import torch
 import torch.nn.functional as F
 from tqdm.auto import tqdm
 
-from neckid.errors import ConfigError, NeckidError
+from neckid.errors import ConfigError, InputError, NeckidError
 from neckid.models.checkpoint import checkpoint_exists, load_checkpoint, save_checkpoint
 from neckid.models.config_train import TrainConfig, TrainerConfig
 from neckid.models.features import encode_inputs, encode_outputs, fit_scaling, output_names
@@ -43,8 +50,12 @@ __all__ = [
     "resolve_device",
     "dataset_arrays",
     "evaluate",
+    "check_resumable",
     "fit_tensors",
+    "make_scheduler",
+    "resume_meta",
     "train",
+    "train_step",
 ]
 
 
@@ -185,16 +196,137 @@ def predict_numpy(model: NeckMLP, x: np.ndarray) -> np.ndarray:
 
 
 # -- the loop ---------------------------------------------------------------------------------
-def _set_lr(optimizer: torch.optim.Optimizer, lr: float) -> None:
-    for g in optimizer.param_groups:
-        g["lr"] = lr
-
-
 def _make_optimizer(model: NeckMLP, tc: TrainerConfig) -> torch.optim.Optimizer:
     if tc.optimizer == "adam":
         return torch.optim.Adam(model.parameters(), lr=tc.learning_rate, foreach=True)
     return torch.optim.SGD(model.parameters(), lr=tc.learning_rate, momentum=tc.momentum,
                            foreach=True)
+
+
+def make_scheduler(optimizer: torch.optim.Optimizer, tc: TrainerConfig):
+    """The learning-rate schedule of ``tc.lr_schedule``, from ``torch.optim.lr_scheduler``.
+
+    ``constant``: None. ``cosine``: ``CosineAnnealingLR`` over ``tc.epochs``,
+    stepped once per epoch. ``adaptive``: ``ReduceLROnPlateau`` on the epoch's
+    training loss, scikit-learn's ``learning_rate="adaptive"`` rule (multiply by
+    ``lr_factor`` = 1/5 after more than ``lr_patience`` epochs without an
+    improvement of ``lr_min_delta``, down to ``min_lr``). Deviation from
+    scikit-learn: the reference loss is the last *significant* improvement
+    (torch), where scikit-learn also moves it on smaller ones.
+    """
+    from torch.optim import lr_scheduler
+
+    if tc.lr_schedule == "cosine":
+        return lr_scheduler.CosineAnnealingLR(optimizer, T_max=tc.epochs)
+    if tc.lr_schedule == "adaptive":
+        return lr_scheduler.ReduceLROnPlateau(
+            optimizer, mode="min", factor=tc.lr_factor, patience=tc.lr_patience,
+            threshold=tc.lr_min_delta, threshold_mode="abs", min_lr=tc.min_lr, eps=0.0)
+    return None
+
+
+def train_step(model, optimizer: torch.optim.Optimizer, z: torch.Tensor, t: torch.Tensor,
+               weight_decay: float, weights) -> torch.Tensor:
+    """One optimisation step on a batch; returns the batch's data loss (detached).
+
+    The loss is the MSE on standardised targets plus scikit-learn's L2 term
+    ``weight_decay * ||W||^2 / batch`` (weights only, not biases). ``model`` is
+    anything with ``forward_scaled``: a :class:`NeckMLP`, or a
+    :class:`~neckid.models.model_mlp.StackedMLP` whose per-network losses are
+    summed (the networks share no parameter, so each gets its own gradient). This
+    is the one training step of neckid's torch trainers.
+    """
+    optimizer.zero_grad(set_to_none=True)
+    pred = model.forward_scaled(z)
+    nb = pred.shape[-2]
+    if pred.dim() == 2:
+        mse = F.mse_loss(pred, t)
+        loss = mse
+        if weight_decay > 0.0:
+            loss = mse + (weight_decay / nb) * sum((w * w).sum() for w in weights)
+        loss.backward()
+    else:                                                # (G, nb, k): one loss per network
+        mse = (pred - t).square().mean(dim=(1, 2))
+        loss = mse
+        if weight_decay > 0.0:
+            loss = mse + (weight_decay / nb) * sum((w * w).sum(dim=(1, 2)) for w in weights)
+        loss.sum().backward()
+    optimizer.step()
+    return mse.detach()
+
+
+class _DeferredInterrupt:
+    """Ctrl-C during an epoch is held until the epoch ends (so the checkpoint is an
+    epoch boundary and a resumed run stays bitwise the uninterrupted one); a second
+    Ctrl-C interrupts at once. Only in the main thread (signal handlers live there)."""
+
+    def __init__(self) -> None:
+        self.pending = False
+        self._old = None
+
+    def __enter__(self) -> "_DeferredInterrupt":
+        import signal
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            self._old = signal.getsignal(signal.SIGINT)
+            if self._old is signal.default_int_handler:
+                signal.signal(signal.SIGINT, self._handle)
+            else:
+                self._old = None
+        return self
+
+    def _handle(self, signum, frame) -> None:
+        if self.pending:
+            raise KeyboardInterrupt
+        self.pending = True
+
+    def __exit__(self, *exc) -> None:
+        if self._old is not None:
+            import signal
+
+            signal.signal(signal.SIGINT, self._old)
+
+
+def _first_difference(saved: Any, now: Any, path: str = "") -> str | None:
+    """The dotted key path of the first difference between two JSON-like values."""
+    if isinstance(saved, dict) and isinstance(now, dict):
+        for k in sorted(set(saved) | set(now), key=str):
+            d = _first_difference(saved.get(k), now.get(k), f"{path}.{k}" if path else str(k))
+            if d is not None:
+                return d
+        return None
+    return None if saved == now else (path or "value")
+
+
+def check_resumable(checkpoint_dir: str | Path | None, meta: dict[str, Any]) -> dict[str, Any]:
+    """Refuse a resume that cannot continue the run; returns the checkpoint.
+
+    Raises:
+        InputError: there is no checkpoint in ``checkpoint_dir``, or it was written
+            for another resolved config (names the first differing key) or another
+            dataset (its manifest hash).
+    """
+    if checkpoint_dir is None or not checkpoint_exists(checkpoint_dir):
+        raise InputError(f"--resume: no checkpoint in {checkpoint_dir} (nothing to resume; "
+                         f"train without --resume to start a new run)")
+    ck = load_checkpoint(checkpoint_dir)
+    saved = ck["state"].get("meta", {})
+    if saved.get("dataset_manifest_hash") != meta.get("dataset_manifest_hash"):
+        raise InputError(f"--resume: the checkpoint in {checkpoint_dir} was written for another "
+                         f"dataset (manifest hash {str(saved.get('dataset_manifest_hash'))[:12]}, "
+                         f"this dataset {str(meta.get('dataset_manifest_hash'))[:12]})")
+    key = _first_difference(saved.get("config"), meta.get("config"))
+    if key is not None:
+        def get(d: Any) -> Any:
+            for part in key.split("."):
+                d = d.get(part) if isinstance(d, dict) else None
+            return d
+
+        raise InputError(f"--resume: the checkpoint in {checkpoint_dir} was written for a different "
+                         f"config ({key}: saved {get(saved.get('config'))!r:.60}, now "
+                         f"{get(meta.get('config'))!r:.60})")
+    return ck
 
 
 def fit_tensors(
@@ -211,6 +343,7 @@ def fit_tensors(
     resume: bool = False,
     stop_after: int | None = None,
     checkpoint_meta: dict[str, Any] | None = None,
+    on_epoch: Callable[[dict[str, float]], None] | None = None,
 ) -> dict[str, Any]:
     """Train ``model`` in place on standardised tensors; returns the loop's record.
 
@@ -220,128 +353,132 @@ def fit_tensors(
         tc: the trainer section (optimizer, schedule, epochs, batch, early stopping).
         progress: a tqdm bar on stderr (None: when stderr is a terminal).
         checkpoint_dir: where checkpoints go (every ``tc.checkpoint_every`` epochs,
-            and when the loop ends or stops).
-        resume: continue from the checkpoint in ``checkpoint_dir`` if there is one.
+            when the loop ends or stops, and on Ctrl-C).
+        resume: continue from the checkpoint in ``checkpoint_dir``; refused
+            (:class:`InputError`) when there is none or it belongs to another
+            config or dataset (:func:`check_resumable`).
         stop_after: end this call after this many epochs in total (a checkpoint is
             written), as an interruption would; a later ``resume=True`` call goes on.
         checkpoint_meta: JSON data stored in (and compared on resume with) the checkpoint.
+        on_epoch: called with each epoch's history record once the epoch is complete.
 
     Returns:
-        ``history``, ``best_epoch``, ``epochs_run``, ``train_time_s``, ``finished``.
+        ``history``, ``best_epoch``, ``epochs_run``, ``train_time_s``, ``finished``,
+        ``stopped_early``, ``resumed_from_epoch`` (None for a fresh run).
 
     Raises:
         TrainingDiverged: the training or validation loss became NaN or inf.
+        KeyboardInterrupt: after writing a checkpoint of the last complete epoch
+            (Ctrl-C mid-epoch finishes the epoch first).
     """
     n = int(z_train.shape[0])
     bs = n if tc.batch_size == "full" else min(int(tc.batch_size), n)
     weights = [layer.weight for layer in model.layers]
     optimizer = _make_optimizer(model, tc)
+    scheduler = make_scheduler(optimizer, tc)
     gen = torch.Generator(device="cpu")
     gen.manual_seed(int(tc.seed) + 1)
     es = tc.early_stopping
     use_val = z_val is not None and len(z_val) > 0
     st: dict[str, Any] = {
-        "epoch": 0, "history": [], "lr": tc.learning_rate, "plateau_best": math.inf,
-        "plateau_count": 0, "best_val": math.inf, "best_epoch": 0, "es_count": 0,
+        "epoch": 0, "history": [], "best_val": math.inf, "best_epoch": 0, "es_count": 0,
         "train_time_s": 0.0, "finished": False,
     }
     best_state: dict[str, torch.Tensor] | None = None
     meta = dict(checkpoint_meta or {})
+    resumed_from = None
 
-    if resume and checkpoint_dir is not None and checkpoint_exists(checkpoint_dir):
-        ck = load_checkpoint(checkpoint_dir)
-        saved_meta = ck["state"].get("meta", {})
-        for key in meta:
-            if key != "epochs" and saved_meta.get(key) != meta[key]:
-                raise ConfigError(f"resume: the checkpoint in {checkpoint_dir} was written for a "
-                                  f"different {key} (saved {saved_meta.get(key)!r:.80}, now {meta[key]!r:.80})")
+    if resume:
+        ck = check_resumable(checkpoint_dir, meta)
         model.load_state_dict({k: v.to(z_train.device) for k, v in ck["model_state"].items()})
         optimizer.load_state_dict(ck["optimizer_state"])
+        if scheduler is not None:
+            scheduler.load_state_dict(ck["state"]["scheduler"])
         gen.set_state(ck["rng_state"])
         best_state = ck["best_state"]
         st.update({k: ck["state"][k] for k in st if k in ck["state"]})
         st["finished"] = False
+        resumed_from = st["epoch"]
 
     def save() -> None:
         if checkpoint_dir is None:
             return
         save_checkpoint(checkpoint_dir, model_state=model.state_dict(), best_state=best_state,
                         optimizer_state=optimizer.state_dict(), rng_state=gen.get_state(),
-                        state=dict(st, meta=meta))
+                        state=dict(st, meta=meta,
+                                   scheduler=None if scheduler is None else scheduler.state_dict()))
 
     show = sys.stderr.isatty() if progress is None else progress
     bar = tqdm(total=tc.epochs, initial=st["epoch"], desc=name, unit="epoch", disable=not show,
                leave=False, file=sys.stderr)
     end = tc.epochs if stop_after is None else min(tc.epochs, stop_after)
     stopped_early = False
+    at_boundary = True      # model, optimizer, schedule and st describe a complete epoch
     try:
-        while st["epoch"] < end:
-            epoch = st["epoch"]
-            t0 = time.perf_counter()
-            if tc.lr_schedule == "cosine":
-                st["lr"] = tc.learning_rate * 0.5 * (1.0 + math.cos(math.pi * epoch / tc.epochs))
-            _set_lr(optimizer, st["lr"])
-            model.train()
-            if bs >= n:
-                order = None
-            else:
-                order = torch.randperm(n, generator=gen).to(z_train.device)
-            total = torch.zeros((), dtype=z_train.dtype, device=z_train.device)
-            for s in range(0, n, bs):
-                if order is None:
-                    zb, tb = z_train, t_train
-                else:
-                    idx = order[s:s + bs]
-                    zb, tb = z_train[idx], t_train[idx]
-                optimizer.zero_grad(set_to_none=True)
-                mse = F.mse_loss(model.forward_scaled(zb), tb)
-                loss = mse
-                if tc.weight_decay > 0.0:
-                    loss = mse + (tc.weight_decay / zb.shape[0]) * sum((w * w).sum() for w in weights)
-                loss.backward()
-                optimizer.step()
-                total += mse.detach() * zb.shape[0]
-            train_loss = float(total) / n
-            val_loss = math.nan
-            if use_val:
-                model.eval()
-                with torch.no_grad():
-                    val_loss = float(F.mse_loss(model.forward_scaled(z_val), t_val))
-            st["train_time_s"] += time.perf_counter() - t0
-            if not (math.isfinite(train_loss) and (math.isfinite(val_loss) or not use_val)):
-                raise TrainingDiverged(
-                    f"{name}: the loss became {train_loss if not math.isfinite(train_loss) else val_loss} "
-                    f"at epoch {epoch + 1} (learning_rate {st['lr']:g}, optimizer {tc.optimizer}); "
-                    f"lower trainer.learning_rate or check the data")
-            st["epoch"] = epoch + 1
-            st["history"].append({"epoch": epoch + 1, "train_loss": train_loss, "val_loss": val_loss,
-                                  "lr": st["lr"], "elapsed_s": st["train_time_s"]})
-            # sklearn's 'adaptive': divide by 5 after lr_patience epochs without improvement
-            if tc.lr_schedule == "adaptive":
-                if train_loss > st["plateau_best"] - tc.lr_min_delta:
-                    st["plateau_count"] += 1
-                else:
-                    st["plateau_count"] = 0
-                st["plateau_best"] = min(st["plateau_best"], train_loss)
-                if st["plateau_count"] > tc.lr_patience:
-                    st["lr"] = max(st["lr"] * tc.lr_factor, tc.min_lr)
-                    st["plateau_count"] = 0
-            if use_val:
-                if val_loss < st["best_val"] - es.min_delta:
-                    st["best_val"], st["best_epoch"], st["es_count"] = val_loss, epoch + 1, 0
-                    if es.enabled:
-                        best_state = {k: v.detach().clone() for k, v in model.state_dict().items()}
-                else:
-                    st["es_count"] += 1
-            bar.update(1)
-            if show:
-                bar.set_postfix(train=f"{train_loss:.3g}", val=f"{val_loss:.3g}", refresh=False)
-            if es.enabled and use_val and st["es_count"] >= es.patience:
-                stopped_early = True
-                break
-            if (checkpoint_dir is not None and tc.checkpoint_every
-                    and st["epoch"] % tc.checkpoint_every == 0 and st["epoch"] < end):
-                save()
+        with _DeferredInterrupt() as interrupt:
+            while st["epoch"] < end:
+                epoch = st["epoch"]
+                t0 = time.perf_counter()
+                lr = float(optimizer.param_groups[0]["lr"])
+                model.train()
+                order = None if bs >= n else torch.randperm(n, generator=gen).to(z_train.device)
+                at_boundary = False
+                total = torch.zeros((), dtype=z_train.dtype, device=z_train.device)
+                for s in range(0, n, bs):
+                    if order is None:
+                        zb, tb = z_train, t_train
+                    else:
+                        idx = order[s:s + bs]
+                        zb, tb = z_train[idx], t_train[idx]
+                    total += train_step(model, optimizer, zb, tb, tc.weight_decay, weights) * zb.shape[0]
+                train_loss = float(total) / n
+                val_loss = math.nan
+                if use_val:
+                    model.eval()
+                    with torch.no_grad():
+                        val_loss = float(F.mse_loss(model.forward_scaled(z_val), t_val))
+                st["train_time_s"] += time.perf_counter() - t0
+                if not (math.isfinite(train_loss) and (math.isfinite(val_loss) or not use_val)):
+                    raise TrainingDiverged(
+                        f"{name}: the loss became {train_loss if not math.isfinite(train_loss) else val_loss} "
+                        f"at epoch {epoch + 1} (learning_rate {lr:g}, optimizer {tc.optimizer}); "
+                        f"lower trainer.learning_rate or check the data")
+                st["epoch"] = epoch + 1
+                record = {"epoch": epoch + 1, "train_loss": train_loss, "val_loss": val_loss,
+                          "lr": lr, "elapsed_s": st["train_time_s"]}
+                st["history"].append(record)
+                if scheduler is not None:
+                    if tc.lr_schedule == "adaptive":
+                        scheduler.step(train_loss)
+                    else:
+                        scheduler.step()
+                if use_val:
+                    if val_loss < st["best_val"] - es.min_delta:
+                        st["best_val"], st["best_epoch"], st["es_count"] = val_loss, epoch + 1, 0
+                        if es.enabled:
+                            best_state = {k: v.detach().clone() for k, v in model.state_dict().items()}
+                    else:
+                        st["es_count"] += 1
+                at_boundary = True
+                bar.update(1)
+                if show:
+                    bar.set_postfix(train=f"{train_loss:.3g}", val=f"{val_loss:.3g}", refresh=False)
+                if on_epoch is not None:
+                    on_epoch(dict(record))
+                if interrupt.pending:
+                    raise KeyboardInterrupt
+                if es.enabled and use_val and st["es_count"] >= es.patience:
+                    stopped_early = True
+                    break
+                if (checkpoint_dir is not None and tc.checkpoint_every
+                        and st["epoch"] % tc.checkpoint_every == 0 and st["epoch"] < end):
+                    save()
+    except KeyboardInterrupt:
+        # A checkpoint of the last complete epoch; an interrupt inside an epoch that
+        # did not pass the deferral leaves the previous checkpoint as it was.
+        if at_boundary:
+            save()
+        raise
     finally:
         bar.close()
     st["finished"] = stopped_early or st["epoch"] >= tc.epochs
@@ -351,10 +488,13 @@ def fit_tensors(
     model.eval()
     return {"history": st["history"], "best_epoch": st["best_epoch"], "epochs_run": st["epoch"],
             "train_time_s": st["train_time_s"], "finished": st["finished"],
-            "stopped_early": stopped_early}
+            "stopped_early": stopped_early, "resumed_from_epoch": resumed_from}
 
 
-def _meta(config: TrainConfig, manifest_hash: str | None) -> dict[str, Any]:
+def resume_meta(config: TrainConfig, manifest_hash: str | None) -> dict[str, Any]:
+    """What a checkpoint records of its run, and a resume must match: the resolved
+    config (``trainer.epochs`` aside: more epochs continue a run) and the dataset's
+    manifest hash."""
     d = config.to_dict()
     d["trainer"] = dict(d["trainer"], epochs=None)
     return {"config": d, "dataset_manifest_hash": manifest_hash, "epochs": config.trainer.epochs}
@@ -424,7 +564,7 @@ def train(
                 model, tens((zx - x_mean) / x_scale), tens((ty - y_mean) / y_scale),
                 tens((zv - x_mean) / x_scale), tens((tv - y_mean) / y_scale), tc,
                 name=config.name, progress=progress, checkpoint_dir=checkpoint_dir,
-                resume=resume, stop_after=stop_after, checkpoint_meta=_meta(config, manifest_hash))
+                resume=resume, stop_after=stop_after, checkpoint_meta=resume_meta(config, manifest_hash))
         model = model.cpu()
     model.eval()
     metrics = evaluate(model, arrays["x_val"], arrays["y_val"])
@@ -438,6 +578,7 @@ def train(
     return TrainResult(model=model, config=config, history=loop["history"], metrics=metrics,
                        dataset_manifest_hash=manifest_hash, neck=neck,
                        extra={"stopped_early": loop.get("stopped_early", False),
+                              "resumed_from_epoch": loop.get("resumed_from_epoch"),
                               "training_range": training_range})
 
 

@@ -102,3 +102,52 @@ def test_help_has_full_examples(cmd, capsys):
         main([cmd, "--help"])
     text = capsys.readouterr().out
     assert f"neckid {cmd} --" in text and "--out" in text
+
+
+def test_train_resume_says_where_it_resumed_and_refuses_what_cannot_continue(setup, capsys):
+    import dataclasses
+
+    from neckid.models import run as run_mod
+    from neckid.models import trainer as trainer_mod
+
+    root = setup
+    cfg, data, out = str(root / "cfg.yaml"), str(root / "data"), root / "resumed"
+    base = ["train", "--config", cfg, "--data", data, "--out", str(out), "--no-progress"]
+    # no checkpoint yet: refused, nothing written
+    assert main(base + ["--resume"]) == 2
+    err = capsys.readouterr()
+    assert "no checkpoint" in err.err and err.out == "" and not out.exists()
+    # an interrupted run: Ctrl-C at epoch 13 leaves a checkpoint of epoch 13
+    real = trainer_mod.fit_tensors
+
+    def interrupted(*a, **kw):
+        def hook(rec):
+            if rec["epoch"] == 13:
+                raise KeyboardInterrupt
+        return real(*a, on_epoch=hook, **kw)
+
+    trainer_mod.fit_tensors = interrupted
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            run_mod.run_training(cfg, data, out, progress=False)
+    finally:
+        trainer_mod.fit_tensors = real
+    assert json.loads((out / "checkpoint" / "checkpoint.json").read_text())["epoch"] == 13
+    # another config is refused and leaves the run's config.yaml as it was
+    before = (out / "config.yaml").read_text()
+    assert main(base + ["--resume", "--seed", "5"]) == 2
+    err = capsys.readouterr()
+    assert "different config (trainer.seed: saved 0, now 5)" in err.err and err.out == ""
+    assert (out / "config.yaml").read_text() == before
+    # so is another dataset
+    other = root / "data-other"
+    make_dataset(inclinations=range(5, 40, 10), orientation_step=45).save(other)
+    assert main(["train", "--config", cfg, "--data", str(other), "--out", str(out),
+                 "--no-progress", "--resume"]) == 2
+    assert "another dataset" in capsys.readouterr().err
+    # the same config and data resume where the interrupt left off
+    assert main(base + ["--resume"]) == 0
+    text = capsys.readouterr().out
+    assert text.splitlines()[0] == "resumed from epoch 13"
+    assert json.loads((out / "run.json").read_text())["metrics"]["epochs_run"] == 30
+    assert dataclasses.is_dataclass(load_train_config(out / "config.yaml"))

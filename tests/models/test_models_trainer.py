@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 
-from neckid.errors import ConfigError, NeckidError
+from neckid.errors import ConfigError, InputError, NeckidError
 from neckid.models.config_train import train_config_from_dict
 from neckid.models.trainer import TrainingDiverged, train
 
@@ -92,12 +92,130 @@ def test_resume_gives_the_uninterrupted_result(small_dataset, tmp_path, trainer)
 def test_resume_refuses_another_config(small_dataset, tmp_path):
     ck = tmp_path / "ck"
     train(_cfg(epochs=4), small_dataset, progress=False, checkpoint_dir=ck, stop_after=2)
-    with pytest.raises(ConfigError, match="different config"):
+    with pytest.raises(InputError, match=r"different config \(trainer.learning_rate: saved 0.01, now 0.5\)"):
         train(_cfg(epochs=4, learning_rate=0.5), small_dataset, progress=False,
               checkpoint_dir=ck, resume=True)
     # more epochs than the first run is a continuation, not another run
     res = train(_cfg(epochs=6), small_dataset, progress=False, checkpoint_dir=ck, resume=True)
     assert res.metrics["epochs_run"] == 6
+    assert res.extra["resumed_from_epoch"] == 2
+
+
+def test_resume_refuses_another_dataset_and_no_checkpoint(small_dataset, tmp_path):
+    from neckid.datasets.schema import Dataset
+
+    ck = tmp_path / "ck"
+    with pytest.raises(InputError, match="no checkpoint"):
+        train(_cfg(epochs=4), small_dataset, progress=False, checkpoint_dir=ck, resume=True)
+    assert not ck.exists()
+    train(_cfg(epochs=4), small_dataset, progress=False, checkpoint_dir=ck, stop_after=2)
+    changed = Dataset(small_dataset.frame.copy(), dict(small_dataset.manifest, samples_sha256="0" * 64))
+    assert changed.manifest_hash != small_dataset.manifest_hash
+    with pytest.raises(InputError, match="another dataset"):
+        train(_cfg(epochs=4), changed, progress=False, checkpoint_dir=ck, resume=True)
+
+
+class _Interrupt:
+    """Raises KeyboardInterrupt from the per-epoch callback at a given epoch."""
+
+    def __init__(self, at: int) -> None:
+        self.at = at
+
+    def __call__(self, record) -> None:
+        if record["epoch"] == self.at:
+            raise KeyboardInterrupt
+
+
+def _fit(cfg, dataset, **kw):
+    """fit_tensors on a dataset as train() would run it (for the on_epoch hook)."""
+    from neckid.models.features import encode_inputs, encode_outputs, fit_scaling
+    from neckid.models.model_mlp import build_model
+    from neckid.models.trainer import dataset_arrays, fit_tensors, resume_meta
+
+    arr = dataset_arrays(cfg, dataset)
+    m = cfg.model
+    zx = encode_inputs(arr["x_train"], m.inputs, m.orientation_encoding)
+    ty = encode_outputs(arr["y_train"], m.direction, m.orientation_encoding)
+    (xm, xs), (ym, ys) = fit_scaling(zx), fit_scaling(ty)
+    model = build_model(m, generator=torch.Generator().manual_seed(cfg.trainer.seed))
+    rec = fit_tensors(model, torch.as_tensor((zx - xm) / xs), torch.as_tensor((ty - ym) / ys),
+                      None, None, cfg.trainer, progress=False,
+                      checkpoint_meta=resume_meta(cfg, dataset.manifest_hash), **kw)
+    return model, rec
+
+
+def test_keyboard_interrupt_writes_a_checkpoint_and_resume_continues(small_dataset, tmp_path):
+    from neckid.models.checkpoint import load_checkpoint
+
+    cfg = _cfg(epochs=9, batch_size=64, lr_schedule="cosine", checkpoint_every=100)
+    full_model, full = _fit(cfg, small_dataset)
+    ck = tmp_path / "ck"
+    with pytest.raises(KeyboardInterrupt):
+        _fit(cfg, small_dataset, checkpoint_dir=ck, on_epoch=_Interrupt(4))
+    assert load_checkpoint(ck)["state"]["epoch"] == 4     # written on the interrupt, not periodically
+    model, rec = _fit(cfg, small_dataset, checkpoint_dir=ck, resume=True)
+    assert rec["resumed_from_epoch"] == 4
+    assert [h["train_loss"] for h in rec["history"]] == [h["train_loss"] for h in full["history"]]
+    for a, b in zip(full_model.state_dict().values(), model.state_dict().values()):
+        assert torch.equal(a, b)
+
+
+def test_ctrl_c_mid_epoch_finishes_the_epoch_then_checkpoints(small_dataset, tmp_path, monkeypatch):
+    """A real SIGINT during a batch is held to the end of the epoch, so the checkpoint
+    is an epoch boundary and the resumed run is bitwise the uninterrupted one."""
+    import os
+    import signal
+
+    import neckid.models.trainer as trainer_mod
+    from neckid.models.checkpoint import load_checkpoint
+
+    if signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        pytest.skip("SIGINT has a non-default handler in this process")
+    cfg = _cfg(epochs=6, batch_size=64, checkpoint_every=100)
+    full_model, full = _fit(cfg, small_dataset)
+    real_step, calls = trainer_mod.train_step, []
+
+    def step(*a, **kw):
+        calls.append(1)
+        if len(calls) == 7:             # inside epoch 2 (the train split is a few batches)
+            os.kill(os.getpid(), signal.SIGINT)
+        return real_step(*a, **kw)
+
+    monkeypatch.setattr(trainer_mod, "train_step", step)
+    ck = tmp_path / "ck"
+    with pytest.raises(KeyboardInterrupt):
+        _fit(cfg, small_dataset, checkpoint_dir=ck)
+    monkeypatch.setattr(trainer_mod, "train_step", real_step)
+    n_batches = math.ceil(len(small_dataset.subset("train")) / 64)
+    epoch = load_checkpoint(ck)["state"]["epoch"]
+    assert epoch == math.ceil(7 / n_batches) and len(calls) == epoch * n_batches
+    model, rec = _fit(cfg, small_dataset, checkpoint_dir=ck, resume=True)
+    assert rec["resumed_from_epoch"] == epoch
+    for a, b in zip(full_model.state_dict().values(), model.state_dict().values()):
+        assert torch.equal(a, b)
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_schedules_are_torch_lr_schedulers():
+    from torch.optim import lr_scheduler
+
+    from neckid.models.trainer import make_scheduler
+
+    opt = torch.optim.SGD([torch.nn.Parameter(torch.zeros(1))], lr=0.1)
+    assert make_scheduler(opt, _cfg(lr_schedule="constant").trainer) is None
+    assert isinstance(make_scheduler(opt, _cfg(lr_schedule="cosine").trainer), lr_scheduler.CosineAnnealingLR)
+    assert isinstance(make_scheduler(opt, _cfg(lr_schedule="adaptive").trainer), lr_scheduler.ReduceLROnPlateau)
+
+
+def test_checkpoints_by_default():
+    from neckid.models.config_train import load_train_config
+    from neckid.necks.presets import configs_dir
+
+    assert _cfg().trainer.checkpoint_every > 0
+    for path in sorted((configs_dir() / "train").glob("*.yaml")):
+        cfg = load_train_config(path)
+        if cfg.model.kind == "mlp" and cfg.backend == "torch":
+            assert 0 < cfg.trainer.checkpoint_every <= cfg.trainer.epochs, path.name
 
 
 def test_nan_loss_aborts_naming_the_epoch(small_dataset):
