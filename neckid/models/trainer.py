@@ -43,6 +43,7 @@ from neckid.models.checkpoint import checkpoint_exists, load_checkpoint, save_ch
 from neckid.models.config_train import TrainConfig, TrainerConfig
 from neckid.models.features import encode_inputs, encode_outputs, fit_scaling, output_names
 from neckid.models.model_mlp import NeckMLP, build_model
+from neckid.units import RAD2DEG
 
 __all__ = [
     "TrainResult",
@@ -178,7 +179,7 @@ def evaluate(model: NeckMLP, x: np.ndarray, y: np.ndarray) -> dict[str, Any]:
     if direction == "forward":
         err[:, 1] = np.mod(err[:, 1] + 180.0, 360.0) - 180.0
     per = np.sqrt(np.mean(err ** 2, axis=0))
-    to_deg = 180.0 / math.pi if direction == "inverse" else 1.0
+    to_deg = RAD2DEG if direction == "inverse" else 1.0
     return {
         "mse": float(np.mean(err ** 2)),
         "r2": float(r2_score(y, y + err)) if len(y) > 1 else float("nan"),

@@ -150,37 +150,42 @@ def group_key(spec: MLPSpec, n_train: int) -> tuple:
             spec.shuffle, opt)
 
 
-def _act_np(name: str, z: np.ndarray) -> np.ndarray:
-    if name == "logistic":
-        return 1.0 / (1.0 + np.exp(-z))
-    if name == "tanh":
-        return np.tanh(z)
-    if name == "relu":
-        return np.maximum(z, 0.0)
-    return z
+# The project's one numpy MLP forward pass is ``neckid.ik.mlp.mlp_forward`` (its
+# ACTIVATIONS table, x @ W + b, linear output layer). Until that module is on main
+# this is a local function with EXACTLY its signature; replace both names by
+# ``from neckid.ik.mlp import ACTIVATIONS as _NP_ACTIVATIONS, mlp_forward``.
+_NP_ACTIVATIONS = {
+    "tanh": np.tanh,
+    "logistic": lambda z: 1.0 / (1.0 + np.exp(-z)),
+    "relu": lambda z: np.maximum(z, 0.0),
+    "identity": lambda z: z,
+}
+
+
+def mlp_forward(x: np.ndarray, weights: Sequence[np.ndarray], biases: Sequence[np.ndarray],
+                activation: str) -> np.ndarray:
+    """(n, n_in) -> (n, n_out): hidden layers ``activation(x @ W + b)``, a linear output."""
+    act = _NP_ACTIVATIONS[activation]
+    a = np.asarray(x, dtype=np.float64)
+    last = len(weights) - 1
+    for i, (W, b) in enumerate(zip(weights, biases)):
+        a = a @ W + b
+        if i != last:
+            a = act(a)
+    return a
 
 
 def predict_mlp(coefs: Sequence[np.ndarray], intercepts: Sequence[np.ndarray], activation: str,
                 X: np.ndarray) -> np.ndarray:
-    """Forward pass of a scikit-learn-layout MLP (identity output), numpy."""
-    a = np.asarray(X, float)
-    last = len(coefs) - 1
-    for i, (W, b) in enumerate(zip(coefs, intercepts)):
-        a = a @ W + b
-        if i != last:
-            a = _act_np(activation, a)
-    return a
+    """Forward pass of a scikit-learn-layout MLP (identity output): :func:`mlp_forward`."""
+    return mlp_forward(X, coefs, intercepts, activation)
 
 
 def r2_uniform(y_true: np.ndarray, y_pred: np.ndarray) -> float:
-    """R^2 averaged uniformly over outputs (``sklearn.metrics.r2_score`` default)."""
-    y_true = np.asarray(y_true, float)
-    y_pred = np.asarray(y_pred, float)
-    ss_res = ((y_true - y_pred) ** 2).sum(axis=0)
-    ss_tot = ((y_true - y_true.mean(axis=0)) ** 2).sum(axis=0)
-    ok = ss_tot != 0
-    r2 = np.where(ok, 1.0 - ss_res / np.where(ok, ss_tot, 1.0), np.where(ss_res == 0, 1.0, 0.0))
-    return float(r2.mean())
+    """R^2 averaged uniformly over outputs: ``sklearn.metrics.r2_score`` (``MLPRegressor.score``)."""
+    from sklearn.metrics import r2_score
+
+    return float(r2_score(y_true, y_pred, multioutput="uniform_average"))
 
 
 def _glorot(rs: np.random.RandomState, fan_in: int, fan_out: int, activation: str):

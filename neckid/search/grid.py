@@ -47,7 +47,6 @@ YAML schema::
 from __future__ import annotations
 
 import copy
-import itertools
 import json
 import math
 import time
@@ -60,6 +59,7 @@ import pandas as pd
 import yaml
 
 from neckid.errors import ConfigError
+from neckid.units import RAD2DEG
 from neckid.search.fast import FitJob, MLPSpec, fit_batched, group_key, r2_uniform
 from neckid.search.folds import STRATEGIES, fold_note, make_folds
 from neckid.search.runners import RunnerConfig, run_tasks
@@ -78,7 +78,6 @@ __all__ = [
 ENGINES = ("sklearn-mlp", "fast-mlp", "train")
 SCORINGS = ("r2", "neg_mean_squared_error")
 MOTOR_COLUMNS = ("theta1_rad", "theta2_rad", "theta3_rad")
-_DEG = 180.0 / math.pi
 
 
 @dataclass(frozen=True)
@@ -221,13 +220,11 @@ def load_grid_config(path: str | Path) -> GridConfig:
 
 
 def expand_grid(config: GridConfig) -> list[dict[str, Any]]:
-    """The list of parameter settings, in ``ParameterGrid`` order (keys sorted)."""
-    out = []
-    for g in config.grid:
-        keys = sorted(g)
-        for values in itertools.product(*(g[k] for k in keys)):
-            out.append(dict(zip(keys, values)))
-    return out
+    """The list of parameter settings: ``sklearn.model_selection.ParameterGrid`` order
+    (keys sorted, the last key varying fastest), as ``GridSearchCV.cv_results_``."""
+    from sklearn.model_selection import ParameterGrid
+
+    return [dict(p) for p in ParameterGrid([dict(g) for g in config.grid])]
 
 
 def _set_dotted(d: dict[str, Any], key: str, value: Any) -> None:
@@ -276,7 +273,7 @@ def _arrays(config: GridConfig, dataset) -> tuple[pd.DataFrame, np.ndarray, np.n
 def _scores(y: np.ndarray, p: np.ndarray) -> dict[str, float]:
     err = p - y
     mse = float(np.mean(err ** 2))
-    return {"r2": r2_uniform(y, p), "mse": mse, "rmse_deg": math.sqrt(mse) * _DEG}
+    return {"r2": r2_uniform(y, p), "mse": mse, "rmse_deg": math.sqrt(mse) * RAD2DEG}
 
 
 # -- engine tasks (module level: picklable for joblib and Dask) ---------------------------------
@@ -529,10 +526,11 @@ def run_grid(config: GridConfig, dataset, *, progress: bool | None = None,
     table = pd.DataFrame(rows)
     scores = table["mean_test_score"].to_numpy()
     # GridSearchCV's rank: 1 = best, ties share the smaller rank.
-    ranks = np.empty(len(scores), int)
-    for i in range(len(scores)):
-        ranks[i] = 1 + int((scores > scores[i]).sum())
-    table["rank_test_score"] = ranks
+    from scipy.stats import rankdata
+
+    # a failed fit (NaN score) ranks last, as in GridSearchCV
+    table["rank_test_score"] = rankdata(-np.where(np.isnan(scores), -np.inf, scores),
+                                        method="min").astype(int)
     result = GridResult(config, table, fold_note(config.cv.strategy), time.perf_counter() - t0,
                         extra={"n_samples": int(len(frame)), "n_folds": n_folds,
                                "n_configs": len(settings)})
