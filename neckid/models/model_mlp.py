@@ -15,6 +15,7 @@ sklearn backends start from the same distribution.
 
 from __future__ import annotations
 
+import copy
 import math
 from typing import Any, Mapping, Sequence
 
@@ -31,7 +32,7 @@ from neckid.models.features import (
     output_names,
 )
 
-__all__ = ["ACTIVATION_MODULES", "NeckMLP", "architecture_from_config", "build_model"]
+__all__ = ["ACTIVATION_MODULES", "NeckMLP", "StackedMLP", "architecture_from_config", "build_model"]
 
 #: Hidden-layer activations (thesis Section 5.2.2); ELU with alpha = 1 (Eq. 5.2).
 ACTIVATION_MODULES: dict[str, type[nn.Module]] = {
@@ -179,3 +180,92 @@ def build_model(model: ModelConfig, dtype: str = "float64",
     net = NeckMLP(architecture_from_config(model), dtype=_DTYPES[dtype])
     net.reset_parameters(generator)
     return net
+
+
+class StackedMLP(nn.Module):
+    """G networks of one depth as one batched module (``torch.baddbmm``), for training
+    many configs at once (the family study of thesis Section 5.4.2).
+
+    Layer ``i`` of every network is a slice of one (G, fan_in, fan_out) weight tensor,
+    zero-padded to the widest network at that depth. A padded unit stays exactly
+    zero through training: its pre-activation is 0, every activation here maps 0
+    to 0, its outgoing weights are 0, so all its gradients are 0 and Adam or SGD
+    leave it at 0 (weight decay of 0 is 0). Each network therefore computes what
+    it would alone, up to the rounding of the longer dot products. Networks may
+    differ in activation: the stack is ordered so that equal activations form
+    contiguous blocks (``order``: stack row -> the index of the network given).
+
+    Args:
+        nets: initialised :class:`NeckMLP` s with the same depth, inputs and
+            outputs (their weights are copied in).
+    """
+
+    def __init__(self, nets: Sequence[NeckMLP]) -> None:
+        super().__init__()
+        if not nets:
+            raise ConfigError("StackedMLP: no networks to stack")
+        depth = {len(n.layers) for n in nets}
+        io = {(n.layers[0].in_features, n.layers[-1].out_features) for n in nets}
+        if len(depth) != 1 or len(io) != 1:
+            raise ConfigError("StackedMLP: the networks differ in depth, inputs or outputs")
+        acts = [n.architecture["activation"] for n in nets]
+        widths = {tuple(n.architecture["hidden"]) for n in nets}
+        if len(widths) > 1 and "logistic" in acts:
+            # sigmoid(0) = 1/2: a padded logistic unit would not stay silent
+            raise ConfigError("StackedMLP: logistic networks stack only with equal widths")
+        self.order = sorted(range(len(nets)), key=lambda g: acts[g])
+        ordered = [nets[g] for g in self.order]
+        self.architectures = [dict(nets[g].architecture) for g in self.order]
+        self.blocks: list[tuple[int, int, nn.Module]] = []
+        for g, net in enumerate(ordered):
+            a = net.architecture["activation"]
+            if self.blocks and ordered[self.blocks[-1][0]].architecture["activation"] == a:
+                self.blocks[-1] = (self.blocks[-1][0], g + 1, self.blocks[-1][2])
+            else:
+                self.blocks.append((g, g + 1, ACTIVATION_MODULES[a]()))
+        p = next(nets[0].parameters())
+        n_layers = len(ordered[0].layers)
+        self.fan_in = [max(n.layers[i].in_features for n in ordered) for i in range(n_layers)]
+        self.fan_out = [max(n.layers[i].out_features for n in ordered) for i in range(n_layers)]
+        G = len(ordered)
+        W = [torch.zeros(G, a, b, dtype=p.dtype, device=p.device) for a, b in zip(self.fan_in, self.fan_out)]
+        B = [torch.zeros(G, 1, b, dtype=p.dtype, device=p.device) for b in self.fan_out]
+        with torch.no_grad():
+            for g, net in enumerate(ordered):
+                for i, layer in enumerate(net.layers):
+                    W[i][g, :layer.in_features, :layer.out_features] = layer.weight.T
+                    B[i][g, 0, :layer.out_features] = layer.bias
+        self.weights = nn.ParameterList(nn.Parameter(w) for w in W)
+        self.biases = nn.ParameterList(nn.Parameter(b) for b in B)
+        self._templates = ordered
+
+    @property
+    def n_networks(self) -> int:
+        return len(self.order)
+
+    def _act(self, a: torch.Tensor) -> torch.Tensor:
+        if len(self.blocks) == 1:
+            return self.blocks[0][2](a)
+        return torch.cat([fn(a[s:e]) for s, e, fn in self.blocks], dim=0)
+
+    def forward_scaled(self, z: torch.Tensor) -> torch.Tensor:
+        """Standardised features, (n, k_in) shared by all or (G, n, k_in), to (G, n, k_out)."""
+        last = len(self.weights) - 1
+        a = z
+        for i, (W, b) in enumerate(zip(self.weights, self.biases)):
+            a = torch.matmul(a, W) + b if a.dim() == 2 else torch.baddbmm(b, a, W)
+            if i < last:
+                a = self._act(a)
+        return a
+
+    def unstack(self) -> list[NeckMLP]:
+        """The networks, in the order they were given, each with its own widths and scaling."""
+        out: list[NeckMLP | None] = [None] * self.n_networks
+        for g, template in enumerate(self._templates):
+            net = copy.deepcopy(template)
+            with torch.no_grad():
+                for i, layer in enumerate(net.layers):
+                    layer.weight.copy_(self.weights[i][g, :layer.in_features, :layer.out_features].T)
+                    layer.bias.copy_(self.biases[i][g, 0, :layer.out_features])
+            out[self.order[g]] = net
+        return out  # type: ignore[return-value]

@@ -55,7 +55,9 @@ __all__ = [
     "fit_tensors",
     "make_scheduler",
     "resume_meta",
+    "stack_key",
     "train",
+    "train_stacked",
     "train_step",
 ]
 
@@ -501,6 +503,58 @@ def resume_meta(config: TrainConfig, manifest_hash: str | None) -> dict[str, Any
     return {"config": d, "dataset_manifest_hash": manifest_hash, "epochs": config.trainer.epochs}
 
 
+def _prepare(config: TrainConfig, dataset) -> dict[str, Any]:
+    """The encoded, standardised arrays of a run and their scaling (numpy, float64)."""
+    arrays = dataset_arrays(config, dataset)
+    m = config.model
+    zx = encode_inputs(arrays["x_train"], m.inputs, m.orientation_encoding)
+    ty = encode_outputs(arrays["y_train"], m.direction, m.orientation_encoding)
+    x_mean, x_scale = fit_scaling(zx)
+    y_mean, y_scale = fit_scaling(ty)
+    zv = encode_inputs(arrays["x_val"], m.inputs, m.orientation_encoding)
+    tv = encode_outputs(arrays["y_val"], m.direction, m.orientation_encoding)
+    return {"arrays": arrays, "scaling": (x_mean, x_scale, y_mean, y_scale),
+            "z": (zx - x_mean) / x_scale, "t": (ty - y_mean) / y_scale,
+            "zv": (zv - x_mean) / x_scale, "tv": (tv - y_mean) / y_scale}
+
+
+def _init_model(config: TrainConfig, prep: dict[str, Any]) -> NeckMLP:
+    """The seeded initial network of a run, with the run's scaling (as every run starts)."""
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(config.trainer.seed)
+        init_gen = torch.Generator().manual_seed(config.trainer.seed)
+        model = build_model(config.model, dtype=config.trainer.dtype, generator=init_gen)
+    model.set_scaling(*prep["scaling"])
+    return model
+
+
+def _threads(config: TrainConfig, prep: dict[str, Any], n_params: int) -> int:
+    tc = config.trainer
+    n = len(prep["z"])
+    n_batch = n if tc.batch_size == "full" else min(int(tc.batch_size), n)
+    return tc.num_threads or _auto_threads(n_batch, n_params)
+
+
+def _result(config: TrainConfig, model: NeckMLP, loop: dict[str, Any], prep: dict[str, Any],
+            dataset, device: torch.device, threads: int) -> TrainResult:
+    model.eval()
+    arrays = prep["arrays"]
+    metrics = evaluate(model, arrays["x_val"], arrays["y_val"])
+    metrics.update(
+        train_time_s=loop["train_time_s"], n_params=model.n_params, epochs_run=loop["epochs_run"],
+        best_epoch=loop["best_epoch"], n_train=len(prep["z"]), n_val=len(prep["zv"]),
+        device=str(device), num_threads=threads, finished=loop["finished"],
+    )
+    training_range = {name: [float(arrays["x_train"][:, j].min()), float(arrays["x_train"][:, j].max())]
+                      for j, name in enumerate(config.model.inputs)}
+    return TrainResult(model=model, config=config, history=loop["history"], metrics=metrics,
+                       dataset_manifest_hash=getattr(dataset, "manifest_hash", None),
+                       neck=getattr(dataset, "neck", None),
+                       extra={"stopped_early": loop.get("stopped_early", False),
+                              "resumed_from_epoch": loop.get("resumed_from_epoch"),
+                              "training_range": training_range})
+
+
 def train(
     config: TrainConfig,
     dataset,
@@ -525,34 +579,19 @@ def train(
         A :class:`TrainResult`; ``metrics`` are on the grouped validation set.
 
     Raises:
-        ConfigError: the dataset lacks a split or a column; a checkpoint of another run.
+        ConfigError: the dataset lacks a split or a column.
+        InputError: ``resume`` without a checkpoint, or with one of another config or dataset.
         TrainingDiverged: NaN or inf loss (names the epoch).
     """
     if config.model.kind != "mlp":
         raise ConfigError(f"model.kind: train() trains 'mlp'; {config.model.kind!r} has its own trainer")
-    arrays = dataset_arrays(config, dataset)
-    m, tc = config.model, config.trainer
-    zx = encode_inputs(arrays["x_train"], m.inputs, m.orientation_encoding)
-    ty = encode_outputs(arrays["y_train"], m.direction, m.orientation_encoding)
-    x_mean, x_scale = fit_scaling(zx)
-    y_mean, y_scale = fit_scaling(ty)
-    zv = encode_inputs(arrays["x_val"], m.inputs, m.orientation_encoding)
-    tv = encode_outputs(arrays["y_val"], m.direction, m.orientation_encoding)
-    manifest_hash = getattr(dataset, "manifest_hash", None)
-    neck = getattr(dataset, "neck", None)
+    tc = config.trainer
+    prep = _prepare(config, dataset)
     device = resolve_device(tc.device) if config.backend == "torch" else torch.device("cpu")
-
-    with torch.random.fork_rng(devices=[]):
-        torch.manual_seed(tc.seed)
-        init_gen = torch.Generator().manual_seed(tc.seed)
-        model = build_model(m, dtype=tc.dtype, generator=init_gen)
-    model.set_scaling(x_mean, x_scale, y_mean, y_scale)
-    n_batch = len(zx) if tc.batch_size == "full" else min(int(tc.batch_size), len(zx))
-    threads = tc.num_threads or _auto_threads(n_batch, model.n_params)
-
+    model = _init_model(config, prep)
+    threads = _threads(config, prep, model.n_params)
     if config.backend == "sklearn":
-        loop = _fit_sklearn(model, (zx - x_mean) / x_scale, (ty - y_mean) / y_scale,
-                            (zv - x_mean) / x_scale, (tv - y_mean) / y_scale, config)
+        loop = _fit_sklearn(model, prep["z"], prep["t"], prep["zv"], prep["tv"], config)
     else:
         dt = next(model.parameters()).dtype
         model = model.to(device)
@@ -562,25 +601,136 @@ def train(
 
         with _torch_env(threads, tc.deterministic, device):
             loop = fit_tensors(
-                model, tens((zx - x_mean) / x_scale), tens((ty - y_mean) / y_scale),
-                tens((zv - x_mean) / x_scale), tens((tv - y_mean) / y_scale), tc,
+                model, tens(prep["z"]), tens(prep["t"]), tens(prep["zv"]), tens(prep["tv"]), tc,
                 name=config.name, progress=progress, checkpoint_dir=checkpoint_dir,
-                resume=resume, stop_after=stop_after, checkpoint_meta=resume_meta(config, manifest_hash))
+                resume=resume, stop_after=stop_after,
+                checkpoint_meta=resume_meta(config, getattr(dataset, "manifest_hash", None)))
         model = model.cpu()
-    model.eval()
-    metrics = evaluate(model, arrays["x_val"], arrays["y_val"])
-    metrics.update(
-        train_time_s=loop["train_time_s"], n_params=model.n_params, epochs_run=loop["epochs_run"],
-        best_epoch=loop["best_epoch"], n_train=len(zx), n_val=len(zv), device=str(device),
-        num_threads=threads, finished=loop["finished"],
-    )
-    training_range = {name: [float(arrays["x_train"][:, j].min()), float(arrays["x_train"][:, j].max())]
-                      for j, name in enumerate(m.inputs)}
-    return TrainResult(model=model, config=config, history=loop["history"], metrics=metrics,
-                       dataset_manifest_hash=manifest_hash, neck=neck,
-                       extra={"stopped_early": loop.get("stopped_early", False),
-                              "resumed_from_epoch": loop.get("resumed_from_epoch"),
-                              "training_range": training_range})
+    return _result(config, model, loop, prep, dataset, device, threads)
+
+
+# -- many runs as one stack -------------------------------------------------------------------
+def stack_key(config: TrainConfig) -> str | None:
+    """Runs with equal keys train as one :class:`StackedMLP` (None: this run trains alone).
+
+    Stackable: torch backend, no early stopping (each network would stop on its
+    own), a schedule that does not depend on the network's loss (constant or
+    cosine). The key is the resolved config without the architecture, plus the
+    depth (and the widths of logistic nets: they cannot be zero-padded).
+    """
+    tc = config.trainer
+    if (config.backend != "torch" or config.model.kind != "mlp" or tc.early_stopping.enabled
+            or tc.lr_schedule not in ("constant", "cosine")):
+        return None
+    import json
+
+    d = config.to_dict()
+    d.pop("name", None)
+    d.pop("description", None)
+    model = dict(d["model"])
+    for k in ("hidden", "family", "depth", "activation"):
+        model.pop(k, None)
+    hidden = list(config.model.hidden_sizes)
+    shape: Any = hidden if config.model.activation == "logistic" else len(hidden)
+    return json.dumps({"config": dict(d, model=model), "shape": shape}, sort_keys=True)
+
+
+def fit_stacked(stack, z_train: torch.Tensor, t_train: torch.Tensor, z_val: torch.Tensor,
+                t_val: torch.Tensor, tc: TrainerConfig, *, names: list[str],
+                progress: bool | None = None) -> list[dict[str, Any]]:
+    """:func:`fit_tensors` for a :class:`StackedMLP`: the same epochs, batches (one
+    shuffling generator, seeded as every run's), :func:`train_step`, optimizer and
+    schedule, with one loss per network. Returns one loop record per stack row."""
+    n = int(z_train.shape[0])
+    bs = n if tc.batch_size == "full" else min(int(tc.batch_size), n)
+    weights = list(stack.weights)
+    optimizer = torch.optim.Adam(stack.parameters(), lr=tc.learning_rate, foreach=True) \
+        if tc.optimizer == "adam" else torch.optim.SGD(stack.parameters(), lr=tc.learning_rate,
+                                                       momentum=tc.momentum, foreach=True)
+    scheduler = make_scheduler(optimizer, tc)
+    gen = torch.Generator(device="cpu")
+    gen.manual_seed(int(tc.seed) + 1)
+    G = stack.n_networks
+    hist: list[list[dict[str, float]]] = [[] for _ in range(G)]
+    best_val, best_epoch = [math.inf] * G, [0] * G
+    elapsed = 0.0
+    show = sys.stderr.isatty() if progress is None else progress
+    bar = tqdm(total=tc.epochs, desc=f"{G} stacked runs", unit="epoch", disable=not show,
+               leave=False, file=sys.stderr)
+    try:
+        for epoch in range(tc.epochs):
+            t0 = time.perf_counter()
+            lr = float(optimizer.param_groups[0]["lr"])
+            order = None if bs >= n else torch.randperm(n, generator=gen).to(z_train.device)
+            total = torch.zeros(G, dtype=z_train.dtype, device=z_train.device)
+            for s in range(0, n, bs):
+                if order is None:
+                    zb, tb = z_train, t_train
+                else:
+                    idx = order[s:s + bs]
+                    zb, tb = z_train[idx], t_train[idx]
+                total += train_step(stack, optimizer, zb, tb, tc.weight_decay, weights) * zb.shape[0]
+            train_loss = (total / n).tolist()
+            with torch.no_grad():
+                val_loss = (stack.forward_scaled(z_val) - t_val).square().mean(dim=(1, 2)).tolist()
+            elapsed += time.perf_counter() - t0
+            for g in range(G):
+                if not (math.isfinite(train_loss[g]) and math.isfinite(val_loss[g])):
+                    bad = train_loss[g] if not math.isfinite(train_loss[g]) else val_loss[g]
+                    raise TrainingDiverged(
+                        f"{names[g]}: the loss became {bad} at epoch {epoch + 1} (learning_rate "
+                        f"{lr:g}, optimizer {tc.optimizer}); lower trainer.learning_rate or check the data")
+                hist[g].append({"epoch": epoch + 1, "train_loss": train_loss[g], "val_loss": val_loss[g],
+                                "lr": lr, "elapsed_s": elapsed / G})
+                if val_loss[g] < best_val[g] - tc.early_stopping.min_delta:
+                    best_val[g], best_epoch[g] = val_loss[g], epoch + 1
+            if scheduler is not None:
+                scheduler.step()
+            bar.update(1)
+    finally:
+        bar.close()
+    return [{"history": hist[g], "best_epoch": best_epoch[g], "epochs_run": tc.epochs,
+             "train_time_s": elapsed / G, "finished": True, "stopped_early": False}
+            for g in range(G)]
+
+
+def train_stacked(configs: list[TrainConfig], dataset, *,
+                  progress: bool | None = None) -> list[TrainResult]:
+    """Train runs of one :func:`stack_key` as one stack; each result is the run's own
+    (as :func:`train` would give, to rounding; tested to 1e-10 in float64).
+
+    Raises:
+        ConfigError: the configs do not share a stack key.
+        TrainingDiverged: a network's loss became NaN or inf (names its run).
+    """
+    from neckid.models.model_mlp import StackedMLP
+
+    if not configs:
+        return []
+    keys = {stack_key(c) for c in configs}
+    if None in keys or len(keys) != 1:
+        raise ConfigError("train_stacked: the configs do not share a stack key (see stack_key)")
+    config = configs[0]
+    tc = config.trainer
+    prep = _prepare(config, dataset)
+    device = resolve_device(tc.device)
+    nets = [_init_model(c, prep) for c in configs]
+    stack = StackedMLP(nets).to(device)
+    threads = _threads(config, prep, max(n.n_params for n in nets))
+    dt = next(stack.parameters()).dtype
+
+    def tens(a: np.ndarray) -> torch.Tensor:
+        return torch.as_tensor(a, dtype=dt).to(device)
+
+    with _torch_env(threads, tc.deterministic, device):
+        loops = fit_stacked(stack, tens(prep["z"]), tens(prep["t"]), tens(prep["zv"]), tens(prep["tv"]),
+                            tc, names=[configs[g].name for g in stack.order], progress=progress)
+    stack = stack.cpu()
+    by_input = [None] * len(configs)
+    for row, g in enumerate(stack.order):
+        by_input[g] = loops[row]
+    return [_result(c, net, loop, prep, dataset, device, threads)
+            for c, net, loop in zip(configs, stack.unstack(), by_input)]
 
 
 def _fit_sklearn(model: NeckMLP, z: np.ndarray, t: np.ndarray, zv: np.ndarray, tv: np.ndarray,

@@ -25,6 +25,9 @@ Engines:
     :func:`neckid.models.train` on variants of a :class:`~neckid.models.TrainConfig`
     (dotted grid keys such as ``model.family``): the family study of Section 5.4.2
     (Figures 5.10/5.11) and neckid's own searches; histories are kept for the plots.
+    Configs that differ only in their architecture at one depth train as one
+    stack per fold (:func:`neckid.models.trainer.train_stacked`; each network's
+    result is the one it gets alone, to rounding).
 
 YAML schema::
 
@@ -307,21 +310,29 @@ def _task_fast(payload: dict[str, Any]) -> dict[str, Any]:
 
 
 def _task_train(payload: dict[str, Any]) -> dict[str, Any]:
+    """One fold of one or more train configs; several share a stack
+    (:func:`neckid.models.trainer.train_stacked`: each result as if trained alone)."""
     from neckid.datasets.schema import Dataset
     from neckid.models.config_train import train_config_from_dict
-    from neckid.models.trainer import train
+    from neckid.models.trainer import train, train_stacked
 
     frame, tr, te = payload["frame"], payload["train"], payload["test"]
     sub = frame.iloc[np.concatenate([tr, te])].copy()
     sub["split"] = ["train"] * len(tr) + ["val"] * len(te)
     ds = Dataset(sub, {"neck": payload.get("neck")})
-    cfg = train_config_from_dict(payload["config"])
+    cfgs = [train_config_from_dict(c) for c in payload["configs"]]
     t0 = time.perf_counter()
-    res = train(cfg, ds, progress=False)
-    m = res.metrics
-    return {"r2": float(m["r2"]), "mse": float(m["mse"]), "rmse_deg": float(m["rmse_deg"]),
-            "fit_time_s": time.perf_counter() - t0, "n_iter": int(m.get("epochs_run", 0)),
-            "n_params": int(m.get("n_params", 0)), "history": res.history}
+    results = (train_stacked(cfgs, ds, progress=False) if len(cfgs) > 1
+               else [train(cfgs[0], ds, progress=False)])
+    wall = time.perf_counter() - t0
+    out = []
+    for res in results:
+        m = res.metrics
+        out.append({"r2": float(m["r2"]), "mse": float(m["mse"]), "rmse_deg": float(m["rmse_deg"]),
+                    "fit_time_s": wall / len(results), "n_iter": int(m.get("epochs_run", 0)),
+                    "n_params": int(m.get("n_params", 0)), "history": res.history,
+                    "stacked_with": len(results)})
+    return {"results": out}
 
 
 def _canonical_spec(spec: MLPSpec) -> MLPSpec:
@@ -479,20 +490,30 @@ def run_grid(config: GridConfig, dataset, *, progress: bool | None = None,
         cfgs = [train_config_for(config, s, i) for i, s in enumerate(settings)]
         from neckid.models.config_train import train_config_from_dict
 
-        for c in cfgs:
-            train_config_from_dict(c)  # validate before any training starts
+        from neckid.models.trainer import stack_key
+
+        typed = [train_config_from_dict(c) for c in cfgs]  # validated before any training starts
         seeds = [int(c.get("trainer", {}).get("seed", 0)) for c in cfgs]
-        payloads, where = [], []
-        for i, c in enumerate(cfgs):
+        # configs of one stack key train together, one stack per fold
+        stacks: dict[Any, list[int]] = {}
+        for i, tcfg in enumerate(typed):
+            key = stack_key(tcfg)
+            stacks.setdefault(key if key is not None else ("alone", i), []).append(i)
+        payloads, where, costs = [], [], []
+        for members_i in stacks.values():
             for k, (tr, te) in enumerate(folds):
-                payloads.append({"frame": frame, "train": tr, "test": te, "config": c,
+                payloads.append({"frame": frame, "train": tr, "test": te,
+                                 "configs": [cfgs[i] for i in members_i],
                                  "neck": getattr(dataset, "neck", None)})
-                where.append((i, k))
+                where.append((members_i, k))
+                depth = max(len(typed[i].model.hidden_sizes) for i in members_i)
+                costs.append(float(depth * typed[members_i[0]].trainer.epochs * len(tr)))
         bar = tqdm(total=len(payloads), desc=f"grid {config.name}", disable=not show)
-        results = run_tasks(_task_train, payloads, config.runner, progress=bar)
+        results = run_tasks(_task_train, payloads, config.runner, costs=costs, progress=bar)
         bar.close()
-        for (i, k), r in zip(where, results):
-            per[i][k] = r
+        for (members_i, k), res in zip(where, results):
+            for i, r in zip(members_i, res["results"]):
+                per[i][k] = r
 
     rows = []
     for i, s in enumerate(settings):
