@@ -97,3 +97,27 @@ def test_train_engine_family_grid(small_grid_dataset):
     res = run_grid(cfg, small_grid_dataset, progress=False)
     assert len(res.table) == 2 and res.table["n_params"].gt(0).all()
     assert len(res.table.loc[0, "histories"][0]) == 2
+
+
+def test_train_engine_stacks_a_depth_and_scores_as_alone(small_grid_dataset):
+    """The family grid trains one stack per depth; every row is what train() gives alone."""
+    from neckid.datasets.schema import Dataset
+    from neckid.models.config_train import train_config_from_dict
+    from neckid.models.trainer import train
+    from neckid.search.grid import train_config_for
+
+    base = {"name": "b", "model": {"kind": "mlp", "family": "constant", "depth": 2, "activation": "tanh"},
+            "trainer": {"epochs": 2, "seed": 0, "batch_size": 64}}
+    cfg = grid_config_from_dict(dict(name="fam", engine="train", base=base,
+                                     grid={"model.family": ["constant", "alternating"],
+                                           "model.depth": [2, 3], "model.activation": ["tanh", "elu"]},
+                                     cv={"strategy": "split"}, scoring="neg_mean_squared_error",
+                                     runner={"n_jobs": 1}))
+    res = run_grid(cfg, small_grid_dataset, progress=False)
+    assert len(res.table) == 8
+    frame = small_grid_dataset.frame.reset_index(drop=True)
+    order = np.r_[np.flatnonzero(frame["split"] == "train"), np.flatnonzero(frame["split"] == "val")]
+    ds = Dataset(frame.iloc[order].copy(), {"neck": small_grid_dataset.neck})
+    for i, params in enumerate(expand_grid(cfg)):
+        alone = train(train_config_from_dict(train_config_for(cfg, params, i)), ds, progress=False)
+        assert res.table.loc[i, "mean_mse"] == pytest.approx(alone.metrics["mse"], rel=1e-9)
