@@ -3,18 +3,23 @@
 (a) The thesis's Table 5.3 grid (40 configs: 5 architectures x sgd/adam x 2 alphas x
     2 schedules, logistic) with 5-fold KFold on a 28,800-sample dataset (the CC
     model on the 8-level thesis grid, with noise): neckid's batched fast path
-    (``engine: fast-mlp``, float32, refit) against scikit-learn
+    (``engine: fast-mlp``, refit) against scikit-learn
     ``GridSearchCV(MLPRegressor, n_jobs=-1)`` (refit) on the same data, folds and
-    cores; wall time and best CV score (R^2) of each.
-(b) The 18-run family study (configs/grid/thesis-families.yaml) at 100 epochs:
-    total wall time (no baseline: the thesis gives none).
+    cores; wall time, and every configuration's mean CV score (R^2) on both sides.
+    Configurations further off than the tolerance (1e-6 in float64, 0.01 in
+    float32) are named and traced fold by fold: both loss curves, and
+    scikit-learn's own fit on inputs moved by one ulp (a chaotic fit moves as far).
+(b) The 18-run family study (configs/grid/thesis-families.yaml) at 100 epochs: one
+    stack of networks per depth, against one run per config in the same process.
 (c) LearnedIK inference of a (50,50,50) logistic net: single-pose latency and batch
     throughput against scikit-learn ``predict`` and torch eager.
 
 examples:
   neckid bench train --quick
   neckid bench train --part grid --quick --json
-  neckid bench train                      # the full run (about 20 minutes on 2 cores)
+  neckid bench train --part grid --dtype float64 --configs 8
+  neckid bench train --part family --skip-baseline
+  neckid bench train                      # the full run (about 60 minutes on 2 cores)
 """
 
 from __future__ import annotations
@@ -46,6 +51,13 @@ def add_arguments(parser) -> None:
     parser.add_argument("--n-jobs", type=int, default=-1, help="cores for both sides (-1: all)")
     parser.add_argument("--skip-sklearn", action="store_true",
                         help="grid: skip the scikit-learn baseline (about 15 minutes on 2 cores)")
+    parser.add_argument("--configs", type=int, default=0, metavar="N",
+                        help="grid: only the first N configurations (ParameterGrid order; 0: all)")
+    parser.add_argument("--trace", type=int, default=3, metavar="K",
+                        help="grid: trace the K configurations furthest off scikit-learn fold by "
+                             "fold (loss curves of both, and sklearn on inputs moved by one ulp)")
+    parser.add_argument("--skip-baseline", action="store_true",
+                        help="family: skip the one-run-per-config baseline")
     parser.add_argument("--dtype", choices=("float32", "float64"), default="float32",
                         help="grid: precision of the fast path (float64 costs about twice as "
                              "much; the per-config score difference is printed either way)")
@@ -63,56 +75,159 @@ def _dataset(quick: bool):
     return generate_dataset(ik, "thesis-grid-8", noise_pose_deg=0.3, noise_motor_rad=0.005, seed=0)
 
 
-def _grid(args, ds) -> dict[str, Any]:
-    from neckid.search.grid import grid_config_from_dict, run_grid
+def _grid_settings(args) -> tuple[list[dict[str, Any]], int]:
+    """The Table 5.3 settings in ParameterGrid order (GridSearchCV's), and max_iter."""
+    from sklearn.model_selection import ParameterGrid
 
     grid = dict(TABLE_5_3)
     max_iter = 200
     if args.quick:
-        grid["hidden_layer_sizes"] = [(5, 5), (50, 50, 50)]
+        grid["hidden_layer_sizes"] = [(5, 5), (10, 10)]
         max_iter = 20
+    settings = [dict(p) for p in ParameterGrid(grid)]
+    if args.configs:
+        settings = settings[:args.configs]
+    return settings, max_iter
+
+
+def _label(p: dict[str, Any]) -> str:
+    return ",".join(f"{k}={v}" for k, v in p.items() if k != "activation")
+
+
+def _first_divergence(a: list[float], b: list[float], rtol: float = 1e-9) -> int | None:
+    """The first epoch (1-based) at which two loss curves differ by more than rtol."""
+    n = min(len(a), len(b))
+    d = np.abs(np.asarray(a[:n]) - np.asarray(b[:n])) > rtol * np.abs(np.asarray(b[:n]))
+    if d.any():
+        return int(np.argmax(d)) + 1
+    return None if len(a) == len(b) else n + 1
+
+
+def _divergence(X, Y, folds, params: dict[str, Any], fast_row, max_iter: int) -> dict[str, Any]:
+    """Fold by fold: scikit-learn's and the fast path's loss curves of one config, and
+    scikit-learn against itself on inputs moved by one ulp (a chaotic fit moves too)."""
+    from sklearn.exceptions import ConvergenceWarning
+    from sklearn.neural_network import MLPRegressor
+
+    out = []
+    Xulp = np.nextafter(X, np.inf)
+    for k, (tr, te) in enumerate(folds):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ConvergenceWarning)
+            sk = MLPRegressor(random_state=0, max_iter=max_iter, **params).fit(X[tr], Y[tr])
+            sk_ulp = MLPRegressor(random_state=0, max_iter=max_iter, **params).fit(Xulp[tr], Y[tr])
+        fast_curve = [h["train_loss"] for h in fast_row["histories"][k]]
+        sk_curve = list(sk.loss_curve_)
+        out.append({
+            "fold": k, "sklearn_score": float(sk.score(X[te], Y[te])),
+            "fast_score": float(fast_row[f"split{k}_test_score"]),
+            "sklearn_ulp_score": float(sk_ulp.score(Xulp[te], Y[te])),
+            "sklearn_n_iter": int(sk.n_iter_), "fast_n_iter": len(fast_curve),
+            "sklearn_ulp_n_iter": int(sk_ulp.n_iter_),
+            "first_divergent_epoch": _first_divergence(fast_curve, sk_curve),
+            "ulp_first_divergent_epoch": _first_divergence(list(sk_ulp.loss_curve_), sk_curve),
+            "sklearn_curve": sk_curve, "fast_curve": fast_curve,
+        })
+    return {"folds": out}
+
+
+def _grid(args, ds) -> dict[str, Any]:
+    """(a): the fast path against GridSearchCV, per configuration."""
+    from neckid.search.folds import make_folds
+    from neckid.search.grid import grid_config_from_dict, run_grid
+
+    settings, max_iter = _grid_settings(args)
     cfg = grid_config_from_dict({
         "name": "bench-table-5-3", "engine": "fast-mlp",
         "estimator": {"random_state": 0, "max_iter": max_iter},
-        "grid": {k: [list(v) if isinstance(v, tuple) else v for v in vals] for k, vals in grid.items()},
+        "grid": [{k: [list(v) if isinstance(v, tuple) else v] for k, v in p.items()} for p in settings],
         "cv": {"strategy": "kfold", "n_splits": 5}, "rows": "all", "scoring": "r2", "refit": True,
         "dtype": args.dtype, "runner": {"backend": "local", "n_jobs": args.n_jobs}})
     X = ds.frame[["inclination_deg", "orientation_deg"]].to_numpy()
     Y = ds.frame[["theta1_rad", "theta2_rad", "theta3_rad"]].to_numpy()
     t0 = time.perf_counter()
-    res = run_grid(cfg, ds, progress=False, keep_curves=False)
+    res = run_grid(cfg, ds, progress=False, keep_curves=True)
     fast_s = time.perf_counter() - t0
+    tol = 1e-6 if args.dtype == "float64" else 0.01
     out: dict[str, Any] = {"n_samples": int(len(X)), "n_configs": int(len(res.table)), "n_folds": 5,
-                           "dtype": args.dtype,
+                           "dtype": args.dtype, "tolerance": tol,
                            "max_iter": max_iter, "fast_wall_s": fast_s, "fast_best_score": res.best_score,
                            "fast_best": res.table.loc[res.best_index, "label"]}
-    if not args.skip_sklearn:
-        from sklearn.exceptions import ConvergenceWarning
-        from sklearn.model_selection import GridSearchCV
-        from sklearn.neural_network import MLPRegressor
+    if args.skip_sklearn:
+        return out
+    import os
 
-        t0 = time.perf_counter()
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", ConvergenceWarning)
-            gs = GridSearchCV(MLPRegressor(random_state=0, max_iter=max_iter), grid, cv=5,
-                              n_jobs=args.n_jobs, refit=True)
-            import os
+    from sklearn.exceptions import ConvergenceWarning
+    from sklearn.model_selection import GridSearchCV
+    from sklearn.neural_network import MLPRegressor
 
-            os.environ["PYTHONWARNINGS"] = "ignore"  # loky workers inherit it
-            gs.fit(X, Y)
-        sk_s = time.perf_counter() - t0
-        out.update(sklearn_wall_s=sk_s, sklearn_best_score=float(gs.best_score_),
-                   sklearn_best=str(gs.best_params_), speedup=sk_s / fast_s,
-                   max_abs_score_diff=float(np.max(np.abs(
-                       np.asarray(gs.cv_results_["mean_test_score"]) - res.table["mean_test_score"].to_numpy()))))
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        os.environ["PYTHONWARNINGS"] = "ignore"  # loky workers inherit it
+        # one single-point grid per setting: the same configs, in the same order
+        gs = GridSearchCV(MLPRegressor(random_state=0, max_iter=max_iter),
+                          [{k: [v] for k, v in p.items()} for p in settings], cv=5,
+                          n_jobs=args.n_jobs, refit=True)
+        gs.fit(X, Y)
+    sk_s = time.perf_counter() - t0
+    sk_scores = np.asarray(gs.cv_results_["mean_test_score"], float)
+    fast_scores = res.table["mean_test_score"].to_numpy()
+    diff = np.abs(fast_scores - sk_scores)
+    names = [_label(p) for p in settings]
+    off = [i for i in np.argsort(-diff) if not diff[i] <= tol]     # NaN counts as off
+    faithful = [i for i in range(len(settings)) if i not in off]
+    out.update(sklearn_wall_s=sk_s, sklearn_best_score=float(gs.best_score_),
+               sklearn_best=_label(gs.best_params_), speedup=sk_s / fast_s,
+               per_config=[{"config": names[i], "fast": float(fast_scores[i]),
+                            "sklearn": float(sk_scores[i]), "abs_diff": float(diff[i])}
+                           for i in range(len(settings))],
+               max_abs_diff_faithful=float(diff[faithful].max()) if faithful else None,
+               n_faithful=len(faithful), off_tolerance=[names[i] for i in off])
+    folds = make_folds("kfold", 5, groups=ds.frame["pose_id"].to_numpy())
+    out["divergence"] = {names[i]: _divergence(X, Y, folds, settings[i], res.table.loc[i], max_iter)
+                         for i in off[:args.trace]}
     return out
 
 
-def _family(args, ds) -> dict[str, Any]:
-    from neckid.search.grid import load_grid_config, run_grid
-    from neckid.necks.presets import configs_dir
+def _print_grid(g: dict[str, Any]) -> None:
+    line = (f"(a) Table 5.3 grid, {g['n_configs']} configs x 5 folds, {g['n_samples']} samples, "
+            f"max_iter {g['max_iter']}: fast path ({g['dtype']}) {g['fast_wall_s']:.1f} s "
+            f"(best R^2 {g['fast_best_score']:.4f}, {g['fast_best']})")
+    print(line)
+    if "sklearn_wall_s" not in g:
+        return
+    print(f"    sklearn GridSearchCV {g['sklearn_wall_s']:.1f} s (best R^2 {g['sklearn_best_score']:.4f}, "
+          f"{g['sklearn_best']}); speed-up x{g['speedup']:.2f} (same process, same folds and cores)")
+    mx = g["max_abs_diff_faithful"]
+    print(f"    {g['n_faithful']} of {g['n_configs']} configs within {g['tolerance']:g} R^2 of sklearn"
+          + (f" (largest difference {mx:.3g})" if mx is not None else ""))
+    for row in g["per_config"]:
+        flag = "" if row["abs_diff"] <= g["tolerance"] else "   <-- off"
+        print(f"      {row['config']:<75s} fast {row['fast']:+.8f} sklearn {row['sklearn']:+.8f} "
+              f"|diff| {row['abs_diff']:.2e}{flag}")
+    for name, dv in g.get("divergence", {}).items():
+        print(f"    divergence of {name}, fold by fold (loss curves: 0.5 MSE + L2 per epoch):")
+        for f in dv["folds"]:
+            e, eu = f["first_divergent_epoch"], f["ulp_first_divergent_epoch"]
+            print(f"      fold {f['fold']}: R^2 sklearn {f['sklearn_score']:+.6f} fast {f['fast_score']:+.6f} "
+                  f"sklearn(X + 1 ulp) {f['sklearn_ulp_score']:+.6f}; epochs {f['sklearn_n_iter']}/"
+                  f"{f['fast_n_iter']}/{f['sklearn_ulp_n_iter']}; curves part (rel 1e-9) at epoch "
+                  f"{e if e else '-'} (fast) and {eu if eu else '-'} (sklearn X + 1 ulp)")
+            sk, fa = f["sklearn_curve"], f["fast_curve"]
+            for ep in sorted({1, 5, 10, 20, 50, 100, 150, 200, len(sk), len(fa)}):
+                if ep <= max(len(sk), len(fa)):
+                    a = f"{sk[ep - 1]:.12e}" if ep <= len(sk) else "(stopped)"
+                    b = f"{fa[ep - 1]:.12e}" if ep <= len(fa) else "(stopped)"
+                    print(f"        epoch {ep:4d}: sklearn {a:>20s}  fast {b:>20s}")
 
+
+def _family(args, ds) -> dict[str, Any]:
+    """(b): the family study, stacked (one stack per depth) against one run per config."""
     from dataclasses import replace
+
+    from neckid.necks.presets import configs_dir
+    from neckid.search.grid import load_grid_config, run_grid
 
     cfg = load_grid_config(configs_dir() / "grid" / "thesis-families.yaml")
     if args.quick:
@@ -124,8 +239,16 @@ def _family(args, ds) -> dict[str, Any]:
     res = run_grid(cfg, ds, progress=False, keep_curves=False)
     wall = time.perf_counter() - t0
     best = res.table.loc[res.best_index]
-    return {"n_runs": int(len(res.table)), "wall_s": wall, "best": best["label"],
-            "best_val_rmse_deg": float(best["mean_rmse_deg"])}
+    out = {"n_runs": int(len(res.table)), "wall_s": wall, "best": best["label"],
+           "best_val_rmse_deg": float(best["mean_rmse_deg"])}
+    if not args.skip_baseline:
+        t0 = time.perf_counter()
+        alone = run_grid(cfg, ds, progress=False, keep_curves=False, stack=False)
+        out["baseline_wall_s"] = time.perf_counter() - t0
+        out["speedup"] = out["baseline_wall_s"] / wall
+        a, b = res.table["mean_mse"].to_numpy(), alone.table["mean_mse"].to_numpy()
+        out["max_rel_mse_diff"] = float(np.max(np.abs(a - b) / np.abs(b)))
+    return out
 
 
 def _timeit(fn, n: int) -> float:
@@ -204,19 +327,16 @@ def run(args) -> dict[str, Any]:
     if want in ("all", "grid"):
         g = _grid(args, ds)
         figures["grid"] = g
-        line = (f"(a) Table 5.3 grid, {g['n_configs']} configs x 5 folds, {g['n_samples']} samples, "
-                f"max_iter {g['max_iter']}: fast path ({g['dtype']}) {g['fast_wall_s']:.1f} s "
-                f"(best R^2 {g['fast_best_score']:.4f})")
-        if "sklearn_wall_s" in g:
-            line += (f"; sklearn GridSearchCV {g['sklearn_wall_s']:.1f} s (best R^2 {g['sklearn_best_score']:.4f}); "
-                     f"speed-up x{g['speedup']:.2f}; largest per-config score difference "
-                     f"{g['max_abs_score_diff']:.3g}")
-        print(line)
+        _print_grid(g)
     if want in ("all", "family"):
         f = _family(args, ds)
         figures["family"] = f
-        print(f"(b) family study: {f['n_runs']} runs in {f['wall_s']:.1f} s "
-              f"(best {f['best']}, val RMSE {f['best_val_rmse_deg']:.3f} deg)")
+        line = (f"(b) family study: {f['n_runs']} runs, one stack per depth, in {f['wall_s']:.1f} s "
+                f"(best {f['best']}, val RMSE {f['best_val_rmse_deg']:.3f} deg)")
+        if "baseline_wall_s" in f:
+            line += (f"; one run per config {f['baseline_wall_s']:.1f} s (same process): x{f['speedup']:.2f}; "
+                     f"largest relative val-MSE difference stacked vs alone {f['max_rel_mse_diff']:.2g}")
+        print(line)
     if want in ("all", "inference"):
         i = _inference(args)
         figures["inference"] = i

@@ -411,7 +411,7 @@ def _json_default(o: Any) -> Any:
 
 
 def run_grid(config: GridConfig, dataset, *, progress: bool | None = None,
-             keep_curves: bool = True) -> GridResult:
+             keep_curves: bool = True, stack: bool = True) -> GridResult:
     """Run every config of a grid on every fold; GridSearchCV's table and ranking.
 
     Args:
@@ -420,6 +420,8 @@ def run_grid(config: GridConfig, dataset, *, progress: bool | None = None,
             that order is what ``cv.strategy: kfold`` splits, as GridSearchCV would).
         progress: tqdm bar (None: when stderr is a terminal).
         keep_curves: keep per-fold loss curves / histories in the table.
+        stack: engine ``train``: train configs of one stack key together (False:
+            one run per config and fold, the benchmark's baseline).
     """
     import sys
 
@@ -497,7 +499,7 @@ def run_grid(config: GridConfig, dataset, *, progress: bool | None = None,
         # configs of one stack key train together, one stack per fold
         stacks: dict[Any, list[int]] = {}
         for i, tcfg in enumerate(typed):
-            key = stack_key(tcfg)
+            key = stack_key(tcfg) if stack else None
             stacks.setdefault(key if key is not None else ("alone", i), []).append(i)
         payloads, where, costs = [], [], []
         for members_i in stacks.values():
