@@ -236,11 +236,12 @@ def train_step(model, optimizer: torch.optim.Optimizer, z: torch.Tensor, t: torc
     ``weight_decay * ||W||^2 / batch`` (weights only, not biases). ``model`` is
     anything with ``forward_scaled``: a :class:`NeckMLP`, or a
     :class:`~neckid.models.model_mlp.StackedMLP` whose per-network losses are
-    summed (the networks share no parameter, so each gets its own gradient). This
-    is the one training step of neckid's torch trainers.
+    summed (the networks share no parameter, so each gets its own gradient), or any
+    module called as ``model(z)`` (e.g. a ``torch.nn.Sequential`` residual net).
+    This is the one training step of neckid's torch trainers.
     """
     optimizer.zero_grad(set_to_none=True)
-    pred = model.forward_scaled(z)
+    pred = getattr(model, "forward_scaled", model)(z)
     nb = pred.shape[-2]
     if pred.dim() == 2:
         mse = F.mse_loss(pred, t)
