@@ -56,6 +56,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--trace", type=int, default=3, metavar="K",
                         help="grid: trace the K configurations furthest off scikit-learn fold by "
                              "fold (loss curves of both, and sklearn on inputs moved by one ulp)")
+    parser.add_argument("--depth", type=int, default=0, metavar="D",
+                        help="family: only the networks of depth D (10, 20 or 30; 0: all 18 runs)")
     parser.add_argument("--skip-baseline", action="store_true",
                         help="family: skip the one-run-per-config baseline")
     parser.add_argument("--dtype", choices=("float32", "float64"), default="float32",
@@ -235,6 +237,11 @@ def _family(args, ds) -> dict[str, Any]:
                                   "model.depth": (10,), "model.activation": ("tanh", "elu"),
                                   "trainer.epochs": (3,)},))
     cfg = replace(cfg, runner=replace(cfg.runner, n_jobs=args.n_jobs))
+    # untimed warm-up: worker processes, imports and first-call costs, paid by neither side
+    run_grid(replace(cfg, grid=({"model.family": ("constant",), "model.depth": (2,),
+                                 "trainer.epochs": (1,)},)), ds, progress=False, keep_curves=False)
+    if args.depth:
+        cfg = replace(cfg, grid=tuple(dict(g, **{"model.depth": (args.depth,)}) for g in cfg.grid))
     t0 = time.perf_counter()
     res = run_grid(cfg, ds, progress=False, keep_curves=False)
     wall = time.perf_counter() - t0

@@ -616,8 +616,12 @@ def stack_key(config: TrainConfig) -> str | None:
 
     Stackable: torch backend, no early stopping (each network would stop on its
     own), a schedule that does not depend on the network's loss (constant or
-    cosine). The key is the resolved config without the architecture, plus the
-    depth (and the widths of logistic nets: they cannot be zero-padded).
+    cosine). The key is the resolved config without the widths, plus the depth
+    (and the widths of logistic nets: they cannot be zero-padded). The activation
+    stays in the key: a stack of one activation runs fewer kernels per step than
+    two activations spliced per layer (6 depth-10 nets, batch 200, on a shared,
+    loaded 2-core machine: 40-47 ms a step as two stacks of 3, 44-76 ms as one
+    mixed stack, 47-88 ms one by one).
     """
     tc = config.trainer
     if (config.backend != "torch" or config.model.kind != "mlp" or tc.early_stopping.enabled
@@ -629,7 +633,7 @@ def stack_key(config: TrainConfig) -> str | None:
     d.pop("name", None)
     d.pop("description", None)
     model = dict(d["model"])
-    for k in ("hidden", "family", "depth", "activation"):
+    for k in ("hidden", "family", "depth"):
         model.pop(k, None)
     hidden = list(config.model.hidden_sizes)
     shape: Any = hidden if config.model.activation == "logistic" else len(hidden)

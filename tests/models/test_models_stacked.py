@@ -21,11 +21,16 @@ def _cfg(hidden, activation, **trainer):
 
 @pytest.mark.parametrize("trainer", [{}, {"optimizer": "sgd", "lr_schedule": "cosine", "learning_rate": 0.05}])
 def test_stacked_equals_single_runs(small_dataset, trainer):
-    configs = [_cfg([8, 4], "tanh", **trainer), _cfg([5, 7], "elu", **trainer),
-               _cfg([8, 8], "tanh", **trainer), _cfg([3, 3], "relu", **trainer),
-               _cfg([6, 6], "elu", **trainer)]
+    configs = [_cfg([8, 4], "tanh", **trainer), _cfg([5, 7], "tanh", **trainer),
+               _cfg([8, 8], "tanh", **trainer), _cfg([3, 3], "tanh", **trainer)]
     assert len({stack_key(c) for c in configs}) == 1
     stacked = train_stacked(configs, small_dataset, progress=False)
+    # a stack of mixed activations (built directly) trains each network as alone too
+    mixed = [_cfg([8, 4], "elu", **trainer), _cfg([5, 7], "tanh", **trainer),
+             _cfg([3, 3], "relu", **trainer)]
+    assert len({stack_key(c) for c in mixed}) == 3
+    configs += mixed
+    stacked += _train_mixed(mixed, small_dataset)
     for cfg, s in zip(configs, stacked):
         alone = train(cfg, small_dataset, progress=False)
         assert s.config is cfg and s.model.architecture["hidden"] == list(cfg.model.hidden_sizes)
@@ -37,6 +42,18 @@ def test_stacked_equals_single_runs(small_dataset, trainer):
             np.testing.assert_allclose(b.numpy(), a.numpy(), rtol=0, atol=1e-10)
         assert s.metrics["mse"] == pytest.approx(alone.metrics["mse"], rel=1e-10)
         assert [h["lr"] for h in s.history] == [h["lr"] for h in alone.history]
+
+
+def _train_mixed(configs, dataset):
+    """train_stacked's path for networks the stack key keeps apart (activations)."""
+    import neckid.models.trainer as tr
+
+    real = tr.stack_key
+    tr.stack_key = lambda c: "one"
+    try:
+        return tr.train_stacked(configs, dataset, progress=False)
+    finally:
+        tr.stack_key = real
 
 
 def test_padded_units_stay_zero(small_dataset):
@@ -61,6 +78,8 @@ def test_what_does_not_stack():
     assert stack_key(_cfg([4], "tanh", lr_schedule="adaptive")) is None
     assert stack_key(_cfg([4, 4], "tanh")) != stack_key(_cfg([4], "tanh"))        # depth
     assert stack_key(_cfg([4], "logistic")) != stack_key(_cfg([5], "logistic"))   # no padding
+    assert stack_key(_cfg([4], "tanh")) == stack_key(_cfg([7], "tanh"))
+    assert stack_key(_cfg([4], "tanh")) != stack_key(_cfg([4], "elu"))
     with pytest.raises(ConfigError, match="logistic"):
         StackedMLP([build_model(_cfg([4], "logistic").model), build_model(_cfg([5], "tanh").model)])
     with pytest.raises(ConfigError, match="stack key"):
