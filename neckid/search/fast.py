@@ -15,9 +15,9 @@ What is reproduced from ``MLPRegressor`` (read from scikit-learn's
   ``logistic``), coefficients then intercepts, layer by layer, drawn from
   ``numpy.random.RandomState(random_state)``; the same generator then shuffles the
   sample order each epoch (``sample_idx = sample_idx[rs.shuffle(arange(n))]``), so in
-  float64 the fits match scikit-learn's to rounding (tested on small grids; on the
-  full Table 5.3 grid one configuration's CV score still differs, see
-  :mod:`neckid.search.grid`).
+  float64 the fits match scikit-learn's to rounding (tested per configuration and
+  fold against ``GridSearchCV``). Where a fit is chaotic, rounding is all it takes
+  to part: see "Chaotic fits" below.
 * Identity output, squared loss 0.5 * mean((y - p)^2) over samples and outputs, plus
   the L2 term 0.5 * alpha * ||W||^2 / batch_size per batch; gradients
   (a^T delta + alpha W) / batch_size with delta = p - y (as scikit-learn: the gradient
@@ -32,6 +32,27 @@ What is reproduced from ``MLPRegressor`` (read from scikit-learn's
   ``n_iter_no_change`` (10) epochs, at most ``max_iter`` (200) epochs. A stopped
   network's parameters are frozen while the rest of its stack keeps training.
 * Scores: R^2 averaged uniformly over the outputs (``MLPRegressor.score``).
+
+Chaotic fits: on the full Table 5.3 grid (28,800 raw-degree samples, 116 batches
+an epoch, KFold without shuffling) the logistic SGD fits are chaotic. The two
+implementations' loss curves agree to 1e-16 for the first epochs, then their
+relative difference grows about x100 an epoch ((100,), sgd, constant, alpha 1e-4:
+1e-16 at epoch 5, 1e-9 at 8, 1e-3 at 10) until the fits are unrelated; that
+configuration's mean CV R^2 is -0.523 in scikit-learn and -0.961 here, and
+scikit-learn's own fit on inputs moved by one ulp (``np.nextafter``) gives
+-0.614 (fold 0: -3.62, -4.86 here, -4.28 moved). No implementation that does not
+repeat numpy's floating-point operations in numpy's order can reproduce such a
+fit; ``neckid bench train`` names every configuration that parts and prints both
+loss curves and the one-ulp control. The Adam fits are not chaotic and agree.
+
+Why this loop is not :mod:`neckid.models.trainer`'s (``torch.optim`` and
+``torch.optim.lr_scheduler``): it must repeat scikit-learn's arithmetic, which
+differs from torch's Adam (epsilon added to sqrt(v) before the bias correction,
+not after) and SGD (the velocity carries the learning rate, so ``adaptive`` and
+``invscaling`` change steps differently), and every network of a stack keeps its
+own learning rate and stopping epoch, where a torch optimizer and scheduler hold
+one rate per parameter group. The torch trainer's networks are stacked with
+:class:`neckid.models.model_mlp.StackedMLP` instead.
 
 Not reproduced: ``early_stopping=True`` (the validation split), ``lbfgs``,
 sample weights. ``dtype=torch.float32`` is the fast default for searches (the

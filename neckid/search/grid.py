@@ -17,10 +17,12 @@ Engines:
     (:mod:`neckid.search.fast`); identical specs are trained once (with Adam,
     scikit-learn ignores ``learning_rate``, so ``adaptive`` and ``constant`` are the
     same fit: computed once, reported for both). In float64 it reproduces
-    ``sklearn-mlp`` to rounding on the tests' grids; on the full Table 5.3 grid
-    (28,800 samples) the best configuration and score agree to 1e-11, but one
-    configuration's mean CV R^2 differs by 0.48 in both precisions (``neckid
-    bench train`` reports it; not yet traced).
+    ``sklearn-mlp`` to rounding, configuration by configuration, except fits
+    that are chaotic: on the full Table 5.3 grid the SGD fits on raw degrees
+    amplify rounding about x100 an epoch, so the two implementations (and
+    scikit-learn against itself on inputs moved by one ulp) part by up to 0.5
+    R^2 there (:mod:`neckid.search.fast`, "Chaotic fits"; ``neckid bench train``
+    names them and prints the divergence).
 ``train``
     :func:`neckid.models.train` on variants of a :class:`~neckid.models.TrainConfig`
     (dotted grid keys such as ``model.family``): the family study of Section 5.4.2
