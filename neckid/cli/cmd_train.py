@@ -57,9 +57,21 @@ def _positive_int(name: str, lo: int = 1):
 def _run(args) -> int:
     from neckid.models.run import run_training
 
-    summary = run_training(args.config, args.data, args.out, neck=args.neck, epochs=args.epochs,
-                           seed=args.seed, resume=args.resume,
-                           progress=False if args.no_progress else None)
+    try:
+        summary = run_training(args.config, args.data, args.out, neck=args.neck, epochs=args.epochs,
+                               seed=args.seed, resume=args.resume,
+                               progress=False if args.no_progress else None)
+    except KeyboardInterrupt:
+        import sys
+        from pathlib import Path
+
+        from neckid.models.checkpoint import checkpoint_exists, load_checkpoint
+
+        ck = Path(args.out) / "checkpoint"
+        where = (f"checkpoint of epoch {load_checkpoint(ck)['state']['epoch']} in {ck}; "
+                 f"continue with --resume" if checkpoint_exists(ck) else "no checkpoint written")
+        print(f"neckid: interrupted ({where})", file=sys.stderr)
+        return 130
     if args.json:
         emit_json(summary)
     else:

@@ -107,7 +107,6 @@ def test_help_has_full_examples(cmd, capsys):
 def test_train_resume_says_where_it_resumed_and_refuses_what_cannot_continue(setup, capsys):
     import dataclasses
 
-    from neckid.models import run as run_mod
     from neckid.models import trainer as trainer_mod
 
     root = setup
@@ -128,10 +127,13 @@ def test_train_resume_says_where_it_resumed_and_refuses_what_cannot_continue(set
 
     trainer_mod.fit_tensors = interrupted
     try:
-        with pytest.raises(KeyboardInterrupt):
-            run_mod.run_training(cfg, data, out, progress=False)
+        rc = main(base)
     finally:
         trainer_mod.fit_tensors = real
+    err = capsys.readouterr()
+    assert rc == 130 and err.out == ""
+    assert err.err.strip() == (f"neckid: interrupted (checkpoint of epoch 13 in {out / 'checkpoint'}; "
+                               f"continue with --resume)")
     assert json.loads((out / "checkpoint" / "checkpoint.json").read_text())["epoch"] == 13
     # another config is refused and leaves the run's config.yaml as it was
     before = (out / "config.yaml").read_text()
