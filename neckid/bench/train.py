@@ -105,7 +105,8 @@ def _first_divergence(a: list[float], b: list[float], rtol: float = 1e-9) -> int
     return None if len(a) == len(b) else n + 1
 
 
-def _divergence(X, Y, folds, params: dict[str, Any], fast_row, max_iter: int) -> dict[str, Any]:
+def _divergence(X, Y, folds, params: dict[str, Any], fast_row, max_iter: int,
+                rtol: float = 1e-9) -> dict[str, Any]:
     """Fold by fold: scikit-learn's and the fast path's loss curves of one config, and
     scikit-learn against itself on inputs moved by one ulp (a chaotic fit moves too)."""
     from sklearn.exceptions import ConvergenceWarning
@@ -126,8 +127,9 @@ def _divergence(X, Y, folds, params: dict[str, Any], fast_row, max_iter: int) ->
             "sklearn_ulp_score": float(sk_ulp.score(Xulp[te], Y[te])),
             "sklearn_n_iter": int(sk.n_iter_), "fast_n_iter": len(fast_curve),
             "sklearn_ulp_n_iter": int(sk_ulp.n_iter_),
-            "first_divergent_epoch": _first_divergence(fast_curve, sk_curve),
-            "ulp_first_divergent_epoch": _first_divergence(list(sk_ulp.loss_curve_), sk_curve),
+            "first_divergent_epoch": _first_divergence(fast_curve, sk_curve, rtol),
+            "ulp_first_divergent_epoch": _first_divergence(list(sk_ulp.loss_curve_), sk_curve, rtol),
+            "rtol": rtol,
             "sklearn_curve": sk_curve, "fast_curve": fast_curve,
         })
     return {"folds": out}
@@ -187,7 +189,8 @@ def _grid(args, ds) -> dict[str, Any]:
                max_abs_diff_faithful=float(diff[faithful].max()) if faithful else None,
                n_faithful=len(faithful), off_tolerance=[names[i] for i in off])
     folds = make_folds("kfold", 5, groups=ds.frame["pose_id"].to_numpy())
-    out["divergence"] = {names[i]: _divergence(X, Y, folds, settings[i], res.table.loc[i], max_iter)
+    rtol = 1e-9 if args.dtype == "float64" else 1e-5
+    out["divergence"] = {names[i]: _divergence(X, Y, folds, settings[i], res.table.loc[i], max_iter, rtol)
                          for i in off[:args.trace]}
     return out
 
@@ -214,7 +217,7 @@ def _print_grid(g: dict[str, Any]) -> None:
             e, eu = f["first_divergent_epoch"], f["ulp_first_divergent_epoch"]
             print(f"      fold {f['fold']}: R^2 sklearn {f['sklearn_score']:+.6f} fast {f['fast_score']:+.6f} "
                   f"sklearn(X + 1 ulp) {f['sklearn_ulp_score']:+.6f}; epochs {f['sklearn_n_iter']}/"
-                  f"{f['fast_n_iter']}/{f['sklearn_ulp_n_iter']}; curves part (rel 1e-9) at epoch "
+                  f"{f['fast_n_iter']}/{f['sklearn_ulp_n_iter']}; curves part (rel {f['rtol']:g}) at epoch "
                   f"{e if e else '-'} (fast) and {eu if eu else '-'} (sklearn X + 1 ulp)")
             sk, fa = f["sklearn_curve"], f["fast_curve"]
             for ep in sorted({1, 5, 10, 20, 50, 100, 150, 200, len(sk), len(fa)}):
