@@ -24,7 +24,6 @@ examples:
 
 from __future__ import annotations
 
-import math
 import time
 import warnings
 from typing import Any
