@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from neckid.cli.common import add_command, add_output_args, emit_json, finite_float, int_arg
+from neckid.cli.common import add_command, add_output_args, emit_json, finite_float
 from neckid.errors import InputError
 
 __all__ = ["register", "run"]

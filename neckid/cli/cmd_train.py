@@ -32,7 +32,8 @@ def register(sub) -> None:
 
     add_override_flags(p, TrainConfig)  # --epochs, --seed: from the schema's overridable fields
     p.add_argument("--neck", default=None, help="neck preset (default: the dataset manifest's neck)")
-    p.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint if present")
+    p.add_argument("--resume", action="store_true", help="continue from DIR/checkpoint (refused when there is none, or when the "
+                        "config or the dataset differs from the checkpoint's)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print the run summary as JSON")
     p.set_defaults(func=_run)
@@ -44,12 +45,26 @@ def _run(args) -> int:
     from neckid.models.run import run_training
 
     config = apply_args(load_train_config(args.config), args)
-    summary = run_training(config, args.data, args.out, neck=args.neck, resume=args.resume,
-                           progress=False if args.no_progress else None, force=args.force,
-                           config_path=args.config)
+    try:
+        summary = run_training(config, args.data, args.out, neck=args.neck, resume=args.resume,
+                               progress=False if args.no_progress else None, force=args.force,
+                               config_path=args.config)
+    except KeyboardInterrupt:
+        import sys
+        from pathlib import Path
+
+        from neckid.models.checkpoint import checkpoint_exists, load_checkpoint
+
+        ck = Path(args.out) / "checkpoint"
+        where = (f"checkpoint of epoch {load_checkpoint(ck)['state']['epoch']} in {ck}; "
+                 f"continue with --resume" if checkpoint_exists(ck) else "no checkpoint written")
+        print(f"neckid: interrupted ({where})", file=sys.stderr)
+        return 130
     if args.json:
         emit_json(summary)
     else:
+        if summary.get("resumed_from_epoch") is not None:
+            print(f"resumed from epoch {summary['resumed_from_epoch']}")
         m = summary["metrics"]
         epochs = f"{m['epochs_run']} epochs " if "epochs_run" in m else ""
         print(f"{summary['name']}: val RMSE {m['rmse_deg']:.3f} deg, R2 {m['r2']:.5f}, "

@@ -285,7 +285,7 @@ class TrainerConfig:
     ``lr_patience`` epochs, down to ``min_lr``. ``batch_size: full`` is one step
     per epoch. ``num_threads: 0`` picks the torch thread count from the problem
     size (1 for small nets, where threads cost more than they give).
-    ``checkpoint_every`` (epochs, 0 = never) applies when a checkpoint folder is given.
+    ``checkpoint_every`` (epochs, 0 = never; default 10) applies when a checkpoint folder is given.
     For ``model.kind: hybrid`` only ``seed`` applies (the residual trains with
     ``model.residual``).
     """
@@ -309,7 +309,7 @@ class TrainerConfig:
     lr_patience: PosInt = 10
     lr_min_delta: NonNegFloat = 1e-4
     min_lr: NonNegFloat = 1e-6
-    checkpoint_every: Annotated[int, Field(strict=True, ge=0)] = 0
+    checkpoint_every: Annotated[int, Field(strict=True, ge=0)] = 10
 
 
 @schema

@@ -15,9 +15,9 @@ What is reproduced from ``MLPRegressor`` (read from scikit-learn's
   ``logistic``), coefficients then intercepts, layer by layer, drawn from
   ``numpy.random.RandomState(random_state)``; the same generator then shuffles the
   sample order each epoch (``sample_idx = sample_idx[rs.shuffle(arange(n))]``), so in
-  float64 the fits match scikit-learn's to rounding (tested on small grids; on the
-  full Table 5.3 grid one configuration's CV score still differs, see
-  :mod:`neckid.search.grid`).
+  float64 the fits match scikit-learn's to rounding (tested per configuration and
+  fold against ``GridSearchCV``). Where a fit is chaotic, rounding is all it takes
+  to part: see "Chaotic fits" below.
 * Identity output, squared loss 0.5 * mean((y - p)^2) over samples and outputs, plus
   the L2 term 0.5 * alpha * ||W||^2 / batch_size per batch; gradients
   (a^T delta + alpha W) / batch_size with delta = p - y (as scikit-learn: the gradient
@@ -33,6 +33,27 @@ What is reproduced from ``MLPRegressor`` (read from scikit-learn's
   network's parameters are frozen while the rest of its stack keeps training.
 * Scores: R^2 averaged uniformly over the outputs (``MLPRegressor.score``).
 
+Chaotic fits: on the full Table 5.3 grid (28,800 raw-degree samples, 116 batches
+an epoch, KFold without shuffling) the logistic SGD fits are chaotic. The two
+implementations' loss curves agree to 1e-16 for the first epochs, then their
+relative difference grows about x100 an epoch ((100,), sgd, constant, alpha 1e-4:
+1e-16 at epoch 5, 1e-9 at 8, 1e-3 at 10) until the fits are unrelated; that
+configuration's mean CV R^2 is -0.523 in scikit-learn and -0.961 here, and
+scikit-learn's own fit on inputs moved by one ulp (``np.nextafter``) gives
+-0.614 (fold 0: -3.62, -4.86 here, -4.28 moved). No implementation that does not
+repeat numpy's floating-point operations in numpy's order can reproduce such a
+fit; ``neckid bench train`` names every configuration that parts and prints both
+loss curves and the one-ulp control. The Adam fits are not chaotic and agree.
+
+Why this loop is not :mod:`neckid.models.trainer`'s (``torch.optim`` and
+``torch.optim.lr_scheduler``): it must repeat scikit-learn's arithmetic, which
+differs from torch's Adam (epsilon added to sqrt(v) before the bias correction,
+not after) and SGD (the velocity carries the learning rate, so ``adaptive`` and
+``invscaling`` change steps differently), and every network of a stack keeps its
+own learning rate and stopping epoch, where a torch optimizer and scheduler hold
+one rate per parameter group. The torch trainer's networks are stacked with
+:class:`neckid.models.model_mlp.StackedMLP` instead.
+
 Not reproduced: ``early_stopping=True`` (the validation split), ``lbfgs``,
 sample weights. ``dtype=torch.float32`` is the fast default for searches (the
 same algorithm in single precision: scores agree with float64 to a few 1e-4);
@@ -43,7 +64,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field, replace
-from typing import Any, Iterable, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -150,37 +171,42 @@ def group_key(spec: MLPSpec, n_train: int) -> tuple:
             spec.shuffle, opt)
 
 
-def _act_np(name: str, z: np.ndarray) -> np.ndarray:
-    if name == "logistic":
-        return 1.0 / (1.0 + np.exp(-z))
-    if name == "tanh":
-        return np.tanh(z)
-    if name == "relu":
-        return np.maximum(z, 0.0)
-    return z
+# The project's one numpy MLP forward pass is ``neckid.ik.mlp.mlp_forward`` (its
+# ACTIVATIONS table, x @ W + b, linear output layer). Until that module is on main
+# this is a local function with EXACTLY its signature; replace both names by
+# ``from neckid.ik.mlp import ACTIVATIONS as _NP_ACTIVATIONS, mlp_forward``.
+_NP_ACTIVATIONS = {
+    "tanh": np.tanh,
+    "logistic": lambda z: 1.0 / (1.0 + np.exp(-z)),
+    "relu": lambda z: np.maximum(z, 0.0),
+    "identity": lambda z: z,
+}
+
+
+def mlp_forward(x: np.ndarray, weights: Sequence[np.ndarray], biases: Sequence[np.ndarray],
+                activation: str) -> np.ndarray:
+    """(n, n_in) -> (n, n_out): hidden layers ``activation(x @ W + b)``, a linear output."""
+    act = _NP_ACTIVATIONS[activation]
+    a = np.asarray(x, dtype=np.float64)
+    last = len(weights) - 1
+    for i, (W, b) in enumerate(zip(weights, biases)):
+        a = a @ W + b
+        if i != last:
+            a = act(a)
+    return a
 
 
 def predict_mlp(coefs: Sequence[np.ndarray], intercepts: Sequence[np.ndarray], activation: str,
                 X: np.ndarray) -> np.ndarray:
-    """Forward pass of a scikit-learn-layout MLP (identity output), numpy."""
-    a = np.asarray(X, float)
-    last = len(coefs) - 1
-    for i, (W, b) in enumerate(zip(coefs, intercepts)):
-        a = a @ W + b
-        if i != last:
-            a = _act_np(activation, a)
-    return a
+    """Forward pass of a scikit-learn-layout MLP (identity output): :func:`mlp_forward`."""
+    return mlp_forward(X, coefs, intercepts, activation)
 
 
 def r2_uniform(y_true: np.ndarray, y_pred: np.ndarray) -> float:
-    """R^2 averaged uniformly over outputs (``sklearn.metrics.r2_score`` default)."""
-    y_true = np.asarray(y_true, float)
-    y_pred = np.asarray(y_pred, float)
-    ss_res = ((y_true - y_pred) ** 2).sum(axis=0)
-    ss_tot = ((y_true - y_true.mean(axis=0)) ** 2).sum(axis=0)
-    ok = ss_tot != 0
-    r2 = np.where(ok, 1.0 - ss_res / np.where(ok, ss_tot, 1.0), np.where(ss_res == 0, 1.0, 0.0))
-    return float(r2.mean())
+    """R^2 averaged uniformly over outputs: ``sklearn.metrics.r2_score`` (``MLPRegressor.score``)."""
+    from sklearn.metrics import r2_score
+
+    return float(r2_score(y_true, y_pred, multioutput="uniform_average"))
 
 
 def _glorot(rs: np.random.RandomState, fan_in: int, fan_out: int, activation: str):

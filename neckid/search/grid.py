@@ -17,21 +17,25 @@ Engines:
     (:mod:`neckid.search.fast`); identical specs are trained once (with Adam,
     scikit-learn ignores ``learning_rate``, so ``adaptive`` and ``constant`` are the
     same fit: computed once, reported for both). In float64 it reproduces
-    ``sklearn-mlp`` to rounding on the tests' grids; on the full Table 5.3 grid
-    (28,800 samples) the best configuration and score agree to 1e-11, but one
-    configuration's mean CV R^2 differs by 0.48 in both precisions (``neckid
-    bench train`` reports it; not yet traced).
+    ``sklearn-mlp`` to rounding, configuration by configuration, except fits
+    that are chaotic: on the full Table 5.3 grid the SGD fits on raw degrees
+    amplify rounding about x100 an epoch, so the two implementations (and
+    scikit-learn against itself on inputs moved by one ulp) part by up to 0.5
+    R^2 there (:mod:`neckid.search.fast`, "Chaotic fits"; ``neckid bench train``
+    names them and prints the divergence).
 ``train``
     :func:`neckid.models.train` on variants of a :class:`~neckid.models.TrainConfig`
     (dotted grid keys such as ``model.family``): the family study of Section 5.4.2
     (Figures 5.10/5.11) and neckid's own searches; histories are kept for the plots.
+    Configs that differ only in their architecture at one depth train as one
+    stack per fold (:func:`neckid.models.trainer.train_stacked`; each network's
+    result is the one it gets alone, to rounding).
 
 The config (its YAML schema and validation) is :mod:`neckid.search.config_grid`.
 """
 
 from __future__ import annotations
 
-import itertools
 import json
 import math
 import time
@@ -52,6 +56,7 @@ from neckid.search.config_grid import (
     load_grid_config,
     train_config_for,
 )
+from neckid.units import RAD2DEG
 from neckid.search.fast import FitJob, MLPSpec, fit_batched, group_key, r2_uniform
 from neckid.search.folds import fold_note, make_folds
 from neckid.search.runners import run_tasks
@@ -68,7 +73,6 @@ __all__ = [
 ]
 
 MOTOR_COLUMNS = ("theta1_rad", "theta2_rad", "theta3_rad")
-_DEG = 180.0 / math.pi
 
 
 def _plain(v: Any) -> Any:
@@ -82,13 +86,11 @@ def _plain(v: Any) -> Any:
 
 
 def expand_grid(config: GridConfig) -> list[dict[str, Any]]:
-    """The list of parameter settings, in ``ParameterGrid`` order (keys sorted)."""
-    out = []
-    for g in config.grid:
-        keys = sorted(g)
-        for values in itertools.product(*(g[k] for k in keys)):
-            out.append(dict(zip(keys, values)))
-    return out
+    """The list of parameter settings: ``sklearn.model_selection.ParameterGrid`` order
+    (keys sorted, the last key varying fastest), as ``GridSearchCV.cv_results_``."""
+    from sklearn.model_selection import ParameterGrid
+
+    return [dict(p) for p in ParameterGrid([dict(g) for g in config.grid])]
 
 
 # -- data -------------------------------------------------------------------------------------
@@ -106,7 +108,7 @@ def _arrays(config: GridConfig, dataset) -> tuple[pd.DataFrame, np.ndarray, np.n
 def _scores(y: np.ndarray, p: np.ndarray) -> dict[str, float]:
     err = p - y
     mse = float(np.mean(err ** 2))
-    return {"r2": r2_uniform(y, p), "mse": mse, "rmse_deg": math.sqrt(mse) * _DEG}
+    return {"r2": r2_uniform(y, p), "mse": mse, "rmse_deg": math.sqrt(mse) * RAD2DEG}
 
 
 # -- engine tasks (module level: picklable for joblib and Dask) ---------------------------------
@@ -140,21 +142,29 @@ def _task_fast(payload: dict[str, Any]) -> dict[str, Any]:
 
 
 def _task_train(payload: dict[str, Any]) -> dict[str, Any]:
+    """One fold of one or more train configs; several share a stack
+    (:func:`neckid.models.trainer.train_stacked`: each result as if trained alone)."""
     from neckid.datasets.schema import Dataset
     from neckid.models.config_train import train_config_from_dict
-    from neckid.models.trainer import train
+    from neckid.models.trainer import train, train_stacked
 
     frame, tr, te = payload["frame"], payload["train"], payload["test"]
     sub = frame.iloc[np.concatenate([tr, te])].copy()
     sub["split"] = ["train"] * len(tr) + ["val"] * len(te)
     ds = Dataset(sub, {"neck": payload.get("neck")})
-    cfg = train_config_from_dict(payload["config"])
+    cfgs = [train_config_from_dict(c) for c in payload["configs"]]
     t0 = time.perf_counter()
-    res = train(cfg, ds, progress=False)
-    m = res.metrics
-    return {"r2": float(m["r2"]), "mse": float(m["mse"]), "rmse_deg": float(m["rmse_deg"]),
-            "fit_time_s": time.perf_counter() - t0, "n_iter": int(m.get("epochs_run", 0)),
-            "n_params": int(m.get("n_params", 0)), "history": res.history}
+    results = (train_stacked(cfgs, ds, progress=False) if len(cfgs) > 1
+               else [train(cfgs[0], ds, progress=False)])
+    wall = time.perf_counter() - t0
+    out = []
+    for res in results:
+        m = res.metrics
+        out.append({"r2": float(m["r2"]), "mse": float(m["mse"]), "rmse_deg": float(m["rmse_deg"]),
+                    "fit_time_s": wall / len(results), "n_iter": int(m.get("epochs_run", 0)),
+                    "n_params": int(m.get("n_params", 0)), "history": res.history,
+                    "stacked_with": len(results)})
+    return {"results": out}
 
 
 def _canonical_spec(spec: MLPSpec) -> MLPSpec:
@@ -233,7 +243,7 @@ def _json_default(o: Any) -> Any:
 
 
 def run_grid(config: GridConfig, dataset, *, progress: bool | None = None,
-             keep_curves: bool = True) -> GridResult:
+             keep_curves: bool = True, stack: bool = True) -> GridResult:
     """Run every config of a grid on every fold; GridSearchCV's table and ranking.
 
     Args:
@@ -242,6 +252,8 @@ def run_grid(config: GridConfig, dataset, *, progress: bool | None = None,
             that order is what ``cv.strategy: kfold`` splits, as GridSearchCV would).
         progress: tqdm bar (None: when stderr is a terminal).
         keep_curves: keep per-fold loss curves / histories in the table.
+        stack: engine ``train``: train configs of one stack key together (False:
+            one run per config and fold, the benchmark's baseline).
     """
     import sys
 
@@ -312,20 +324,30 @@ def run_grid(config: GridConfig, dataset, *, progress: bool | None = None,
         cfgs = [train_config_for(config, s, i) for i, s in enumerate(settings)]
         from neckid.models.config_train import train_config_from_dict
 
-        for c in cfgs:
-            train_config_from_dict(c)  # validate before any training starts
+        from neckid.models.trainer import stack_key
+
+        typed = [train_config_from_dict(c) for c in cfgs]  # validated before any training starts
         seeds = [int(c.get("trainer", {}).get("seed", 0)) for c in cfgs]
-        payloads, where = [], []
-        for i, c in enumerate(cfgs):
+        # configs of one stack key train together, one stack per fold
+        stacks: dict[Any, list[int]] = {}
+        for i, tcfg in enumerate(typed):
+            key = stack_key(tcfg) if stack else None
+            stacks.setdefault(key if key is not None else ("alone", i), []).append(i)
+        payloads, where, costs = [], [], []
+        for members_i in stacks.values():
             for k, (tr, te) in enumerate(folds):
-                payloads.append({"frame": frame, "train": tr, "test": te, "config": c,
+                payloads.append({"frame": frame, "train": tr, "test": te,
+                                 "configs": [cfgs[i] for i in members_i],
                                  "neck": getattr(dataset, "neck", None)})
-                where.append((i, k))
+                where.append((members_i, k))
+                depth = max(len(typed[i].model.hidden_sizes) for i in members_i)
+                costs.append(float(depth * typed[members_i[0]].trainer.epochs * len(tr)))
         bar = tqdm(total=len(payloads), desc=f"grid {config.name}", disable=not show)
-        results = run_tasks(_task_train, payloads, config.runner, progress=bar)
+        results = run_tasks(_task_train, payloads, config.runner, costs=costs, progress=bar)
         bar.close()
-        for (i, k), r in zip(where, results):
-            per[i][k] = r
+        for (members_i, k), res in zip(where, results):
+            for i, r in zip(members_i, res["results"]):
+                per[i][k] = r
 
     rows = []
     for i, s in enumerate(settings):
@@ -359,10 +381,11 @@ def run_grid(config: GridConfig, dataset, *, progress: bool | None = None,
     table = pd.DataFrame(rows)
     scores = table["mean_test_score"].to_numpy()
     # GridSearchCV's rank: 1 = best, ties share the smaller rank.
-    ranks = np.empty(len(scores), int)
-    for i in range(len(scores)):
-        ranks[i] = 1 + int((scores > scores[i]).sum())
-    table["rank_test_score"] = ranks
+    from scipy.stats import rankdata
+
+    # a failed fit (NaN score) ranks last, as in GridSearchCV
+    table["rank_test_score"] = rankdata(-np.where(np.isnan(scores), -np.inf, scores),
+                                        method="min").astype(int)
     result = GridResult(config, table, fold_note(config.cv.strategy), time.perf_counter() - t0,
                         extra={"n_samples": int(len(frame)), "n_folds": n_folds,
                                "n_configs": len(settings)})

@@ -1,6 +1,5 @@
 """Calibrated analytical IK: recovers known geometry, exports, serves through the CLI."""
 
-import json
 import math
 
 import numpy as np

@@ -12,7 +12,6 @@ from neckid.kinematics import (
     arc_offsets,
     cable_lengths,
     cable_lengths_chord,
-    forward_from_motor_angles,
     forward_kinematics,
     forward_kinematics_newton,
     forward_newton,

@@ -7,7 +7,7 @@ import pytest
 
 from neckid.errors import InputError
 from neckid.ik.analytical import analytical_ik
-from neckid.twin import TwinConfig, VirtualNeck
+from neckid.twin import VirtualNeck
 
 
 @pytest.fixture(scope="module")
