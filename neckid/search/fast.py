@@ -68,6 +68,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from neckid.ik.mlp import mlp_forward
+
 __all__ = [
     "MLPSpec",
     "FittedMLP",
@@ -171,35 +173,11 @@ def group_key(spec: MLPSpec, n_train: int) -> tuple:
             spec.shuffle, opt)
 
 
-# The project's one numpy MLP forward pass is ``neckid.ik.mlp.mlp_forward`` (its
-# ACTIVATIONS table, x @ W + b, linear output layer). Until that module is on main
-# this is a local function with EXACTLY its signature; replace both names by
-# ``from neckid.ik.mlp import ACTIVATIONS as _NP_ACTIVATIONS, mlp_forward``.
-_NP_ACTIVATIONS = {
-    "tanh": np.tanh,
-    "logistic": lambda z: 1.0 / (1.0 + np.exp(-z)),
-    "relu": lambda z: np.maximum(z, 0.0),
-    "identity": lambda z: z,
-}
-
-
-def mlp_forward(x: np.ndarray, weights: Sequence[np.ndarray], biases: Sequence[np.ndarray],
-                activation: str) -> np.ndarray:
-    """(n, n_in) -> (n, n_out): hidden layers ``activation(x @ W + b)``, a linear output."""
-    act = _NP_ACTIVATIONS[activation]
-    a = np.asarray(x, dtype=np.float64)
-    last = len(weights) - 1
-    for i, (W, b) in enumerate(zip(weights, biases)):
-        a = a @ W + b
-        if i != last:
-            a = act(a)
-    return a
-
-
 def predict_mlp(coefs: Sequence[np.ndarray], intercepts: Sequence[np.ndarray], activation: str,
                 X: np.ndarray) -> np.ndarray:
-    """Forward pass of a scikit-learn-layout MLP (identity output): :func:`mlp_forward`."""
-    return mlp_forward(X, coefs, intercepts, activation)
+    """Forward pass of a scikit-learn-layout MLP (identity output), float64: the
+    project's one numpy forward pass, :func:`neckid.ik.mlp.mlp_forward`."""
+    return mlp_forward(np.asarray(X, dtype=np.float64), coefs, intercepts, activation)
 
 
 def r2_uniform(y_true: np.ndarray, y_pred: np.ndarray) -> float:
