@@ -143,7 +143,6 @@ def test_ik_poses_naming_a_folder_is_refused(tmp_path):
     assert_one_line_error(res, str(tmp_path))
 
 
-@pytest.mark.xfail(strict=True, reason="needs the grid config schema (unknown keys refused)")
 def test_grid_misspelt_key_is_refused(cli_sources, tmp_path):
     cfg = tmp_path / "typo.yaml"
     cfg.write_text(cli_sources["grid"].read_text().replace("alpha:", "alpah:"))
@@ -272,7 +271,6 @@ def test_twin_empty_config_is_refused(tmp_path, text):
     assert_one_line_error(res, "empty")
 
 
-@pytest.mark.xfail(strict=True, reason="needs the grid config schema (alpha >= 0)")
 def test_grid_negative_alpha_is_refused(cli_sources, tmp_path):
     cfg = tmp_path / "neg.yaml"
     cfg.write_text(cli_sources["grid"].read_text().replace("alpha: [0.1]", "alpha: [-1]"))
@@ -299,7 +297,6 @@ def test_a_model_without_payload_refuses_payload():
     assert a.json()["motor_angles_rad"] != b.json()["motor_angles_rad"]
 
 
-@pytest.mark.xfail(strict=True, reason="needs InverseKinematics.check_domain")
 def test_a_learned_model_warns_outside_its_training_domain_and_strict_refuses(cli_sources):
     from neckid.ik import load_model
 
