@@ -267,9 +267,9 @@ def test_override_flags_come_from_the_schema(tmp_path):
     h, m = apply_args(hybrid, args), apply_args(mlp, args)
     assert (m.trainer.epochs, m.trainer.seed) == (7, 3)
     assert (h.model.residual.epochs, h.trainer.seed) == (7, 3)  # the hybrid's network epochs
-    with pytest.raises(UsageError, match="--epochs=0: must be greater than or equal to 1"):
+    with pytest.raises(UsageError, match="--epochs=0: out of range, must be >= 1"):
         _parse(["train", "--config", "c", "--data", "d", "--out", "o", "--epochs", "0"])
-    with pytest.raises(UsageError, match="--seed='x': expected an integer"):
+    with pytest.raises(UsageError, match="--seed='x': wrong type, expected an integer"):
         _parse(["train", "--config", "c", "--data", "d", "--out", "o", "--seed", "x"])
     g = _parse(["grid", "--config", "c", "--data", "d", "--out", "o", "--engine", "sklearn-mlp",
                 "--backend", "dask", "--n-jobs", "2", "--address", "tcp://h:1"])
@@ -278,6 +278,13 @@ def test_override_flags_come_from_the_schema(tmp_path):
     assert (cfg.runner.backend, cfg.runner.n_jobs, cfg.runner.address) == ("dask", 2, "tcp://h:1")
     with pytest.raises(UsageError, match="invalid choice"):
         _parse(["grid", "--config", "c", "--data", "d", "--out", "o", "--engine", "keras"])
-    zero = _parse(["grid", "--config", "c", "--data", "d", "--out", "o", "--n-jobs", "0"])
+    # A field-level rule of the schema (n_jobs != 0) is checked by the flag itself ...
+    with pytest.raises(UsageError, match="--n-jobs=0: out of range"):
+        _parse(["grid", "--config", "c", "--data", "d", "--out", "o", "--n-jobs", "0"])
+    # ... and by the schema when a config file says it.
+    bad = tmp_path / "zero.yaml"
+    data = yaml.safe_load((configs_dir() / "grid" / "neckid-mlp.yaml").read_text())
+    data.setdefault("runner", {})["n_jobs"] = 0
+    bad.write_text(yaml.safe_dump(data))
     with pytest.raises(ConfigError, match=r"runner\.n_jobs = 0"):
-        apply_args(load_grid_config(configs_dir() / "grid" / "neckid-mlp.yaml"), zero)
+        load_grid_config(bad)

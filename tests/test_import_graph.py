@@ -23,6 +23,7 @@ ROOT = Path(neckid.__file__).resolve().parent
 #: to the same layer or a lower one.
 LAYERS: dict[str, int] = {
     "necks": 0, "units": 0, "errors": 0, "configio": 0, "schemas": 0, "outputs": 0, "csvio": 0,
+    "argtypes": 0,
     "kinematics": 1,
     "ik": 2, "plant": 2, "trajectories": 2,
     "twin": 3, "hardware": 3, "control": 3, "logs": 3,

@@ -39,7 +39,7 @@ META = dict(neck="bench", geometry={}, payload_kg=0.0, ik_model="none", ik_model
 
 
 def add_arguments(parser) -> None:
-    from neckid.cli.common import finite_float
+    from neckid.argtypes import finite_float
 
     parser.add_argument("--minutes", type=finite_float("--minutes", 0.0, 24 * 60.0, lo_open=True),
                         default=10.0, help="length of the log (10)")

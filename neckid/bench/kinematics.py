@@ -70,7 +70,7 @@ def _latency_us(fn, n_calls: int) -> float:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from neckid.cli.common import positive_int, seed_int
+    from neckid.argtypes import positive_int, seed_int
 
     p.add_argument("--poses", type=positive_int("--poses"), default=1_000_000, help="batch size (default 1e6)")
     p.add_argument("--repeat", type=positive_int("--repeat"), default=7, help="timed repetitions, best kept")

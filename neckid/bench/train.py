@@ -45,7 +45,7 @@ TABLE_5_3 = {
 
 
 def add_arguments(parser) -> None:
-    from neckid.cli.common import int_arg
+    from neckid.argtypes import int_arg
 
     parser.add_argument("--quick", action="store_true",
                         help="small data, small grid, few epochs (a smoke run of every part)")

@@ -25,7 +25,7 @@ examples:
 
 
 def add_arguments(parser) -> None:
-    from neckid.cli.common import finite_float, positive_int
+    from neckid.argtypes import finite_float, positive_int
 
     parser.add_argument("--neck", default="thesis-soft", help="neck preset (default thesis-soft)")
     parser.add_argument("--poses", type=positive_int("--poses"), default=2000, help="batch size of the forward map")

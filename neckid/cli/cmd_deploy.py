@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -90,6 +91,7 @@ def deploy(geometry, ik, trajectory, *, bus: str = "virtual", mode: str = "pp",
     fault raises :class:`HardwareFault` after the drives stopped and the log was
     closed; its ``summary`` attribute holds the same summary.
     """
+    import sys
     import time
 
     import can
@@ -262,9 +264,16 @@ def _run(args) -> int:
                          start_ns=args.start_ns, progress=not args.json, ik_spec=args.ik, config=config,
                          imu_spec=args.imu)
     except HardwareFault as exc:
-        # The summary of what ran (stdout), then the fault as the one error line (exit 2).
-        if hasattr(exc, "summary"):
-            _print(exc.summary, args.json)
-        raise
+        # A fault is not a refused input: what ran (poses reached, the log, the fault)
+        # is a result the user needs, so the summary goes to stdout, the fault is the
+        # one error line on stderr, and the status is 2. (Raising would make the
+        # CLI's error path drop the held stdout.)
+        if not hasattr(exc, "summary"):
+            raise
+        from neckid.cli.main import error_line
+
+        _print(exc.summary, args.json)
+        print(error_line(exc), file=sys.stderr)
+        return 2
     _print(summary, args.json)
     return 0

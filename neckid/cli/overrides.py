@@ -43,15 +43,29 @@ def _converter(flag: str, info: Any):
         try:
             value = py(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{flag}={text!r}: expected {noun}") from None
+            raise argparse.ArgumentTypeError(f"{flag}={text!r}: wrong type, expected {noun}") from None
         try:
             return adapter.validate_python(value)
         except ValidationError as exc:
-            msg = exc.errors()[0]["msg"].replace("Input should be ", "must be ")
-            raise argparse.ArgumentTypeError(f"{flag}={show_value(value)}: {msg}") from None
+            raise argparse.ArgumentTypeError(f"{flag}={show_value(value)}: {_rule(exc.errors()[0])}") from None
 
     parse.__name__ = flag  # argparse names the type in "invalid <name> value"
     return parse
+
+
+_BOUNDS = {"greater_than_equal": (">=", "ge"), "greater_than": (">", "gt"),
+           "less_than_equal": ("<=", "le"), "less_than": ("<", "lt")}
+
+
+def _rule(error: dict) -> str:
+    """One pydantic error as the CLI's wording: "out of range, must be >= 1" or
+    "wrong type, expected ..." (the same words as :mod:`neckid.argtypes`)."""
+    kind, ctx = error.get("type", ""), error.get("ctx") or {}
+    if kind in _BOUNDS:
+        op, key = _BOUNDS[kind]
+        return f"out of range, must be {op} {show_value(ctx.get(key))}"
+    msg = error["msg"].replace("Input should be ", "must be ").removeprefix("Value error, ")
+    return msg if msg.startswith(("out of range", "wrong type")) else f"out of range, {msg}"
 
 
 def _grouped(schema: Any) -> dict[str, tuple[list[str], Any]]:

@@ -34,7 +34,7 @@ from dataclasses import field
 from pathlib import Path
 from typing import Annotated, Any, Literal, Mapping, Optional, Union, get_args
 
-from pydantic import BeforeValidator, Field, model_validator
+from pydantic import AfterValidator, BeforeValidator, Field, model_validator
 
 from neckid.configio import (
     Bool,
@@ -82,6 +82,13 @@ class CVConfig:
     seed: Annotated[int, Field(strict=True, ge=0)] = 0
 
 
+def _not_zero_jobs(n: int) -> int:
+    # joblib has no meaning for 0 workers; -1 means every core.
+    if n == 0:
+        raise ValueError("out of range, must be an integer >= 1 or -1 (all cores), other than 0")
+    return n
+
+
 @schema
 class RunnerConfig:
     """``runner:``: where a search's tasks run (:mod:`neckid.search.runners`).
@@ -94,18 +101,12 @@ class RunnerConfig:
     backend: Annotated[Literal["local", "dask"],
                        overridable("backend", "where the tasks run")] = "local"
     n_jobs: Annotated[int, overridable("n-jobs", "parallel local workers (-1: all cores)",
-                                       strict=True, ge=-1)] = -1
+                                       strict=True, ge=-1), AfterValidator(_not_zero_jobs)] = -1
     address: Annotated[Optional[Str], overridable("address", "Dask scheduler address "
                                                   "(with --backend dask)")] = None
     n_workers: PosInt = 2
     processes: Bool = True
     threads_per_worker: PosInt = 1
-
-    @model_validator(mode="after")
-    def _jobs(self) -> "RunnerConfig":
-        if self.n_jobs == 0:
-            raise FieldError("n_jobs", 0, "an integer >= 1, or -1 for all cores")
-        return self
 
     @property
     def workers(self) -> int:

@@ -247,8 +247,11 @@ def test_orientation_zero_is_never_printed_as_360(neck):
 
 @pytest.mark.parametrize("payload", ["3.5", "5", "100", "1e9"])
 def test_fk_payload_has_the_necks_limit(payload):
+    from neckid.necks import get_neck
+
+    limit = get_neck("spring").limits.payload_max_kg  # configs/necks/spring.yaml
     res = run_cli("fk", "--neck", "spring", "--motor-angles", 1.5, -0.5, -0.5, "--payload", payload)
-    assert_one_line_error(res, "out of range", "[0, 3] kg")
+    assert_one_line_error(res, "out of range", f"[0, {limit:g}] kg")
 
 
 @pytest.mark.parametrize("payload", ["3.5", "1e9", "-0.1"])
@@ -391,7 +394,8 @@ def test_messages_say_out_of_range_or_wrong_type(argv, fragments, tmp_path):
 
 @pytest.mark.parametrize("rows,fragments", [
     ("5,0\n45,10\n", ("inclination_deg=45.0", "(line 3 of")),
-    ("5,0\n10,1e20\n", ("orientation_deg=1e+20", "(line 3 of")),
+    # checked where the file is read (neckid.csvio): line, column and value named
+    ("5,0\n10,1e20\n", ("line 3", "column orientation_deg", "1e+20", "out of range")),
 ])
 def test_poses_file_errors_name_the_file_line(tmp_path, rows, fragments):
     csv = tmp_path / "p.csv"
@@ -402,7 +406,8 @@ def test_poses_file_errors_name_the_file_line(tmp_path, rows, fragments):
 def test_poses_file_payload_errors_name_the_file_line(tmp_path):
     csv = tmp_path / "p.csv"
     csv.write_text("inclination_deg,orientation_deg,payload_kg\n5,0,9\n")
-    assert_one_line_error(run_cli("ik", "--neck", "spring", "--poses", csv), "payload_kg=9", "(line 2 of")
+    assert_one_line_error(run_cli("ik", "--neck", "spring", "--poses", csv),
+                          "line 2", "column payload_kg", "9 kg", "out of range")
 
 
 def test_plurals_in_refusals(cli_sources, tmp_path):
