@@ -16,7 +16,9 @@ topic                  type                             content
                                                         orientation, deg, payload, kg
 =====================  ===============================  ===========================
 
-and one metadata record ``neckid.run``. The definitions below are the standard
+one metadata record ``neckid.run`` written first (what was planned; it survives a
+crash) and one ``neckid.run.end`` written when the recorder closes (what was
+recorded: ``complete``, ``poses_recorded``, ``reason``). The definitions below are the standard
 ROS 2 ones (sensor_msgs, std_msgs, geometry_msgs, builtin_interfaces) in the
 concatenated form ROS 2 writes into MCAP schemas, plus the project's own
 ``neckid_msgs/msg/CommandedPose``; readers such as Foxglove and rosbags decode
@@ -43,7 +45,7 @@ from neckid.errors import InputError
 __all__ = [
     "TOPIC_IMU", "TOPIC_JOINT_STATES", "TOPIC_JOINT_COMMANDS", "TOPIC_COMMANDED_POSE",
     "TOPICS", "IMU_TYPE", "JOINT_STATE_TYPE", "COMMANDED_POSE_TYPE", "MSGDEFS",
-    "JOINT_NAMES", "METADATA_NAME", "Stamp",
+    "JOINT_NAMES", "METADATA_NAME", "END_METADATA_NAME", "Stamp",
     "encode_imu", "encode_joint_state", "encode_commanded_pose",
     "decode_imu", "decode_joint_state", "decode_commanded_pose", "DECODERS",
 ]
@@ -65,6 +67,9 @@ TOPICS = {
 }
 JOINT_NAMES = ("motor1", "motor2", "motor3")
 METADATA_NAME = "neckid.run"
+#: The record written when the recorder closes: whether the run is complete, how
+#: many poses were recorded, and why it stopped early (see neckid.logs.recorder).
+END_METADATA_NAME = "neckid.run.end"
 
 _SEP = "=" * 80 + "\n"
 _HEADER = """MSG: std_msgs/Header
@@ -124,12 +129,14 @@ class Stamp:
 def _finite(topic: str, name: str, values: Sequence[float]) -> None:
     for i, v in enumerate(values):
         if not isinstance(v, (int, float, np.floating, np.integer)) or not math.isfinite(v):
-            raise InputError(f"{topic}: field {name}[{i}]={v!r} must be a finite number")
+            shown = float(v) if isinstance(v, (int, float, np.floating, np.integer)) else repr(v)
+            kind = "not finite" if isinstance(shown, float) else "wrong type"
+            raise InputError(f"{topic}: field {name}[{i}]={shown} must be a finite number ({kind})")
 
 
 def _header(stamp_ns: int, frame_id: str) -> bytearray:
     if not isinstance(stamp_ns, (int, np.integer)) or not 0 <= stamp_ns < 2**31 * 10**9:
-        raise InputError(f"header.stamp={stamp_ns!r} ns: must be an integer in [0, 2^31 s)")
+        raise InputError(f"header.stamp={stamp_ns} ns: must be an integer in [0, 2^31 s)")
     sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
     fid = frame_id.encode()
     buf = bytearray(_ENCAPSULATION)
@@ -155,7 +162,7 @@ def encode_imu(stamp_ns: int, quaternion_xyzw: Sequence[float], frame_id: str = 
     _finite(TOPIC_IMU, "orientation", q)
     norm = math.sqrt(sum(v * v for v in q))
     if abs(norm - 1.0) > 1e-6:
-        raise InputError(f"{TOPIC_IMU}: orientation quaternion norm {norm!r}, must be 1 (+-1e-6)")
+        raise InputError(f"{TOPIC_IMU}: orientation quaternion norm {norm:.9g}, must be 1 (+-1e-6)")
     buf = _header(stamp_ns, frame_id)
     _pad(buf, 8)
     unknown = (-1.0,) + (0.0,) * 8
@@ -204,12 +211,12 @@ def encode_commanded_pose(stamp_ns: int, inclination_deg: float, orientation_deg
     """CDR of a ``neckid_msgs/msg/CommandedPose``: finite values, inclination and payload >= 0."""
     if isinstance(pose_index, bool) or not isinstance(pose_index, (int, np.integer)) \
             or not 0 <= pose_index < 2**32:
-        raise InputError(f"{TOPIC_COMMANDED_POSE}: pose_index={pose_index!r} must be an integer >= 0")
+        raise InputError(f"{TOPIC_COMMANDED_POSE}: pose_index={pose_index} must be an integer >= 0")
     vals = [float(inclination_deg), float(orientation_deg), float(payload_kg)]
     _finite(TOPIC_COMMANDED_POSE, "inclination_deg/orientation_deg/payload_kg", vals)
     if vals[0] < 0.0 or vals[2] < 0.0:
-        raise InputError(f"{TOPIC_COMMANDED_POSE}: inclination_deg={vals[0]!r} and "
-                         f"payload_kg={vals[2]!r} must be >= 0")
+        raise InputError(f"{TOPIC_COMMANDED_POSE}: inclination_deg={vals[0]:g} and "
+                         f"payload_kg={vals[2]:g} must be >= 0")
     buf = _header(stamp_ns, frame_id)
     _pad(buf, 8)
     buf += struct.pack("<3dI", *vals, int(pose_index))
