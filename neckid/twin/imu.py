@@ -9,7 +9,7 @@ Model, in order:
    attitude filter's gravity correction; tau = 0.5 s settles to 2 % in 2 s, thesis
    Figure 5.4), discretised exactly at the IMU rate, y_k = a y_(k-1) + (1 - a) z_k,
    a = exp(-1 / (rate tau)), renormalised;
-3. pitch and roll of the filtered direction (reference section 6:
+3. pitch and roll of the filtered direction (thesis Section 6.2.2:
    roll = -asin(n_y), pitch = atan2(n_x, n_z)), each times a gain ``scale``, plus a
    constant ``bias_deg`` and white noise of ``noise_std_deg``.
 
@@ -30,10 +30,10 @@ import numpy as np
 
 from neckid.kinematics.imu import pose_from_pitch_roll, quaternion_from_pose
 from neckid.twin.config import ImuConfig
+from neckid.units import DEG2RAD
 
 __all__ = ["ImuSample", "ImuModel", "mount_rotation"]
 
-_DEG = math.pi / 180.0
 
 
 class ImuSample(NamedTuple):
@@ -49,7 +49,7 @@ class ImuSample(NamedTuple):
 
 def mount_rotation(roll_deg: float, pitch_deg: float) -> np.ndarray:
     """R_mount = Rx(roll) Ry(pitch), the board's rotation in the platform frame."""
-    r, p = roll_deg * _DEG, pitch_deg * _DEG
+    r, p = roll_deg * DEG2RAD, pitch_deg * DEG2RAD
     Rx = np.array([[1, 0, 0], [0, math.cos(r), -math.sin(r)], [0, math.sin(r), math.cos(r)]])
     Ry = np.array([[math.cos(p), 0, math.sin(p)], [0, 1, 0], [-math.sin(p), 0, math.cos(p)]])
     return Rx @ Ry
@@ -79,9 +79,9 @@ class ImuModel:
         if self.y is None and len(directions):
             self.y = directions[0].copy()
         a = self.a
-        noise = self.rng.standard_normal((len(times_s), 2)) * (c.noise_std_deg * _DEG)
+        noise = self.rng.standard_normal((len(times_s), 2)) * (c.noise_std_deg * DEG2RAD)
         sr, sp = c.scale
-        br, bp = c.bias_deg[0] * _DEG, c.bias_deg[1] * _DEG
+        br, bp = c.bias_deg[0] * DEG2RAD, c.bias_deg[1] * DEG2RAD
         y = self.y
         n = len(times_s)
         Y = np.empty((n, 3))
@@ -89,13 +89,13 @@ class ImuModel:
             y = a * y + (1.0 - a) * directions[k]
             y = y / math.sqrt(y[0] * y[0] + y[1] * y[1] + y[2] * y[2])
             Y[k] = y
-        roll = -np.arcsin(np.clip(Y[:, 1], -1.0, 1.0)) * sr + br + noise[:, 0]
-        pitch = np.arctan2(Y[:, 0], Y[:, 2]) * sp + bp + noise[:, 1]
-        inc, ori = pose_from_pitch_roll(pitch, roll)
-        q = quaternion_from_pose(inc, np.nan_to_num(ori))
+        roll_rad = -np.arcsin(np.clip(Y[:, 1], -1.0, 1.0)) * sr + br + noise[:, 0]
+        pitch_rad = np.arctan2(Y[:, 0], Y[:, 2]) * sp + bp + noise[:, 1]
+        inc_rad, ori_rad = pose_from_pitch_roll(pitch_rad, roll_rad)
+        q = quaternion_from_pose(inc_rad, np.nan_to_num(ori_rad))
         for k in range(n):
-            out.append(ImuSample(float(times_s[k]), q[k], float(pitch[k]), float(roll[k]),
-                                 float(inc[k]), float(ori[k])))
+            out.append(ImuSample(float(times_s[k]), q[k], float(pitch_rad[k]), float(roll_rad[k]),
+                                 float(inc_rad[k]), float(ori_rad[k])))
         self.y = y
         if out:
             self.last = out[-1]

@@ -33,9 +33,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from neckid.errors import InputError
-from neckid.twin.drive import Drives
+from neckid.twin.drive import DriveAxis
 from neckid.twin.imu import ImuModel, ImuSample
-from neckid.twin.statics import SettleResult, validate_motor_angles, validate_payload
+from neckid.necks.limits import validate_motor_angles
+from neckid.twin.statics import SettleResult, validate_payload
 
 __all__ = ["NeckSimulator"]
 
@@ -46,7 +47,16 @@ class _Warm(NamedTuple):
 
 
 class NeckSimulator:
-    """A running virtual neck (use :meth:`VirtualNeck.simulator` to make one)."""
+    """A running virtual neck (use :meth:`VirtualNeck.simulator` to make one).
+
+    It is a :class:`neckid.plant.Plant` (``time_s``, ``command``, ``advance``,
+    ``read_encoders``, ``read_imu``), a :class:`neckid.plant.PayloadSettable`
+    (``set_payload``: only a simulator can change its head) and a
+    :class:`neckid.plant.SampledPlant` (``advance_sampled``), so the recorder,
+    the deployment and the evaluation drive it exactly like the neck on its
+    bus. Its three motors are three :class:`neckid.twin.drive.DriveAxis`
+    (:attr:`axes`).
+    """
 
     def __init__(self, neck, payload_kg: float = 0.0, dt_s: float | None = None) -> None:
         cfg = neck.config
@@ -57,9 +67,12 @@ class NeckSimulator:
             raise InputError(f"dt_s={dt!r}: must be in (0, 0.01] s")
         self.dt_s = float(dt)
         self._rng = np.random.default_rng([neck.seed, 1])
-        self.drives = Drives(cfg.drive, neck.built.winch_radii_m, self.dt_s)
+        # One drive model per motor (the same object a simulated CANopen drive wraps).
+        self.axes = tuple(DriveAxis(cfg.drive, neck.seed, dt_s=self.dt_s) for _ in range(3))
+        self._winch_r = [float(x) for x in neck.built.winch_radii_m]
         self.imu = ImuModel(cfg.imu, self._rng)
-        self._payload = float(validate_payload(payload_kg, 1, cfg.loads.max_payload_kg)[0])
+        self._limits = neck.geometry.limits
+        self._payload = float(validate_payload(payload_kg, 1, self._limits.payload_max_kg)[0])
         self._step = 0
         self._imu_k = 0
         self._statics_every = max(1, round(1.0 / (cfg.simulation.statics_rate_hz * self.dt_s)))
@@ -90,20 +103,20 @@ class NeckSimulator:
         return self._state
 
     # -- statics ----------------------------------------------------------------------
-    def _solve(self, theta: np.ndarray, offsets: np.ndarray, warm, check: bool,
+    def _solve(self, theta_rad: np.ndarray, offsets: np.ndarray, warm, check: bool,
                payload: float | None = None) -> SettleResult:
         p = self._payload if payload is None else payload
         ws = None
         if isinstance(warm, _Warm):
             ws = (warm.base_force_n, warm.base_moment_n_m)
         elif warm is not None:
-            n = theta.shape[0]
+            n = theta_rad.shape[0]
             ws = (np.broadcast_to(warm.base_force_n[-1:], (n, 3)),
                   np.broadcast_to(warm.base_moment_n_m[-1:], (n, 3)))
-        return self.neck.settle(theta, np.full(theta.shape[0], p), warm_start=ws,
+        return self.neck.settle(theta_rad, np.full(theta_rad.shape[0], p), warm_start=ws,
                                 check_tension=check, free_length_offsets_m=offsets)
 
-    def _warm(self, theta: np.ndarray):
+    def _warm(self, theta_rad: np.ndarray):
         """Warm start for the statics at angles (n, 3): the base wrench interpolated
         between the solutions at the start and at the target of the current move."""
         if self._move is None:
@@ -113,7 +126,7 @@ class NeckSimulator:
         j = int(np.argmax(np.abs(d)))
         if abs(d[j]) < 1e-9:
             return self._state
-        f = np.clip((theta[:, j] - th0[j]) / d[j], 0.0, 1.0)[:, None]
+        f = np.clip((theta_rad[:, j] - th0[j]) / d[j], 0.0, 1.0)[:, None]
         force = (1 - f) * s0.base_force_n[-1] + f * s1.base_force_n[-1]
         moment = (1 - f) * s0.base_moment_n_m[-1] + f * s1.base_moment_n_m[-1]
         return _Warm(force, moment)
@@ -130,18 +143,18 @@ class NeckSimulator:
         j = int(np.argmax(np.abs(d)))
         if abs(d[j]) < 1e-9:
             return fallback
-        f = min(max((self.drives.theta[j] - th0[j]) / d[j], 0.0), 1.0)
+        f = min(max((self.axes[j].theta - th0[j]) / d[j], 0.0), 1.0)
         return (1.0 - f) * s0.tensions_n[-1] + f * s1.tensions_n[-1]
 
-    def _offsets(self, theta: np.ndarray) -> np.ndarray:
+    def _offsets(self, theta_rad: np.ndarray) -> np.ndarray:
         """Free-length offsets of the cable-path play for a sequence of angles (n, 3)."""
-        out = np.empty_like(theta)
+        out = np.empty_like(theta_rad)
         eff = self._theta_eff
         h = self._half_play
         r = self.neck.built.winch_radii_m
-        for k in range(theta.shape[0]):
-            eff = np.clip(eff, theta[k] - h, theta[k] + h)
-            out[k] = r * (theta[k] - eff)
+        for k in range(theta_rad.shape[0]):
+            eff = np.clip(eff, theta_rad[k] - h, theta_rad[k] + h)
+            out[k] = r * (theta_rad[k] - eff)
         self._theta_eff = eff
         return out
 
@@ -150,11 +163,12 @@ class NeckSimulator:
         """Set the three drives' profile-position targets, rad.
 
         Raises:
-            InputError: NaN/inf, beyond the position limit, a target whose settled
+            InputError: NaN/inf, beyond the neck's position limit
+                (``geometry.limits``), a target whose settled
                 statics would stretch a cable past its limit, or whose holding
                 torque exceeds the drive's current limit. Nothing moves then.
         """
-        th = validate_motor_angles(motor_targets_rad, self.config.drive.position_limit_rad)
+        th = validate_motor_angles(motor_targets_rad, self._limits)
         if th.shape[0] != 1:
             raise InputError(f"motor targets: expected 3 numbers, got shape {np.shape(motor_targets_rad)}")
         # Cold start (from the CC guess): the current state can be far from the
@@ -169,14 +183,15 @@ class NeckSimulator:
                 f"motor target {j + 1} = {float(th[0, j])!r} rad: holding it needs {torque[j]:.3f} N m, "
                 f"above the drive's torque limit of {tmax:.3f} N m"
             )
-        self.drives.set_targets(th[0])
+        for axis, target in zip(self.axes, th[0]):
+            axis.set_target(float(target))
         # Warm starts along the move: interpolate the base wrench between here and there.
-        self._move = (np.array(self.drives.theta), th[0].copy(), self._state, res)
+        self._move = (self.true_motor_angles(), th[0].copy(), self._state, res)
 
     def set_payload(self, kg: float) -> None:
         """Change the payload (kg) now; the neck re-settles at once (quasi-static)."""
-        p = float(validate_payload(kg, 1, self.config.loads.max_payload_kg)[0])
-        th = np.array(self.drives.theta)[None, :]
+        p = float(validate_payload(kg, 1, self._limits.payload_max_kg)[0])
+        th = self.true_motor_angles()[None, :]
         off = self.neck.built.winch_radii_m * (th[0] - self._theta_eff)
         self._state = self._solve(th, off[None, :], self._state, check=True, payload=p)
         self._payload = p
@@ -224,9 +239,9 @@ class NeckSimulator:
                        list(range(origin + sample_every * (-(-(start + 1 - origin) // sample_every)),
                                   end + 1, sample_every)))
             tensions = self._state.tensions_n[-1]
-            if self.drives.idle:
-                self.drives.hold(self._load(tensions))
-                pos, vel, cur = self.drives.read()
+            if self._idle():
+                self._hold(self._load(tensions))
+                pos, vel, cur = self.read_encoders()
                 readings.extend((k, pos, vel, cur) for k in samples)
                 self._step = end
                 self._emit_imu_until(self._step)
@@ -241,22 +256,24 @@ class NeckSimulator:
                     # statics and sample instant. Idle drives hold. Both are decided
                     # at these instants, so the drive run is the same however
                     # advance() is called.
-                    if self.drives.idle:
-                        self.drives.hold(self._load(tensions))
+                    if self._idle():
+                        self._hold(self._load(tensions))
                     else:
-                        self.drives.step(b - at, self._load(tensions), 0)
+                        load = self._load(tensions)
+                        for i, axis in enumerate(self.axes):
+                            axis.run_steps(b - at, float(load[i]) * self._winch_r[i])
                     at = b
                     if b in statics:
-                        rec.append(tuple(self.drives.theta))
+                        rec.append(tuple(axis.theta for axis in self.axes))
                         rec_steps.append(b)
                     if sample_every and b in samples:
-                        readings.append((b, *self.drives.read()))
-                theta = np.array(rec)
-                offsets = self._offsets(theta)
-                eff = theta - offsets / self.neck.built.winch_radii_m
+                        readings.append((b, *self.read_encoders()))
+                theta_rad = np.array(rec)
+                offsets = self._offsets(theta_rad)
+                eff = theta_rad - offsets / self.neck.built.winch_radii_m
                 moved = np.abs(eff - self._solved_eff).max() > tol
                 if moved:
-                    res = self._solve(theta, offsets, self._warm(theta), check=False)
+                    res = self._solve(theta_rad, offsets, self._warm(theta_rad), check=False)
                     self._solved_eff = eff[-1].copy()
                     self._emit_imu_until(end, np.array(rec_steps), res.rotation)
                     self._state = SettleResult(*(None if f is None else f[-1:] for f in res))
@@ -305,7 +322,9 @@ class NeckSimulator:
     def read_encoders(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(position rad (3,), velocity rad/s (3,), current A (3,)) as the drives see them:
         whole encoder counts, velocity from counts over the drive's window."""
-        return self.drives.read()
+        ax = self.axes
+        return (np.array([a.position_rad for a in ax]), np.array([a.velocity_rad_s for a in ax]),
+                np.array([a.current_a for a in ax]))
 
     def read_imu(self) -> ImuSample:
         """The latest IMU sample (at or before :attr:`time_s`)."""
@@ -323,4 +342,14 @@ class NeckSimulator:
 
     def true_motor_angles(self) -> np.ndarray:
         """The motors' true (unquantised) output angles, rad (for tests)."""
-        return np.array(self.drives.theta)
+        return np.array([a.theta for a in self.axes])
+
+    # -- drives -----------------------------------------------------------------------
+    def _idle(self) -> bool:
+        """Every drive has reached its target (an idle drive holds its motor)."""
+        return all(a.target_reached for a in self.axes)
+
+    def _hold(self, tensions_n: np.ndarray) -> None:
+        """The holding currents of the idle motors under the cable tensions (3,), N."""
+        for i, axis in enumerate(self.axes):
+            axis.hold(float(tensions_n[i]) * self._winch_r[i])
