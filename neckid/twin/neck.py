@@ -39,6 +39,7 @@ class VirtualNeck:
                  seed: int = 0) -> None:
         self.geometry = get_neck(geometry)
         self.config = config if config is not None else load_twin_config(self.geometry.name)
+        self.config.check_neck(self.geometry.name)
         self.seed = int(seed)
         rng = np.random.default_rng([self.seed, 0])
         self.built: AsBuilt = as_built(self.geometry, self.config.imperfections,
@@ -61,9 +62,14 @@ class VirtualNeck:
                 its length), a negative payload or one above
                 ``geometry.limits.payload_max_kg``.
         """
+<<<<<<< HEAD
         limits = self.geometry.limits
         theta_rad = validate_motor_angles(motor_angles_rad, limits)
         pay = validate_payload(payload_kg, theta_rad.shape[0], limits.payload_max_kg)
+=======
+        theta = validate_motor_angles(motor_angles_rad, self.geometry.limits.motor_position_max_rad)
+        pay = validate_payload(payload_kg, theta.shape[0], self.geometry.limits.payload_max_kg)
+>>>>>>> schemas
         ws = None
         if warm_start is not None:
             ws = ((warm_start.base_force_n, warm_start.base_moment_n_m)
