@@ -90,28 +90,15 @@ class CableConfig:
 class LoadConfig:
     """Gravity and masses. Centres of mass are in the platform frame, m.
 
-<<<<<<< HEAD
-    gravity_m_s2: float = STANDARD_GRAVITY
-    platform_mass_kg: float = 0.05
-    platform_com_height_m: float = 0.01
-    payload_com_height_m: float = 0.03
-    payload_com_offset_m: tuple[float, float] = (0.0, 0.0)
-    max_payload_kg: float = 3.0
-    _name = "loads"
-    _limits = {"gravity_m_s2": (0.0,), "platform_mass_kg": (0.0,), "platform_com_height_m": (),
-               "payload_com_height_m": (), "payload_com_offset_m": "pair",
-               "max_payload_kg": (0.0, True)}
-=======
     The payload limit is the neck's (``NeckGeometry.limits.payload_max_kg``,
     ``configs/necks``), not the twin's.
     """
 
-    gravity_m_s2: NonNegFloat = 9.81
+    gravity_m_s2: NonNegFloat = STANDARD_GRAVITY
     platform_mass_kg: NonNegFloat = 0.05
     platform_com_height_m: Float = 0.01
     payload_com_height_m: Float = 0.03
     payload_com_offset_m: Pair = (0.0, 0.0)
->>>>>>> schemas
 
 
 @schema

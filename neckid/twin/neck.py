@@ -62,14 +62,9 @@ class VirtualNeck:
                 its length), a negative payload or one above
                 ``geometry.limits.payload_max_kg``.
         """
-<<<<<<< HEAD
         limits = self.geometry.limits
         theta_rad = validate_motor_angles(motor_angles_rad, limits)
         pay = validate_payload(payload_kg, theta_rad.shape[0], limits.payload_max_kg)
-=======
-        theta = validate_motor_angles(motor_angles_rad, self.geometry.limits.motor_position_max_rad)
-        pay = validate_payload(payload_kg, theta.shape[0], self.geometry.limits.payload_max_kg)
->>>>>>> schemas
         ws = None
         if warm_start is not None:
             ws = ((warm_start.base_force_n, warm_start.base_moment_n_m)

@@ -71,12 +71,8 @@ class NeckSimulator:
         self.axes = tuple(DriveAxis(cfg.drive, neck.seed, dt_s=self.dt_s) for _ in range(3))
         self._winch_r = [float(x) for x in neck.built.winch_radii_m]
         self.imu = ImuModel(cfg.imu, self._rng)
-<<<<<<< HEAD
         self._limits = neck.geometry.limits
         self._payload = float(validate_payload(payload_kg, 1, self._limits.payload_max_kg)[0])
-=======
-        self._payload = float(validate_payload(payload_kg, 1, neck.geometry.limits.payload_max_kg)[0])
->>>>>>> schemas
         self._step = 0
         self._imu_k = 0
         self._statics_every = max(1, round(1.0 / (cfg.simulation.statics_rate_hz * self.dt_s)))
@@ -172,11 +168,7 @@ class NeckSimulator:
                 statics would stretch a cable past its limit, or whose holding
                 torque exceeds the drive's current limit. Nothing moves then.
         """
-<<<<<<< HEAD
         th = validate_motor_angles(motor_targets_rad, self._limits)
-=======
-        th = validate_motor_angles(motor_targets_rad, self.neck.geometry.limits.motor_position_max_rad)
->>>>>>> schemas
         if th.shape[0] != 1:
             raise InputError(f"motor targets: expected 3 numbers, got shape {np.shape(motor_targets_rad)}")
         # Cold start (from the CC guess): the current state can be far from the
@@ -198,13 +190,8 @@ class NeckSimulator:
 
     def set_payload(self, kg: float) -> None:
         """Change the payload (kg) now; the neck re-settles at once (quasi-static)."""
-<<<<<<< HEAD
         p = float(validate_payload(kg, 1, self._limits.payload_max_kg)[0])
         th = self.true_motor_angles()[None, :]
-=======
-        p = float(validate_payload(kg, 1, self.neck.geometry.limits.payload_max_kg)[0])
-        th = np.array(self.drives.theta)[None, :]
->>>>>>> schemas
         off = self.neck.built.winch_radii_m * (th[0] - self._theta_eff)
         self._state = self._solve(th, off[None, :], self._state, check=True, payload=p)
         self._payload = p
