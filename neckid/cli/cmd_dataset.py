@@ -14,7 +14,8 @@ DESCRIPTION = """Build datasets (samples.parquet + manifest.json) from recorded 
 examples:
   neckid dataset build runs/grid.mcap --out datasets/grid
   neckid dataset build runs/*.mcap --out datasets/all --settle 1.0 --split 0.7 --seed 3
-  neckid dataset import-humasoft data/humasoft/spring-open-loop/*.csv --out datasets/humasoft
+  neckid dataset import-humasoft data/humasoft/spring-open-loop/*.csv --neck spring --out datasets/humasoft
+  neckid dataset merge datasets/open datasets/closed --out datasets/spring-all
 """
 
 BUILD = """Turn recorded MCAP runs into one dataset: drop the transient after each
@@ -28,10 +29,13 @@ examples:
 
 IMPORT = """Import the HumaSoft group's CSV recordings (data/humasoft) into the dataset
 schema: degrees to radians, poses from changes of the commanded pose, the
-settled tail of each pose, payload from the _<N>gr part of the name.
+settled tail of each pose, payload from the _<N>gr part of the name. Reads the
+open-loop, closed-loop and step recordings; each kind's encoder unit and
+settling window are its own (neckid/datasets/humasoft_sources.py).
 
 examples:
-  neckid dataset import-humasoft data/humasoft/spring-open-loop/*.csv --out datasets/humasoft
+  neckid dataset import-humasoft data/humasoft/spring-open-loop/*.csv --neck spring --out datasets/humasoft
+  neckid dataset import-humasoft data/humasoft/spring-*/*.csv data/humasoft/three-necks-step/test_spring_*.csv --neck spring --out datasets/spring-all
   neckid dataset import-humasoft run.csv --out datasets/run --payload 0.5 --settle 0.5
 """
 
@@ -52,10 +56,13 @@ def register(sub) -> None:
     h = add_command(inner, "import-humasoft", help="HumaSoft CSVs to a dataset", description=IMPORT)
     h.add_argument("files", nargs="+", metavar="FILE", help="CSV files from data/humasoft")
     h.add_argument("--out", required=True, help="dataset folder to write")
+    h.add_argument("--neck", default=None,
+                   help="the neck the files were recorded on (a preset or YAML); its limits apply")
     h.add_argument("--payload", type=finite_float("--payload"), default=None,
                    help="payload in kg for every file (default: from _<N>gr in the name)")
     h.add_argument("--settle", type=finite_float("--settle"), default=None,
-                   help="seconds dropped after each commanded pose (0.5)")
+                   help="seconds dropped after each commanded pose "
+                   "(default per kind: open loop 0.5, closed loop 2, step 2)")
     h.add_argument("--keep-last", type=int, default=None, help="keep the last N rows of each pose instead")
     h.add_argument("--split", type=finite_float("--split"), default=0.7, help="train fraction (0.7)")
     h.add_argument("--seed", type=int, default=0, help="seed of the split (0)")
@@ -117,11 +124,13 @@ def build_warnings(report: dict) -> list[str]:
 
 
 def _import(args) -> int:
-    from neckid.datasets.humasoft import DEFAULT_SETTLE_S, import_humasoft
+    from neckid.datasets.humasoft import import_humasoft
+    from neckid.necks import get_neck
 
-    ds = import_humasoft(args.files, payload_kg=args.payload,
-                         settle_s=DEFAULT_SETTLE_S if args.settle is None else args.settle,
-                         keep_last=args.keep_last, train_fraction=args.split, seed=args.seed)
+    geometry = get_neck(args.neck) if args.neck is not None else None
+    ds = import_humasoft(args.files, payload_kg=args.payload, settle_s=args.settle,
+                         keep_last=args.keep_last, train_fraction=args.split, seed=args.seed,
+                         geometry=geometry)
     ds.save(args.out)
     c = ds.counts()
     sources = ds.manifest["sources"]
@@ -139,6 +148,8 @@ def _import(args) -> int:
                 f"settling, {n['dropped_out_of_range']} out of range")
         if n["dropped_out_of_range"]:
             line += f" ({_by_column(n)})"
+        line += (f"; {n.get('kind')}, {n['payload_kg']:g} kg, encoders "
+                 f"{n.get('deg_per_encoder_unit', 1.0):g} deg/unit, settle {n.get('settle_s', 0.5):g} s")
         print(line)
     return 0
 

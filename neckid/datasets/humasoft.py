@@ -204,7 +204,7 @@ def read_humasoft_csv(path: str | os.PathLike, *, payload_kg: float | None = Non
 
 
 def import_humasoft(paths: Sequence[str | os.PathLike] | str | os.PathLike, *,
-                    payload_kg: float | None = None, settle_s: float = DEFAULT_SETTLE_S,
+                    payload_kg: float | None = None, settle_s: float | None = None,
                     keep_last: int | None = None, train_fraction: float = 0.7,
                     seed: int = 0, geometry=None) -> Dataset:
     """Import group CSVs into one dataset (settled samples, grouped 70/30 split).
@@ -212,7 +212,8 @@ def import_humasoft(paths: Sequence[str | os.PathLike] | str | os.PathLike, *,
     Args:
         paths: CSV files from data/humasoft (open loop, closed loop, step tests).
         payload_kg: overrides the ``_<N>gr`` payload of every file.
-        settle_s: rows earlier than this after their pose's command are dropped.
+        settle_s: rows earlier than this after their pose's command are dropped;
+            None: each kind's window (:data:`neckid.datasets.humasoft_sources.SETTLE_S`).
         keep_last: if given, keep the last ``keep_last`` rows of every pose instead.
         train_fraction, seed: the split, grouped by commanded pose.
         geometry: the neck the files were recorded on (a
@@ -229,20 +230,24 @@ def import_humasoft(paths: Sequence[str | os.PathLike] | str | os.PathLike, *,
         paths = [paths]
     if not paths:
         raise InputError("import-humasoft: no CSV files given")
-    if isinstance(settle_s, bool) or not (isinstance(settle_s, (int, float)) and math.isfinite(settle_s)
-                                          and settle_s >= 0):
+    if settle_s is not None and (isinstance(settle_s, bool) or not (
+            isinstance(settle_s, (int, float)) and math.isfinite(settle_s) and settle_s >= 0)):
         raise InputError(f"settle_s={settle_s}: out of range, must be a finite number >= 0")
     if keep_last is not None and (isinstance(keep_last, bool) or not isinstance(keep_last, int)
                                   or keep_last < 1):
         raise InputError(f"keep_last={keep_last}: must be an integer >= 1")
+    from neckid.datasets.humasoft_sources import read_source
+
     limits = geometry.limits if geometry is not None else Limits()
     frames, notes, offset = [], [], 0
     for p in paths:
-        frame, note = read_humasoft_csv(p, payload_kg=payload_kg, limits=limits)
+        # Each kind of recording has its own encoder unit and settling time.
+        frame, note = read_source(p, payload_kg=payload_kg, limits=limits)
+        window = note["settle_s"] if settle_s is None else settle_s
         if keep_last is not None:
             keep = frame.groupby("pose_id").cumcount(ascending=False).to_numpy() < keep_last
         else:
-            keep = frame["t_s"].to_numpy() >= frame["t_cmd_s"].to_numpy() + settle_s - 1e-9
+            keep = frame["t_s"].to_numpy() >= frame["t_cmd_s"].to_numpy() + window - 1e-9
         note["kept"], note["dropped_settling"] = int(keep.sum()), int((~keep).sum())
         frame = frame[keep].drop(columns="t_cmd_s")
         frame["pose_id"] += offset
@@ -264,9 +269,11 @@ def import_humasoft(paths: Sequence[str | os.PathLike] | str | os.PathLike, *,
         "limits": {"payload_max_kg": limits.payload_max_kg,
                    "motor_position_max_rad": limits.motor_position_max_rad},
         "sources": notes,
-        "settle_s": None if keep_last is not None else settle_s,
+        "settle_s": None if keep_last is not None else
+        (settle_s if settle_s is not None else "per kind (sources[].settle_s)"),
         "keep_last": keep_last,
-        "units": {"group": "motor angles deg (motor output shaft), neck angles deg, 100 Hz",
+        "units": {"group": "motor angles deg (motor output shaft; closed loop: sources[].encoder_unit), "
+                           "neck angles deg, 100 Hz (closed loop 50 Hz)",
                   "schema": "rad, deg, kg, s"},
         "conventions": "same signs as neckid (theta_i positive winds cable i in, cable 1 at "
                        "90 deg); the group's motor zero differs from neckid's rest length by a "

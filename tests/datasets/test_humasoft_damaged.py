@@ -129,8 +129,8 @@ def test_cli_prints_per_file_counts(tmp_path, capsys):
     rc = main(["dataset", "import-humasoft", str(p), str(STEP), "--out", str(tmp_path / "ds")])
     out = capsys.readouterr()
     assert rc == 0
-    assert re.search(r"run_0gr\.csv: 301 rows, kept 250, dropped 50 by settling, 1 out of range \(encoder1: 1\)",
+    assert re.search(r"run_0gr\.csv: 301 rows, kept 100, dropped 200 by settling, 1 out of range \(encoder1: 1\)",
                      out.out), out.out
-    assert "test_spring_0gr.csv: 301 rows, kept 251, dropped 50 by settling, 0 out of range" in out.out
+    assert "test_spring_0gr.csv: 301 rows, kept 101, dropped 200 by settling, 0 out of range" in out.out
     warn = [ln for ln in out.err.splitlines() if "out of range" in ln]
     assert len(warn) == 1 and "1 row" in warn[0] and "run_0gr.csv" in warn[0]
