@@ -1,4 +1,4 @@
-"""``neckid dataset build`` and ``neckid dataset import-humasoft``."""
+"""``neckid dataset build``, ``neckid dataset import-humasoft`` and ``neckid dataset merge``."""
 
 from __future__ import annotations
 
@@ -40,6 +40,17 @@ examples:
 """
 
 
+MERGE = """Merge datasets of one neck into one (neckid/datasets/merge.py): pose ids
+renumbered, each part's split kept, every part's provenance and hashes in the
+manifest. A dataset whose manifest names no neck is refused: re-import it with --neck.
+
+examples:
+  neckid dataset import-humasoft data/humasoft/spring-open-loop/*.csv --neck spring --out datasets/open
+  neckid dataset import-humasoft data/humasoft/spring-closed-loop/*.csv --neck spring --out datasets/closed
+  neckid dataset merge datasets/open datasets/closed --out datasets/spring-all
+"""
+
+
 def register(sub) -> None:
     parser = add_command(sub, "dataset", help="build datasets from logs or real CSVs",
                          description=DESCRIPTION)
@@ -68,6 +79,11 @@ def register(sub) -> None:
     h.add_argument("--seed", type=int, default=0, help="seed of the split (0)")
     h.add_argument("--json", action="store_true", help="print the counts as JSON")
     h.set_defaults(func=_import)
+    m = add_command(inner, "merge", help="datasets of one neck to one dataset", description=MERGE)
+    m.add_argument("datasets", nargs="+", metavar="DIR", help="dataset folders (two or more)")
+    m.add_argument("--out", required=True, help="dataset folder to write")
+    m.add_argument("--json", action="store_true", help="print the counts as JSON")
+    m.set_defaults(func=_merge)
     parser.set_defaults(func=lambda args: (parser.print_help(sys.stderr), 2)[1])
 
 
@@ -151,6 +167,23 @@ def _import(args) -> int:
         line += (f"; {n.get('kind')}, {n['payload_kg']:g} kg, encoders "
                  f"{n.get('deg_per_encoder_unit', 1.0):g} deg/unit, settle {n.get('settle_s', 0.5):g} s")
         print(line)
+    return 0
+
+
+def _merge(args) -> int:
+    from neckid.datasets.merge import merge_datasets
+
+    ds = merge_datasets(args.datasets)
+    ds.save(args.out)
+    c = ds.counts()
+    if args.json:
+        emit_json({"out": args.out, "counts": c, "parts": ds.manifest["parts"]})
+        return 0
+    print(f"dataset {args.out}: {c['samples']} samples of {c['poses']} poses (train {c['train_samples']} / "
+          f"val {c['val_samples']}), neck {ds.neck}, from {_plural(len(args.datasets), 'dataset')}")
+    for part in ds.manifest["parts"]:
+        print(f"  {part['dataset']}: {part['counts']['samples']} samples, "
+              f"{_plural(len(part['sources']), 'source file')}, manifest {part['manifest_sha256'][:12]}")
     return 0
 
 

@@ -3,6 +3,7 @@
 from neckid.datasets.builder import build_dataset
 from neckid.datasets.generator import generate_dataset
 from neckid.datasets.humasoft import import_humasoft
+from neckid.datasets.merge import merge_datasets
 from neckid.datasets.schema import (
     CMD_MOTOR_COLUMNS,
     COLUMNS,
@@ -25,6 +26,7 @@ __all__ = [
     "build_dataset",
     "generate_dataset",
     "import_humasoft",
+    "merge_datasets",
     "grouped_split",
     "sha256_file",
     "validate_frame",
