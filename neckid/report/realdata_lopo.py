@@ -44,6 +44,7 @@ import numpy as np
 import pandas as pd
 
 from neckid.ik.metrics import evaluate_ik
+from neckid.units import RAD2DEG
 
 __all__ = ["CANDIDATES", "THESIS", "ANALYTICAL", "Fold", "spring_sources", "load_spring_data",
            "lopo_folds", "fold_dataset", "run_lopo", "summarize", "verdict", "source_consistency",
@@ -249,13 +250,18 @@ def verdict(df: pd.DataFrame, threshold_deg: float = 4.0) -> dict[str, Any]:
             "beats_all_folds": all(v > 0 for v in margins.values()), "margins_deg": margins}
 
 
-def source_consistency(data_dir: str | Path, configs_dir: str | Path, *, model: str = "payload-mlp-tilt",
+def source_consistency(data_dir: str | Path, configs_dir: str | Path, *, model: str = "calibrated",
                        seed: int = 0, epochs: int | None = None, rows_per_pose: int | None = 20,
                        flag_factor: float = 2.0, progress: bool = True) -> pd.DataFrame:
     """RMSE (deg) of each source file under a ``model`` fitted to every other file.
 
     A source is flagged when its RMSE exceeds ``flag_factor`` times the median
-    over the sources (the typical distance of a file from the rest).
+    over the sources (the typical distance of a file from the rest). ``bias_deg``
+    is the RMS over the motors of the file's mean residual: a session zero or
+    pre-tension that differs shows as bias, scatter as RMSE without it. The
+    default model is the calibrated analytical one (five parameters, no payload):
+    a network fitted to the others extrapolates badly in pose when an open-loop
+    file (most of the poses) is the one left out.
     """
     from tqdm import tqdm
 
@@ -271,9 +277,14 @@ def source_consistency(data_dir: str | Path, configs_dir: str | Path, *, model: 
         ik = fit_candidate(model, Dataset(f, ds.manifest), geometry, seed=seed,
                            configs_dir=configs_dir, epochs=epochs)
         test = ds.frame[own]
+        pay = test["payload_kg"].to_numpy() if ik.payload_aware else None
+        res = (np.asarray(ik.motor_angles(test["inclination_deg"].to_numpy(),
+                                          test["orientation_deg"].to_numpy(), pay), float)
+               - test[_MOTORS].to_numpy()) * RAD2DEG
         rows.append({"source": src, "payload_kg": float(test["payload_kg"].iloc[0]),
                      "poses": int(test["pose_id"].nunique()),
-                     "rmse_deg": evaluate_ik(ik, test)["rmse_deg"]})
+                     "rmse_deg": float(np.sqrt(np.mean(res ** 2))),
+                     "bias_deg": float(np.sqrt(np.mean(res.mean(axis=0) ** 2)))})
     out = pd.DataFrame(rows)
     limit = flag_factor * float(out["rmse_deg"].median())
     out["flag_limit_deg"] = limit

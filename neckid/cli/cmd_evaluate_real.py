@@ -1,0 +1,77 @@
+"""``neckid evaluate-real``: leave-one-payload-out on every real spring recording."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from neckid.cli.common import add_command, emit_json
+from neckid.errors import InputError
+
+__all__ = ["register", "run"]
+
+DESCRIPTION = """Can a model serve a payload it never saw? Imports every spring-neck recording
+of data/humasoft (open loop, closed loop, step; six payloads 0..1 kg), holds out one
+payload at a time (0.2..0.8 kg: interpolation, 0 and 1 kg: extrapolation), trains every
+candidate on the rest (val split grouped by pose) with several seeds and scores the
+motor-angle RMSE (deg) on the held-out payload. Also a per-source consistency report:
+each file against a model fitted to all the others. Writes lopo.csv, lopo.md (the
+table), lopo.png (error against held-out payload), consistency.csv, verdict.json.
+Candidates: neckid/report/realdata_lopo.py (CANDIDATES); configs from --configs.
+
+examples:
+  neckid evaluate-real --out reports/realdata
+  neckid evaluate-real --out reports/quick --seeds 0 1 2 --epochs 60 --rows-per-pose 10
+  neckid evaluate-real --out reports/mlp --models calibrated payload-mlp-tilt payload-mlp-sincos --json
+"""
+
+
+def register(sub) -> None:
+    p = add_command(sub, "evaluate-real", help="leave-one-payload-out on the real spring data",
+                    description=DESCRIPTION)
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--data-dir", default="data/humasoft", help="the HumaSoft data folder (data/humasoft)")
+    p.add_argument("--configs", default="configs/train", help="train configs folder (configs/train)")
+    p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="seeds (0 1 2)")
+    p.add_argument("--epochs", type=int, default=None,
+                   help="cap every network's epochs (default: each config's own)")
+    p.add_argument("--rows-per-pose", type=int, default=20,
+                   help="evenly spaced settled rows kept per pose (20; 0 keeps all)")
+    p.add_argument("--models", nargs="+", default=None, help="candidates (default: all)")
+    p.add_argument("--consistency-model", default="calibrated",
+                   help="the model each source is checked against (calibrated)")
+    p.add_argument("--no-consistency", action="store_true", help="skip the per-source report")
+    p.add_argument("--json", action="store_true", help="print the verdict as JSON")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from neckid.report import realdata_lopo as rl
+
+    if len(set(args.seeds)) < 1:
+        raise InputError("--seeds: give at least one seed")
+    if args.epochs is not None and args.epochs < 1:
+        raise InputError(f"--epochs {args.epochs}: must be >= 1")
+    if args.rows_per_pose < 0:
+        raise InputError(f"--rows-per-pose {args.rows_per_pose}: must be >= 0 (0 keeps all)")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {args.out!r}: exists and is not a folder")
+    models = tuple(args.models) if args.models else rl.CANDIDATES
+    for m in models:
+        if m not in ("analytical-cc", "calibrated") and not (Path(args.configs) / f"{m}.yaml").is_file():
+            raise InputError(f"--models {m}: no config {Path(args.configs) / (m + '.yaml')}")
+    rows = args.rows_per_pose or None
+    df = rl.run_lopo(args.data_dir, args.configs, seeds=tuple(args.seeds), candidates=models,
+                     epochs=args.epochs, rows_per_pose=rows, progress=True)
+    cons = None if args.no_consistency else rl.source_consistency(
+        args.data_dir, args.configs, model=args.consistency_model, epochs=args.epochs,
+        rows_per_pose=rows, progress=True)
+    info = {"seeds": list(args.seeds), "epochs": args.epochs, "rows_per_pose": rows,
+            "models": list(models)}
+    paths = rl.write_report(out, df, cons, info)
+    if args.json:
+        emit_json({**rl.verdict(df), "files": {k: str(v) for k, v in paths.items()}})
+    else:
+        print(paths["md"].read_text(), end="")
+        print(f"wrote {', '.join(str(p) for p in paths.values())}")
+    return 0
