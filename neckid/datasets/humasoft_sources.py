@@ -29,7 +29,7 @@ repeats every number):
   column to 0.005 to 0.02 deg RMS at s = 42.76 to 42.89 (per file), and misses it
   by 11 to 17 deg RMS at s = 1 (degrees) and by 3.8 to 5.9 deg RMS at s = 57.30
   (radians). So the closed-loop encoders are neither degrees nor plain radians:
-  they are radians times 0.746 (s / 57.30), the values near 2 of
+  they are radians times 0.747 (s / 57.30), the values near 2 of
   data/humasoft/README.md; :data:`CLOSED_LOOP_DEG_PER_UNIT` is the fit over all six
   files. The two files that fit slightly off (0 g: 42.83, 200 g: 42.89) are also
   the ones the per-source consistency report (:mod:`neckid.report.realdata_lopo`)
