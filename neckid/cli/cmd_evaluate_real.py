@@ -22,6 +22,7 @@ examples:
   neckid evaluate-real --out reports/realdata
   neckid evaluate-real --out reports/quick --seeds 0 1 2 --epochs 60 --rows-per-pose 10
   neckid evaluate-real --out reports/mlp --models calibrated payload-mlp-tilt payload-mlp-sincos --json
+  neckid evaluate-real --out reports/per-kind --pooling per-kind --exclude frontier_test_200gr.csv
 """
 
 
@@ -33,9 +34,13 @@ def register(sub) -> None:
     p.add_argument("--configs", default="configs/train", help="train configs folder (configs/train)")
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="seeds (0 1 2)")
     p.add_argument("--epochs", type=int, default=None,
-                   help="cap every network's epochs (default: each config's own)")
+                   help="every network's epochs (default: each config's own)")
     p.add_argument("--rows-per-pose", type=int, default=20,
                    help="evenly spaced settled rows kept per pose (20; 0 keeps all)")
+    p.add_argument("--pooling", choices=("all", "per-kind"), default="all",
+                   help="all: pool every training file; per-kind: one model per recording kind")
+    p.add_argument("--exclude", nargs="+", default=[], metavar="FILE",
+                   help="source files left out of training and testing (name them in the report)")
     p.add_argument("--models", nargs="+", default=None, help="candidates (default: all)")
     p.add_argument("--consistency-model", default="calibrated",
                    help="the model each source is checked against (calibrated)")
@@ -62,12 +67,13 @@ def run(args) -> int:
             raise InputError(f"--models {m}: no config {Path(args.configs) / (m + '.yaml')}")
     rows = args.rows_per_pose or None
     df = rl.run_lopo(args.data_dir, args.configs, seeds=tuple(args.seeds), candidates=models,
-                     epochs=args.epochs, rows_per_pose=rows, progress=True)
+                     epochs=args.epochs, rows_per_pose=rows, pooling=args.pooling,
+                     exclude=tuple(args.exclude), progress=True)
     cons = None if args.no_consistency else rl.source_consistency(
         args.data_dir, args.configs, model=args.consistency_model, epochs=args.epochs,
         rows_per_pose=rows, progress=True)
     info = {"seeds": list(args.seeds), "epochs": args.epochs, "rows_per_pose": rows,
-            "models": list(models)}
+            "models": list(models), "pooling": args.pooling, "excluded": list(args.exclude)}
     paths = rl.write_report(out, df, cons, info)
     if args.json:
         emit_json({**rl.verdict(df), "files": {k: str(v) for k, v in paths.items()}})

@@ -48,7 +48,7 @@ from neckid.units import RAD2DEG
 
 __all__ = ["CANDIDATES", "THESIS", "ANALYTICAL", "Fold", "spring_sources", "load_spring_data",
            "lopo_folds", "fold_dataset", "run_lopo", "summarize", "verdict", "source_consistency",
-           "write_report", "markdown", "plot", "fit_candidate", "thin_poses"]
+           "write_report", "per_kind_folds", "markdown", "plot", "fit_candidate", "thin_poses"]
 
 #: "analytical-cc", "calibrated", or the name of a train config in configs/train.
 CANDIDATES: tuple[str, ...] = (
@@ -90,14 +90,23 @@ def thin_poses(frame: pd.DataFrame, rows_per_pose: int | None) -> pd.DataFrame:
     return frame.iloc[np.sort(np.concatenate(keep))].reset_index(drop=True)
 
 
-def load_spring_data(data_dir: str | Path, *, rows_per_pose: int | None = None, neck: str = "spring"):
-    """All spring recordings as one :class:`~neckid.datasets.Dataset` (and the geometry)."""
+def load_spring_data(data_dir: str | Path, *, rows_per_pose: int | None = None, neck: str = "spring",
+                     exclude: Sequence[str] = ()):
+    """All spring recordings as one :class:`~neckid.datasets.Dataset` (and the geometry).
+
+    ``exclude``: file names left out (from training and testing alike).
+    """
     from neckid.datasets.humasoft import import_humasoft
     from neckid.datasets.schema import Dataset
+    from neckid.errors import InputError
     from neckid.necks import get_neck
 
     geometry = get_neck(neck)
-    ds = import_humasoft(spring_sources(data_dir), geometry=geometry)
+    paths = spring_sources(data_dir)
+    unknown = sorted(set(exclude) - {p.name for p in paths})
+    if unknown:
+        raise InputError(f"exclude {unknown[0]!r}: not a spring recording in {data_dir}")
+    ds = import_humasoft([p for p in paths if p.name not in set(exclude)], geometry=geometry)
     return Dataset(thin_poses(ds.frame, rows_per_pose), ds.manifest), geometry
 
 
@@ -172,24 +181,61 @@ def fit_candidate(name: str, train_ds, geometry, *, seed: int, configs_dir: str 
         return load_model(Path(tmp) / "m", geometry=geometry)
 
 
+def _kinds(ds) -> np.ndarray:
+    kind = {n["name"]: n.get("kind", "other") for n in ds.manifest.get("sources", [])}
+    return ds.frame["source"].map(kind).to_numpy()
+
+
+def per_kind_folds(ds, folds: Sequence[Fold]) -> list[Fold]:
+    """Each fold split by recording kind: train and test on one kind (session) at a time.
+
+    The recordings of different kinds disagree at the same pose and payload
+    (data/humasoft/README.md); this is the "do not pool" treatment: the held-out
+    payload stays out of training, but a closed-loop test row is predicted by a
+    model of the closed-loop files only, and so on.
+    """
+    kinds = _kinds(ds)
+    out = []
+    for fo in folds:
+        for k in dict.fromkeys(kinds[fo.test_index]):
+            tr = fo.train_index[kinds[fo.train_index] == k]
+            te = fo.test_index[kinds[fo.test_index] == k]
+            if len(tr) and len(np.unique(ds.frame["pose_id"].to_numpy()[tr])) > 1:
+                out.append(Fold(fo.held_out_kg, fo.regime, tr, te))
+    return out
+
+
 def run_lopo(data_dir: str | Path, configs_dir: str | Path, *, seeds: Sequence[int] = (0, 1, 2),
              candidates: Sequence[str] = CANDIDATES, epochs: int | None = None,
-             rows_per_pose: int | None = 20, progress: bool = True) -> pd.DataFrame:
+             rows_per_pose: int | None = 20, pooling: str = "all", exclude: Sequence[str] = (),
+             progress: bool = True) -> pd.DataFrame:
     """Motor-angle RMSE (deg) of every candidate in every fold and seed.
+
+    Args:
+        pooling: "all": every training payload's files pooled; "per-kind": one
+            model per recording kind (:func:`per_kind_folds`), the fold's RMSE
+            over all its test rows.
+        exclude: source files left out entirely (:func:`load_spring_data`).
 
     Returns one row per (model, held_out_kg, seed): ``regime``, ``rmse_deg``,
     ``n_test``, ``n_train``, ``train_time_s``.
     """
     from tqdm import tqdm
 
-    ds, geometry = load_spring_data(data_dir, rows_per_pose=rows_per_pose)
+    if pooling not in ("all", "per-kind"):
+        from neckid.errors import InputError
+
+        raise InputError(f"pooling {pooling!r}: all or per-kind")
+    ds, geometry = load_spring_data(data_dir, rows_per_pose=rows_per_pose, exclude=exclude)
     folds = lopo_folds(ds.frame)
-    jobs = [(f, s, m) for f in folds for s in seeds for m in candidates
+    if pooling == "per-kind":
+        folds = per_kind_folds(ds, folds)
+    jobs = [(i, f, s, m) for i, f in enumerate(folds) for s in seeds for m in candidates
             if not (m in _DETERMINISTIC and s != seeds[0])]
     rows: list[dict[str, Any]] = []
-    cache: dict[tuple[float, int], Any] = {}
-    for fold, seed, name in tqdm(jobs, desc="lopo", disable=not progress):
-        key = (fold.held_out_kg, seed)
+    cache: dict[tuple[int, int], Any] = {}
+    for i, fold, seed, name in tqdm(jobs, desc="lopo", disable=not progress):
+        key = (i, seed)
         if key not in cache:
             cache = {key: fold_dataset(ds, fold, seed)}
         train_ds = cache[key]
@@ -202,8 +248,18 @@ def run_lopo(data_dir: str | Path, configs_dir: str | Path, *, seeds: Sequence[i
                 "n_test": m["n"], "n_train": int(len(train_ds.frame)), "train_time_s": dt}
         # Deterministic models: the same number stands for every seed.
         for s in (seeds if name in _DETERMINISTIC else [seed]):
-            rows.append({**base, "seed": s, "rmse_deg": m["rmse_deg"]})
-    return pd.DataFrame(rows)
+            rows.append({**base, "seed": s, "rmse_deg": m["rmse_deg"], "mse": m["mse"]})
+    df = pd.DataFrame(rows)
+    if pooling == "per-kind":
+        # One number per fold: the RMSE over all its test rows (sub-folds pooled by MSE).
+        df["sse"] = df["mse"] * df["n_test"]
+        g = df.groupby(["model", "held_out_kg", "regime", "seed"], sort=False)
+        df = g.agg(sse=("sse", "sum"), n_test=("n_test", "sum"), n_train=("n_train", "sum"),
+                   train_time_s=("train_time_s", "sum")).reset_index()
+        df["rmse_deg"] = np.sqrt(df["sse"] / df["n_test"]) * RAD2DEG
+        df = df.drop(columns="sse")
+    df["pooling"] = pooling
+    return df.drop(columns=[c for c in ("mse",) if c in df.columns])
 
 
 def summarize(df: pd.DataFrame) -> pd.DataFrame:

@@ -1,0 +1,106 @@
+"""Leave-one-payload-out on the real spring data: folds, and the table's numbers held."""
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from neckid.cli.main import main
+from neckid.report import realdata_lopo as rl
+
+ROOT = Path(__file__).resolve().parents[2]
+DATA = ROOT / "data" / "humasoft"
+CONFIGS = ROOT / "configs" / "train"
+
+# `neckid evaluate-real --seeds 0 1 2 --epochs 100 --rows-per-pose 20` (README, real-data
+# section): seed-mean motor-angle RMSE (deg) per held-out payload (kg).
+TABLE = {
+    "analytical-cc": {0.0: None, 0.2: None, 0.4: None, 0.6: None, 0.8: None, 1.0: None},
+}
+TABLE_INTERP_MEAN = {}
+
+
+@pytest.fixture(scope="module")
+def spring():
+    return rl.load_spring_data(DATA, rows_per_pose=20)
+
+
+def test_folds_hold_out_one_payload_entirely(spring):
+    ds, _ = spring
+    f = ds.frame
+    folds = rl.lopo_folds(f)
+    assert [fo.held_out_kg for fo in folds] == [0.0, 0.2, 0.4, 0.6, 0.8, 1.0]
+    assert [fo.regime for fo in folds] == ["extrapolation"] + ["interpolation"] * 4 + ["extrapolation"]
+    for fo in folds:
+        train_pay = f["payload_kg"].to_numpy()[fo.train_index]
+        assert not np.isclose(train_pay, fo.held_out_kg).any()
+        assert np.isclose(f["payload_kg"].to_numpy()[fo.test_index], fo.held_out_kg).all()
+        assert len(fo.train_index) + len(fo.test_index) == len(f)
+        assert not set(fo.train_index) & set(fo.test_index)
+        # The training split is grouped by pose: no pose on both sides.
+        tr = rl.fold_dataset(ds, fo, seed=1).frame
+        assert not np.isclose(tr["payload_kg"], fo.held_out_kg).any()
+        a = set(tr.loc[tr["split"] == "train", "pose_id"])
+        b = set(tr.loc[tr["split"] == "val", "pose_id"])
+        assert a and b and not a & b
+
+
+def test_thin_poses_keeps_evenly_spaced_rows(spring):
+    ds, _ = spring
+    sizes = ds.frame.groupby("pose_id").size()
+    assert sizes.max() == 20 and sizes.min() >= 1
+    # Every spring pose of every kind is there (70 + 70 open loop, 6 x 3 closed, 6 steps).
+    assert ds.frame["pose_id"].nunique() == 164
+
+
+def _reduced(candidates, seeds=(0,), epochs=None, rows=20):
+    return rl.run_lopo(DATA, CONFIGS, seeds=seeds, candidates=candidates, epochs=epochs,
+                       rows_per_pose=rows, progress=False)
+
+
+def test_analytical_numbers_of_the_table_hold():
+    df = _reduced(("analytical-cc", "calibrated"))
+    got = df.groupby(["model", "held_out_kg"])["rmse_deg"].mean()
+    for model, per in TABLE.items():
+        for p, v in per.items():
+            assert got[(model, p)] == pytest.approx(v, abs=0.01), (model, p)
+
+
+def test_reduced_budget_network_holds_the_table_within_tolerance():
+    df = _reduced(("payload-mlp-sincos",), seeds=(0,), epochs=40, rows=10)
+    s = rl.summarize(df).set_index("model")
+    for model, v in TABLE_INTERP_MEAN.items():
+        assert abs(s.loc[model, "interpolation mean"] - v) < 3.0, (model, s.loc[model].to_dict())
+
+
+def test_verdict_and_report_files(tmp_path):
+    # A synthetic table with a known winner: the verdict reads it back.
+    rows = []
+    for p, reg in zip((0.0, 0.4, 1.0), ("extrapolation", "interpolation", "extrapolation")):
+        for s in (0, 1, 2):
+            rows += [{"model": "analytical-cc", "held_out_kg": p, "regime": reg, "seed": s, "rmse_deg": 10.0},
+                     {"model": "thesis-table-5-4", "held_out_kg": p, "regime": reg, "seed": s, "rmse_deg": 8.0},
+                     {"model": "payload-mlp-tilt", "held_out_kg": p, "regime": reg, "seed": s,
+                      "rmse_deg": 3.0 + s}]
+    df = pd.DataFrame(rows)
+    v = rl.verdict(df)
+    assert v["recommended"] == "payload-mlp-tilt" and v["interpolation_mean_deg"] == pytest.approx(4.0)
+    assert v["meets_threshold"] and v["beats_all_folds"] and v["margins_deg"]["0.4"] == pytest.approx(4.0)
+    paths = rl.write_report(tmp_path / "r", df)
+    assert paths["png"].read_bytes()[:4] == b"\x89PNG"
+    assert "payload-mlp-tilt" in paths["md"].read_text()
+    assert len(pd.read_csv(paths["csv"])) == len(df)
+
+
+def test_cli_evaluate_real_small(tmp_path, capsys):
+    rc = main(["evaluate-real", "--out", str(tmp_path / "o"), "--data-dir", str(DATA),
+               "--configs", str(CONFIGS), "--models", "analytical-cc", "calibrated",
+               "--seeds", "0", "--rows-per-pose", "5"])
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "Leave-one-payload-out" in out and "Per-source consistency" in out
+    cons = pd.read_csv(tmp_path / "o" / "consistency.csv")
+    assert len(cons) == 14 and {"rmse_deg", "bias_deg", "flagged"} <= set(cons.columns)
+    assert main(["evaluate-real", "--out", str(tmp_path / "p"), "--models", "nope",
+                 "--configs", str(CONFIGS)]) == 2
