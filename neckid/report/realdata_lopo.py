@@ -16,7 +16,8 @@ grouped by commanded pose, so no pose straddles it.
 Candidates (:data:`CANDIDATES`): the nominal constant-curvature IK
 (``analytical-cc``, thesis Eq. 3.14-3.17), the calibrated analytical model, the
 thesis's networks the thesis way (configs/train/thesis-*.yaml: raw degrees, no
-payload), the hybrid without and with a payload input, and payload-aware MLPs in
+payload), the hybrid without and with a payload input, the current recommended
+model (configs/train/neckid-best.yaml), and payload-aware MLPs in
 each encoding (configs/train/payload-mlp-{raw,sincos,tilt}.yaml). Every learned
 model is trained with several seeds; the score is the motor-angle RMSE (deg)
 against the encoders at the measured (IMU) pose, mean and spread over seeds.
@@ -55,7 +56,7 @@ CANDIDATES: tuple[str, ...] = (
     "analytical-cc", "calibrated",
     "thesis-simple-mlp", "thesis-table-5-2-constant-tanh", "thesis-table-5-2-constant-elu",
     "thesis-table-5-4",
-    "neckid-hybrid", "neckid-hybrid-payload",
+    "neckid-hybrid", "neckid-hybrid-payload", "neckid-best",
     "payload-mlp-raw", "payload-mlp-sincos", "payload-mlp-tilt",
 )
 THESIS = ("thesis-simple-mlp", "thesis-table-5-2-constant-tanh", "thesis-table-5-2-constant-elu",

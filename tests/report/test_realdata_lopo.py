@@ -15,10 +15,14 @@ CONFIGS = ROOT / "configs" / "train"
 
 # `neckid evaluate-real --seeds 0 1 2 --epochs 100 --rows-per-pose 20` (README, real-data
 # section): seed-mean motor-angle RMSE (deg) per held-out payload (kg).
+# The analytical models need no training budget: their numbers must be the table's.
 TABLE = {
-    "analytical-cc": {0.0: None, 0.2: None, 0.4: None, 0.6: None, 0.8: None, 1.0: None},
+    "analytical-cc": {0.0: 14.189, 0.2: 16.973, 0.4: 13.978, 0.6: 13.237, 0.8: 13.124, 1.0: 12.471},
+    "calibrated": {0.0: 11.666, 0.2: 14.561, 0.4: 16.397, 0.6: 15.038, 0.8: 15.956, 1.0: 11.898},
 }
-TABLE_INTERP_MEAN = {}
+# The best network's interpolation mean, 12.03 +- 0.86 over the table's seeds; a
+# reduced budget (one seed, 40 epochs, 10 rows per pose) must land within 2.5 deg.
+TABLE_INTERP_MEAN = {"payload-mlp-sincos": 12.03}
 
 
 @pytest.fixture(scope="module")
