@@ -14,6 +14,11 @@
 # seen, which is where the other payload needs them. No payload input: with one
 # payload in the training data it cannot be learned. Lowest spread over seeds and
 # directions of the candidates; sin/cos respects 0 = 360 deg.
+# Re-checked by leave-one-payload-out over all 14 spring recordings (neckid evaluate-real,
+# data/humasoft/README.md; 3 seeds): this model 13.90 deg on the inner payloads, 9.94 deg
+# at 0 / 1 kg (the best extrapolation); the best payload-aware net (payload-mlp-sincos)
+# 12.03 inside but 43.3 outside. Not re-chosen: none reaches 4 deg, and the payload input
+# trades 1.9 deg inside for 33 deg outside.
 name: neckid-best
 description: "MLP (64,64) tanh, sin/cos orientation, standardised, 100 epochs"
 backend: torch
