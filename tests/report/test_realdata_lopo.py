@@ -108,3 +108,25 @@ def test_cli_evaluate_real_small(tmp_path, capsys):
     assert len(cons) == 14 and {"rmse_deg", "bias_deg", "flagged"} <= set(cons.columns)
     assert main(["evaluate-real", "--out", str(tmp_path / "p"), "--models", "nope",
                  "--configs", str(CONFIGS)]) == 2
+
+
+def test_per_kind_folds_train_and_test_one_kind_without_the_held_out_payload(spring):
+    ds, _ = spring
+    kinds = rl._kinds(ds)
+    folds = rl.per_kind_folds(ds, rl.lopo_folds(ds.frame))
+    pay = ds.frame["payload_kg"].to_numpy()
+    assert {kinds[fo.test_index[0]] for fo in folds} == {"open-loop", "closed-loop", "step"}
+    for fo in folds:
+        assert len(set(kinds[fo.train_index]) | set(kinds[fo.test_index])) == 1
+        assert not np.isclose(pay[fo.train_index], fo.held_out_kg).any()
+    # Every held-out row of a kind with other payloads to learn from is tested once.
+    tested = np.concatenate([fo.test_index for fo in folds])
+    assert len(tested) == len(set(tested))
+
+
+def test_exclude_leaves_a_file_out_and_refuses_an_unknown_name():
+    ds, _ = rl.load_spring_data(DATA, rows_per_pose=2, exclude=("frontier_test_200gr.csv",))
+    assert "frontier_test_200gr.csv" not in set(ds.frame["source"])
+    assert len(set(ds.frame["source"])) == 13
+    with pytest.raises(Exception, match="not a spring recording"):
+        rl.load_spring_data(DATA, exclude=("nope.csv",))
