@@ -14,6 +14,10 @@ group column                                       schema column
 ``_<N>gr`` in the file name, or ``payload_kg``     ``payload_kg`` (g -> kg)
 =================================================  =============================
 
+The closed-loop files' encoder columns are in another unit (42.78 deg per unit)
+and each kind has its own settling window: :mod:`neckid.datasets.humasoft_sources`
+finds both from the data, and :func:`import_humasoft` dispatches through it.
+
 Sign convention, checked: the group's motor targets, compared with neckid's
 constant-curvature IK on the ``spring`` neck at the same poses
 (theta_i = (L_rest - L_i) / r, positive winds cable i in, cable 1 at 90 deg), have
