@@ -22,7 +22,7 @@ examples:
   neckid evaluate-real --out reports/realdata
   neckid evaluate-real --out reports/quick --seeds 0 1 2 --epochs 60 --rows-per-pose 10
   neckid evaluate-real --out reports/mlp --models calibrated payload-mlp-tilt payload-mlp-sincos --json
-  neckid evaluate-real --out reports/per-kind --pooling per-kind --exclude frontier_test_200gr.csv
+  neckid evaluate-real --out reports/per-kind --pooling per-kind --train-exclude frontier_test_000gr.csv frontier_test_200gr.csv
 """
 
 
@@ -41,6 +41,9 @@ def register(sub) -> None:
                    help="all: pool every training file; per-kind: one model per recording kind")
     p.add_argument("--exclude", nargs="+", default=[], metavar="FILE",
                    help="source files left out of training and testing (name them in the report)")
+    p.add_argument("--train-exclude", nargs="+", default=[], metavar="FILE",
+                   help="source files never trained on, still scored when held out "
+                   "(e.g. those the consistency report flags)")
     p.add_argument("--models", nargs="+", default=None, help="candidates (default: all)")
     p.add_argument("--consistency-model", default="calibrated",
                    help="the model each source is checked against (calibrated)")
@@ -68,12 +71,19 @@ def run(args) -> int:
     rows = args.rows_per_pose or None
     df = rl.run_lopo(args.data_dir, args.configs, seeds=tuple(args.seeds), candidates=models,
                      epochs=args.epochs, rows_per_pose=rows, pooling=args.pooling,
-                     exclude=tuple(args.exclude), progress=True)
-    cons = None if args.no_consistency else rl.source_consistency(
-        args.data_dir, args.configs, model=args.consistency_model, epochs=args.epochs,
-        rows_per_pose=rows, progress=True)
+                     exclude=tuple(args.exclude), train_exclude=tuple(args.train_exclude),
+                     progress=True)
+    cons = None
+    if not args.no_consistency:
+        import pandas as pd
+
+        cons = pd.concat([rl.source_consistency(
+            args.data_dir, args.configs, model=args.consistency_model, epochs=args.epochs,
+            rows_per_pose=rows, scope=scope, progress=True) for scope in ("kind", "all")],
+            ignore_index=True)
     info = {"seeds": list(args.seeds), "epochs": args.epochs, "rows_per_pose": rows,
-            "models": list(models), "pooling": args.pooling, "excluded": list(args.exclude)}
+            "models": list(models), "pooling": args.pooling, "excluded": list(args.exclude),
+            "train_excluded": list(args.train_exclude)}
     paths = rl.write_report(out, df, cons, info)
     if args.json:
         emit_json({**rl.verdict(df), "files": {k: str(v) for k, v in paths.items()}})

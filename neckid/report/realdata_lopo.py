@@ -209,7 +209,7 @@ def per_kind_folds(ds, folds: Sequence[Fold]) -> list[Fold]:
 def run_lopo(data_dir: str | Path, configs_dir: str | Path, *, seeds: Sequence[int] = (0, 1, 2),
              candidates: Sequence[str] = CANDIDATES, epochs: int | None = None,
              rows_per_pose: int | None = 20, pooling: str = "all", exclude: Sequence[str] = (),
-             progress: bool = True) -> pd.DataFrame:
+             train_exclude: Sequence[str] = (), progress: bool = True) -> pd.DataFrame:
     """Motor-angle RMSE (deg) of every candidate in every fold and seed.
 
     Args:
@@ -217,6 +217,8 @@ def run_lopo(data_dir: str | Path, configs_dir: str | Path, *, seeds: Sequence[i
             model per recording kind (:func:`per_kind_folds`), the fold's RMSE
             over all its test rows.
         exclude: source files left out entirely (:func:`load_spring_data`).
+        train_exclude: source files never trained on but still scored when their
+            payload is held out (the treatment of a source flagged inconsistent).
 
     Returns one row per (model, held_out_kg, seed): ``regime``, ``rmse_deg``,
     ``n_test``, ``n_train``, ``train_time_s``.
@@ -229,6 +231,15 @@ def run_lopo(data_dir: str | Path, configs_dir: str | Path, *, seeds: Sequence[i
         raise InputError(f"pooling {pooling!r}: all or per-kind")
     ds, geometry = load_spring_data(data_dir, rows_per_pose=rows_per_pose, exclude=exclude)
     folds = lopo_folds(ds.frame)
+    if train_exclude:
+        from neckid.errors import InputError
+
+        unknown = sorted(set(train_exclude) - set(ds.frame["source"]))
+        if unknown:
+            raise InputError(f"train_exclude {unknown[0]!r}: not a source of the data")
+        bad = ds.frame["source"].isin(list(train_exclude)).to_numpy()
+        folds = [Fold(fo.held_out_kg, fo.regime, fo.train_index[~bad[fo.train_index]], fo.test_index)
+                 for fo in folds]
     if pooling == "per-kind":
         folds = per_kind_folds(ds, folds)
     jobs = [(i, f, s, m) for i, f in enumerate(folds) for s in seeds for m in candidates
@@ -309,8 +320,12 @@ def verdict(df: pd.DataFrame, threshold_deg: float = 4.0) -> dict[str, Any]:
 
 def source_consistency(data_dir: str | Path, configs_dir: str | Path, *, model: str = "calibrated",
                        seed: int = 0, epochs: int | None = None, rows_per_pose: int | None = 20,
-                       flag_factor: float = 2.0, progress: bool = True) -> pd.DataFrame:
+                       flag_factor: float = 2.0, scope: str = "kind",
+                       progress: bool = True) -> pd.DataFrame:
     """RMSE (deg) of each source file under a ``model`` fitted to every other file.
+
+    ``scope`` "kind": the other files of the same recording kind (one session's
+    conventions; the median and the flag are per kind); "all": every other file.
 
     A source is flagged when its RMSE exceeds ``flag_factor`` times the median
     over the sources (the typical distance of a file from the rest). ``bias_deg``
@@ -325,11 +340,18 @@ def source_consistency(data_dir: str | Path, configs_dir: str | Path, *, model: 
     from neckid.datasets.builder import assign_split
     from neckid.datasets.schema import Dataset
 
+    if scope not in ("kind", "all"):
+        from neckid.errors import InputError
+
+        raise InputError(f"consistency scope {scope!r}: kind or all")
     ds, geometry = load_spring_data(data_dir, rows_per_pose=rows_per_pose)
+    kinds = pd.Series(_kinds(ds), index=ds.frame.index)
     rows = []
     for src in tqdm(list(dict.fromkeys(ds.frame["source"])), desc="consistency", disable=not progress):
         own = ds.frame["source"] == src
-        f = ds.frame[~own].reset_index(drop=True)
+        kind = kinds[own].iloc[0]
+        others = ~own & ((kinds == kind) if scope == "kind" else True)
+        f = ds.frame[others].reset_index(drop=True)
         f["split"] = assign_split(f, 0.8, seed)
         ik = fit_candidate(model, Dataset(f, ds.manifest), geometry, seed=seed,
                            configs_dir=configs_dir, epochs=epochs)
@@ -338,14 +360,15 @@ def source_consistency(data_dir: str | Path, configs_dir: str | Path, *, model: 
         res = (np.asarray(ik.motor_angles(test["inclination_deg"].to_numpy(),
                                           test["orientation_deg"].to_numpy(), pay), float)
                - test[_MOTORS].to_numpy()) * RAD2DEG
-        rows.append({"source": src, "payload_kg": float(test["payload_kg"].iloc[0]),
+        rows.append({"source": src, "kind": kind, "scope": scope,
+                     "payload_kg": float(test["payload_kg"].iloc[0]),
                      "poses": int(test["pose_id"].nunique()),
                      "rmse_deg": float(np.sqrt(np.mean(res ** 2))),
                      "bias_deg": float(np.sqrt(np.mean(res.mean(axis=0) ** 2)))})
     out = pd.DataFrame(rows)
-    limit = flag_factor * float(out["rmse_deg"].median())
-    out["flag_limit_deg"] = limit
-    out["flagged"] = out["rmse_deg"] > limit
+    groups = out["kind"] if scope == "kind" else pd.Series("all", index=out.index)
+    out["flag_limit_deg"] = flag_factor * out.groupby(groups)["rmse_deg"].transform("median")
+    out["flagged"] = out["rmse_deg"] > out["flag_limit_deg"]
     return out
 
 
@@ -382,10 +405,10 @@ def markdown(df: pd.DataFrame, consistency: pd.DataFrame | None = None) -> str:
     if consistency is not None:
         c = consistency.copy()
         c["flagged"] = c["flagged"].map({True: "FLAGGED", False: ""})
-        text += ["", f"Per-source consistency: RMSE (deg) of each file under a model fitted to all the "
-                 f"others; flagged above {c['flag_limit_deg'].iloc[0]:.2f} deg "
-                 "(2 x the median).", "",
-                 _md_table(c.drop(columns="flag_limit_deg"))]
+        text += ["", "Per-source consistency: RMSE and bias (deg) of each file under a model fitted "
+                 "to the other files (scope kind: of the same recording kind; all: every other "
+                 "file); flagged above the limit, twice the median (per kind for scope kind).", "",
+                 _md_table(c)]
     return "\n".join(text) + "\n"
 
 

@@ -105,7 +105,11 @@ def test_cli_evaluate_real_small(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "Leave-one-payload-out" in out and "Per-source consistency" in out
     cons = pd.read_csv(tmp_path / "o" / "consistency.csv")
-    assert len(cons) == 14 and {"rmse_deg", "bias_deg", "flagged"} <= set(cons.columns)
+    assert len(cons) == 28 and {"rmse_deg", "bias_deg", "flagged", "scope"} <= set(cons.columns)
+    # Within the closed-loop kind, the 0 g and 200 g files are the inconsistent ones
+    # (data/humasoft/README.md): 15 and 27 deg against 2 to 4 deg for the other four.
+    kind = cons[(cons["scope"] == "kind") & (cons["kind"] == "closed-loop")].set_index("source")
+    assert set(kind.index[kind["flagged"]]) == {"frontier_test_000gr.csv", "frontier_test_200gr.csv"}
     assert main(["evaluate-real", "--out", str(tmp_path / "p"), "--models", "nope",
                  "--configs", str(CONFIGS)]) == 2
 
@@ -122,6 +126,18 @@ def test_per_kind_folds_train_and_test_one_kind_without_the_held_out_payload(spr
     # Every held-out row of a kind with other payloads to learn from is tested once.
     tested = np.concatenate([fo.test_index for fo in folds])
     assert len(tested) == len(set(tested))
+
+
+def test_train_exclude_keeps_the_file_out_of_training_only():
+    df = rl.run_lopo(DATA, CONFIGS, seeds=(0,), candidates=("calibrated",), rows_per_pose=5,
+                     train_exclude=("frontier_test_200gr.csv",), progress=False)
+    full = rl.run_lopo(DATA, CONFIGS, seeds=(0,), candidates=("calibrated",), rows_per_pose=5,
+                       progress=False)
+    # The same test rows in every fold; the training rows lose that file's (5 x 3 poses).
+    assert (df["n_test"].to_numpy() == full["n_test"].to_numpy()).all()
+    lost = (full["n_train"] - df["n_train"]).to_numpy()
+    assert (lost[df["held_out_kg"].to_numpy() != 0.2] == 15).all()
+    assert lost[df["held_out_kg"].to_numpy() == 0.2][0] == 0
 
 
 def test_exclude_leaves_a_file_out_and_refuses_an_unknown_name():
