@@ -17,8 +17,11 @@
 # Re-checked by leave-one-payload-out over all 14 spring recordings (neckid evaluate-real,
 # data/humasoft/README.md; 3 seeds): this model 13.90 deg on the inner payloads, 9.94 deg
 # at 0 / 1 kg (the best extrapolation); the best payload-aware net (payload-mlp-sincos)
-# 12.03 inside but 43.3 outside. Not re-chosen: none reaches 4 deg, and the payload input
-# trades 1.9 deg inside for 33 deg outside.
+# 12.03 inside but 43.3 outside. Trained one recording kind at a time with the two
+# flagged closed-loop files not trained on (--pooling per-kind --train-exclude ...):
+# this model 6.78 / 9.07 deg (1.2 to 1.4 deg at 0.4..0.8 kg; 23 deg at 0.2 kg, whose
+# file disagrees with all others), the best of the table. Not re-chosen: the table
+# says the payload input does not pay on these data.
 name: neckid-best
 description: "MLP (64,64) tanh, sin/cos orientation, standardised, 100 epochs"
 backend: torch
