@@ -146,3 +146,28 @@ def test_exclude_leaves_a_file_out_and_refuses_an_unknown_name():
     assert len(set(ds.frame["source"])) == 13
     with pytest.raises(Exception, match="not a spring recording"):
         rl.load_spring_data(DATA, exclude=("nope.csv",))
+
+
+# `neckid evaluate-real --pooling per-kind --train-exclude frontier_test_000gr.csv
+# frontier_test_200gr.csv --seeds 0 1 2 --epochs 100 --rows-per-pose 20` (README).
+KIND_EXCL = ("frontier_test_000gr.csv", "frontier_test_200gr.csv")
+KIND_TABLE_CALIBRATED = {0.0: 11.508, 0.2: 24.056, 0.4: 2.713, 0.6: 5.175, 0.8: 4.009, 1.0: 11.98}
+# neckid-best there: 1.44 / 1.22 / 1.16 deg at 0.4 / 0.6 / 0.8 kg, 6.78 interpolation mean.
+KIND_TABLE_BEST_INNER = {0.4: 1.44, 0.6: 1.22, 0.8: 1.16}
+
+
+def test_per_kind_table_holds():
+    df = rl.run_lopo(DATA, CONFIGS, seeds=(0,), candidates=("calibrated",), rows_per_pose=20,
+                     pooling="per-kind", train_exclude=KIND_EXCL, progress=False)
+    got = dict(zip(df["held_out_kg"], df["rmse_deg"]))
+    for p, v in KIND_TABLE_CALIBRATED.items():
+        assert got[p] == pytest.approx(v, abs=0.01), p
+    # Reduced budget (one seed, 40 epochs, 10 rows per pose): the recommended model
+    # stays below 4 deg at 0.4..0.8 kg, within 1.5 deg of the table there, and the
+    # 0.2 kg fold (its closed-loop file flagged inconsistent) stays far above.
+    df = rl.run_lopo(DATA, CONFIGS, seeds=(0,), candidates=("neckid-best",), epochs=40, rows_per_pose=10,
+                     pooling="per-kind", train_exclude=KIND_EXCL, progress=False)
+    got = dict(zip(df["held_out_kg"], df["rmse_deg"]))
+    for p, v in KIND_TABLE_BEST_INNER.items():
+        assert got[p] < 4.0 and abs(got[p] - v) < 1.5, (p, got[p])
+    assert got[0.2] > 15.0
