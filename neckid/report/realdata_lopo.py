@@ -27,6 +27,11 @@ each file sit from a payload-aware model fitted to all the *other* files? A file
 far above the others' typical distance is flagged (and named in the report),
 not silently pooled.
 
+Disagreement handled on evidence: ``pooling="per-kind"`` (:func:`per_kind_folds`)
+trains one model per recording kind, each predicting its own kind's held-out
+rows; ``train_exclude`` keeps flagged files out of training while still scoring
+them when their payload is held out (data/humasoft/README.md has both tables).
+
 Budget: the settled rows of a pose are 50 to 150 near-identical samples at
 100 Hz; ``rows_per_pose`` keeps that many evenly spaced rows of each pose (every
 pose then weighs the same), and ``epochs`` caps every network's epochs, so a
