@@ -91,7 +91,6 @@ def deploy(geometry, ik, trajectory, *, bus: str = "virtual", mode: str = "pp",
     fault raises :class:`HardwareFault` after the drives stopped and the log was
     closed; its ``summary`` attribute holds the same summary.
     """
-    import sys
     import time
 
     import can
