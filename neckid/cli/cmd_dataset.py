@@ -84,26 +84,31 @@ def register(sub) -> None:
     h.set_defaults(func=_import)
     m = add_command(inner, "merge", help="datasets of one neck to one dataset", description=MERGE)
     m.add_argument("datasets", nargs="+", metavar="DIR", help="dataset folders (two or more)")
-    m.add_argument("--out", required=True, help="dataset folder to write")
+    add_output_args(m, help="dataset folder to write (never inside one of the inputs)")
     m.add_argument("--json", action="store_true", help="print the counts as JSON")
-    m.set_defaults(func=_merge)
+    m.set_defaults(func=_merge, files=None)
     parser.set_defaults(func=lambda args: (parser.print_help(sys.stderr), 2)[1])
+
+
+def _sources(args) -> list[tuple[str, str]]:
+    """The command's inputs, which its --out may never be, contain or lie inside."""
+    if getattr(args, "files", None):
+        return [("FILE", f) for f in args.files]
+    return [("DIR", d) for d in getattr(args, "datasets", None) or []]
 
 
 def _check_out(args, command: str) -> None:
     """Refuse a bad --out before any file is read (the rules of neckid.outputs)."""
     from neckid.outputs import check_output_folder
 
-    check_output_folder(args.out, command=command, force=args.force,
-                        sources=[("FILE", f) for f in args.files])
+    check_output_folder(args.out, command=command, force=args.force, sources=_sources(args))
 
 
 def _save(ds, args, command: str) -> None:
     """Write the dataset folder through a temporary folder renamed into place."""
     from neckid.outputs import output_folder
 
-    with output_folder(args.out, command=command, force=args.force,
-                       sources=[("FILE", f) for f in args.files]) as work:
+    with output_folder(args.out, command=command, force=args.force, sources=_sources(args)) as work:
         ds.save(work)
 
 
@@ -195,8 +200,9 @@ def _import(args) -> int:
 def _merge(args) -> int:
     from neckid.datasets.merge import merge_datasets
 
+    _check_out(args, "neckid dataset merge")
     ds = merge_datasets(args.datasets)
-    ds.save(args.out)
+    _save(ds, args, "neckid dataset merge")
     c = ds.counts()
     if args.json:
         emit_json({"out": args.out, "counts": c, "parts": ds.manifest["parts"]})
