@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from neckid.cli.common import add_command, emit_json
+from neckid.cli.common import add_command, add_output_args, emit_json, int_arg, positive_int, seed_int
 from neckid.errors import InputError
 
 __all__ = ["register", "run"]
@@ -29,13 +29,13 @@ examples:
 def register(sub) -> None:
     p = add_command(sub, "evaluate-real", help="leave-one-payload-out on the real spring data",
                     description=DESCRIPTION)
-    p.add_argument("--out", required=True, help="output folder")
+    add_output_args(p, help="report folder to write (never around --data-dir or --configs)")
     p.add_argument("--data-dir", default="data/humasoft", help="the HumaSoft data folder (data/humasoft)")
     p.add_argument("--configs", default="configs/train", help="train configs folder (configs/train)")
-    p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="seeds (0 1 2)")
-    p.add_argument("--epochs", type=int, default=None,
+    p.add_argument("--seeds", type=seed_int(), nargs="+", default=[0, 1, 2], help="seeds (0 1 2)")
+    p.add_argument("--epochs", type=positive_int("--epochs"), default=None,
                    help="every network's epochs (default: each config's own)")
-    p.add_argument("--rows-per-pose", type=int, default=20,
+    p.add_argument("--rows-per-pose", type=int_arg("--rows-per-pose", 0), default=20,
                    help="evenly spaced settled rows kept per pose (20; 0 keeps all)")
     p.add_argument("--pooling", choices=("all", "per-kind"), default="all",
                    help="all: pool every training file; per-kind: one model per recording kind")
@@ -55,15 +55,13 @@ def register(sub) -> None:
 def run(args) -> int:
     from neckid.report import realdata_lopo as rl
 
-    if len(set(args.seeds)) < 1:
-        raise InputError("--seeds: give at least one seed")
-    if args.epochs is not None and args.epochs < 1:
-        raise InputError(f"--epochs {args.epochs}: must be >= 1")
-    if args.rows_per_pose < 0:
-        raise InputError(f"--rows-per-pose {args.rows_per_pose}: must be >= 0 (0 keeps all)")
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise InputError(f"--out {args.out!r}: exists and is not a folder")
+    from neckid.outputs import check_output_folder, output_folder
+
+    sources = [("--data-dir", args.data_dir), ("--configs", args.configs)]
+    check_output_folder(args.out, command="neckid evaluate-real", force=args.force, sources=sources)
+    if not Path(args.data_dir).is_dir():
+        raise InputError(f"--data-dir {args.data_dir!r}: not a folder (the HumaSoft recordings, "
+                         "data/humasoft in a clone of neckid)")
     models = tuple(args.models) if args.models else rl.CANDIDATES
     for m in models:
         if m not in ("analytical-cc", "calibrated") and not (Path(args.configs) / f"{m}.yaml").is_file():
@@ -84,7 +82,10 @@ def run(args) -> int:
     info = {"seeds": list(args.seeds), "epochs": args.epochs, "rows_per_pose": rows,
             "models": list(models), "pooling": args.pooling, "excluded": list(args.exclude),
             "train_excluded": list(args.train_exclude)}
-    paths = rl.write_report(out, df, cons, info)
+    with output_folder(args.out, command="neckid evaluate-real", force=args.force,
+                       sources=sources) as work:
+        rl.write_report(work, df, cons, info)
+    paths = rl.report_paths(Path(args.out), with_consistency=cons is not None)
     if args.json:
         emit_json({**rl.verdict(df), "files": {k: str(v) for k, v in paths.items()}})
     else:

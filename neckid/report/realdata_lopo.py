@@ -439,6 +439,15 @@ def plot(df: pd.DataFrame, out: Path) -> None:
     plt.close(fig)
 
 
+def report_paths(out: Path, *, with_consistency: bool = True) -> dict[str, Path]:
+    """The files :func:`write_report` writes into ``out``."""
+    paths = {"csv": out / "lopo.csv", "md": out / "lopo.md", "png": out / "lopo.png"}
+    if with_consistency:
+        paths["consistency"] = out / "consistency.csv"
+    paths["verdict"] = out / "verdict.json"
+    return paths
+
+
 def write_report(out: str | Path, df: pd.DataFrame, consistency: pd.DataFrame | None = None,
                  info: dict[str, Any] | None = None) -> dict[str, Path]:
     """lopo.csv, lopo.md, lopo.png (and consistency.csv) into ``out``."""
@@ -446,13 +455,11 @@ def write_report(out: str | Path, df: pd.DataFrame, consistency: pd.DataFrame | 
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    paths = {"csv": out / "lopo.csv", "md": out / "lopo.md", "png": out / "lopo.png"}
+    paths = report_paths(out, with_consistency=consistency is not None)
     df.to_csv(paths["csv"], index=False)
     paths["md"].write_text(markdown(df, consistency))
     plot(df, paths["png"])
     if consistency is not None:
-        paths["consistency"] = out / "consistency.csv"
         consistency.to_csv(paths["consistency"], index=False)
-    paths["verdict"] = out / "verdict.json"
     paths["verdict"].write_text(json.dumps({**verdict(df), **(info or {})}, indent=2) + "\n")
     return paths
