@@ -22,6 +22,7 @@ everywhere; a != b is solved by Gauss-Newton on Equation 4.11.
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import NamedTuple
 
@@ -225,16 +226,11 @@ def motor_angles_scalar(alpha_rad: float, beta_rad: float,
             mean + u * cphi[2] + v * sphi[2])
 
 
-_COEFF_CACHE: dict[NeckGeometry, tuple[float, float, tuple[float, ...], tuple[float, ...]]] = {}
-
-
+@functools.lru_cache(maxsize=64)
 def _chord_coefficients_cached(geometry: NeckGeometry):
-    c = _COEFF_CACHE.get(geometry)
-    if c is None:
-        k_len, k_rad, cphi, sphi = _chord_coefficients(geometry)
-        c = (k_len, k_rad, tuple(cphi.tolist()), tuple(sphi.tolist()))
-        _COEFF_CACHE[geometry] = c
-    return c
+    # Geometries are frozen (hashable) and few; the scalar IK path calls this per pose.
+    k_len, k_rad, cphi, sphi = _chord_coefficients(geometry)
+    return (k_len, k_rad, tuple(cphi.tolist()), tuple(sphi.tolist()))
 
 
 class ForwardResult(NamedTuple):

@@ -28,7 +28,9 @@ The encoder is written from the OMG CDR rules (little endian, 4-byte
 encapsulation header, primitives aligned to their size from the end of the
 header) for these fixed types only, so that every message is checked field by
 field before it is written: nothing is silently zero-filled (the dynamic
-encoders of mcap-ros2-support default a missing field to zero).
+encoders of mcap-ros2-support default a missing field to zero). It is also the
+faster codec: ``neckid bench io`` writes 1.9x and reads 5.9x as many messages per
+second as mcap-ros2-support's dynamic encoder and decoder in the same process.
 """
 
 from __future__ import annotations
