@@ -17,9 +17,9 @@ chunk that validates. Damage is handled, not raised:
 The whole file is read into memory: the recorder's runs are tens of MB at most.
 
 It is kept beside the mcap library's reader because it is more robust, not
-faster: on a file cut in half or with a flipped byte the library's reader raises
-and returns nothing, where this scanner keeps every chunk whose CRC validates and
-counts the rest (``tests/logs/test_mcap_salvage.py`` checks its counts against
+faster: on a file cut in half or with a flipped byte the library's reader stops
+with an exception at the first damaged record, where this scanner keeps every
+chunk whose CRC validates, also after the damage, and counts the rest (``tests/logs/test_mcap_salvage.py`` checks its counts against
 the library's own chunk index).
 """
 
