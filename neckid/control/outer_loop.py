@@ -1,0 +1,213 @@
+"""The outer IMU loop (thesis Figure 6.11, Section 6.4.1): a FOPI on the measured pose.
+
+The IK alone leaves the error of its model (the neck is not the model it was
+derived or trained on; a payload bends it further). The outer loop closes that
+gap with the IMU: every ``period_s`` it compares the target pose with the pose
+the IMU measures and corrects the pose *commanded to the IK* with a
+fractional-order PI, C(s) = kp + ki s^-lambda. The thesis tuned it for a gain
+crossover of 20 rad/s and a 45 deg phase margin: kp = 2.99, ki = 22.744,
+lambda = 0.9 (its defaults here).
+
+Coordinates. The error is taken in the tilt vector (alpha cos beta, alpha sin
+beta), deg, one FOPI per component: unlike (alpha, beta) it is continuous
+through zero inclination, where the orientation is undefined, and the wrap of
+beta at 360 deg never enters a controller.
+
+Safety. The loop never sends a motor angle of its own: each corrected pose goes
+through the IK, so the IK's workspace and domain checks and
+:func:`neckid.necks.limits.validate_motor_angles` see every target, as in an
+open-loop run. A corrected pose the IK refuses is not sent; the previous one is
+held and the refusal counted. The correction is limited to
+``correction_max_deg`` per component, with the FOPI's conditional integration as
+anti-windup.
+
+Sequence per target: the IK's own motor angles are sent first (feed-forward);
+the loop engages ``engage_after_s`` later (the IMU's filter lags by about 0.5 s,
+so the error during the move is mostly the sensor's lag, not the model's), with
+a bumpless start at zero correction. The pose is settled once the error (closed
+loop) or the pose's drift from its running mean (open loop) has stayed within
+``settle_tolerance_deg`` for ``settle_hold_s``; the reported pose is the mean
+over that hold window. ``timeout_s`` bounds the wait.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from neckid.configio import NonNegFloat, PosFloat, schema
+from neckid.control.fopid import FOPI
+from neckid.errors import InputError
+from neckid.kinematics.imu import pose_from_quaternion
+from neckid.necks.limits import validate_motor_angles
+from neckid.units import DEG2RAD, RAD2DEG
+
+__all__ = ["OuterLoopConfig", "OuterLoop", "PoseRun", "THESIS_OUTER_LOOP", "tilt_from_pose_deg",
+           "pose_from_tilt_deg"]
+
+#: The thesis's outer-loop FOPI (Section 6.4.1): crossover 20 rad/s, phase margin 45 deg.
+THESIS_OUTER_LOOP = {"kp": 2.99, "ki": 22.744, "lam": 0.9, "crossover_rad_s": 20.0}
+
+
+@schema
+class OuterLoopConfig:
+    """The outer loop's gains, timing and settle criterion (YAML: an ``outer_loop:`` block).
+
+    Gains default to the thesis's (Section 6.4.1). ``period_s`` is the loop's
+    sample period (a whole number of the plant's steps: SYNC periods on the bus);
+    ``enabled`` False runs the same sequence open loop (feed-forward only), which is
+    how an evaluation without the outer loop measures the settled pose.
+    """
+
+    kp: NonNegFloat = THESIS_OUTER_LOOP["kp"]
+    ki: NonNegFloat = THESIS_OUTER_LOOP["ki"]
+    lam: PosFloat = THESIS_OUTER_LOOP["lam"]
+    crossover_rad_s: PosFloat = THESIS_OUTER_LOOP["crossover_rad_s"]
+    period_s: PosFloat = 0.05
+    engage_after_s: NonNegFloat = 1.0
+    correction_max_deg: PosFloat = 8.0
+    settle_tolerance_deg: PosFloat = 0.2
+    settle_hold_s: PosFloat = 0.5
+    timeout_s: PosFloat = 10.0
+    enabled: bool = True
+
+    def __post_init__(self) -> None:
+        if not self.lam <= 1.0:
+            raise InputError(f"outer_loop.lam={self.lam}: must lie in (0, 1]")
+        if self.settle_hold_s >= self.timeout_s:
+            raise InputError(f"outer_loop.settle_hold_s={self.settle_hold_s}: must be below "
+                             f"timeout_s={self.timeout_s}")
+
+
+def tilt_from_pose_deg(inclination_deg, orientation_deg) -> np.ndarray:
+    """The tilt vector (alpha cos beta, alpha sin beta), deg, shape (..., 2); a NaN
+    orientation (zero inclination) gives (0, 0)."""
+    a = np.asarray(inclination_deg, float)
+    b = np.asarray(orientation_deg, float) * DEG2RAD
+    b = np.where(np.isfinite(b) | (a != 0.0), b, 0.0)
+    return np.stack([a * np.cos(b), a * np.sin(b)], axis=-1)
+
+
+def pose_from_tilt_deg(tilt_deg) -> tuple[float, float]:
+    """(inclination_deg, orientation_deg in [0, 360)) of a tilt vector, deg."""
+    x, y = float(tilt_deg[0]), float(tilt_deg[1])
+    return math.hypot(x, y), math.degrees(math.atan2(y, x)) % 360.0
+
+
+@dataclass
+class PoseRun:
+    """One target's run: the trace (one row per loop period) and its outcome.
+
+    ``time_s`` is the plant's clock; ``measured_deg`` / ``commanded_deg`` hold
+    (inclination, orientation) of the IMU and of the pose sent to the IK.
+    ``reached_*`` is the mean over the settle window (circular for the
+    orientation); ``settling_time_s`` runs from the first command to the start of
+    that window (NaN when the pose never settled before the timeout).
+    """
+
+    target_deg: tuple[float, float]
+    time_s: np.ndarray
+    measured_deg: np.ndarray
+    commanded_deg: np.ndarray
+    reached_inclination_deg: float
+    reached_orientation_deg: float
+    settled: bool
+    settling_time_s: float
+    refused_corrections: int
+    outer_loop: bool
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+class OuterLoop:
+    """Drive ``plant`` to target poses through ``ik``, corrected by the IMU (Figure 6.11).
+
+    Args:
+        ik: any IK with ``motor_angles(inclination_deg, orientation_deg, payload_kg)``
+            (rad, (n, 3)) and ``geometry.limits``; ``check_domain`` is called when present.
+        config: an :class:`OuterLoopConfig` (thesis gains by default).
+        strict_domain: passed to the IK's ``check_domain`` for the target.
+    """
+
+    def __init__(self, ik, config: OuterLoopConfig | None = None, *, strict_domain: bool = False) -> None:
+        self.ik = ik
+        self.config = config or OuterLoopConfig()
+        self.strict_domain = strict_domain
+
+    def _motor_angles(self, inc_deg: float, ori_deg: float, payload_kg) -> np.ndarray:
+        theta = self.ik.motor_angles(np.array([inc_deg]), np.array([ori_deg]),
+                                     None if payload_kg is None else np.array([payload_kg]))
+        return validate_motor_angles(theta, self.ik.geometry.limits)[0]
+
+    def move_to(self, plant, inclination_deg: float, orientation_deg: float,
+                payload_kg: float | None = None) -> PoseRun:
+        """Run one target on ``plant`` until it settles or ``timeout_s`` passes.
+
+        Raises:
+            InputError: the target itself is refused by the IK (nothing is sent).
+        """
+        cfg = self.config
+        inc_t, ori_t = float(inclination_deg), float(orientation_deg)
+        check = getattr(self.ik, "check_domain", None)
+        if check is not None:
+            check(np.array([inc_t]), np.array([ori_t]), None if payload_kg is None else np.array([payload_kg]),
+                  strict=self.strict_domain)
+        theta = self._motor_angles(inc_t, ori_t, payload_kg)  # refused: raises before anything moves
+        r = tilt_from_pose_deg(inc_t, ori_t)
+        plant.command(theta)
+        t0 = float(plant.time_s)
+        n_hold = max(1, int(round(cfg.settle_hold_s / cfg.period_s)))
+        n_max = int(math.ceil(cfg.timeout_s / cfg.period_s))
+        n_engage = int(round(cfg.engage_after_s / cfg.period_s))
+        ctrls = None
+        cmd = (inc_t, ori_t)
+        refused = 0
+        times, meas, cmds, tilts = [], [], [], []
+        settled_at = None
+        for k in range(n_max):
+            plant.advance(cfg.period_s)
+            a, b = pose_from_quaternion(plant.read_imu().quaternion_xyzw)
+            m_inc, m_ori = float(a) * RAD2DEG, float(b) * RAD2DEG
+            m = tilt_from_pose_deg(m_inc, m_ori)
+            e = r - m
+            if cfg.enabled and k >= n_engage:
+                if ctrls is None:  # bumpless: the first update returns zero correction
+                    lim = cfg.correction_max_deg
+                    ctrls = [FOPI(cfg.kp, cfg.ki, cfg.lam, cfg.period_s, u_min=-lim, u_max=lim,
+                                  omega_rad_s=min(cfg.crossover_rad_s, 0.5 * math.pi / cfg.period_s))
+                             for _ in range(2)]
+                    for c, ek in zip(ctrls, e):
+                        c.start(float(ek), 0.0)
+                u = np.array([c.update(float(ek)) for c, ek in zip(ctrls, e)])
+                want = pose_from_tilt_deg(r + u)
+                try:
+                    th = self._motor_angles(want[0], want[1], payload_kg)
+                except InputError:
+                    refused += 1  # outside the IK's workspace or the limits: hold the last pose
+                else:
+                    plant.command(th)
+                    cmd = want
+            times.append(float(plant.time_s))
+            meas.append((m_inc, m_ori))
+            cmds.append(cmd)
+            tilts.append(m)
+            if len(tilts) >= n_hold and (not cfg.enabled or k >= n_engage):
+                window = np.asarray(tilts[-n_hold:])
+                ref = r if cfg.enabled else window.mean(axis=0)
+                if np.hypot(*(window - ref).T).max() <= cfg.settle_tolerance_deg:
+                    settled_at = len(tilts) - n_hold
+                    break
+        meas_a = np.asarray(meas)
+        if settled_at is None:
+            window = slice(len(tilts) - n_hold, len(tilts))
+            settling = float("nan")
+        else:
+            window = slice(settled_at, settled_at + n_hold)
+            settling = (times[settled_at] - cfg.period_s) - t0 if settled_at > 0 else 0.0
+        reached = pose_from_tilt_deg(np.asarray(tilts[window]).mean(axis=0))
+        return PoseRun(target_deg=(inc_t, ori_t), time_s=np.asarray(times), measured_deg=meas_a,
+                       commanded_deg=np.asarray(cmds), reached_inclination_deg=reached[0],
+                       reached_orientation_deg=reached[1], settled=settled_at is not None,
+                       settling_time_s=settling, refused_corrections=refused, outer_loop=cfg.enabled)
