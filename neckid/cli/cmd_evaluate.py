@@ -1,0 +1,106 @@
+"""``neckid evaluate``: closed-loop evaluation of IK models through the CAN stack (thesis Section 6.6).
+
+Thin: parses the arguments and calls
+:func:`neckid.pipeline.evaluate_closed_loop.evaluate_closed_loop`.
+"""
+
+from __future__ import annotations
+
+from neckid.cli.common import add_command, emit_json
+from neckid.errors import InputError
+
+__all__ = ["register"]
+
+DESCRIPTION = """Evaluate IK models on the neck in closed loop: each model, at each payload, runs the
+trajectory through the CAN stack (three simulated iPOS drives on python-can's
+virtual bus moving the virtual neck, in lock-step with SYNC), and the settled IMU
+pose of every target is compared with the target. Reported per model and payload:
+mean and max |inclination error| in deg and in % of the target (thesis Figure
+6.26), the circular orientation error, the settling time and the poses refused.
+--outer-loop closes the IMU loop (FOPI on the tilt-vector error, thesis Figure
+6.11, gains kp 2.99, ki 22.744, lambda 0.9) on top of each IK.
+
+Writes into --out: poses.csv, trace.csv, summary.json, workspace.png, time.png,
+error-per-level.png. A non-empty folder neckid did not write is refused.
+
+examples:
+  neckid evaluate --neck thesis-soft --ik analytical --trajectory quick --out runs/eval
+  neckid evaluate --neck thesis-soft --ik analytical models/elu-constant --payload 0,0.5,1 --trajectory thesis-grid --out runs/eval-grid
+  neckid evaluate --neck thesis-soft --ik analytical --trajectory quick --outer-loop --out runs/eval-ol --json
+"""
+
+
+def register(sub) -> None:
+    p = add_command(sub, "evaluate", help="closed-loop evaluation of IK models across payloads (virtual CAN bus)",
+                    description=DESCRIPTION)
+    p.add_argument("--neck", required=True, help="neck preset or YAML (e.g. thesis-soft)")
+    p.add_argument("--ik", nargs="+", default=["analytical"], metavar="analytical|MODEL_DIR",
+                   help="one or more models: 'analytical' or model folders (default analytical)")
+    p.add_argument("--payload", default="0,0.5,1", metavar="KG,KG,...",
+                   help="payloads in kg, comma separated (default 0,0.5,1)")
+    p.add_argument("--trajectory", default="quick", help="trajectory preset or YAML (default quick)")
+    p.add_argument("--outer-loop", action="store_true", help="close the outer IMU loop (Figure 6.11)")
+    p.add_argument("--bus", default="virtual", help="only 'virtual' (simulated drives) is evaluated")
+    p.add_argument("--mode", choices=("pp", "csp"), default="pp", help="drive mode (default pp)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the virtual neck (0)")
+    p.add_argument("--out", required=True, help="output folder (new, empty, or one neckid wrote)")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.set_defaults(func=_run)
+
+
+def _payloads(text: str) -> list[float]:
+    import math
+
+    try:
+        values = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise InputError(f"--payload {text!r}: expected numbers in kg separated by commas, e.g. 0,0.5,1") from None
+    if not values:
+        raise InputError(f"--payload {text!r}: give at least one payload in kg")
+    for v in values:
+        if not math.isfinite(v) or v < 0:
+            raise InputError(f"--payload {v:g}: must be a finite number >= 0 kg")
+    return values
+
+
+def _run(args) -> int:
+    from pathlib import Path
+
+    from neckid.cli.common import resolve_ik
+    from neckid.necks import get_neck
+    from neckid.pipeline.evaluate_closed_loop import (evaluate_closed_loop, prepare_output_folder, summarise,
+                                                      write_results)
+
+    if args.bus != "virtual":
+        raise InputError(f"--bus {args.bus}: the evaluation runs on the virtual bus only (--bus virtual)")
+    geometry = get_neck(args.neck)
+    payloads = _payloads(args.payload)
+    limit = geometry.limits.payload_max_kg
+    if max(payloads) > limit:
+        raise InputError(f"--payload {max(payloads):g}: above the neck's payload limit {limit:g} kg")
+    models = {}
+    for spec in args.ik:
+        label = "analytical" if spec == "analytical" else Path(spec).name
+        if label in models:
+            raise InputError(f"--ik {spec}: two models named {label!r}")
+        models[label] = resolve_ik(geometry, spec)
+    out = prepare_output_folder(args.out)
+    poses, trace = evaluate_closed_loop(geometry, models, args.trajectory, payloads_kg=payloads,
+                                        outer_loop=args.outer_loop, seed=args.seed, mode=args.mode,
+                                        progress=not args.json)
+    summary = summarise(poses)
+    doc = write_results(poses, trace, summary, out,
+                        {"neck": geometry.name, "trajectory": args.trajectory, "payloads_kg": payloads,
+                         "outer_loop": args.outer_loop, "bus": args.bus, "mode": args.mode, "seed": args.seed,
+                         "models": list(args.ik)})
+    if args.json:
+        emit_json(doc)
+        return 0
+    for s in summary:
+        print(f"{s['model']:>16} {s['payload_kg']:4g} kg: |inclination error| mean "
+              f"{s['inclination_mean_abs_error_deg']:.2f} deg ({s['inclination_mean_abs_error_pct']:.1f} %), "
+              f"max {s['inclination_max_abs_error_deg']:.2f} deg; orientation mean "
+              f"{s['orientation_mean_abs_error_deg']:.2f} deg; settling {s['settling_time_mean_s']:.2f} s; "
+              f"refused {s['poses_refused']}/{s['poses']}")
+    print(f"results in {out}")
+    return 0

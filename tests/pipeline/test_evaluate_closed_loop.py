@@ -1,0 +1,106 @@
+"""Closed-loop evaluation through the virtual CAN stack (thesis Section 6.6, Figure 6.26).
+
+The learned IK is trained on virtual-neck data as the IMU reads it (the static
+reading of the twin's IMU model: its filter settled, its scale and bias, plus
+noise), as a dataset collected on the neck would be; the analytical IK knows
+neither the twin's rod nor its IMU, so it must lose at 1 kg.
+"""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from neckid.hardware.config import HardwareConfig
+from neckid.ik import analytical_ik
+from neckid.necks import get_neck
+from neckid.pipeline.evaluate_closed_loop import (MARKER, evaluate_closed_loop, prepare_output_folder,
+                                                  summarise, write_results)
+from neckid.trajectories import Trajectory
+from neckid.errors import InputError
+
+PAYLOAD = 1.0
+
+
+def imu_read_dataset(payload_kg: float, seed: int = 0):
+    """The thesis grid commanded through the twin, its poses as the twin's IMU reads them at rest."""
+    from neckid.datasets.twin_bulk import twin_grid_dataset
+    from neckid.kinematics.imu import pose_from_pitch_roll
+    from neckid.twin import VirtualNeck
+    from neckid.units import DEG2RAD, RAD2DEG
+
+    ds = twin_grid_dataset("thesis-soft", samples_per_pose=4, seed=seed, payload_kg=payload_kg)
+    f = ds.frame
+    first = f.groupby("pose_id", sort=True).first()
+    theta = first[["cmd_theta1_rad", "cmd_theta2_rad", "cmd_theta3_rad"]].to_numpy()
+    neck = VirtualNeck(get_neck("thesis-soft"), seed=seed)
+    rot = neck.settle(theta, payload_kg).rotation
+    imu = neck.config.imu
+    from neckid.twin.imu import mount_rotation
+    d = rot @ mount_rotation(*imu.mount_offset_deg)[:, 2]
+    roll = -np.arcsin(np.clip(d[:, 1], -1, 1)) * imu.scale[0] + imu.bias_deg[0] * DEG2RAD
+    pitch = np.arctan2(d[:, 0], d[:, 2]) * imu.scale[1] + imu.bias_deg[1] * DEG2RAD
+    inc, ori = pose_from_pitch_roll(pitch, roll)
+    idx = f["pose_id"].to_numpy()
+    rng = np.random.default_rng(seed)
+    f["inclination_deg"] = inc[idx] * RAD2DEG + rng.normal(0, 0.05, len(f))
+    f["orientation_deg"] = np.mod(ori[idx] * RAD2DEG + rng.normal(0, 0.1, len(f)), 360.0)
+    return ds
+
+
+@pytest.fixture(scope="module")
+def models():
+    from neckid.necks.presets import configs_dir
+    from neckid.report.realdata import fit_model_from_config
+
+    g = get_neck("thesis-soft")
+    learned, _ = fit_model_from_config(configs_dir() / "train" / "neckid-best.yaml", imu_read_dataset(PAYLOAD), g)
+    return g, {"analytical": analytical_ik(g), "learned": learned}
+
+
+# A short trajectory across the workspace; the bus at TEO's 20 ms SYNC keeps it CI-sized.
+FAST_BUS = dataclasses.replace(HardwareConfig(), sync_period_s=0.02)
+
+
+def _traj(poses):
+    return Trajectory(name="eval-test", poses=np.asarray(poses, float), payload_kg=0.0, dwell_s=1.0,
+                      sample_rate_hz=50)
+
+
+def test_learned_ik_beats_analytical_at_1_kg(models, tmp_path):
+    g, iks = models
+    traj = _traj([[12.0, 30.0], [22.0, 150.0], [28.0, 260.0]])
+    poses, trace = evaluate_closed_loop(g, iks, traj, payloads_kg=(PAYLOAD,), hardware_config=FAST_BUS)
+    s = {row["model"]: row for row in summarise(poses)}
+    print({m: round(r["inclination_mean_abs_error_deg"], 3) for m, r in s.items()})
+    assert s["analytical"]["poses_refused"] == s["learned"]["poses_refused"] == 0
+    assert s["learned"]["inclination_mean_abs_error_deg"] < s["analytical"]["inclination_mean_abs_error_deg"]
+    # the percent figure is the deg figure over the target (Figure 6.26)
+    ok = poses[poses["model"] == "analytical"]
+    assert np.allclose(ok["inclination_error_pct"], 100 * ok["inclination_error_deg"] / ok["target_inclination_deg"])
+    out = prepare_output_folder(tmp_path / "eval")
+    doc = write_results(poses, trace, summarise(poses), out, {"neck": g.name})
+    assert (out / MARKER).exists()
+    for p in doc["files"]["plots"]:
+        assert open(p, "rb").read(8) == b"\x89PNG\r\n\x1a\n"
+
+
+def test_outer_loop_settles_below_half_a_degree_at_every_payload(models):
+    g, iks = models
+    traj = _traj([[18.0, 100.0]])
+    poses, _ = evaluate_closed_loop(g, iks, traj, payloads_kg=(0.0, 0.5, 1.0), outer_loop=True,
+                                    hardware_config=FAST_BUS)
+    assert not poses["refused"].any()
+    assert poses["settled"].all()
+    err = np.abs(poses["inclination_error_deg"]).max()
+    ori = np.abs(poses["orientation_error_deg"]).max()
+    print(f"outer loop: max |inclination error| {err:.3f} deg, max |orientation error| {ori:.3f} deg")
+    assert err < 0.5
+    assert ori < 2.0
+
+
+def test_output_folder_refuses_a_foreign_folder(tmp_path):
+    (tmp_path / "mine.txt").write_text("not neckid's")
+    with pytest.raises(InputError, match="did not create"):
+        prepare_output_folder(tmp_path)
+    assert (tmp_path / "mine.txt").read_text() == "not neckid's"
