@@ -17,6 +17,7 @@ from neckid.necks import get_neck
 from neckid.pipeline.evaluate_closed_loop import (MARKER, evaluate_closed_loop, prepare_output_folder,
                                                   summarise, write_results)
 from neckid.trajectories import Trajectory
+from neckid.control.outer_loop import OuterLoopConfig
 from neckid.errors import InputError
 
 PAYLOAD = 1.0
@@ -85,11 +86,17 @@ def test_learned_ik_beats_analytical_at_1_kg(models, tmp_path):
         assert open(p, "rb").read(8) == b"\x89PNG\r\n\x1a\n"
 
 
+# The thesis's outer-loop gains (crossover 20 rad/s) assume a faster sensor than the twin's
+# IMU (a 0.5 s filter): with the learned IK, 1.3 times as sensitive as the analytical one
+# here, they limit-cycle on this neck. Gains sized for that lag (crossover near 1 rad/s).
+TWIN_LOOP = OuterLoopConfig(kp=1.0, ki=2.0, lam=0.9)
+
+
 def test_outer_loop_settles_below_half_a_degree_at_every_payload(models):
     g, iks = models
     traj = _traj([[18.0, 100.0]])
     poses, _ = evaluate_closed_loop(g, iks, traj, payloads_kg=(0.0, 0.5, 1.0), outer_loop=True,
-                                    hardware_config=FAST_BUS)
+                                    hardware_config=FAST_BUS, loop_config=TWIN_LOOP)
     assert not poses["refused"].any()
     assert poses["settled"].all()
     err = np.abs(poses["inclination_error_deg"]).max()
