@@ -16,7 +16,7 @@ import dataclasses
 import math
 from dataclasses import field
 from pathlib import Path
-from typing import Annotated, Any, Mapping
+from typing import Annotated, Any, Literal, Mapping
 
 from pydantic import Field
 
@@ -127,6 +127,12 @@ class DriveConfig:
     position loop, and a current limit. Torques and inertias are at the output
     shaft; ``torque_constant_n_m_a`` is the output torque per ampere. The
     position limit is the neck's (``NeckGeometry.limits.motor_position_max_rad``).
+
+    ``position_controller``: ``profile`` (the drive's profile position, default)
+    or ``fopi``, the thesis's fractional-order PI position loop of Equation 6.4
+    (:class:`neckid.control.PositionFOPI`, C(s) = 1.7595866 + 4.7817906 s^-0.8 in
+    rpm per deg, tuned on this plant) feeding the velocity loop, limited to
+    ``max_velocity_rad_s``.
     """
 
     velocity_pole_rad_s: PosFloat = 54.89
@@ -141,6 +147,7 @@ class DriveConfig:
     inertia_kg_m2: PosFloat = 6e-6
     velocity_window_s: PosFloat = 0.01
     position_window_counts: PosInt = 2
+    position_controller: Literal["profile", "fopi"] = "profile"
 
     @property
     def counts_per_rad(self) -> float:

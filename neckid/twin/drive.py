@@ -13,7 +13,9 @@ Per axis:
   drive's does. :meth:`DriveAxis.set_position_controller` replaces generator
   and loop by an external position controller (the thesis's fractional-order
   PI of Eq. 6.4, say), which then maps (target, encoder position, dt) to the
-  velocity command;
+  velocity command. ``DriveConfig.position_controller: fopi`` selects that
+  controller from the twin config (:class:`neckid.control.PositionFOPI`, thesis
+  Section 6.1: Eq. 6.4 on the plant of Eq. 6.1, which is this axis's motor);
 * the identified motor: velocity loop 54.89 / (s + 54.89) and an integrator
   (Eq. 6.1, in rad and rad/s at the output shaft, so k_enc = 1);
 * a current (torque) limit: the output torque J a + T_load (inertia plus the
@@ -76,7 +78,15 @@ class DriveAxis:
         self._window_steps = max(1, round(config.velocity_window_s / self.dt_s))
         self._window_s = self._window_steps * self.dt_s
         self._controller: PositionController | None = None
+        self._fopi = None
         self.reset()
+        if config.position_controller == "fopi":
+            # Same layer (control is pure numpy/scipy and never imports the twin); lazy so
+            # a profile-position twin does not load it.
+            from neckid.control.fopid import PositionFOPI
+
+            self._fopi = PositionFOPI(velocity_max_rad_s=config.max_velocity_rad_s)
+            self.set_position_controller(self._fopi.update)
 
     def reset(self) -> None:
         """Back to rest at 0 rad: motor, reference, target, encoder and current."""
@@ -87,6 +97,8 @@ class DriveAxis:
         self.target = 0.0
         self.current = 0.0
         self.counts = 0
+        if getattr(self, "_fopi", None) is not None:
+            self._fopi.reset()  # the fractional memory and integral start again from rest
         self._hist = deque([0] * (self._window_steps + 1), maxlen=self._window_steps + 1)
 
     # -- commands ---------------------------------------------------------------------
