@@ -27,6 +27,11 @@ examples:
   neckid evaluate --neck thesis-soft --ik analytical --trajectory quick --out runs/eval
   neckid evaluate --neck thesis-soft --ik analytical models/elu-constant --payload 0,0.5,1 --trajectory thesis-grid --out runs/eval-grid
   neckid evaluate --neck thesis-soft --ik analytical --trajectory quick --outer-loop --out runs/eval-ol --json
+  neckid evaluate --neck thesis-soft --ik models/elu-constant --outer-loop --loop-config loop.yaml --out runs/eval-ol2
+
+The thesis's outer-loop gains were tuned for its neck; the virtual neck's IMU filter
+(0.5 s) is slower, and a model more sensitive than the analytical IK can limit-cycle
+with them: a loop.yaml with 'kp: 1.0' and 'ki: 2.0' settles there.
 """
 
 
@@ -40,6 +45,9 @@ def register(sub) -> None:
                    help="payloads in kg, comma separated (default 0,0.5,1)")
     p.add_argument("--trajectory", default="quick", help="trajectory preset or YAML (default quick)")
     p.add_argument("--outer-loop", action="store_true", help="close the outer IMU loop (Figure 6.11)")
+    p.add_argument("--loop-config", default=None, metavar="FILE.yaml",
+                   help="outer-loop gains, period, settle tolerance/hold and timeout (keys of "
+                        "neckid.control.outer_loop.OuterLoopConfig; default the thesis's gains)")
     p.add_argument("--bus", default="virtual", help="only 'virtual' (simulated drives) is evaluated")
     p.add_argument("--mode", choices=("pp", "csp"), default="pp", help="drive mode (default pp)")
     p.add_argument("--seed", type=int, default=0, help="seed of the virtual neck (0)")
@@ -64,6 +72,7 @@ def _payloads(text: str) -> list[float]:
 
 
 def _run(args) -> int:
+    import dataclasses
     from pathlib import Path
 
     from neckid.cli.common import resolve_ik
@@ -84,14 +93,20 @@ def _run(args) -> int:
         if label in models:
             raise InputError(f"--ik {spec}: two models named {label!r}")
         models[label] = resolve_ik(geometry, spec)
+    loop = None
+    if args.loop_config is not None:
+        from neckid.control.outer_loop import load_outer_loop_config
+
+        loop = load_outer_loop_config(args.loop_config)
     out = prepare_output_folder(args.out)
     poses, trace = evaluate_closed_loop(geometry, models, args.trajectory, payloads_kg=payloads,
-                                        outer_loop=args.outer_loop, seed=args.seed, mode=args.mode,
-                                        progress=not args.json)
+                                        outer_loop=args.outer_loop, loop_config=loop, seed=args.seed,
+                                        mode=args.mode, progress=not args.json)
     summary = summarise(poses)
     doc = write_results(poses, trace, summary, out,
                         {"neck": geometry.name, "trajectory": args.trajectory, "payloads_kg": payloads,
-                         "outer_loop": args.outer_loop, "bus": args.bus, "mode": args.mode, "seed": args.seed,
+                         "outer_loop": args.outer_loop,
+                         "loop_config": None if loop is None else dataclasses.asdict(loop), "bus": args.bus, "mode": args.mode, "seed": args.seed,
                          "models": list(args.ik)})
     if args.json:
         emit_json(doc)

@@ -38,14 +38,16 @@ from typing import Any
 
 import numpy as np
 
-from neckid.configio import NonNegFloat, PosFloat, schema
+from pydantic import model_validator
+
+from neckid.configio import Bool, FieldError, NonNegFloat, PosFloat, schema, validate_config
 from neckid.control.fopid import FOPI
 from neckid.errors import InputError
 from neckid.kinematics.imu import pose_from_quaternion
 from neckid.necks.limits import validate_motor_angles
 from neckid.units import DEG2RAD, RAD2DEG
 
-__all__ = ["OuterLoopConfig", "OuterLoop", "PoseRun", "THESIS_OUTER_LOOP", "tilt_from_pose_deg",
+__all__ = ["OuterLoopConfig", "load_outer_loop_config", "OuterLoop", "PoseRun", "THESIS_OUTER_LOOP", "tilt_from_pose_deg",
            "pose_from_tilt_deg"]
 
 #: The thesis's outer-loop FOPI (Section 6.4.1): crossover 20 rad/s, phase margin 45 deg.
@@ -72,14 +74,27 @@ class OuterLoopConfig:
     settle_tolerance_deg: PosFloat = 0.2
     settle_hold_s: PosFloat = 0.5
     timeout_s: PosFloat = 10.0
-    enabled: bool = True
+    enabled: Bool = True
 
-    def __post_init__(self) -> None:
+    @model_validator(mode="after")
+    def _ranges(self) -> "OuterLoopConfig":
         if not self.lam <= 1.0:
-            raise InputError(f"outer_loop.lam={self.lam}: must lie in (0, 1]")
+            raise FieldError("lam", self.lam, "must lie in (0, 1]")
         if self.settle_hold_s >= self.timeout_s:
-            raise InputError(f"outer_loop.settle_hold_s={self.settle_hold_s}: must be below "
-                             f"timeout_s={self.timeout_s}")
+            raise FieldError("settle_hold_s", self.settle_hold_s, f"must be below timeout_s = {self.timeout_s:g}")
+        return self
+
+
+def load_outer_loop_config(path) -> OuterLoopConfig:
+    """An :class:`OuterLoopConfig` from a YAML file (its keys at the top level, or under ``outer_loop:``)."""
+    from neckid.configio import load_yaml_config
+
+    def build(data):
+        if isinstance(data, dict) and set(data) == {"outer_loop"}:
+            data = data["outer_loop"]
+        return validate_config(OuterLoopConfig, data if data is not None else {})
+
+    return load_yaml_config(path, build)
 
 
 def tilt_from_pose_deg(inclination_deg, orientation_deg) -> np.ndarray:

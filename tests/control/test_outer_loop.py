@@ -98,3 +98,18 @@ def test_a_refused_target_moves_nothing():
     with pytest.raises(InputError, match="30 deg"):
         OuterLoop(PoseIK()).move_to(neck, 35.0, 0.0)
     assert neck.t == 0.0 and not neck.cmd.any()
+
+
+def test_loop_config_from_yaml(tmp_path):
+    from neckid.control.outer_loop import load_outer_loop_config
+    from neckid.errors import ConfigError
+
+    (tmp_path / "loop.yaml").write_text("outer_loop:\n  kp: 1.0\n  ki: 2.0\n  timeout_s: 6.0\n")
+    cfg = load_outer_loop_config(tmp_path / "loop.yaml")
+    assert (cfg.kp, cfg.ki, cfg.lam, cfg.timeout_s) == (1.0, 2.0, 0.9, 6.0)
+    (tmp_path / "bad.yaml").write_text("lam: 1.5\n")
+    with pytest.raises(ConfigError, match="lam"):
+        load_outer_loop_config(tmp_path / "bad.yaml")
+    (tmp_path / "typo.yaml").write_text("kpp: 1.0\n")
+    with pytest.raises(ConfigError, match="kpp"):
+        load_outer_loop_config(tmp_path / "typo.yaml")
