@@ -214,7 +214,7 @@ def plot_closed_loop(poses: pd.DataFrame, trace: pd.DataFrame, folder: str | Pat
 
     # Workspace: target and reached, joined (Figures 6.18, 6.20, 6.21, 6.24); shared radial scale.
     fig, axes = plt.subplots(len(payloads), len(models), subplot_kw={"projection": "polar"},
-                             figsize=(3.6 * len(models), 3.6 * len(payloads)), squeeze=False)
+                             figsize=(max(4.2, 3.6 * len(models)), 3.6 * len(payloads) + 0.5), squeeze=False)
     for (i, p), (j, m) in itertools.product(enumerate(payloads), enumerate(models)):
         ax, g = axes[i][j], ok[(ok["model"] == m) & (ok["payload_kg"] == p)]
         for _, row in g.iterrows():
@@ -228,9 +228,10 @@ def plot_closed_loop(poses: pd.DataFrame, trace: pd.DataFrame, folder: str | Pat
         ax.set_rlim(0, r_max)
         ax.set_title(f"{m}, {p:g} kg\ninclination RMSE {rmse:.2f} deg", fontsize=8)
         ax.tick_params(labelsize=6)
+        ax.set_rticks(np.arange(10.0, r_max, 10.0))
         if i == 0 and j == 0:
             ax.legend(loc="lower left", fontsize=6, bbox_to_anchor=(-0.2, -0.2))
-    fig.suptitle("workspace: target against reached (radius: inclination, deg; angle: orientation)", fontsize=9)
+    fig.suptitle("workspace, target vs reached\n(radius: inclination, deg; angle: orientation, deg)", fontsize=8)
     fig.tight_layout()
     paths.append(folder / "workspace.png")
     fig.savefig(paths[-1], dpi=90)
@@ -240,27 +241,24 @@ def plot_closed_loop(poses: pd.DataFrame, trace: pd.DataFrame, folder: str | Pat
     fig, axes = plt.subplots(len(models), 2, figsize=(11, 2.6 * len(models)), squeeze=False,
                              sharex=True, sharey="col")
     for j, m in enumerate(models):
-        for p in payloads:
+        for c, p in enumerate(payloads):
             g = trace[(trace["model"] == m) & (trace["payload_kg"] == p)] if len(trace) else trace
             if not len(g):
                 continue
-            # one clock per run: poses follow each other on the neck's time
-            axes[j][0].plot(g["time_s"], g["inclination_deg"], lw=0.9, label=f"{p:g} kg")
-            axes[j][1].plot(g["time_s"], g["orientation_deg"], ".", ms=1.5, label=f"{p:g} kg")
-        g0 = trace[trace["model"] == m] if len(trace) else trace
-        if len(g0):
-            first = g0[g0["payload_kg"] == payloads[0]]
-            axes[j][0].step(first["time_s"], first["target_inclination_deg"], "k--", lw=0.8, where="post",
-                            label="target")
-            axes[j][1].step(first["time_s"], first["target_orientation_deg"], "k--", lw=0.8, where="post",
-                            label="target")
+            # one clock per run: poses follow each other on the neck's time; each run's
+            # targets are drawn on its own clock (runs at other payloads settle at other times)
+            col = f"C{c}"
+            axes[j][0].plot(g["time_s"], g["inclination_deg"], lw=0.9, color=col, label=f"{p:g} kg")
+            axes[j][0].step(g["time_s"], g["target_inclination_deg"], "--", color=col, lw=0.7, where="pre")
+            axes[j][1].plot(g["time_s"], g["orientation_deg"], ".", ms=1.5, color=col, label=f"{p:g} kg")
+            axes[j][1].step(g["time_s"], g["target_orientation_deg"], "--", color=col, lw=0.7, where="pre")
         sm = summarise(poses[poses["model"] == m])
         rmse = ", ".join(f"{s['payload_kg']:g} kg {s['inclination_rmse_deg']:.2f}" for s in sm)
         axes[j][0].set_title(f"{m}: inclination (RMSE deg: {rmse})", fontsize=8)
         axes[j][1].set_title(f"{m}: orientation", fontsize=8)
         axes[j][0].set_ylabel("inclination (deg)")
         axes[j][1].set_ylabel("orientation (deg)")
-        axes[j][0].legend(fontsize=6, loc="upper right")
+        axes[j][0].legend(fontsize=6, loc="upper right", title="dashed: target", title_fontsize=6)
         for ax in axes[j]:
             ax.grid(alpha=0.3)
     for ax in axes[-1]:
