@@ -111,3 +111,18 @@ def test_output_folder_refuses_a_foreign_folder(tmp_path):
     with pytest.raises(InputError, match="did not create"):
         prepare_output_folder(tmp_path)
     assert (tmp_path / "mine.txt").read_text() == "not neckid's"
+
+
+def test_bench_evaluate_smoke():
+    import argparse
+
+    from neckid.bench import evaluate as bench
+
+    p = argparse.ArgumentParser()
+    bench.add_arguments(p)
+    args = p.parse_args(["--poses", "1", "--payload", "0", "--trajectory", "quick"])
+    args.json = True
+    f = bench.run(args)
+    assert f["poses_run_per_payload"] == 1 and f["poses_per_payload"] == 6
+    assert f["wall_s"] > 0 and f["neck_time_s"] > 0 and f["direct_twin_wall_s"] > 0
+    assert f["whole_run_wall_s_estimate"] == pytest.approx(6 * f["wall_s"])
