@@ -26,8 +26,10 @@ the loop engages ``engage_after_s`` later (the IMU's filter lags by about 0.5 s,
 so the error during the move is mostly the sensor's lag, not the model's), with
 a bumpless start at zero correction. The pose is settled once the error (closed
 loop) or the pose's drift from its running mean (open loop) has stayed within
-``settle_tolerance_deg`` for ``settle_hold_s``; the reported pose is the mean
-over that hold window. ``timeout_s`` bounds the wait.
+``settle_tolerance_deg`` for ``settle_hold_s`` (open loop, with also a drift between
+the window's first and last quarters below a quarter of it: the IMU's lag approaches
+the pose exponentially); the reported pose is the mean over that hold window.
+``timeout_s`` bounds the wait.
 """
 
 from __future__ import annotations
@@ -119,8 +121,8 @@ class PoseRun:
     ``time_s`` is the plant's clock; ``measured_deg`` / ``commanded_deg`` hold
     (inclination, orientation) of the IMU and of the pose sent to the IK.
     ``reached_*`` is the mean over the settle window (circular for the
-    orientation); ``settling_time_s`` runs from the first command to the start of
-    that window (NaN when the pose never settled before the timeout).
+    orientation); ``settling_time_s`` runs from the first command to the first
+    sample of that window (NaN when the pose never settled before the timeout).
     """
 
     target_deg: tuple[float, float]
@@ -210,8 +212,17 @@ class OuterLoop:
             tilts.append(m)
             if len(tilts) >= n_hold and (not cfg.enabled or k >= n_engage):
                 window = np.asarray(tilts[-n_hold:])
-                ref = r if cfg.enabled else window.mean(axis=0)
-                if np.hypot(*(window - ref).T).max() <= cfg.settle_tolerance_deg:
+                if cfg.enabled:
+                    ok = np.hypot(*(window - r).T).max() <= cfg.settle_tolerance_deg
+                else:
+                    # Open loop there is no reference but the pose itself: it must stay near
+                    # its mean AND have stopped drifting (the IMU's lag approaches the pose
+                    # exponentially, so a spread test alone would stop short of it).
+                    q = max(1, n_hold // 4)
+                    drift = np.hypot(*(window[-q:].mean(axis=0) - window[:q].mean(axis=0)))
+                    ok = (np.hypot(*(window - window.mean(axis=0)).T).max() <= cfg.settle_tolerance_deg
+                          and drift <= cfg.settle_tolerance_deg / 4.0)
+                if ok:
                     settled_at = len(tilts) - n_hold
                     break
         meas_a = np.asarray(meas)
@@ -220,7 +231,7 @@ class OuterLoop:
             settling = float("nan")
         else:
             window = slice(settled_at, settled_at + n_hold)
-            settling = (times[settled_at] - cfg.period_s) - t0 if settled_at > 0 else 0.0
+            settling = times[settled_at] - t0  # the first sample of the settled window
         reached = pose_from_tilt_deg(np.asarray(tilts[window]).mean(axis=0))
         return PoseRun(target_deg=(inc_t, ori_t), time_s=np.asarray(times), measured_deg=meas_a,
                        commanded_deg=np.asarray(cmds), reached_inclination_deg=reached[0],

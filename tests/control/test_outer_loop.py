@@ -76,6 +76,10 @@ def test_loop_removes_the_distortion_the_open_loop_keeps(target):
     err_open = np.hypot(*(tilt_from_pose_deg(open_run.reached_inclination_deg, open_run.reached_orientation_deg) - want))
     err_closed = np.hypot(*(tilt_from_pose_deg(closed.reached_inclination_deg, closed.reached_orientation_deg) - want))
     assert err_open > 0.5  # the distortion is there without the loop
+    # open loop, the settled pose is the plant's static one, not a point on the IMU's lag
+    static = 0.85 * want + np.array([0.7, -0.4])
+    got = tilt_from_pose_deg(open_run.reached_inclination_deg, open_run.reached_orientation_deg)
+    assert np.hypot(*(got - static)) < 0.1
     assert closed.settled and err_closed < cfg.settle_tolerance_deg
     assert closed.settling_time_s > cfg.engage_after_s
 
