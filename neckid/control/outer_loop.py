@@ -40,8 +40,6 @@ from typing import Any
 
 import numpy as np
 
-from pydantic import model_validator
-
 from neckid.configio import Bool, FieldError, NonNegFloat, PosFloat, schema, validate_config
 from neckid.control.fopid import FOPI
 from neckid.errors import InputError
@@ -78,13 +76,11 @@ class OuterLoopConfig:
     timeout_s: PosFloat = 10.0
     enabled: Bool = True
 
-    @model_validator(mode="after")
-    def _ranges(self) -> "OuterLoopConfig":
+    def __post_init__(self) -> None:
         if not self.lam <= 1.0:
             raise FieldError("lam", self.lam, "must lie in (0, 1]")
         if self.settle_hold_s >= self.timeout_s:
             raise FieldError("settle_hold_s", self.settle_hold_s, f"must be below timeout_s = {self.timeout_s:g}")
-        return self
 
 
 def load_outer_loop_config(path) -> OuterLoopConfig:

@@ -126,3 +126,46 @@ def test_bench_evaluate_smoke():
     assert f["poses_run_per_payload"] == 1 and f["poses_per_payload"] == 6
     assert f["wall_s"] > 0 and f["neck_time_s"] > 0 and f["direct_twin_wall_s"] > 0
     assert f["whole_run_wall_s_estimate"] == pytest.approx(6 * f["wall_s"])
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--payload", "0,x"], "--payload '0,x'"),
+    (["--payload", "5"], "payload limit 3"),
+    (["--bus", "socketcan:can0"], "virtual bus only"),
+    (["--ik", "no-such-folder"], "model folder"),
+])
+def test_cli_refuses_bad_arguments_with_one_line(argv, message, tmp_path, capsys):
+    from neckid.cli.main import main
+
+    rc = main(["evaluate", "--neck", "thesis-soft", "--out", str(tmp_path / "o"), *argv])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and message in err and "\n" not in err
+    assert not (tmp_path / "o").exists()  # nothing written before the arguments are good
+
+
+def test_cli_writes_into_out_and_refuses_a_foreign_folder(tmp_path, capsys):
+    import json
+
+    from neckid.cli.main import main
+
+    (tmp_path / "loop.yaml").write_text("kp: 1.0\nki: 2.0\n")
+    out = tmp_path / "eval"
+    rc = main(["evaluate", "--neck", "thesis-soft", "--trajectory", str(_one_pose_yaml(tmp_path)),
+               "--payload", "0", "--outer-loop", "--loop-config", str(tmp_path / "loop.yaml"),
+               "--out", str(out), "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert rc == 0 and doc["summary"][0]["inclination_max_abs_error_deg"] < 0.5
+    assert {p.name for p in out.iterdir()} >= {MARKER, "poses.csv", "trace.csv", "summary.json", "workspace.png",
+                                               "time.png", "error-per-level.png"}
+    foreign = tmp_path / "foreign"
+    foreign.mkdir()
+    (foreign / "notes.txt").write_text("mine")
+    assert main(["evaluate", "--neck", "thesis-soft", "--out", str(foreign)]) == 2
+    assert [p.name for p in foreign.iterdir()] == ["notes.txt"]
+
+
+def _one_pose_yaml(tmp_path):
+    p = tmp_path / "one.yaml"
+    p.write_text("description: one pose\nkind: poses\nposes_deg:\n  - [15, 45]\ndwell_s: 1.0\n"
+                 "sample_rate_hz: 50\npayload_kg: 0.0\n")
+    return p
