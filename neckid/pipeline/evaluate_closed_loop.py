@@ -30,7 +30,7 @@ import pandas as pd
 from neckid.control.outer_loop import OuterLoop, OuterLoopConfig
 from neckid.errors import InputError, NeckidError
 
-__all__ = ["virtual_can_neck", "evaluate_closed_loop", "summarise", "plot_closed_loop",
+__all__ = ["virtual_can_neck", "evaluate_closed_loop", "summarise", "plot_closed_loop", "write_results",
            "prepare_output_folder", "MARKER"]
 
 #: The marker file of a folder neckid wrote (a foreign non-empty folder is refused).
@@ -306,5 +306,3 @@ def write_results(poses: pd.DataFrame, trace: pd.DataFrame, summary: list[dict],
     (folder / "summary.json").write_text(json.dumps(doc, indent=2, default=float) + "\n")
     return doc
 
-
-__all__ += ["write_results"]
