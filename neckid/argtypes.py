@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import math
 
-__all__ = ["SEED_MAX", "finite_float", "int_arg", "positive_int", "seed_int"]
+__all__ = ["SEED_MAX", "finite_float", "int_arg", "payload_list", "positive_int", "seed_int"]
 
 
 def _fmt(v: float) -> str:
@@ -85,3 +85,29 @@ def seed_int(name: str = "--seed"):
 def positive_int(name: str):
     """An argparse ``type``: an integer >= 1."""
     return int_arg(name, 1)
+
+
+def payload_list(name: str = "--payload"):
+    """An argparse ``type``: payloads in kg separated by commas (``0,0.5,1``), each a
+    finite number >= 0; the neck's own limit is checked by the command."""
+
+    def parse(text: str) -> list[float]:
+        parts = [p.strip() for p in text.split(",")]
+        if not any(parts):
+            raise argparse.ArgumentTypeError(f"{_label(name, repr(text))}: give at least one payload in kg")
+        values = []
+        for p in parts:
+            try:
+                v = float(p)
+            except ValueError:
+                raise argparse.ArgumentTypeError(
+                    f"{_label(name, repr(text))}: wrong type, expected numbers in kg separated by "
+                    "commas, e.g. 0,0.5,1") from None
+            if not math.isfinite(v) or v < 0:
+                raise argparse.ArgumentTypeError(f"{_label(name, text)}: {p} is out of range, "
+                                                 "each payload must be a finite number >= 0 kg")
+            values.append(v)
+        return values
+
+    parse.__name__ = name
+    return parse

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import time
 
+from neckid.argtypes import payload_list, positive_int
+
 __all__ = ["DESCRIPTION", "add_arguments", "run"]
 
 DESCRIPTION = """Closed-loop evaluation speed: one model over the thesis's evaluation trajectory
@@ -30,8 +32,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--neck", default="thesis-soft", help="neck preset (default thesis-soft)")
     parser.add_argument("--ik", default="analytical", help="'analytical' (default) or a model folder")
     parser.add_argument("--trajectory", default="thesis-grid", help="trajectory (default thesis-grid, 252 poses)")
-    parser.add_argument("--payload", default="0,0.5,1", help="payloads in kg (default 0,0.5,1)")
-    parser.add_argument("--poses", type=int, default=None,
+    parser.add_argument("--payload", type=payload_list("--payload"), default=[0.0, 0.5, 1.0],
+                        help="payloads in kg (default 0,0.5,1)")
+    parser.add_argument("--poses", type=positive_int("--poses"), default=None,
                         help="only the first N poses at each payload (the total is extrapolated)")
     parser.add_argument("--outer-loop", action="store_true", help="with the outer IMU loop")
 
@@ -39,18 +42,17 @@ def add_arguments(parser) -> None:
 def run(args) -> dict:
     from dataclasses import replace
 
-    from neckid.cli.cmd_evaluate import _payloads
-    from neckid.cli.common import resolve_ik
     from neckid.control.outer_loop import OuterLoop, OuterLoopConfig
     from neckid.errors import InputError
+    from neckid.ik import resolve_ik
     from neckid.necks import get_neck
     from neckid.pipeline.evaluate_closed_loop import evaluate_closed_loop
     from neckid.trajectories import load_trajectory
     from neckid.twin import VirtualNeck
 
     geometry = get_neck(args.neck)
-    ik = resolve_ik(geometry, args.ik)
-    payloads = _payloads(args.payload)
+    ik = resolve_ik(args.ik, geometry)
+    payloads = list(args.payload)
     full = load_trajectory(args.trajectory)
     n = full.n_poses if args.poses is None else max(1, min(int(args.poses), full.n_poses))
     traj = replace(full, poses=full.poses[:n], payload_kg=full.payload_kg[:n], dwell_s=full.dwell_s[:n])

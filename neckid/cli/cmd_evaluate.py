@@ -6,7 +6,8 @@ Thin: parses the arguments and calls
 
 from __future__ import annotations
 
-from neckid.cli.common import add_command, emit_json
+from neckid.argtypes import payload_list
+from neckid.cli.common import add_command, add_output_args, emit_json, seed_int
 from neckid.errors import InputError
 
 __all__ = ["register"]
@@ -41,7 +42,7 @@ def register(sub) -> None:
     p.add_argument("--neck", required=True, help="neck preset or YAML (e.g. thesis-soft)")
     p.add_argument("--ik", nargs="+", default=["analytical"], metavar="analytical|MODEL_DIR",
                    help="one or more models: 'analytical' or model folders (default analytical)")
-    p.add_argument("--payload", default="0,0.5,1", metavar="KG,KG,...",
+    p.add_argument("--payload", type=payload_list("--payload"), default=[0.0, 0.5, 1.0], metavar="KG,KG,...",
                    help="payloads in kg, comma separated (default 0,0.5,1)")
     p.add_argument("--trajectory", default="quick", help="trajectory preset or YAML (default quick)")
     p.add_argument("--outer-loop", action="store_true", help="close the outer IMU loop (Figure 6.11)")
@@ -50,25 +51,10 @@ def register(sub) -> None:
                         "neckid.control.outer_loop.OuterLoopConfig; default the thesis's gains)")
     p.add_argument("--bus", default="virtual", help="only 'virtual' (simulated drives) is evaluated")
     p.add_argument("--mode", choices=("pp", "csp"), default="pp", help="drive mode (default pp)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the virtual neck (0)")
-    p.add_argument("--out", required=True, help="output folder (new, empty, or one neckid wrote)")
+    p.add_argument("--seed", type=seed_int(), default=0, help="seed of the virtual neck, 0 .. 2**32-1 (0)")
+    add_output_args(p, help="report folder to write (new, empty, or one neckid evaluate wrote)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=_run)
-
-
-def _payloads(text: str) -> list[float]:
-    import math
-
-    try:
-        values = [float(x) for x in text.split(",") if x.strip()]
-    except ValueError:
-        raise InputError(f"--payload {text!r}: expected numbers in kg separated by commas, e.g. 0,0.5,1") from None
-    if not values:
-        raise InputError(f"--payload {text!r}: give at least one payload in kg")
-    for v in values:
-        if not math.isfinite(v) or v < 0:
-            raise InputError(f"--payload {v:g}: must be a finite number >= 0 kg")
-    return values
 
 
 def _run(args) -> int:
@@ -77,13 +63,13 @@ def _run(args) -> int:
 
     from neckid.cli.common import resolve_ik
     from neckid.necks import get_neck
-    from neckid.pipeline.evaluate_closed_loop import (evaluate_closed_loop, prepare_output_folder, summarise,
-                                                      write_results)
+    from neckid.outputs import check_output_folder, output_folder
+    from neckid.pipeline.evaluate_closed_loop import evaluate_closed_loop, summarise, write_results
 
     if args.bus != "virtual":
         raise InputError(f"--bus {args.bus}: the evaluation runs on the virtual bus only (--bus virtual)")
     geometry = get_neck(args.neck)
-    payloads = _payloads(args.payload)
+    payloads = list(args.payload)
     limit = geometry.limits.payload_max_kg
     if max(payloads) > limit:
         raise InputError(f"--payload {max(payloads):g}: above the neck's payload limit {limit:g} kg")
@@ -98,16 +84,20 @@ def _run(args) -> int:
         from neckid.control.outer_loop import load_outer_loop_config
 
         loop = load_outer_loop_config(args.loop_config)
-    out = prepare_output_folder(args.out)
+    sources = [("--ik", spec) for spec in args.ik if spec != "analytical"]
+    sources.append(("--loop-config", args.loop_config))
+    check_output_folder(args.out, command="neckid evaluate", force=args.force, sources=sources)
+    out = Path(args.out)
     poses, trace = evaluate_closed_loop(geometry, models, args.trajectory, payloads_kg=payloads,
                                         outer_loop=args.outer_loop, loop_config=loop, seed=args.seed,
                                         mode=args.mode, progress=not args.json)
     summary = summarise(poses)
-    doc = write_results(poses, trace, summary, out,
-                        {"neck": geometry.name, "trajectory": args.trajectory, "payloads_kg": payloads,
-                         "outer_loop": args.outer_loop,
-                         "loop_config": None if loop is None else dataclasses.asdict(loop), "bus": args.bus, "mode": args.mode, "seed": args.seed,
-                         "models": list(args.ik)})
+    with output_folder(args.out, command="neckid evaluate", force=args.force, sources=sources) as work:
+        meta = {"neck": geometry.name, "trajectory": args.trajectory, "payloads_kg": payloads,
+                "outer_loop": args.outer_loop,
+                "loop_config": None if loop is None else dataclasses.asdict(loop),
+                "bus": args.bus, "mode": args.mode, "seed": args.seed, "models": list(args.ik)}
+        doc = write_results(poses, trace, summary, work, meta, final=out)
     if args.json:
         emit_json(doc)
         return 0

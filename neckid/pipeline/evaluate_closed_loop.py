@@ -28,31 +28,12 @@ import numpy as np
 import pandas as pd
 
 from neckid.control.outer_loop import OuterLoop, OuterLoopConfig
-from neckid.errors import InputError, NeckidError
+from neckid.errors import InputError
 
 __all__ = ["virtual_can_neck", "evaluate_closed_loop", "summarise", "plot_closed_loop", "write_results",
-           "prepare_output_folder", "MARKER"]
-
-#: The marker file of a folder neckid wrote (a foreign non-empty folder is refused).
-MARKER = ".neckid-output"
+]
 
 _channels = itertools.count()
-
-
-def prepare_output_folder(path: str | Path) -> Path:
-    """Create ``path``, or accept it empty or marked as neckid's; refuse a foreign one.
-
-    A non-empty folder without the marker file, or an existing file, is refused
-    with :class:`InputError`: neckid never writes into what it did not create.
-    """
-    out = Path(path)
-    if out.exists() and not out.is_dir():
-        raise InputError(f"--out {str(out)!r}: is a file; give a folder")
-    if out.is_dir() and any(out.iterdir()) and not (out / MARKER).exists():
-        raise InputError(f"--out {str(out)!r}: a non-empty folder neckid did not create; give a new or empty one")
-    out.mkdir(parents=True, exist_ok=True)
-    (out / MARKER).write_text("written by neckid evaluate\n")
-    return out
 
 
 @contextlib.contextmanager
@@ -295,14 +276,17 @@ def plot_closed_loop(poses: pd.DataFrame, trace: pd.DataFrame, folder: str | Pat
 
 
 def write_results(poses: pd.DataFrame, trace: pd.DataFrame, summary: list[dict], folder: Path,
-                  meta: Mapping[str, Any]) -> dict[str, Any]:
-    """poses.csv, trace.csv, summary.json and the plots into ``folder`` (prepared by the caller)."""
+                  meta: Mapping[str, Any], *, final: Path | None = None) -> dict[str, Any]:
+    """poses.csv, trace.csv, summary.json and the plots into ``folder``, a folder
+    prepared by :func:`neckid.outputs.output_folder`; the paths in the summary name
+    ``final``, the folder the results are renamed into (default ``folder``)."""
+    final = Path(folder if final is None else final)
     poses.to_csv(folder / "poses.csv", index=False)
     trace.to_csv(folder / "trace.csv", index=False)
     plots = plot_closed_loop(poses, trace, folder)
-    doc = {**meta, "summary": summary, "files": {"poses": str(folder / "poses.csv"),
-                                                 "trace": str(folder / "trace.csv"),
-                                                 "plots": [str(p) for p in plots]}}
+    doc = {**meta, "summary": summary, "files": {"poses": str(final / "poses.csv"),
+                                                 "trace": str(final / "trace.csv"),
+                                                 "plots": [str(final / Path(p).name) for p in plots]}}
     (folder / "summary.json").write_text(json.dumps(doc, indent=2, default=float) + "\n")
     return doc
 

@@ -14,11 +14,10 @@ import pytest
 from neckid.hardware.config import HardwareConfig
 from neckid.ik import analytical_ik
 from neckid.necks import get_neck
-from neckid.pipeline.evaluate_closed_loop import (MARKER, evaluate_closed_loop, prepare_output_folder,
-                                                  summarise, write_results)
+from neckid.outputs import MARKER_NAME, output_folder
+from neckid.pipeline.evaluate_closed_loop import evaluate_closed_loop, summarise, write_results
 from neckid.trajectories import Trajectory
 from neckid.control.outer_loop import OuterLoopConfig
-from neckid.errors import InputError
 
 PAYLOAD = 1.0
 
@@ -79,9 +78,10 @@ def test_learned_ik_beats_analytical_at_1_kg(models, tmp_path):
     # the percent figure is the deg figure over the target (Figure 6.26)
     ok = poses[poses["model"] == "analytical"]
     assert np.allclose(ok["inclination_error_pct"], 100 * ok["inclination_error_deg"] / ok["target_inclination_deg"])
-    out = prepare_output_folder(tmp_path / "eval")
-    doc = write_results(poses, trace, summarise(poses), out, {"neck": g.name})
-    assert (out / MARKER).exists()
+    out = tmp_path / "eval"
+    with output_folder(out, command="neckid evaluate") as work:
+        doc = write_results(poses, trace, summarise(poses), work, {"neck": g.name}, final=out)
+    assert (out / MARKER_NAME).exists()
     for p in doc["files"]["plots"]:
         assert open(p, "rb").read(8) == b"\x89PNG\r\n\x1a\n"
 
@@ -106,13 +106,6 @@ def test_outer_loop_settles_below_half_a_degree_at_every_payload(models):
     assert ori < 2.0
 
 
-def test_output_folder_refuses_a_foreign_folder(tmp_path):
-    (tmp_path / "mine.txt").write_text("not neckid's")
-    with pytest.raises(InputError, match="did not create"):
-        prepare_output_folder(tmp_path)
-    assert (tmp_path / "mine.txt").read_text() == "not neckid's"
-
-
 def test_bench_evaluate_smoke():
     import argparse
 
@@ -129,7 +122,8 @@ def test_bench_evaluate_smoke():
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["--payload", "0,x"], "--payload '0,x'"),
+    (["--payload", "0,x"], "--payload='0,x': wrong type"),
+    (["--payload", "0,-1"], "out of range"),
     (["--payload", "5"], "payload limit 3"),
     (["--bus", "socketcan:can0"], "virtual bus only"),
     (["--ik", "no-such-folder"], "model folder"),
@@ -155,7 +149,7 @@ def test_cli_writes_into_out_and_refuses_a_foreign_folder(tmp_path, capsys):
                "--out", str(out), "--json"])
     doc = json.loads(capsys.readouterr().out)
     assert rc == 0 and doc["summary"][0]["inclination_max_abs_error_deg"] < 0.5
-    assert {p.name for p in out.iterdir()} >= {MARKER, "poses.csv", "trace.csv", "summary.json", "workspace.png",
+    assert {p.name for p in out.iterdir()} >= {MARKER_NAME, "poses.csv", "trace.csv", "summary.json", "workspace.png",
                                                "time.png", "error-per-level.png"}
     foreign = tmp_path / "foreign"
     foreign.mkdir()
