@@ -52,6 +52,7 @@ __all__ = [
     "dataset_arrays",
     "evaluate",
     "check_resumable",
+    "train_epoch",
     "fit_tensors",
     "make_scheduler",
     "resume_meta",
@@ -292,6 +293,25 @@ class _DeferredInterrupt:
             signal.signal(signal.SIGINT, self._old)
 
 
+def train_epoch(model, optimizer: torch.optim.Optimizer, z: torch.Tensor, t: torch.Tensor, batch_size: int,
+                generator: torch.Generator, weight_decay: float, weights) -> torch.Tensor:
+    """One epoch of :func:`train_step` over shuffled mini-batches (one ``randperm`` of
+    ``generator`` per epoch, none when a batch holds every sample); returns the
+    sample-weighted mean data loss, a scalar, or one per network of a stack."""
+    n = z.shape[0]
+    order = None if batch_size >= n else torch.randperm(n, generator=generator).to(z.device)
+    total = None
+    for s in range(0, n, batch_size):
+        if order is None:
+            zb, tb = z, t
+        else:
+            idx = order[s:s + batch_size]
+            zb, tb = z[idx], t[idx]
+        loss = train_step(model, optimizer, zb, tb, weight_decay, weights) * zb.shape[0]
+        total = loss if total is None else total + loss
+    return total / n
+
+
 def _first_difference(saved: Any, now: Any, path: str = "") -> str | None:
     """The dotted key path of the first difference between two JSON-like values."""
     if isinstance(saved, dict) and isinstance(now, dict):
@@ -425,17 +445,9 @@ def fit_tensors(
                 t0 = time.perf_counter()
                 lr = float(optimizer.param_groups[0]["lr"])
                 model.train()
-                order = None if bs >= n else torch.randperm(n, generator=gen).to(z_train.device)
                 at_boundary = False
-                total = torch.zeros((), dtype=z_train.dtype, device=z_train.device)
-                for s in range(0, n, bs):
-                    if order is None:
-                        zb, tb = z_train, t_train
-                    else:
-                        idx = order[s:s + bs]
-                        zb, tb = z_train[idx], t_train[idx]
-                    total += train_step(model, optimizer, zb, tb, tc.weight_decay, weights) * zb.shape[0]
-                train_loss = float(total) / n
+                train_loss = float(train_epoch(model, optimizer, z_train, t_train, bs, gen,
+                                               tc.weight_decay, weights))
                 val_loss = math.nan
                 if use_val:
                     model.eval()
@@ -666,16 +678,8 @@ def fit_stacked(stack, z_train: torch.Tensor, t_train: torch.Tensor, z_val: torc
         for epoch in range(tc.epochs):
             t0 = time.perf_counter()
             lr = float(optimizer.param_groups[0]["lr"])
-            order = None if bs >= n else torch.randperm(n, generator=gen).to(z_train.device)
-            total = torch.zeros(G, dtype=z_train.dtype, device=z_train.device)
-            for s in range(0, n, bs):
-                if order is None:
-                    zb, tb = z_train, t_train
-                else:
-                    idx = order[s:s + bs]
-                    zb, tb = z_train[idx], t_train[idx]
-                total += train_step(stack, optimizer, zb, tb, tc.weight_decay, weights) * zb.shape[0]
-            train_loss = (total / n).tolist()
+            train_loss = train_epoch(stack, optimizer, z_train, t_train, bs, gen,
+                                     tc.weight_decay, weights).tolist()
             with torch.no_grad():
                 val_loss = (stack.forward_scaled(z_val) - t_val).square().mean(dim=(1, 2)).tolist()
             elapsed += time.perf_counter() - t0
