@@ -45,6 +45,13 @@ def wrap_deg(angle_deg: ArrayLike, name: str = "orientation_deg") -> np.ndarray:
             (the first offending value and its index are named).
     """
     a = np.asarray(angle_deg, dtype=float)
+    if a.size:
+        # The common case (every angle already in [0, 360), which NaN fails) costs two
+        # reductions instead of the wrap's temporaries: the IK's validated batch path
+        # runs through here (neckid bench kinematics).
+        lo, hi = a.min(), a.max()
+        if lo >= 0.0 and hi < 360.0:
+            return a + 0.0  # + 0.0 turns -0.0 into 0.0
     flat = a.reshape(-1)
     bad = ~np.isfinite(flat)
     if bad.any():
