@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from neckid.cli.common import add_command, emit_json, finite_float, resolve_ik
+from neckid.cli.common import add_command, check_payload, emit_json, finite_float, resolve_ik
 from neckid.errors import ConfigError, InputError
 
 __all__ = ["register", "deploy"]
@@ -246,6 +246,9 @@ def _run(args) -> int:
     from neckid.trajectories import load_trajectory
 
     geometry = get_neck(args.neck)
+    # The payload is what the neck carries (the virtual neck's, on the virtual bus), not
+    # an IK input, so a model that takes none still deploys with it: only its range is checked.
+    check_payload(args.payload, geometry, "--payload")
     traj = load_trajectory(args.trajectory, payload_kg=args.payload)
     faults = [parse_fault(text) for text in args.inject_fault]
     config = load_hardware_config(args.hardware_config) if args.hardware_config else HardwareConfig()

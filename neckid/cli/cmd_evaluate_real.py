@@ -32,7 +32,7 @@ def register(sub) -> None:
     add_output_args(p, help="report folder to write (never around --data-dir or --configs)")
     p.add_argument("--data-dir", default="data/humasoft", help="the HumaSoft data folder (data/humasoft)")
     p.add_argument("--configs", default="configs/train", help="train configs folder (configs/train)")
-    p.add_argument("--seeds", type=seed_int(), nargs="+", default=[0, 1, 2], help="seeds (0 1 2)")
+    p.add_argument("--seeds", type=seed_int("--seeds"), nargs="+", default=[0, 1, 2], help="seeds (0 1 2)")
     p.add_argument("--epochs", type=positive_int("--epochs"), default=None,
                    help="every network's epochs (default: each config's own)")
     p.add_argument("--rows-per-pose", type=int_arg("--rows-per-pose", 0), default=20,
