@@ -1,6 +1,6 @@
 """The real-data comparison: train on one HumaSoft spring recording, test on the other.
 
-A check of the thesis's claim (Section 5.4) on real data: the spring neck was recorded at 0 g
+A check of the thesis's networks (Chapter 5) on real data: the spring neck was recorded at 0 g
 and at 1000 g (``data/humasoft/spring-open-loop``); every model is fitted on one
 payload's file (its grouped 70/30 split; the 30 % early-stops the networks) and
 scored on *all* settled samples of the other file (motor-angle RMSE against the
