@@ -72,21 +72,20 @@ class TrainingDomain:
 
     def outside(self, inclination_deg: np.ndarray, payload_kg: np.ndarray | None) -> str | None:
         """A one-line description of the first value outside the domain, or None."""
-        lo, hi = self.inclination_deg
-        tol = 1e-9 * max(1.0, abs(hi))
-        inc = np.asarray(inclination_deg, float).reshape(-1)
-        bad = (inc < lo - tol) | (inc > hi + tol)
-        if bad.any():
-            i = int(np.flatnonzero(bad)[0])
-            return (f"inclination_deg={float(inc[i])} (index {i}): outside the training domain "
-                    f"[{lo}, {hi}] deg")
-        if self.payload_kg is not None and payload_kg is not None:
-            plo, phi = self.payload_kg
-            ptol = 1e-9 * max(1.0, abs(phi))
-            pay = np.asarray(payload_kg, float).reshape(-1)
-            bad = (pay < plo - ptol) | (pay > phi + ptol)
-            if bad.any():
-                i = int(np.flatnonzero(bad)[0])
-                return (f"payload_kg={float(pay[i])} (index {i}): outside the training domain "
-                        f"[{plo}, {phi}] kg")
+        found = _first_outside("inclination_deg", inclination_deg, self.inclination_deg, "deg")
+        if found is None and self.payload_kg is not None and payload_kg is not None:
+            found = _first_outside("payload_kg", payload_kg, self.payload_kg, "kg")
+        return found
+
+
+def _first_outside(name: str, values, bounds: tuple[float, float], unit: str) -> str | None:
+    """The first of ``values`` outside ``bounds`` (with a 1e-9 relative tolerance, so the
+    recorded extremes themselves are inside), as a one-line description, or None."""
+    lo, hi = bounds
+    tol = 1e-9 * max(1.0, abs(hi))
+    v = np.asarray(values, float).reshape(-1)
+    bad = (v < lo - tol) | (v > hi + tol)
+    if not bad.any():
         return None
+    i = int(np.flatnonzero(bad)[0])
+    return f"{name}={float(v[i])} (index {i}): outside the training domain [{lo}, {hi}] {unit}"
