@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, fields
-from pathlib import Path
 from typing import Any, Mapping
 
 from neckid.errors import ConfigError
@@ -104,16 +103,14 @@ def hardware_config_from_dict(cfg: Mapping[str, Any]) -> HardwareConfig:
 
 
 def load_hardware_config(path: str | os.PathLike) -> HardwareConfig:
-    """A :class:`HardwareConfig` from a YAML file (its top level, or its ``hardware`` key)."""
-    import yaml
+    """A :class:`HardwareConfig` from a YAML file (its top level, or its ``hardware`` key),
+    read by the project's one YAML reader (:func:`neckid.configio.load_yaml_config`:
+    numbers such as ``1e-3`` are numbers, an empty file is an error)."""
+    from neckid.configio import load_yaml_config
 
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"hardware config {str(path)!r} does not exist")
-    try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"hardware config {str(path)!r}: invalid YAML ({exc})") from None
-    if isinstance(data, Mapping) and "hardware" in data:
-        data = data["hardware"]
-    return hardware_config_from_dict(data)
+    def build(data: Any) -> HardwareConfig:
+        if isinstance(data, Mapping) and "hardware" in data:
+            data = data["hardware"]
+        return hardware_config_from_dict(data)
+
+    return load_yaml_config(path, build)
