@@ -38,9 +38,9 @@ THESIS_CONFIGS = ("thesis-simple-mlp", "thesis-table-5-2-constant-tanh",
 
 def fit_model_from_config(path: str | Path, dataset, geometry, *, epochs: int | None = None):
     """Train the model a train config describes (mlp or hybrid kind) and return an IK + info."""
-    import yaml
+    from neckid.configio import load_yaml
 
-    data = yaml.safe_load(Path(path).read_text())
+    data = load_yaml(path)  # the project's one YAML reader (YAML 1.2 numbers)
     kind = (data.get("model") or {}).get("kind", "mlp")
     t0 = time.perf_counter()
     if kind == "hybrid":

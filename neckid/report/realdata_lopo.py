@@ -167,9 +167,9 @@ def fit_candidate(name: str, train_ds, geometry, *, seed: int, configs_dir: str 
         return ConstantCurvatureIK(geometry)
     if name == "calibrated":
         return CalibratedAnalyticalIK.fit_dataset(geometry, train_ds, split="train")
-    import yaml
+    from neckid.configio import load_yaml
 
-    data = _with_seed(yaml.safe_load((Path(configs_dir) / f"{name}.yaml").read_text()), seed, epochs)
+    data = _with_seed(load_yaml(Path(configs_dir) / f"{name}.yaml"), seed, epochs)
     if data.get("model", {}).get("kind") == "hybrid":
         from neckid.models.train_hybrid import train_hybrid_from_dict
 
