@@ -34,14 +34,19 @@ def _base(annotation: Any) -> Any:
 def _converter(flag: str, info: Any):
     """An argparse ``type`` that parses the text as the field's type and checks its constraints."""
     base = _base(info.annotation)
-    py = int if base is int else float if base is float else str
+    # A tuple field (``seeds: tuple[int, ...]``) is given as a comma-separated list.
+    many = get_origin(base) is tuple
+    item = _base(get_args(base)[0]) if many and get_args(base) else base
+    py = int if item is int else float if item is float else str
     adapter = TypeAdapter(Annotated[(info.annotation, *info.metadata)]) if info.metadata \
         else TypeAdapter(info.annotation)
     noun = {int: "an integer", float: "a number", str: "a string"}[py]
+    if many:
+        noun = f"a comma-separated list of {noun.split(' ', 1)[1]}s"
 
     def parse(text: str) -> Any:
         try:
-            value = py(text)
+            value = tuple(py(t) for t in text.split(",")) if many else py(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{flag}={text!r}: wrong type, expected {noun}") from None
         try:

@@ -1,7 +1,7 @@
 """The one inverse-kinematics interface and its implementations: serving, numpy only.
 
 Every model kind is served from here without a training library: the analytical
-models, the calibrated and hybrid models and learned MLPs, read from model
+models, the calibrated and hybrid models, learned MLPs and seed ensembles of them, read from model
 folders (:mod:`neckid.ik.folder`) through the static kind table
 (:mod:`neckid.ik.registry`). Poses are in degrees both ways at this interface,
 motor angles in rad (:mod:`neckid.ik.base`). Training lives in :mod:`neckid.models`.
@@ -27,6 +27,7 @@ from neckid.ik.base import (
 from neckid.ik.calibrated import CalibratedAnalyticalIK, CalibrationParams
 from neckid.ik.domain import TrainingDomain
 from neckid.ik.encoding import ENCODINGS, encode_pose
+from neckid.ik.ensemble import EnsembleIK, EnsemblePrediction
 from neckid.ik.folder import ModelFolderError, read_model_folder
 from neckid.ik.hybrid import HybridIK, ResidualConfig
 from neckid.ik.learned import LearnedIK
@@ -43,6 +44,8 @@ __all__ = [
     "CalibratedAnalyticalIK",
     "CalibrationParams",
     "ConstantCurvatureIK",
+    "EnsembleIK",
+    "EnsemblePrediction",
     "ForwardPose",
     "HybridIK",
     "IKDescription",

@@ -300,11 +300,7 @@ class InverseKinematics(abc.ABC):
         """
         poses = validate_poses(inclination_deg, orientation_deg, payload_kg,
                                self.workspace, self.payload_max_kg)
-        dom = self.training_domain
-        if dom is None:
-            return True
-        pay = poses.payload_kg if (self.payload_aware and payload_kg is not None) else None
-        msg = dom.outside(poses.inclination_rad * RAD2DEG, pay)
+        msg = self._outside_domain(poses, payload_kg is not None)
         if msg is None:
             return True
         msg = f"{self.model_kind} model: {msg}"
@@ -312,6 +308,18 @@ class InverseKinematics(abc.ABC):
             raise InputError(msg)
         warnings.warn(msg, OutOfDomainWarning, stacklevel=2)
         return False
+
+    def _outside_domain(self, poses: Poses, payload_given: bool) -> str | None:
+        """Why validated ``poses`` lie outside what the model knows (one line), or None.
+
+        Here: outside the recorded training domain. A kind that knows more about its
+        own reliability (an ensemble's spread, :mod:`neckid.ik.ensemble`) extends it.
+        """
+        dom = self.training_domain
+        if dom is None:
+            return None
+        pay = poses.payload_kg if (self.payload_aware and payload_given) else None
+        return dom.outside(poses.inclination_rad * RAD2DEG, pay)
 
     __call__ = motor_angles
 

@@ -15,7 +15,9 @@ library.
     dataset manifest hash, :class:`~neckid.ik.domain.TrainingDomain`); ``metrics``;
     ``weights`` (file name, SHA-256, tensor names); the kind's own keys (an MLP's
     ``architecture``, ``scaling`` and ``train_config``; a calibrated model's
-    ``params``; a hybrid's ``base``, ``residual``, ``scaling``); and
+    ``params``; a hybrid's ``base``, ``residual``, ``scaling``; an ensemble's
+    ``members`` (path ``members/<k>``, kind, folder checksum, seed of each member
+    folder stored under it) and ``spread`` rule, :mod:`neckid.ik.ensemble`); and
     ``checksum``: the SHA-256 over the weights file's bytes followed by the
     canonical config JSON without ``checksum``.
 
@@ -151,10 +153,34 @@ class HybridFolderConfig(_Common):
     n_layers: Annotated[int, Field(ge=1)]
 
 
-FolderConfig = Annotated[Union[MlpFolderConfig, CalibratedFolderConfig, HybridFolderConfig],
+class MemberRecord(_Record):
+    path: str = Field(pattern=r"^members/[0-9]+$")
+    model_kind: Literal["mlp", "calibrated-cc", "hybrid-cc"]
+    sha256: str = Field(pattern=r"^[0-9a-f]{64}$")
+    seed: Optional[int] = None
+
+
+class SpreadRecord(_Record):
+    threshold_rad: Annotated[float, Field(gt=0.0)]
+    quantile: Annotated[float, Field(gt=0.0, le=1.0)]
+    factor: Annotated[float, Field(gt=0.0)]
+    reference_quantile_rad: Annotated[float, Field(ge=0.0)]
+    reference_median_rad: Annotated[float, Field(ge=0.0)]
+    n_reference: Annotated[int, Field(ge=1)]
+    reference: str
+
+
+class EnsembleFolderConfig(_Common):
+    model_kind: Literal["ensemble"]
+    members: Annotated[list[MemberRecord], Field(min_length=2)]
+    spread: SpreadRecord
+
+
+FolderConfig = Annotated[Union[MlpFolderConfig, CalibratedFolderConfig, HybridFolderConfig,
+                               EnsembleFolderConfig],
                          Field(discriminator="model_kind")]
 _ADAPTER: TypeAdapter = TypeAdapter(FolderConfig)
-_KINDS = ("mlp", "calibrated-cc", "hybrid-cc")
+_KINDS = ("mlp", "calibrated-cc", "hybrid-cc", "ensemble")
 
 
 def _one_line(exc: ValidationError) -> str:

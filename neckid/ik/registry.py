@@ -17,6 +17,7 @@ from neckid.errors import InputError
 from neckid.ik.analytical import analytical_ik
 from neckid.ik.base import InverseKinematics
 from neckid.ik.calibrated import CalibratedAnalyticalIK
+from neckid.ik.ensemble import EnsembleIK
 from neckid.ik.folder import read_model_folder
 from neckid.ik.hybrid import HybridIK
 from neckid.ik.learned import LearnedIK
@@ -28,6 +29,7 @@ MODEL_KINDS: dict[str, type[InverseKinematics]] = {
     "mlp": LearnedIK,
     "calibrated-cc": CalibratedAnalyticalIK,
     "hybrid-cc": HybridIK,
+    "ensemble": EnsembleIK,
 }
 
 
@@ -43,7 +45,8 @@ def load_model(folder: str | Path, geometry=None, **kwargs) -> InverseKinematics
         folder: a model folder (``config.json`` naming its ``model_kind``).
         geometry: the neck it must serve (None: the neck stored in the folder);
             a folder for another neck or another geometry is refused.
-        kwargs: passed to the kind's loader (``batch_dtype`` for ``mlp``).
+        kwargs: passed to the kind's loader (``batch_dtype`` for ``mlp``, and for the
+            ``mlp`` members of an ``ensemble``).
 
     Raises:
         ModelFolderError: no such folder, unknown kind or version, a schema

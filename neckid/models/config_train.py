@@ -43,6 +43,10 @@ YAML schema (every key except ``name`` and ``model`` has a default)::
     data:
       pose_source: measured   # measured (IMU) | commanded
       motor_source: measured  # measured (encoders) | commanded
+    ensemble:                 # optional: a seed ensemble (neckid/ik/ensemble.py)
+      seeds: []               # e.g. [0, 1, 2]: one member per seed; [] one model
+      spread_quantile: 0.99   # the spread threshold is spread_factor x this quantile
+      spread_factor: 2.0      #   of the members' spread over the training poses
 
 A hybrid's model section (its trainer section sets only ``seed``)::
 
@@ -53,7 +57,7 @@ A hybrid's model section (its trainer section sets only ``seed``)::
                  payload_input: false, weight_decay: 0.001, learning_rate: 0.003,
                  epochs: 300, batch_size: 256, patience: 30, val_fraction: 0.2}
 
-``--epochs`` and ``--seed`` of ``neckid train`` are the fields marked
+``--epochs``, ``--seed`` and ``--seeds`` of ``neckid train`` are the fields marked
 overridable here (:func:`neckid.configio.overridable`).
 """
 
@@ -80,6 +84,7 @@ from neckid.configio import (
     validate_config,
 )
 from neckid.errors import ConfigError
+from neckid.ik.ensemble import SPREAD_FACTOR, SPREAD_QUANTILE
 
 __all__ = [
     "ALLOWED",
@@ -94,6 +99,7 @@ __all__ = [
     "HybridModelConfig",
     "TrainerConfig",
     "DataConfig",
+    "EnsembleConfig",
     "TrainConfig",
     "train_config_from_dict",
     "load_train_config",
@@ -321,19 +327,60 @@ class DataConfig:
     motor_source: Literal["measured", "commanded"] = "measured"
 
 
+Seed = Annotated[int, Field(strict=True, ge=0, le=2**63 - 1)]
+
+
+@schema
+class EnsembleConfig:
+    """``ensemble``: train one member per seed and serve them as one model, their mean,
+    with their spread (:mod:`neckid.ik.ensemble`).
+
+    ``seeds`` empty (the default): one model, seeded by ``trainer.seed``. Two or more
+    distinct seeds: one member per seed (each run is the config with ``trainer.seed``
+    set to it; ``trainer.seed`` itself is then not used), written as an ``ensemble``
+    model folder whose spread threshold is ``spread_factor`` x the ``spread_quantile``
+    quantile of the members' spread over the training poses.
+    """
+
+    seeds: Annotated[tuple[Seed, ...], overridable(
+        "seeds", "train a seed ensemble, one member per seed, comma-separated (e.g. 0,1,2)",
+        max_length=64)] = ()
+    spread_quantile: Annotated[Float, Field(gt=0.0, le=1.0)] = SPREAD_QUANTILE
+    spread_factor: Annotated[Float, Field(gt=0.0, le=1000.0)] = SPREAD_FACTOR
+
+    @model_validator(mode="after")
+    def _seeds(self) -> "EnsembleConfig":
+        if len(self.seeds) == 1:
+            raise FieldError("seeds", list(self.seeds), "an ensemble needs at least 2 seeds "
+                             "(leave it empty for one model)")
+        if len(set(self.seeds)) != len(self.seeds):
+            raise FieldError("seeds", list(self.seeds), "the seeds must be distinct (equal seeds "
+                             "train equal members, which have no spread)")
+        return self
+
+    @property
+    def enabled(self) -> bool:
+        return bool(self.seeds)
+
+
 @schema
 class TrainConfig:
-    """One training run: name, backend and the model, trainer and data sections."""
+    """One training run: name, backend and the model, trainer, data and ensemble sections."""
 
     name: Annotated[Str, Field(min_length=1, pattern=r"\S")]
     model: Model
     trainer: TrainerConfig = field(default_factory=TrainerConfig)
     data: DataConfig = field(default_factory=DataConfig)
+    ensemble: EnsembleConfig = field(default_factory=EnsembleConfig)
     description: Str = ""
     backend: Literal["torch", "sklearn"] = "torch"
 
     @model_validator(mode="after")
     def _backend_rules(self) -> "TrainConfig":
+        if self.ensemble.enabled and (self.model.kind != "mlp" or self.model.direction != "inverse"):
+            what = self.model.kind if self.model.kind != "mlp" else f"direction {self.model.direction}"
+            raise FieldError("ensemble.seeds", list(self.ensemble.seeds),
+                             f"an ensemble is of inverse mlp models, not of {what}")
         if self.backend == "sklearn":
             if self.model.kind != "mlp":
                 raise FieldError("backend", self.backend,
@@ -350,6 +397,7 @@ class TrainConfig:
         """The resolved config, plain JSON/YAML types; ``train_config_from_dict`` inverts it."""
         d = dataclasses.asdict(self)
         d["model"] = self.model.to_dict()
+        d["ensemble"]["seeds"] = list(self.ensemble.seeds)
         return d
 
     def replace(self, **changes: Any) -> "TrainConfig":
