@@ -11,7 +11,7 @@ import numpy as np
 from neckid.cli.common import add_command, check_payload, check_training_domain, emit_json, finite_float
 from neckid.cli.common import resolve_ik as common_resolve_ik
 from neckid.errors import InputError
-from neckid.ik import AnalyticalIK, InverseKinematics
+from neckid.ik import AnalyticalIK, EnsembleIK, InverseKinematics
 from neckid.necks import get_neck
 from neckid.units import wrap_deg
 
@@ -26,11 +26,15 @@ examples:
   neckid ik --neck spring --inclination 20 --orientation 90 --payload 1.0 --json
   neckid ik --neck thesis-soft --poses poses.csv --json       # columns inclination_deg, orientation_deg[, payload_kg]
   neckid ik --neck thesis-soft --model runs/best/model --inclination 20 --orientation 90
+  neckid ik --neck spring --model runs/ens/model --inclination 20 --orientation 90 --payload 0.3 --json --strict
 
 Bad input (NaN, inf, an inclination outside the workspace, an unknown neck, a malformed
 CSV, a payload above the neck's limit or given to a model that takes none) exits with
 status 2 and one line on stderr; nothing reaches stdout. A learned model warns outside
-its training domain; --strict refuses instead."""
+its training domain; --strict refuses instead. A seed ensemble (neckid train --seeds)
+prints each prediction with its spread (spread_rad: the largest per-motor standard
+deviation over its members, rad) and also warns, or refuses under --strict, where the
+spread exceeds the limit recorded at training."""
 
 
 def resolve_ik(neck: str, model: str | None) -> InverseKinematics:
@@ -95,7 +99,9 @@ def _run(args: argparse.Namespace) -> int:
         # (1e20 would give motor angles that contradict the cable lengths).
         ori = wrap_deg(ori, "orientation_deg") if batch else float(wrap_deg(ori, "orientation_deg"))
         check_training_domain(ik, inc, ori, pay, strict=args.strict)
-        theta = ik.motor_angles(inc, ori, pay)
+        # A seed ensemble reports its members' spread with every prediction.
+        pred = ik.motor_angles_spread(inc, ori, pay) if isinstance(ik, EnsembleIK) else None
+        theta = pred.motor_angles_rad if pred is not None else ik.motor_angles(inc, ori, pay)
         lengths = ik.cable_lengths(inc, ori, pay) if isinstance(ik, AnalyticalIK) else None
     result = {
         "neck": ik.geometry.name,
@@ -107,6 +113,12 @@ def _run(args: argparse.Namespace) -> int:
     }
     if lengths is not None:
         result["cable_lengths_m"] = lengths.tolist()
+    limit = None if pred is None or ik.spread is None else ik.spread.threshold_rad
+    if pred is not None:
+        result["spread_rad"] = pred.spread_rad.tolist()
+        result["spread_max_rad"] = pred.spread_max_rad.tolist()
+        result["spread_limit_rad"] = limit
+        result["n_members"] = ik.n_members
     if args.json:
         emit_json(result)
         return 0
@@ -117,11 +129,19 @@ def _run(args: argparse.Namespace) -> int:
     header = f"{'incl_deg':>9} {'orient_deg':>10}  {'theta1_rad':>11} {'theta2_rad':>11} {'theta3_rad':>11}"
     if lens is not None:
         header += f"  {'L1_m':>9} {'L2_m':>9} {'L3_m':>9}"
+    spreads = None if pred is None else np.atleast_1d(pred.spread_max_rad)
+    if spreads is not None:
+        shown = "none" if limit is None else f"{limit:.6f} rad"
+        print(f"ensemble of {ik.n_members} members; spread_rad: the largest per-motor standard "
+              f"deviation over the members (limit {shown})")
+        header += f"  {'spread_rad':>10}"
     print(header)
     for k in range(rows.shape[0]):
         line = f"{incs[k]:9.3f} {oris[k]:10.3f}  " + " ".join(f"{v:11.6f}" for v in rows[k])
         if lens is not None:
             line += "  " + " ".join(f"{v:9.6f}" for v in lens[k])
+        if spreads is not None:
+            line += f"  {spreads[k]:10.6f}"
         print(line)
     return 0
 
@@ -138,7 +158,7 @@ def register(sub) -> None:
     p.add_argument("--poses", metavar="FILE.csv", help="batch of poses (CSV)")
     p.add_argument("--model", metavar="DIR", help="an exported model folder (default: analytical)")
     p.add_argument("--strict", action="store_true",
-                   help="refuse a pose or payload outside a learned model's training domain "
-                        "(default: a warning on stderr)")
+                   help="refuse a pose or payload outside a learned model's training domain, or "
+                        "whose ensemble spread exceeds its limit (default: a warning on stderr)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(func=_run)

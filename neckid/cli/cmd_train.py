@@ -11,13 +11,18 @@ DESCRIPTION = """Train a network (thesis Chapter 5) from a training config and a
 Writes a run folder: config.yaml (the resolved config), run.json (neck, dataset
 hash, metrics on the grouped validation set), history.csv, loss.png,
 checkpoint/ (resumable) and model/ (the model folder LearnedIK and
-'neckid ik --model' load).
+'neckid ik --model' load). With --seeds (or ensemble.seeds in the config) it trains
+one member per seed and model/ is a seed ensemble: 'neckid ik --model' serves the
+members' mean and reports their spread, and warns (--strict: refuses) where the
+spread exceeds the threshold recorded from the training poses (no checkpoint).
 
 examples:
   neckid train --config configs/train/thesis-simple-mlp.yaml --data datasets/grid --out runs/simple
   neckid train --config configs/train/thesis-table-5-2-constant-elu.yaml --data datasets/grid \\
       --out runs/const-elu --epochs 100 --seed 1 --json
   neckid train --config configs/train/thesis-table-5-4.yaml --data datasets/grid --out runs/best --resume
+  neckid train --config configs/train/payload-mlp-tilt.yaml --data datasets/spring --out runs/ens \\
+      --seeds 0,1,2
 """
 
 
@@ -69,5 +74,9 @@ def _run(args) -> int:
         epochs = f"{m['epochs_run']} epochs " if "epochs_run" in m else ""
         print(f"{summary['name']}: val RMSE {m['rmse_deg']:.3f} deg, R2 {m['r2']:.5f}, "
               f"{epochs}in {m['train_time_s']:.1f} s, {m['n_params']} parameters")
+        if summary.get("seeds"):
+            print(f"ensemble of {m['n_members']} members (seeds {', '.join(map(str, summary['seeds']))}): "
+                  f"median spread {m['spread_median_rad']:.4g} rad over the training poses, "
+                  f"threshold {m['spread_threshold_rad']:.4g} rad")
         print(f"model folder: {summary.get('model', '(not finished; resume with --resume)')}")
     return 0

@@ -63,26 +63,40 @@ def training_poses(config: TrainConfig, dataset, workspace=None
 
 
 def export_ensemble(results: list, folder: str | Path, geometry, config: TrainConfig,
-                    dataset) -> Path:
+                    dataset) -> dict[str, Any]:
     """Write trained members as an ensemble folder: ``members/<k>/`` model folders
     (:func:`neckid.models.folder.export_model`) and the ensemble's ``config.json`` with
     the spread threshold over the training poses (:func:`write_ensemble_folder`).
 
-    ``metrics`` of the folder: each member's, and their mean of ``rmse_deg`` and ``r2``.
+    Returns the ensemble's metrics (also in the folder): the mean's errors on the
+    grouped validation split (:func:`neckid.ik.metrics.evaluate_ik`), ``n_members``,
+    the members' summed ``train_time_s`` and ``n_params``, their largest
+    ``epochs_run``, and the threshold and median of the spread (rad).
     """
+    from neckid.ik.ensemble import EnsembleIK
+    from neckid.ik.metrics import evaluate_ik
+    from neckid.ik.registry import load_model
     from neckid.models.folder import export_model
 
     folder = Path(folder)
-    members = []
-    for k, res in enumerate(results):
-        members.append(export_model(res, folder / MEMBERS_DIR / str(k), geometry))
-    ens = config.ensemble
-    mean: dict[str, Any] = {}
-    for key in ("rmse_deg", "r2", "train_time_s"):
+    members = [export_model(res, folder / MEMBERS_DIR / str(k), geometry)
+               for k, res in enumerate(results)]
+    mean_ik = EnsembleIK([load_model(m, geometry) for m in members])
+    metrics: dict[str, Any] = {**evaluate_ik(mean_ik, dataset.subset("val")),
+                               "n_members": len(results)}
+    for key, how in (("train_time_s", sum), ("n_params", sum), ("epochs_run", max)):
         vals = [r.metrics.get(key) for r in results]
         if all(isinstance(v, (int, float)) for v in vals):
-            mean[f"mean_{key}"] = float(np.mean(vals))
-    return write_ensemble_folder(folder, members,
-                                 reference_poses=training_poses(config, dataset, geometry.workspace),
-                                 quantile=ens.spread_quantile, factor=ens.spread_factor,
-                                 seeds=list(ens.seeds), metrics=mean, geometry=geometry)
+            metrics[key] = how(vals)
+    ens = config.ensemble
+    write_ensemble_folder(folder, members,
+                          reference_poses=training_poses(config, dataset, geometry.workspace),
+                          quantile=ens.spread_quantile, factor=ens.spread_factor,
+                          seeds=list(ens.seeds), metrics=metrics, geometry=geometry)
+    from neckid.ik.folder import read_model_folder
+
+    rec = read_model_folder(folder, geometry)
+    spread = rec.record.spread
+    metrics.update(spread_threshold_rad=spread.threshold_rad,
+                   spread_median_rad=spread.reference_median_rad)
+    return metrics

@@ -8,7 +8,10 @@ A run folder holds:
 ``loss.png``          the loss curves (matplotlib, Agg)
 ``checkpoint/``       the resumable checkpoint (torch backend; every
                       ``trainer.checkpoint_every`` epochs and on Ctrl-C)
-``model/``            the exported model folder (when training finished)
+``model/``            the exported model folder (when training finished); with
+                      ``ensemble.seeds`` an ``ensemble`` folder of one member per seed
+                      (:mod:`neckid.models.ensemble`; no checkpoint, ``history.csv``
+                      has a ``seed`` column)
 """
 
 from __future__ import annotations
@@ -32,17 +35,25 @@ RUN_FILES = ("config.yaml", "run.json", "history.csv", "loss.png", "checkpoint",
 
 
 def plot_history(history: list[dict[str, float]], path: str | Path, title: str = "") -> Path:
-    """Loss curves (log scale) of a run to a PNG, with the Agg backend."""
+    """Loss curves (log scale) of a run to a PNG, with the Agg backend (rows with a
+    ``seed`` key: one pair of curves per ensemble member)."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6, 4), dpi=100)
-    epochs = [h["epoch"] for h in history]
-    ax.plot(epochs, [h["train_loss"] for h in history], label="train")
-    if any(h["val_loss"] == h["val_loss"] for h in history):
-        ax.plot(epochs, [h["val_loss"] for h in history], label="validation (grouped)")
+    # Rows of a seed ensemble carry their member's "seed": one pair of curves per member.
+    groups: dict[Any, list[dict[str, float]]] = {}
+    for h in history:
+        groups.setdefault(h.get("seed"), []).append(h)
+    for seed, rows in groups.items():
+        tag = "" if seed is None else f", seed {seed}"
+        epochs = [h["epoch"] for h in rows]
+        line, = ax.plot(epochs, [h["train_loss"] for h in rows], label="train" + tag)
+        if any(h["val_loss"] == h["val_loss"] for h in rows):
+            style = {} if seed is None else {"color": line.get_color(), "linestyle": "--"}
+            ax.plot(epochs, [h["val_loss"] for h in rows], label="validation (grouped)" + tag, **style)
     ax.set_yscale("log")
     ax.set_xlabel("epoch")
     ax.set_ylabel("MSE (standardised outputs)")
@@ -99,12 +110,15 @@ def _run_training(config, data_dir, out_dir, *, neck, epochs, seed, resume, prog
         raise ConfigError(f"--neck {neck!r}: the dataset {data_dir} is for neck {dataset.neck!r}")
     geometry = get_neck(name)
     out = Path(out_dir)
-    ck = out / "checkpoint" if cfg.backend == "torch" else None
+    ck = out / "checkpoint" if cfg.backend == "torch" and not cfg.ensemble.enabled else None
     if resume:
         # Refused before anything in the run folder is written: no checkpoint, or one
         # of another resolved config or dataset.
         from neckid.models.trainer import check_resumable, resume_meta
 
+        if cfg.ensemble.enabled:
+            raise InputError("--resume: an ensemble run (ensemble.seeds) writes no checkpoint to "
+                             "resume from; train it again")
         if ck is None:
             raise InputError(f"--resume: backend {cfg.backend!r} writes no checkpoint to resume from")
         check_resumable(ck, resume_meta(cfg, dataset.manifest_hash))
@@ -114,6 +128,8 @@ def _run_training(config, data_dir, out_dir, *, neck, epochs, seed, resume, prog
                                                   indent=2, sort_keys=True) + "\n")
     if cfg.model.kind == "hybrid":
         return _run_hybrid(cfg, dataset, geometry, out, data_dir, epochs)
+    if cfg.ensemble.enabled:
+        return _run_ensemble(cfg, dataset, geometry, out, data_dir, progress)
     result = train(cfg, dataset, progress=progress, checkpoint_dir=ck, resume=resume)
     result.history_frame().to_csv(out / "history.csv", index=False)
     plot_history(result.history, out / "loss.png", title=cfg.name)
@@ -152,6 +168,32 @@ def _run_hybrid(cfg: TrainConfig, dataset, geometry, out: Path, data_dir,
     summary = {"name": cfg.name, "neck": geometry.name, "dataset": str(Path(data_dir)),
                "dataset_manifest_hash": dataset.manifest_hash, "finished": True,
                "metrics": metrics, "model": str(out / "model")}
+    write_text_atomic(out / "run.json", json.dumps(_jsonable(summary), indent=2, sort_keys=True) + "\n")
+    return summary
+
+
+def _run_ensemble(cfg: TrainConfig, dataset, geometry, out: Path, data_dir,
+                  progress: bool | None) -> dict[str, Any]:
+    """``ensemble.seeds``: one member per seed (:mod:`neckid.models.ensemble`), written as an
+    ``ensemble`` model folder; ``history.csv`` holds every member's epochs (column ``seed``)."""
+    import pandas as pd
+
+    from neckid.ik.folder import jsonable as _jsonable
+    from neckid.models.ensemble import export_ensemble, train_ensemble
+
+    results = train_ensemble(cfg, dataset, progress=progress)
+    frames = [r.history_frame().assign(seed=s) for s, r in zip(cfg.ensemble.seeds, results)]
+    pd.concat(frames, ignore_index=True)[["seed", *frames[0].columns[:-1]]].to_csv(
+        out / "history.csv", index=False)
+    plot_history([dict(h, seed=s) for s, r in zip(cfg.ensemble.seeds, results) for h in r.history],
+                 out / "loss.png", title=f"{cfg.name} ({len(results)} seeds)")
+    with staged_subfolder(out / "model") as work:
+        metrics = export_ensemble(results, work, geometry, cfg, dataset)
+    metrics["finished"] = True
+    summary = {"name": cfg.name, "neck": geometry.name, "dataset": str(Path(data_dir)),
+               "dataset_manifest_hash": dataset.manifest_hash, "finished": True,
+               "metrics": metrics, "seeds": list(cfg.ensemble.seeds),
+               "members": [r.metrics for r in results], "model": str(out / "model")}
     write_text_atomic(out / "run.json", json.dumps(_jsonable(summary), indent=2, sort_keys=True) + "\n")
     return summary
 
