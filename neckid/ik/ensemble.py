@@ -38,9 +38,10 @@ from __future__ import annotations
 import hashlib
 import math
 import shutil
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping, NamedTuple, Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -54,14 +55,14 @@ from neckid.necks.limits import validate_motor_angles
 
 __all__ = [
     "MEMBERS_DIR",
-    "SPREAD_QUANTILE",
     "SPREAD_FACTOR",
+    "SPREAD_QUANTILE",
+    "EnsembleIK",
     "EnsemblePrediction",
     "SpreadRule",
-    "EnsembleIK",
+    "intersect_domains",
     "member_spread",
     "spread_rule",
-    "intersect_domains",
     "write_ensemble_folder",
 ]
 
@@ -116,7 +117,7 @@ class SpreadRule:
                 "n_reference": self.n_reference, "reference": self.reference}
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> "SpreadRule":
+    def from_dict(cls, d: Mapping[str, Any]) -> SpreadRule:
         return cls(float(d["threshold_rad"]), float(d["quantile"]), float(d["factor"]),
                    float(d["reference_quantile_rad"]), float(d["reference_median_rad"]),
                    int(d["n_reference"]), str(d["reference"]))
@@ -234,7 +235,7 @@ class EnsembleIK(InverseKinematics):
 
     # -- loading -------------------------------------------------------------------------------
     @classmethod
-    def from_folder(cls, mf, geometry: NeckGeometry | None = None, **kwargs: Any) -> "EnsembleIK":
+    def from_folder(cls, mf, geometry: NeckGeometry | None = None, **kwargs: Any) -> EnsembleIK:
         """From a verified ``ensemble`` folder: every member is read and verified as a
         model folder for the ensemble's neck, and its checksum must be the recorded one.
 

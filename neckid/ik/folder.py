@@ -157,7 +157,7 @@ class MemberRecord(_Record):
     path: str = Field(pattern=r"^members/[0-9]+$")
     model_kind: Literal["mlp", "calibrated-cc", "hybrid-cc"]
     sha256: str = Field(pattern=r"^[0-9a-f]{64}$")
-    seed: Optional[int] = None
+    seed: int | None = None
 
 
 class SpreadRecord(_Record):

@@ -349,7 +349,7 @@ class EnsembleConfig:
     spread_factor: Annotated[Float, Field(gt=0.0, le=1000.0)] = SPREAD_FACTOR
 
     @model_validator(mode="after")
-    def _seeds(self) -> "EnsembleConfig":
+    def _seeds(self) -> EnsembleConfig:
         if len(self.seeds) == 1:
             raise FieldError("seeds", list(self.seeds), "an ensemble needs at least 2 seeds "
                              "(leave it empty for one model)")

@@ -20,7 +20,7 @@ from neckid.errors import ConfigError
 from neckid.ik.ensemble import MEMBERS_DIR, write_ensemble_folder
 from neckid.models.config_train import TrainConfig
 
-__all__ = ["member_configs", "train_ensemble", "training_poses", "export_ensemble"]
+__all__ = ["export_ensemble", "member_configs", "train_ensemble", "training_poses"]
 
 
 def member_configs(config: TrainConfig) -> list[TrainConfig]:

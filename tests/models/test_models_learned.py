@@ -120,7 +120,7 @@ def test_learned_ik_needs_no_torch(folders):
 def test_load_model_dispatch_and_static_kinds(folders, tmp_path):
     folder = folders["simple-logistic-raw"][1]
     assert isinstance(load_model(folder), LearnedIK)
-    assert model_kinds() == ("calibrated-cc", "hybrid-cc", "mlp")
+    assert model_kinds() == ("calibrated-cc", "ensemble", "hybrid-cc", "mlp")
     assert all(cls.model_kind == kind for kind, cls in MODEL_KINDS.items())
     import neckid.ik.registry as registry
 
