@@ -202,7 +202,7 @@ def export_run(run: str | Path, out: str | Path, *, onnx: bool = False,
                neck: str | None = None, force: bool = False) -> dict[str, Any]:
     """Turn a run folder, a model folder or a checkpoint into a model folder at ``out``.
 
-    * a model folder (``config.json``): verified, then copied;
+    * a model folder (``config.json``): verified (an ensemble with its members), then copied;
     * a run folder with ``model/``: its model folder, verified, copied;
     * a run folder with only ``checkpoint/`` (an interrupted run), or a
       checkpoint folder: the checkpoint's current weights (the best so far when
@@ -234,7 +234,7 @@ def export_run(run: str | Path, out: str | Path, *, onnx: bool = False,
     else:
         raise ConfigError(f"{run}: neither a model folder, a run folder nor a checkpoint")
     if source is not None:
-        read_model_folder(source)
+        _verify(source)
         if neck is not None:
             _check_neck(source, neck)
     with output_folder(out, command="neckid export", force=force, sources=[("--run", run)]) as work:
@@ -246,10 +246,20 @@ def export_run(run: str | Path, out: str | Path, *, onnx: bool = False,
             from neckid.models.onnx_export import export_onnx
 
             export_onnx(work, work / "model.onnx")
-        read_model_folder(work)
+        _verify(work)
     mf = read_model_folder(out)
     return {"source": kind, "folder": str(out), "model_kind": mf.model_kind,
             "checksum": mf.checksum, "onnx": str(out / "model.onnx") if onnx else None}
+
+
+def _verify(folder: Path) -> None:
+    """Verify a model folder; an ensemble's members too (each against its recorded checksum)."""
+    from neckid.models.folder import read_model_folder
+
+    if read_model_folder(folder).model_kind == "ensemble":
+        from neckid.ik import load_model
+
+        load_model(folder)
 
 
 def _check_neck(folder: Path, neck: str) -> None:

@@ -151,3 +151,22 @@ def test_strict_refuses_a_payload_outside_the_domain(run):
     res = _ik("--model", folder / "model", "--inclination", 15, "--orientation", 40, "--payload", 1.2,
               "--strict")
     assert_user_error(res, "payload_kg=1.2", "outside the training domain [0.0, 0.6] kg")
+
+
+def test_export_copies_the_ensemble_and_refuses_a_tampered_member(run, tmp_path):
+    import shutil
+
+    folder, _ = run
+    res = run_cli("export", "--run", folder, "--out", tmp_path / "out", "--json")
+    assert res.rc == 0, res
+    back = load_model(tmp_path / "out")
+    assert back.model_id == load_model(folder / "model").model_id and back.n_members == 3
+    copy = tmp_path / "run"
+    shutil.copytree(folder, copy)
+    w = copy / "model" / "members" / "1" / "model.safetensors"
+    data = bytearray(w.read_bytes())
+    data[-2] ^= 0x01
+    w.write_bytes(bytes(data))
+    res = run_cli("export", "--run", copy, "--out", tmp_path / "out2")
+    assert_user_error(res, "member 1 refused", "checksum mismatch")
+    assert not (tmp_path / "out2").exists()
