@@ -78,10 +78,11 @@ def _build_wheel(tmp: Path) -> Path:
 
 @pytest.fixture(scope="module")
 def model_folders(tmp_path_factory):
-    """An mlp, a calibrated and a hybrid folder, trained on a small CC dataset."""
+    """An mlp, a calibrated, a hybrid and an ensemble folder, trained on a small CC dataset."""
     pytest.importorskip("torch")
     from neckid.datasets.generator import generate_dataset
     from neckid.ik import CalibratedAnalyticalIK, ConstantCurvatureIK, ResidualConfig
+    from neckid.ik.ensemble import write_ensemble_folder
     from neckid.models.config_train import train_config_from_dict
     from neckid.models.folder import export_model
     from neckid.models.train_hybrid import fit_hybrid
@@ -98,7 +99,9 @@ def model_folders(tmp_path_factory):
     mlp = export_model(train(cfg, ds, progress=False), tmp / "mlp", g)
     cal = CalibratedAnalyticalIK.fit_dataset(g, ds).export(tmp / "cal")
     hyb = fit_hybrid(g, ds, config=ResidualConfig(hidden=(4,), epochs=2)).export(tmp / "hyb")
-    return [mlp, cal, hyb]
+    seed1 = export_model(train(cfg.with_overrides(seed=1), ds, progress=False), tmp / "mlp-1", g)
+    ens = write_ensemble_folder(tmp / "ens", [mlp, seed1], seeds=[0, 1])
+    return [mlp, cal, hyb, ens]
 
 
 def test_wheel_serves_every_kind_without_training_libraries(tmp_path, model_folders):
@@ -120,7 +123,8 @@ def test_wheel_serves_every_kind_without_training_libraries(tmp_path, model_fold
     lines = proc.stdout.splitlines()
     cli = json.loads("\n".join(lines[:-1]))
     result = json.loads(lines[-1].removeprefix("RESULT "))
-    assert [result[str(f)]["kind"] for f in model_folders] == ["mlp", "calibrated-cc", "hybrid-cc"]
+    assert [result[str(f)]["kind"] for f in model_folders] == ["mlp", "calibrated-cc", "hybrid-cc",
+                                                               "ensemble"]
     for folder in model_folders:
         here = load_model(folder)  # the same folder, served by the source tree
         np.testing.assert_allclose(result[str(folder)]["batch"],

@@ -359,8 +359,10 @@ def _domain_grid(ik: InverseKinematics, n_inc: int = 9, n_ori: int = 24,
                  n_pay: int = 5) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """A grid of poses over an IK's training domain (its workspace when it has none), deg."""
     dom = ik.training_domain
-    lo, hi = ((ik.workspace.inclination_min_deg, ik.workspace.inclination_max_deg) if dom is None
-              else dom.inclination_deg)
+    ws = ik.workspace
+    lo, hi = (ws.inclination_min_deg, ws.inclination_max_deg) if dom is None else dom.inclination_deg
+    # Measured training poses may pass the workspace's edge by their noise: stay inside it.
+    lo, hi = max(lo, ws.inclination_min_deg), min(hi, ws.inclination_max_deg)
     pays = [None]
     if ik.payload_aware and dom is not None and dom.payload_kg is not None:
         pays = list(np.linspace(dom.payload_kg[0], dom.payload_kg[1], n_pay))

@@ -250,3 +250,11 @@ def test_loading_an_ensemble_imports_no_training_library(folder):
     assert proc.returncode == 0, proc.stderr[-2000:]
     here = load_model(folder).motor_angles_spread([10.0, 20.0], [0.0, 90.0], [0.1, 0.5])
     np.testing.assert_allclose(json.loads(proc.stdout), here.spread_max_rad, rtol=0, atol=1e-15)
+
+
+def test_a_domain_past_the_workspace_edge_still_gives_a_rule(tmp_path, spring):
+    # Measured training inclinations may pass the workspace's 40 deg by the IMU noise.
+    srcs = member_folders(tmp_path, spring, seeds=(0, 1), inclination_deg=(0.0, 40.3))
+    ens = load_model(write_ensemble_folder(tmp_path / "ens", srcs))
+    assert ens.training_domain.inclination_deg == (0.0, 40.3)
+    assert ens.spread.n_reference > 0 and ens.check_domain(40.0, 0.0, 0.1)
