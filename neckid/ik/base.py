@@ -296,7 +296,8 @@ class InverseKinematics(abc.ABC):
         Outside it, warns with :class:`~neckid.errors.OutOfDomainWarning` naming the
         first value and the range, or raises :class:`~neckid.errors.InputError` when
         ``strict``. Models without a training domain (analytical) always return True.
-        The poses themselves are validated as by :meth:`motor_angles`.
+        The poses themselves are validated as by :meth:`motor_angles`. What counts as
+        outside is :meth:`_outside_domain` (a seed ensemble adds its members' spread).
         """
         poses = validate_poses(inclination_deg, orientation_deg, payload_kg,
                                self.workspace, self.payload_max_kg)
