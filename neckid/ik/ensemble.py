@@ -425,7 +425,8 @@ def write_ensemble_folder(folder: str | Path, member_folders: Sequence[str | Pat
     (``(inclination_deg, orientation_deg, payload_kg)``, the training poses; None: a
     grid over the training domain) with :func:`spread_rule`; then ``config.json`` is
     written with the members' checksums. The caller picks a safe ``folder``
-    (:mod:`neckid.outputs`): existing member folders there are replaced.
+    (:mod:`neckid.outputs`); a ``members/<k>`` already there (other than the source
+    itself) is refused, never replaced.
 
     Raises:
         ModelFolderError: a member folder is refused.
@@ -441,13 +442,17 @@ def write_ensemble_folder(folder: str | Path, member_folders: Sequence[str | Pat
     sources = [Path(f) for f in member_folders]
     loaded = [load_model(f, geometry) for f in sources]
     EnsembleIK(loaded)  # refuse a set that is not an ensemble before anything is copied
+    places = [(f"{MEMBERS_DIR}/{k}", src) for k, src in enumerate(sources)]
+    for rel, src in places:  # all checked before anything is copied
+        dst = folder / rel
+        if dst.resolve() != src.resolve() and (dst.exists() or dst.is_symlink()):
+            # never replaced: it may not be neckid's
+            raise ModelFolderError(f"ensemble folder {folder}: {rel} exists already; write the "
+                                   "ensemble into a new folder")
     records = []
-    for k, src in enumerate(sources):
-        rel = f"{MEMBERS_DIR}/{k}"
+    for k, (rel, src) in enumerate(places):
         dst = folder / rel
         if dst.resolve() != src.resolve():
-            if dst.exists():
-                shutil.rmtree(dst)
             shutil.copytree(src, dst)
         mf = read_model_folder(dst, geometry)
         records.append({"path": rel, "model_kind": mf.model_kind, "sha256": mf.checksum,

@@ -258,3 +258,14 @@ def test_a_domain_past_the_workspace_edge_still_gives_a_rule(tmp_path, spring):
     ens = load_model(write_ensemble_folder(tmp_path / "ens", srcs))
     assert ens.training_domain.inclination_deg == (0.0, 40.3)
     assert ens.spread.n_reference > 0 and ens.check_domain(40.0, 0.0, 0.1)
+
+
+def test_writing_never_replaces_a_folder_there(tmp_path, spring):
+    srcs = member_folders(tmp_path, spring, seeds=(0, 1))
+    keep = tmp_path / "ens" / "members" / "1" / "notes.txt"
+    keep.parent.mkdir(parents=True)
+    keep.write_text("mine")
+    with pytest.raises(ModelFolderError, match="members/1 exists already"):
+        write_ensemble_folder(tmp_path / "ens", srcs)
+    assert keep.read_text() == "mine"
+    assert not (tmp_path / "ens" / "members" / "0").exists()  # nothing copied before the refusal
