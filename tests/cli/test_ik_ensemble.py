@@ -77,6 +77,10 @@ def test_train_refuses_bad_seeds_and_resume(run, tmp_path):
         res = run_cli("train", "--config", src / "cfg.yaml", "--data", src / "data", "--out",
                       tmp_path / "x", "--seeds", seeds)
         assert_user_error(res, "ensemble.seeds", what)
+    res = run_cli("train", "--config", src / "cfg.yaml", "--data", src / "data", "--out",
+                  tmp_path / "x", "--seeds", "1,a")
+    assert_user_error(res, "--seeds='1,a': wrong type, expected a comma-separated list of integers")
+    assert not (tmp_path / "x").exists()
     res = run_cli("train", "--config", src / "cfg.yaml", "--data", src / "data", "--out", folder,
                   "--seeds", "0,1,2", "--resume")
     assert_user_error(res, "--resume", "ensemble")
