@@ -211,6 +211,60 @@ def per_kind_folds(ds, folds: Sequence[Fold]) -> list[Fold]:
     return out
 
 
+def calibrated_forward_deg(params, theta_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The pose (deg) that motor angles (rad, (n, 3)) give under a fitted calibrated model.
+
+    Inverts :func:`neckid.ik.calibrated.calibrated_motor_angles` (thesis Eq. 3.14-3.17
+    with fitted geometry and offsets): with u_i = R (theta_i - o_i), the cable terms
+    are u_i = c + X cos(phi_i) + Y sin(phi_i), (X, Y) = 2 r sin(alpha/2) (cos b, sin b),
+    b = beta + orientation offset; the three equations give (c, X, Y) exactly. The
+    pose comes from the differential part (X, Y) only, as the group's own forward
+    kinematics does (neckid/datasets/humasoft_sources.py): the common mode c is
+    where the session zero and pre-tension sit. Returns inclination and
+    orientation in degrees.
+    """
+    th = np.asarray(theta_rad, float).reshape(-1, 3)
+    u = (th - np.asarray(params.offsets_rad)) * params.winch_radius_m
+    phi = np.asarray(params.cable_angles_rad, float)
+    m = np.column_stack([np.ones(3), np.cos(phi), np.sin(phi)])
+    c_xy = np.linalg.solve(m, u.T).T
+    x, y = c_xy[:, 1], c_xy[:, 2]
+    h = np.clip(np.hypot(x, y) / (2.0 * params.anchor_radius_m), 0.0, 1.0)
+    alpha = 2.0 * np.arcsin(h)
+    beta = np.arctan2(y, x) - params.orientation_offset_rad
+    return alpha * RAD2DEG, np.mod(beta * RAD2DEG, 360.0)
+
+
+def tilt_deg(inclination_deg: np.ndarray, orientation_deg: np.ndarray) -> np.ndarray:
+    """The tilt vector (alpha cos beta, alpha sin beta), deg, shape (n, 2): no wrap at 0/360."""
+    a = np.asarray(inclination_deg, float)
+    b = np.deg2rad(np.asarray(orientation_deg, float))
+    return np.column_stack([a * np.cos(b), a * np.sin(b)])
+
+
+def _predict(ik, frame: pd.DataFrame) -> np.ndarray:
+    pay = frame["payload_kg"].to_numpy() if ik.payload_aware else None
+    return np.asarray(ik.motor_angles(frame["inclination_deg"].to_numpy(),
+                                      frame["orientation_deg"].to_numpy(), pay), float).reshape(-1, 3)
+
+
+def _pose_ms(forward_params, theta_rad: np.ndarray, test: pd.DataFrame) -> tuple[float, float, float]:
+    """Mean squared pose errors (deg^2) of the pose ``theta_rad`` gives, through the forward model.
+
+    Returns the inclination error and the tilt-vector error against the measured
+    (IMU) pose, and the tilt-vector shift against the pose the forward model gives
+    for the measured encoders: the pose change the motor-angle error causes, free of
+    the forward model's own error (which the tilt error against the IMU contains).
+    """
+    inc, ori = calibrated_forward_deg(forward_params, theta_rad)
+    meas_inc = test["inclination_deg"].to_numpy(float)
+    tilt = tilt_deg(inc, ori)
+    d_tilt = tilt - tilt_deg(meas_inc, test["orientation_deg"].to_numpy(float))
+    d_shift = tilt - tilt_deg(*calibrated_forward_deg(forward_params, test[_MOTORS].to_numpy()))
+    return (float(np.mean((inc - meas_inc) ** 2)), float(np.mean(np.sum(d_tilt ** 2, axis=1))),
+            float(np.mean(np.sum(d_shift ** 2, axis=1))))
+
+
 def run_lopo(data_dir: str | Path, configs_dir: str | Path, *, seeds: Sequence[int] = (0, 1, 2),
              candidates: Sequence[str] = CANDIDATES, epochs: int | None = None,
              rows_per_pose: int | None = 20, pooling: str = "all", exclude: Sequence[str] = (),
@@ -226,7 +280,15 @@ def run_lopo(data_dir: str | Path, configs_dir: str | Path, *, seeds: Sequence[i
             payload is held out (the treatment of a source flagged inconsistent).
 
     Returns one row per (model, held_out_kg, seed): ``regime``, ``rmse_deg``,
-    ``n_test``, ``n_train``, ``train_time_s``.
+    ``n_test``, ``n_train``, ``train_time_s``, and the pose the predicted motor
+    angles give through a calibrated forward model fitted on the fold's training
+    rows (:func:`calibrated_forward_deg`; per kind: that kind's rows), deg RMS:
+    ``pose_incl_rmse_deg`` and ``pose_tilt_rmse_deg`` against the measured (IMU)
+    pose, ``pose_tilt_shift_deg`` against the forward model's pose of the measured
+    encoders, and ``pose_tilt_floor_deg``, the forward model's own tilt error on the
+    measured encoders (the tilt error of a perfect motor-angle prediction). The
+    calibrated candidate is that forward model's inverse, so its pose errors sit
+    near zero by construction: the pose columns rank the other models.
     """
     from tqdm import tqdm
 
@@ -251,32 +313,51 @@ def run_lopo(data_dir: str | Path, configs_dir: str | Path, *, seeds: Sequence[i
             if not (m in _DETERMINISTIC and s != seeds[0])]
     rows: list[dict[str, Any]] = []
     cache: dict[tuple[int, int], Any] = {}
+    forward: dict[int, Any] = {}
     for i, fold, seed, name in tqdm(jobs, desc="lopo", disable=not progress):
         key = (i, seed)
         if key not in cache:
             cache = {key: fold_dataset(ds, fold, seed)}
         train_ds = cache[key]
+        test = ds.frame.iloc[fold.test_index]
+        if i not in forward:
+            # The pose check's forward model: calibrated on every training row of the
+            # fold (never the held-out payload), the same for every candidate and seed.
+            from neckid.ik.calibrated import CalibratedAnalyticalIK
+
+            cal = CalibratedAnalyticalIK.fit_dataset(geometry, train_ds, split=None).params
+            forward = {i: (cal, _pose_ms(cal, test[_MOTORS].to_numpy(), test)[1])}
+        cal, floor_ms = forward[i]
         t0 = time.perf_counter()
         ik = fit_candidate(name, train_ds, geometry, seed=seed, configs_dir=configs_dir, epochs=epochs)
         dt = time.perf_counter() - t0
-        test = ds.frame.iloc[fold.test_index]
         m = evaluate_ik(ik, test)
+        incl_ms, tilt_ms, shift_ms = _pose_ms(cal, _predict(ik, test), test)
         base = {"model": name, "held_out_kg": fold.held_out_kg, "regime": fold.regime,
                 "n_test": m["n"], "n_train": int(len(train_ds.frame)), "train_time_s": dt}
         # Deterministic models: the same number stands for every seed.
         for s in (seeds if name in _DETERMINISTIC else [seed]):
-            rows.append({**base, "seed": s, "rmse_deg": m["rmse_deg"], "mse": m["mse"]})
+            rows.append({**base, "seed": s, "rmse_deg": m["rmse_deg"], "mse": m["mse"],
+                         "incl_ms": incl_ms, "tilt_ms": tilt_ms, "shift_ms": shift_ms,
+                         "floor_ms": floor_ms})
     df = pd.DataFrame(rows)
+    ms = ["mse", "incl_ms", "tilt_ms", "shift_ms", "floor_ms"]
     if pooling == "per-kind":
         # One number per fold: the RMSE over all its test rows (sub-folds pooled by MSE).
-        df["sse"] = df["mse"] * df["n_test"]
+        for c in ms:
+            df[c] = df[c] * df["n_test"]
         g = df.groupby(["model", "held_out_kg", "regime", "seed"], sort=False)
-        df = g.agg(sse=("sse", "sum"), n_test=("n_test", "sum"), n_train=("n_train", "sum"),
-                   train_time_s=("train_time_s", "sum")).reset_index()
-        df["rmse_deg"] = np.sqrt(df["sse"] / df["n_test"]) * RAD2DEG
-        df = df.drop(columns="sse")
+        df = g.agg(**{c: (c, "sum") for c in ms}, n_test=("n_test", "sum"),
+                   n_train=("n_train", "sum"), train_time_s=("train_time_s", "sum")).reset_index()
+        for c in ms:
+            df[c] = df[c] / df["n_test"]
+        df["rmse_deg"] = np.sqrt(df["mse"]) * RAD2DEG
+    df["pose_incl_rmse_deg"] = np.sqrt(df["incl_ms"])
+    df["pose_tilt_rmse_deg"] = np.sqrt(df["tilt_ms"])
+    df["pose_tilt_shift_deg"] = np.sqrt(df["shift_ms"])
+    df["pose_tilt_floor_deg"] = np.sqrt(df["floor_ms"])
     df["pooling"] = pooling
-    return df.drop(columns=[c for c in ("mse",) if c in df.columns])
+    return df.drop(columns=ms)
 
 
 def summarize(df: pd.DataFrame) -> pd.DataFrame:
