@@ -4,7 +4,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from neckid.cli.common import add_command, add_output_args, emit_json, int_arg, positive_int, seed_int
+from neckid.cli.common import (
+    add_command,
+    add_output_args,
+    emit_json,
+    int_arg,
+    positive_int,
+    seed_int,
+)
 from neckid.errors import InputError
 
 __all__ = ["register", "run"]
@@ -18,8 +25,15 @@ each file against a model fitted to all the others. Writes lopo.csv, lopo.md (th
 table), lopo.png (error against held-out payload), consistency.csv, verdict.json.
 Candidates: neckid/report/realdata_lopo.py (CANDIDATES); configs from --configs.
 
+--preset readme regenerates every table and figure of the README's section "On the real
+necks" (per kind; the two closed-loop files that disagree left out, and again scored;
+the consistency report, the closed-loop evidence, the import report; readme.md holds
+them all); --seeds, --epochs, --rows-per-pose and --models shrink its budget.
+
 examples:
-  neckid evaluate-real --out reports/realdata
+  neckid evaluate-real --preset readme --out reports/realdata
+  neckid evaluate-real --preset readme --out reports/readme-quick --seeds 0 --epochs 20 --rows-per-pose 5
+  neckid evaluate-real --out reports/pooled
   neckid evaluate-real --out reports/quick --seeds 0 1 2 --epochs 60 --rows-per-pose 10
   neckid evaluate-real --out reports/mlp --models calibrated payload-mlp-tilt payload-mlp-sincos --json
   neckid evaluate-real --out reports/per-kind --pooling per-kind --train-exclude frontier_test_000gr.csv frontier_test_200gr.csv
@@ -32,13 +46,15 @@ def register(sub) -> None:
     add_output_args(p, help="report folder to write (never around --data-dir or --configs)")
     p.add_argument("--data-dir", default="data/humasoft", help="the HumaSoft data folder (data/humasoft)")
     p.add_argument("--configs", default="configs/train", help="train configs folder (configs/train)")
+    p.add_argument("--preset", choices=("readme",), default=None,
+                   help="readme: every table of the README's real-data section (see above)")
     p.add_argument("--seeds", type=seed_int("--seeds"), nargs="+", default=[0, 1, 2], help="seeds (0 1 2)")
     p.add_argument("--epochs", type=positive_int("--epochs"), default=None,
-                   help="every network's epochs (default: each config's own)")
+                   help="every network's epochs (default: each config's own; --preset readme: 100)")
     p.add_argument("--rows-per-pose", type=int_arg("--rows-per-pose", 0), default=20,
                    help="evenly spaced settled rows kept per pose (20; 0 keeps all)")
-    p.add_argument("--pooling", choices=("all", "per-kind"), default="all",
-                   help="all: pool every training file; per-kind: one model per recording kind")
+    p.add_argument("--pooling", choices=("all", "per-kind"), default=None,
+                   help="all (default): pool every training file; per-kind: one model per recording kind")
     p.add_argument("--exclude", nargs="+", default=[], metavar="FILE",
                    help="source files left out of training and testing (name them in the report)")
     p.add_argument("--train-exclude", nargs="+", default=[], metavar="FILE",
@@ -53,22 +69,25 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from neckid.report import realdata_lopo as rl
-
     from neckid.outputs import check_output_folder, output_folder
+    from neckid.report import realdata_lopo as rl
 
     sources = [("--data-dir", args.data_dir), ("--configs", args.configs)]
     check_output_folder(args.out, command="neckid evaluate-real", force=args.force, sources=sources)
     if not Path(args.data_dir).is_dir():
         raise InputError(f"--data-dir {args.data_dir!r}: not a folder (the HumaSoft recordings, "
                          "data/humasoft in a clone of neckid)")
-    models = tuple(args.models) if args.models else rl.CANDIDATES
+    models = tuple(args.models) if args.models else (
+        rl.README["candidates"] if args.preset == "readme" else rl.CANDIDATES)
     for m in models:
         if m not in ("analytical-cc", "calibrated") and not (Path(args.configs) / f"{m}.yaml").is_file():
             raise InputError(f"--models {m}: no config {Path(args.configs) / (m + '.yaml')}")
     rows = args.rows_per_pose or None
+    if args.preset == "readme":
+        return _run_readme(args, rl, models, rows, sources)
+    pooling = args.pooling or "all"
     df = rl.run_lopo(args.data_dir, args.configs, seeds=tuple(args.seeds), candidates=models,
-                     epochs=args.epochs, rows_per_pose=rows, pooling=args.pooling,
+                     epochs=args.epochs, rows_per_pose=rows, pooling=pooling,
                      exclude=tuple(args.exclude), train_exclude=tuple(args.train_exclude),
                      progress=True)
     cons = None
@@ -80,15 +99,46 @@ def run(args) -> int:
             rows_per_pose=rows, scope=scope, progress=True) for scope in ("kind", "all")],
             ignore_index=True)
     info = {"seeds": list(args.seeds), "epochs": args.epochs, "rows_per_pose": rows,
-            "models": list(models), "pooling": args.pooling, "excluded": list(args.exclude),
+            "models": list(models), "pooling": pooling, "excluded": list(args.exclude),
             "train_excluded": list(args.train_exclude)}
     with output_folder(args.out, command="neckid evaluate-real", force=args.force,
                        sources=sources) as work:
         rl.write_report(work, df, cons, info)
     paths = rl.report_paths(Path(args.out), with_consistency=cons is not None)
+    return _finish(args, rl, df, paths)
+
+
+def _finish(args, rl, df, paths) -> int:
     if args.json:
         emit_json({**rl.verdict(df), "files": {k: str(v) for k, v in paths.items()}})
     else:
         print(paths["md"].read_text(), end="")
+        print(f"wrote {', '.join(str(p) for p in paths.values())}")
+    return 0
+
+
+def _run_readme(args, rl, models, rows, sources) -> int:
+    from neckid.outputs import output_folder
+
+    # The preset fixes the treatment; only the budget may be shrunk.
+    for flag, given in (("--pooling", args.pooling), ("--exclude", args.exclude),
+                        ("--train-exclude", args.train_exclude), ("--no-consistency", args.no_consistency),
+                        ("--consistency-model", args.consistency_model != "calibrated")):
+        if given:
+            raise InputError(f"{flag}: not with --preset readme (it fixes per-kind pooling, leaves out "
+                             f"{' and '.join(rl.FLAGGED)} and scores them again; drop {flag})")
+    epochs = args.epochs if args.epochs is not None else rl.README["epochs"]
+    parts = rl.readme_report(args.data_dir, args.configs, seeds=tuple(args.seeds), epochs=epochs,
+                             rows_per_pose=rows, candidates=models, progress=True)
+    info = {"preset": "readme", "seeds": list(args.seeds), "epochs": epochs, "rows_per_pose": rows,
+            "models": list(models), "pooling": rl.README["pooling"]}
+    with output_folder(args.out, command="neckid evaluate-real", force=args.force,
+                       sources=sources) as work:
+        written = rl.write_readme_report(work, parts, info)
+    paths = {k: Path(args.out) / v.name for k, v in written.items()}
+    if args.json:
+        emit_json({**rl.verdict(parts["lopo"]), "files": {k: str(v) for k, v in paths.items()}})
+    else:
+        print(paths["readme"].read_text(), end="")
         print(f"wrote {', '.join(str(p) for p in paths.values())}")
     return 0

@@ -42,9 +42,10 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -52,9 +53,39 @@ import pandas as pd
 from neckid.ik.metrics import evaluate_ik
 from neckid.units import RAD2DEG
 
-__all__ = ["CANDIDATES", "THESIS", "ANALYTICAL", "Fold", "spring_sources", "load_spring_data",
-           "lopo_folds", "fold_dataset", "run_lopo", "summarize", "verdict", "source_consistency",
-           "write_report", "per_kind_folds", "markdown", "plot", "fit_candidate", "thin_poses"]
+__all__ = [
+    "ANALYTICAL",
+    "CANDIDATES",
+    "FLAGGED",
+    "FLAGGED_REASON",
+    "README",
+    "THESIS",
+    "Fold",
+    "calibrated_forward_deg",
+    "closed_loop_evidence",
+    "fit_candidate",
+    "fold_dataset",
+    "import_table",
+    "load_spring_data",
+    "lopo_folds",
+    "markdown",
+    "payload_of",
+    "per_kind_folds",
+    "plot",
+    "pose_summary",
+    "readme_markdown",
+    "readme_report",
+    "report_paths",
+    "run_lopo",
+    "source_consistency",
+    "spring_sources",
+    "summarize",
+    "thin_poses",
+    "tilt_deg",
+    "verdict",
+    "write_readme_report",
+    "write_report",
+]
 
 #: "analytical-cc", "calibrated", or the name of a train config in configs/train.
 CANDIDATES: tuple[str, ...] = (
@@ -90,7 +121,7 @@ def thin_poses(frame: pd.DataFrame, rows_per_pose: int | None) -> pd.DataFrame:
     if rows_per_pose is None:
         return frame.reset_index(drop=True)
     keep = []
-    for _, idx in frame.groupby("pose_id", sort=False).indices.items():
+    for idx in frame.groupby("pose_id", sort=False).indices.values():
         pick = np.unique(np.linspace(0, len(idx) - 1, min(rows_per_pose, len(idx))).round().astype(int))
         keep.append(idx[pick])
     return frame.iloc[np.sort(np.concatenate(keep))].reset_index(drop=True)
@@ -334,7 +365,7 @@ def run_lopo(data_dir: str | Path, configs_dir: str | Path, *, seeds: Sequence[i
         m = evaluate_ik(ik, test)
         incl_ms, tilt_ms, shift_ms = _pose_ms(cal, _predict(ik, test), test)
         base = {"model": name, "held_out_kg": fold.held_out_kg, "regime": fold.regime,
-                "n_test": m["n"], "n_train": int(len(train_ds.frame)), "train_time_s": dt}
+                "n_test": m["n"], "n_train": len(train_ds.frame), "train_time_s": dt}
         # Deterministic models: the same number stands for every seed.
         for s in (seeds if name in _DETERMINISTIC else [seed]):
             rows.append({**base, "seed": s, "rmse_deg": m["rmse_deg"], "mse": m["mse"],
@@ -458,6 +489,135 @@ def source_consistency(data_dir: str | Path, configs_dir: str | Path, *, model: 
     return out
 
 
+def closed_loop_evidence(data_dir: str | Path, rest_rows: int = 2) -> pd.DataFrame:
+    """What separates each closed-loop file from the others: zero, offset, orientation, unit or gain.
+
+    Every closed-loop run (data/humasoft/spring-closed-loop: three runs of 5 s per
+    file, the clock restarting at 0) starts at rest. Per file:
+
+    * ``rest_encoder_max_deg``: the largest |encoder| (deg, converted) over rows
+      1..``rest_rows`` of each run (row 0 can be the previous run's last IMU
+      sample): an encoder zero needs no test label, and this is it;
+    * ``rest_imu_incl_deg``: the largest median IMU inclination over those rows
+      (the IMU's zero at rest);
+    * ``fk_scale``: the deg-per-unit factor that makes the group's forward
+      kinematics reproduce the file's own kinematics column
+      (:func:`neckid.datasets.humasoft_sources.closed_loop_scale`): a unit;
+    * against the median over the *other* closed-loop files of the settled motor
+      angles (deg, :data:`SETTLE_S` window) at the same commanded pose:
+      ``rmse_deg`` as recorded, ``offset_rmse_deg`` after the best per-motor offset
+      (``offset_deg``, 3 parameters: a zero or pre-tension), ``gain`` and
+      ``gain_rmse_deg`` after the best common gain (1 parameter), ``gain_lo`` /
+      ``gain_hi`` the best gain per commanded orientation, and ``ori_shift_deg`` the
+      mean difference of the settled IMU orientation (an orientation offset).
+
+    The offset and gain fits use the file's own motor angles (test labels): they
+    say which explanation fits, not a correction a model could apply unseen.
+    """
+    from neckid.csvio import read_numeric_csv
+    from neckid.datasets.humasoft_sources import (
+        CLOSED_LOOP_DEG_PER_UNIT,
+        SETTLE_S,
+        closed_loop_scale,
+        fit_group_fk,
+    )
+
+    d = Path(data_dir)
+    paths = sorted((d / "spring-closed-loop").glob("frontier_test_*gr.csv"))
+    if not paths:
+        from neckid.errors import InputError
+
+        raise InputError(f"{d}: no closed-loop recordings (spring-closed-loop/frontier_test_*gr.csv)")
+    fk = fit_group_fk(sorted((d / "spring-open-loop").glob("spring_test_*gr.csv")))
+    enc_cols = ("encoder1", "encoder2", "encoder3")
+    per: dict[str, dict[str, Any]] = {}
+    for p in paths:
+        t = read_numeric_csv(p, required=("time", "orientation_target", "inclination_sensor",
+                                          "orientation_sensor", *enc_cols),
+                             extra="ignore", label=f"humasoft file {p}")
+        enc = np.column_stack([t[c] for c in enc_cols]) * CLOSED_LOOP_DEG_PER_UNIT
+        time_s = np.asarray(t["time"], float)
+        starts = np.flatnonzero(np.r_[True, np.diff(time_s) < 0])
+        rest_enc, rest_imu, settled, imu_ori = [], [], {}, {}
+        for k, s0 in enumerate(starts):
+            s1 = starts[k + 1] if k + 1 < len(starts) else len(time_s)
+            rest = slice(s0 + 1, min(s0 + 1 + rest_rows, s1))
+            rest_enc.append(np.abs(enc[rest]).max())
+            rest_imu.append(float(np.median(t["inclination_sensor"][rest])))
+            run = np.arange(s0, s1)
+            keep = run[time_s[run] - time_s[s0] >= SETTLE_S["closed-loop"] - 1e-9]
+            target = float(t["orientation_target"][s0])
+            settled[target] = enc[keep].mean(axis=0)
+            # Circular mean: the IMU orientation can straddle 0 = 360 deg.
+            b = np.deg2rad(t["orientation_sensor"][keep])
+            imu_ori[target] = float(np.rad2deg(np.arctan2(np.sin(b).mean(), np.cos(b).mean())))
+        per[p.name] = {"rest_encoder_max_deg": float(max(rest_enc)), "rest_imu_incl_deg": float(max(rest_imu)),
+                       "fk_scale": closed_loop_scale(p, fk)["scale"], "settled": settled, "ori": imu_ori}
+    rows = []
+    for name, e in per.items():
+        targets = sorted(e["settled"])
+        others = [o for o in per if o != name]
+        ref = np.array([np.median([per[o]["settled"][g] for o in others], axis=0) for g in targets])
+        ref_ori = np.array([np.median([per[o]["ori"][g] for o in others]) for g in targets])
+        y = np.array([e["settled"][g] for g in targets])
+        r = y - ref
+        gain = float(ref.ravel() @ y.ravel() / (ref.ravel() @ ref.ravel()))
+        per_gain = [float(ref[i] @ y[i] / (ref[i] @ ref[i])) for i in range(len(targets))]
+        ori = np.array([e["ori"][g] for g in targets])
+        rows.append({"source": name, "payload_kg": payload_of(name),
+                     "rest_encoder_max_deg": e["rest_encoder_max_deg"],
+                     "rest_imu_incl_deg": e["rest_imu_incl_deg"], "fk_scale": e["fk_scale"],
+                     "rmse_deg": float(np.sqrt(np.mean(r ** 2))),
+                     "offset_rmse_deg": float(np.sqrt(np.mean((r - r.mean(axis=0)) ** 2))),
+                     "offset_deg": " ".join(f"{v:+.1f}" for v in r.mean(axis=0)),
+                     "gain": gain, "gain_rmse_deg": float(np.sqrt(np.mean((y - gain * ref) ** 2))),
+                     "gain_lo": min(per_gain), "gain_hi": max(per_gain),
+                     "ori_shift_deg": float(np.mean((ori - ref_ori + 180.0) % 360.0 - 180.0))})
+    return pd.DataFrame(rows)
+
+
+def import_table(data_dir: str | Path) -> pd.DataFrame:
+    """The importer's report of every motor recording under ``data_dir``, one row per file group.
+
+    Each file of data/humasoft (spring open loop, closed loop, the three necks' step
+    tests) through :func:`neckid.datasets.humasoft.import_humasoft`
+    (:func:`neckid.datasets.humasoft_sources.describe_sources`); files with the same
+    kind, unit and counts share a row.
+    """
+    from neckid.datasets.humasoft import import_humasoft
+    from neckid.datasets.humasoft_sources import describe_sources
+
+    d = Path(data_dir)
+    paths = (sorted((d / "spring-open-loop").glob("*.csv")) + sorted((d / "spring-closed-loop").glob("*.csv"))
+             + sorted((d / "three-necks-step").glob("test_*.csv")))
+    notes = import_humasoft(paths).manifest["sources"]
+    rows = []
+    for n, r in zip(notes, describe_sources(notes)):
+        scale = n.get("deg_per_encoder_unit", 1.0)
+        unit = ("deg (motor targets' gain ~1)" if scale == 1.0 else
+                f"{scale:g} deg per unit (own FK column)")
+        rows.append({"file": r["file"], "kind": r["kind"], "encoder unit": unit, "rows": r["rows"],
+                     "kept": r["kept"], "dropped (settling)": r["dropped_settling"],
+                     "dropped (out of range)": r["dropped_out_of_range"]})
+    full = pd.DataFrame(rows)
+    keys = ["kind", "encoder unit", "rows", "kept", "dropped (settling)", "dropped (out of range)"]
+    out = []
+    for k, g in full.groupby(keys, sort=False):
+        names = list(g["file"])
+        files = ", ".join(names) if len(names) <= 2 else f"{len(names)} files, {names[0]} .. {names[-1]}"
+        out.append({"files": files, **dict(zip(keys, k))})
+    total = {"files": f"all {len(full)}", "kind": "", "encoder unit": "",
+             **{c: int(full[c].sum()) for c in keys[2:]}}
+    return pd.DataFrame([*out, total])
+
+
+def payload_of(name: str) -> float:
+    """The payload (kg) a HumaSoft file name states (``_<N>gr``)."""
+    from neckid.datasets.humasoft import payload_from_name
+
+    return float(payload_from_name(name))
+
+
 def _md_table(frame: pd.DataFrame, floatfmt: str = "{:.2f}") -> str:
     cols = list(frame.columns)
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
@@ -467,8 +627,25 @@ def _md_table(frame: pd.DataFrame, floatfmt: str = "{:.2f}") -> str:
     return "\n".join(lines)
 
 
-def markdown(df: pd.DataFrame, consistency: pd.DataFrame | None = None) -> str:
-    """The LOPO table (mean +- sd over seeds), the verdict and the consistency report."""
+def pose_summary(df: pd.DataFrame) -> pd.DataFrame:
+    """Per model: the pose columns of :func:`run_lopo` (deg), mean over folds and seeds per regime."""
+    cols = {"pose_tilt_rmse_deg": "tilt vs IMU", "pose_tilt_shift_deg": "tilt shift",
+            "pose_incl_rmse_deg": "incl. vs IMU"}
+    out = []
+    for name in dict.fromkeys(df["model"]):
+        sub = df[df["model"] == name]
+        row: dict[str, Any] = {"model": name}
+        for regime, short in (("interpolation", "interp."), ("extrapolation", "extrap.")):
+            r = sub[sub["regime"] == regime]
+            for c, label in cols.items():
+                row[f"{short} {label}"] = float(r[c].mean()) if len(r) else float("nan")
+        out.append(row)
+    return pd.DataFrame(out)
+
+
+def markdown(df: pd.DataFrame, consistency: pd.DataFrame | None = None, *,
+             title: str = "Leave-one-payload-out, spring neck") -> str:
+    """The LOPO table (mean +- sd over seeds), the verdict, the pose errors and the consistency report."""
     s = summarize(df)
     pays = sorted(df["held_out_kg"].unique())
     show = pd.DataFrame({"model": s["model"]})
@@ -478,9 +655,9 @@ def markdown(df: pd.DataFrame, consistency: pd.DataFrame | None = None) -> str:
     show["extrap. mean"] = [f"{m:.2f} ± {sd:.2f}" for m, sd in zip(s["extrapolation mean"], s["extrapolation sd"])]
     v = verdict(df)
     seeds = sorted(df["seed"].unique())
-    text = [f"Leave-one-payload-out, spring neck, motor-angle RMSE (deg), mean ± sd over seeds "
-            f"{', '.join(map(str, seeds))}; columns: the held-out payload "
-            f"(0 and 1 kg: extrapolation).", "", _md_table(show), "",
+    text = [(f"{title}, motor-angle RMSE (deg), mean ± sd over seeds "
+             f"{', '.join(map(str, seeds))}; columns: the held-out payload "
+             f"(0 and 1 kg: extrapolation)."), "", _md_table(show), "",
             f"Recommended (lowest interpolation mean): **{v['recommended']}**, "
             f"{v['interpolation_mean_deg']:.2f} deg on the inner payloads "
             f"({'meets' if v['meets_threshold'] else 'misses'} {v['threshold_deg']:g} deg"
@@ -488,12 +665,24 @@ def markdown(df: pd.DataFrame, consistency: pd.DataFrame | None = None) -> str:
             f"{v['extrapolation_mean_deg']:.2f} deg at 0 and 1 kg. Smallest margin over the thesis "
             "configs and the analytical models per interpolation fold (deg, positive: it wins): "
             + ", ".join(f"{k} kg {m:+.2f}" for k, m in v["margins_deg"].items()) + "."]
+    if "pose_tilt_rmse_deg" in df.columns:
+        floor = df.groupby("regime")["pose_tilt_floor_deg"].mean()
+        text += ["", "Pose error the predicted motor angles cause (deg RMS, mean over folds and seeds), "
+                 "through the calibrated forward model fitted on each fold's training rows: the "
+                 "tilt vector (alpha cos beta, alpha sin beta) and the inclination against the IMU, "
+                 "and the tilt shift against the forward model's pose of the measured encoders. "
+                 "The forward model's own tilt error on the measured encoders (a perfect "
+                 "prediction's) is "
+                 + ", ".join(f"{floor[r]:.2f} deg ({r})" for r in ("interpolation", "extrapolation")
+                             if r in floor.index)
+                 + "; the calibrated model is that forward model's inverse, so its pose errors are "
+                 "near zero by construction.", "", _md_table(pose_summary(df))]
     if consistency is not None:
         c = consistency.copy()
         c["flagged"] = c["flagged"].map({True: "FLAGGED", False: ""})
-        text += ["", "Per-source consistency: RMSE and bias (deg) of each file under a model fitted "
-                 "to the other files (scope kind: of the same recording kind; all: every other "
-                 "file); flagged above the limit, twice the median (per kind for scope kind).", "",
+        text += ["", ("Per-source consistency: RMSE and bias (deg) of each file under a model fitted "
+                      "to the other files (scope kind: of the same recording kind; all: every other "
+                      "file); flagged above the limit, twice the median (per kind for scope kind)."), "",
                  _md_table(c)]
     return "\n".join(text) + "\n"
 
@@ -544,3 +733,81 @@ def write_report(out: str | Path, df: pd.DataFrame, consistency: pd.DataFrame | 
         consistency.to_csv(paths["consistency"], index=False)
     paths["verdict"].write_text(json.dumps({**verdict(df), **(info or {})}, indent=2) + "\n")
     return paths
+
+
+#: The closed-loop sessions left out of the README's table, training and scoring alike:
+#: their motor angles need a 1.3 / 1.6 times larger gain than the other four files'
+#: at the same IMU pose, which no zero, offset, orientation or unit explains
+#: (:func:`closed_loop_evidence`; data/humasoft/README.md).
+FLAGGED = ("frontier_test_000gr.csv", "frontier_test_200gr.csv")
+FLAGGED_REASON = ("at the same IMU pose their motor angles are 1.3 and 1.6 times the other closed-loop "
+                  "files' (a gain, 1.09 to 1.76 per orientation); their encoders start each run at "
+                  "zero, their unit fits like the others' and a per-motor offset leaves 9 and 15 deg, "
+                  "so no label-free correction exists")
+
+#: ``neckid evaluate-real --preset readme``: the README's real-data section.
+README = {"seeds": (0, 1, 2), "epochs": 100, "rows_per_pose": 20, "pooling": "per-kind",
+          "candidates": CANDIDATES}
+
+
+def readme_report(data_dir: str | Path, configs_dir: str | Path, *, seeds: Sequence[int] = README["seeds"],
+                  epochs: int | None = README["epochs"], rows_per_pose: int | None = README["rows_per_pose"],
+                  candidates: Sequence[str] = README["candidates"], progress: bool = True) -> dict[str, Any]:
+    """Every table of the README's real-data section, at the given budget.
+
+    ``lopo``: per kind, the :data:`FLAGGED` files left out of training and scoring;
+    ``lopo_scored``: the same with those files scored (never trained on);
+    ``consistency`` (scopes kind and all), ``evidence`` (:func:`closed_loop_evidence`)
+    and ``imports`` (:func:`import_table`).
+    """
+    common = {"seeds": tuple(seeds), "candidates": tuple(candidates), "epochs": epochs,
+              "rows_per_pose": rows_per_pose, "pooling": README["pooling"], "progress": progress}
+    main = run_lopo(data_dir, configs_dir, exclude=FLAGGED, **common)
+    scored = run_lopo(data_dir, configs_dir, train_exclude=FLAGGED, **common)
+    cons = pd.concat([source_consistency(data_dir, configs_dir, rows_per_pose=rows_per_pose, scope=scope,
+                                         progress=progress) for scope in ("kind", "all")],
+                     ignore_index=True)
+    return {"lopo": main, "lopo_scored": scored, "consistency": cons,
+            "evidence": closed_loop_evidence(data_dir), "imports": import_table(data_dir)}
+
+
+def readme_markdown(parts: dict[str, Any]) -> str:
+    """The README section's tables from :func:`readme_report`'s parts."""
+    ev = parts["evidence"][["source", "payload_kg", "rest_encoder_max_deg", "rest_imu_incl_deg", "fk_scale",
+                            "rmse_deg", "offset_rmse_deg", "gain", "gain_lo", "gain_hi", "gain_rmse_deg",
+                            "ori_shift_deg"]]
+    kind = parts["consistency"]
+    kind = kind[kind["scope"] == "kind"][["source", "kind", "payload_kg", "rmse_deg", "bias_deg", "flagged"]]
+    flagged = ", ".join(FLAGGED)
+    return "\n".join([
+        "Import report (neckid dataset import-humasoft), every motor recording:", "",
+        _md_table(parts["imports"]), "",
+        ("Closed-loop sessions against the median of the other closed-loop files at the same "
+         "commanded pose (settled motor angles, deg): rest rows, unit, and the best per-motor "
+         "offset or common gain."), "", _md_table(ev, "{:.3f}"), "",
+        ("Per-source consistency within each recording kind (each file under the calibrated "
+         "model of the other files of its kind):"), "", _md_table(kind), "",
+        markdown(parts["lopo"], title=f"Per kind, {flagged} left out (training and scoring)"),
+        markdown(parts["lopo_scored"], title=f"Per kind, {flagged} scored but never trained on"),
+    ])
+
+
+def write_readme_report(out: str | Path, parts: dict[str, Any], info: dict[str, Any] | None = None
+                        ) -> dict[str, Path]:
+    """:func:`write_report` of the main table, and the other parts beside it (readme.md: all tables)."""
+    import json
+
+    out = Path(out)
+    paths = write_report(out, parts["lopo"], parts["consistency"],
+                         {**(info or {}), "excluded": list(FLAGGED), "excluded_reason": FLAGGED_REASON})
+    extra = {"scored_csv": out / "lopo-scored.csv", "scored_md": out / "lopo-scored.md",
+             "evidence": out / "evidence.csv", "imports": out / "imports.csv", "readme": out / "readme.md"}
+    parts["lopo_scored"].to_csv(extra["scored_csv"], index=False)
+    extra["scored_md"].write_text(markdown(parts["lopo_scored"], parts["consistency"]))
+    parts["evidence"].to_csv(extra["evidence"], index=False)
+    parts["imports"].to_csv(extra["imports"], index=False)
+    extra["readme"].write_text(readme_markdown(parts))
+    v = json.loads(paths["verdict"].read_text())
+    v["with_flagged_scored"] = verdict(parts["lopo_scored"])
+    paths["verdict"].write_text(json.dumps(v, indent=2) + "\n")
+    return {**paths, **extra}
