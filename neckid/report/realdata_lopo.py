@@ -296,10 +296,30 @@ def _pose_ms(forward_params, theta_rad: np.ndarray, test: pd.DataFrame) -> tuple
             float(np.mean(np.sum(d_shift ** 2, axis=1))))
 
 
+def _same_command_ms(train: pd.DataFrame, test: pd.DataFrame) -> tuple[float, int]:
+    """Mean squared error (rad^2) of the training rows' mean motor angles at each test row's
+    commanded pose, and the number of test rows that have one.
+
+    The answer of the other sessions to the same command: their spread is the
+    session-to-session disagreement (data/humasoft/README.md), a reference for what
+    a model of the measured pose alone achieves on a held-out session. Not an IK (it
+    needs the command); NaN where no training row shares a test row's command.
+    """
+    keys = ["cmd_inclination_deg", "cmd_orientation_deg"]
+    ref = train.groupby(keys)[_MOTORS].mean()
+    idx = pd.MultiIndex.from_frame(test[keys])
+    have = idx.isin(ref.index)
+    if not have.any():
+        return float("nan"), 0
+    err = ref.loc[idx[have]].to_numpy() - test.loc[have, _MOTORS].to_numpy()
+    return float(np.mean(err ** 2)), int(have.sum())
+
+
 def run_lopo(data_dir: str | Path, configs_dir: str | Path, *, seeds: Sequence[int] = (0, 1, 2),
              candidates: Sequence[str] = CANDIDATES, epochs: int | None = None,
              rows_per_pose: int | None = 20, pooling: str = "all", exclude: Sequence[str] = (),
-             train_exclude: Sequence[str] = (), progress: bool = True) -> pd.DataFrame:
+             train_exclude: Sequence[str] = (), held_out: Sequence[float] | None = None,
+             progress: bool = True) -> pd.DataFrame:
     """Motor-angle RMSE (deg) of every candidate in every fold and seed.
 
     Args:
@@ -309,6 +329,8 @@ def run_lopo(data_dir: str | Path, configs_dir: str | Path, *, seeds: Sequence[i
         exclude: source files left out entirely (:func:`load_spring_data`).
         train_exclude: source files never trained on but still scored when their
             payload is held out (the treatment of a source flagged inconsistent).
+        held_out: run only the folds of these payloads (kg; None: every fold); the
+            regimes stay those of the full set of payload levels.
 
     Returns one row per (model, held_out_kg, seed): ``regime``, ``rmse_deg``,
     ``n_test``, ``n_train``, ``train_time_s``, and the pose the predicted motor
@@ -317,7 +339,9 @@ def run_lopo(data_dir: str | Path, configs_dir: str | Path, *, seeds: Sequence[i
     ``pose_incl_rmse_deg`` and ``pose_tilt_rmse_deg`` against the measured (IMU)
     pose, ``pose_tilt_shift_deg`` against the forward model's pose of the measured
     encoders, and ``pose_tilt_floor_deg``, the forward model's own tilt error on the
-    measured encoders (the tilt error of a perfect motor-angle prediction). The
+    measured encoders (the tilt error of a perfect motor-angle prediction);
+    ``same_command_rmse_deg``: the training rows' mean motor angles at the test
+    rows' commanded poses against the encoders (:func:`_same_command_ms`). The
     calibrated candidate is that forward model's inverse, so its pose errors sit
     near zero by construction: the pose columns rank the other models.
     """
@@ -338,6 +362,9 @@ def run_lopo(data_dir: str | Path, configs_dir: str | Path, *, seeds: Sequence[i
         bad = ds.frame["source"].isin(list(train_exclude)).to_numpy()
         folds = [Fold(fo.held_out_kg, fo.regime, fo.train_index[~bad[fo.train_index]], fo.test_index)
                  for fo in folds]
+    if held_out is not None:
+        keep = np.round(np.asarray(held_out, float), 6)
+        folds = [fo for fo in folds if np.isclose(fo.held_out_kg, keep).any()]
     if pooling == "per-kind":
         folds = per_kind_folds(ds, folds)
     jobs = [(i, f, s, m) for i, f in enumerate(folds) for s in seeds for m in candidates
@@ -357,8 +384,9 @@ def run_lopo(data_dir: str | Path, configs_dir: str | Path, *, seeds: Sequence[i
             from neckid.ik.calibrated import CalibratedAnalyticalIK
 
             cal = CalibratedAnalyticalIK.fit_dataset(geometry, train_ds, split=None).params
-            forward = {i: (cal, _pose_ms(cal, test[_MOTORS].to_numpy(), test)[1])}
-        cal, floor_ms = forward[i]
+            forward = {i: (cal, _pose_ms(cal, test[_MOTORS].to_numpy(), test)[1],
+                           *_same_command_ms(train_ds.frame, test))}
+        cal, floor_ms, ref_ms, n_ref = forward[i]
         t0 = time.perf_counter()
         ik = fit_candidate(name, train_ds, geometry, seed=seed, configs_dir=configs_dir, epochs=epochs)
         dt = time.perf_counter() - t0
@@ -370,25 +398,28 @@ def run_lopo(data_dir: str | Path, configs_dir: str | Path, *, seeds: Sequence[i
         for s in (seeds if name in _DETERMINISTIC else [seed]):
             rows.append({**base, "seed": s, "rmse_deg": m["rmse_deg"], "mse": m["mse"],
                          "incl_ms": incl_ms, "tilt_ms": tilt_ms, "shift_ms": shift_ms,
-                         "floor_ms": floor_ms})
+                         "floor_ms": floor_ms, "ref_ms": ref_ms, "n_ref": n_ref})
     df = pd.DataFrame(rows)
     ms = ["mse", "incl_ms", "tilt_ms", "shift_ms", "floor_ms"]
     if pooling == "per-kind":
         # One number per fold: the RMSE over all its test rows (sub-folds pooled by MSE).
         for c in ms:
             df[c] = df[c] * df["n_test"]
+        df["ref_ms"] = df["ref_ms"].fillna(0.0) * df["n_ref"]
         g = df.groupby(["model", "held_out_kg", "regime", "seed"], sort=False)
-        df = g.agg(**{c: (c, "sum") for c in ms}, n_test=("n_test", "sum"),
+        df = g.agg(**{c: (c, "sum") for c in (*ms, "ref_ms", "n_ref")}, n_test=("n_test", "sum"),
                    n_train=("n_train", "sum"), train_time_s=("train_time_s", "sum")).reset_index()
         for c in ms:
             df[c] = df[c] / df["n_test"]
+        df["ref_ms"] = df["ref_ms"] / df["n_ref"].where(df["n_ref"] > 0)
         df["rmse_deg"] = np.sqrt(df["mse"]) * RAD2DEG
     df["pose_incl_rmse_deg"] = np.sqrt(df["incl_ms"])
     df["pose_tilt_rmse_deg"] = np.sqrt(df["tilt_ms"])
     df["pose_tilt_shift_deg"] = np.sqrt(df["shift_ms"])
     df["pose_tilt_floor_deg"] = np.sqrt(df["floor_ms"])
+    df["same_command_rmse_deg"] = np.sqrt(df["ref_ms"]) * RAD2DEG
     df["pooling"] = pooling
-    return df.drop(columns=ms)
+    return df.drop(columns=[*ms, "ref_ms"])
 
 
 def summarize(df: pd.DataFrame) -> pd.DataFrame:
@@ -665,6 +696,12 @@ def markdown(df: pd.DataFrame, consistency: pd.DataFrame | None = None, *,
             f"{v['extrapolation_mean_deg']:.2f} deg at 0 and 1 kg. Smallest margin over the thesis "
             "configs and the analytical models per interpolation fold (deg, positive: it wins): "
             + ", ".join(f"{k} kg {m:+.2f}" for k, m in v["margins_deg"].items()) + "."]
+    if "same_command_rmse_deg" in df.columns:
+        ref = df.groupby("held_out_kg")["same_command_rmse_deg"].first()
+        text += ["", "Same-command reference (not an IK: it knows the command): the training files' "
+                 "mean motor angles at each test row's commanded pose (closed loop: the same IMU "
+                 "target; open loop and step: the same motor targets), RMSE (deg): "
+                 + ", ".join(f"{p:g} kg {v:.2f}" for p, v in ref.items()) + "."]
     if "pose_tilt_rmse_deg" in df.columns:
         floor = df.groupby("regime")["pose_tilt_floor_deg"].mean()
         text += ["", "Pose error the predicted motor angles cause (deg RMS, mean over folds and seeds), "
@@ -763,7 +800,14 @@ def readme_report(data_dir: str | Path, configs_dir: str | Path, *, seeds: Seque
     common = {"seeds": tuple(seeds), "candidates": tuple(candidates), "epochs": epochs,
               "rows_per_pose": rows_per_pose, "pooling": README["pooling"], "progress": progress}
     main = run_lopo(data_dir, configs_dir, exclude=FLAGGED, **common)
-    scored = run_lopo(data_dir, configs_dir, train_exclude=FLAGGED, **common)
+    # Scored: only the folds that test a flagged file differ (the same training rows
+    # elsewhere, tests/report/test_realdata_readme.py): run those, reuse the rest.
+    pay = load_spring_data(data_dir, rows_per_pose=1)[0].frame
+    flagged_kg = sorted(set(pay.loc[pay["source"].isin(FLAGGED), "payload_kg"].round(6)))
+    scored = run_lopo(data_dir, configs_dir, train_exclude=FLAGGED, held_out=flagged_kg, **common)
+    rest = main[~np.isclose(main["held_out_kg"].to_numpy()[:, None], flagged_kg).any(axis=1)]
+    scored = (pd.concat([scored, rest], ignore_index=True)
+              .sort_values(["held_out_kg"], kind="stable").reset_index(drop=True))
     cons = pd.concat([source_consistency(data_dir, configs_dir, rows_per_pose=rows_per_pose, scope=scope,
                                          progress=progress) for scope in ("kind", "all")],
                      ignore_index=True)

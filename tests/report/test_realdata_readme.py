@@ -112,11 +112,21 @@ def test_readme_preset_writes_every_table_and_holds_its_numbers(tmp_path, capsys
     for col, n in (("n_test", 3 * 20), ("n_train", 4 * 3 * 20)):
         d = diff(col)
         assert d[0.0] == d[0.2] == n and (d.drop([0.0, 0.2]) == 0).all(), col
-    # Where no flagged row is tested (0.4 to 1 kg) the two tables are the same runs.
-    same = main_df["held_out_kg"] >= 0.4
-    assert np.allclose(main_df.loc[same, "rmse_deg"], scored.loc[same, "rmse_deg"], rtol=0, atol=1e-9)
     # The pose the predictions give: never better than zero, a perfect prediction has the floor.
     assert (main_df["pose_tilt_rmse_deg"] >= 0).all() and (main_df["pose_tilt_floor_deg"] > 0).all()
     # The preset fixes the treatment: a flag that changes it is refused.
     assert main(["evaluate-real", "--preset", "readme", "--out", str(tmp_path / "x"),
                  "--pooling", "all"]) == 2
+
+
+def test_folds_without_a_flagged_file_are_the_same_runs_in_both_treatments():
+    # readme_report reuses the left-out table's folds that test no flagged file for the
+    # scored table: the training rows, their pose-grouped split and so the trained
+    # network must be the same under both treatments.
+    kw = {"seeds": (1,), "candidates": ("calibrated", "neckid-best"), "epochs": 5, "rows_per_pose": 5,
+          "pooling": "per-kind", "held_out": (0.4,), "progress": False}
+    a = rl.run_lopo(DATA, CONFIGS, exclude=rl.FLAGGED, **kw)
+    b = rl.run_lopo(DATA, CONFIGS, train_exclude=rl.FLAGGED, **kw)
+    assert list(a["held_out_kg"]) == [0.4, 0.4]
+    cols = ["rmse_deg", "n_test", "n_train", "pose_tilt_rmse_deg", "same_command_rmse_deg"]
+    assert np.allclose(a[cols].to_numpy(float), b[cols].to_numpy(float), rtol=0, atol=1e-12)
