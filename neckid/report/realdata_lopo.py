@@ -28,9 +28,23 @@ far above the others' typical distance is flagged (and named in the report),
 not silently pooled.
 
 Disagreement handled on evidence: ``pooling="per-kind"`` (:func:`per_kind_folds`)
-trains one model per recording kind, each predicting its own kind's held-out
-rows; ``train_exclude`` keeps flagged files out of training while still scoring
-them when their payload is held out (data/humasoft/README.md has both tables).
+trains one model per recording kind (one session's conventions), each predicting
+its own kind's held-out rows. Within the closed-loop kind two sessions (0 and
+200 g, :data:`FLAGGED`) need 1.3 and 1.6 times the motor angles of the other four
+at the same IMU pose (:func:`closed_loop_evidence`): every run starts at rest with
+the encoders at zero (no encoder zero to correct), the unit fits like the others'
+within 0.3 %, a per-motor offset (a pre-tension) leaves 9 and 15 deg, an
+orientation offset cannot scale the motor angles. No label-free correction
+exists, so the README's table leaves them out of training and scoring, and a
+second table scores them (``train_exclude``: never trained on).
+
+Pose error: the motor angles a model predicts are also mapped to a pose through
+a calibrated forward model fitted on the fold's training rows
+(:func:`calibrated_forward_deg`) and compared with the IMU pose
+(:func:`run_lopo`'s ``pose_*`` columns).
+
+:func:`readme_report` / ``neckid evaluate-real --preset readme`` produce every table
+of the README's real-data section in one run (:func:`readme_markdown`).
 
 Budget: the settled rows of a pose are 50 to 150 near-identical samples at
 100 Hz; ``rows_per_pose`` keeps that many evenly spaced rows of each pose (every
@@ -730,17 +744,23 @@ def plot(df: pd.DataFrame, out: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(8, 5))
-    g = df.groupby(["model", "held_out_kg"])["rmse_deg"].agg(["mean", "std"]).reset_index()
-    for name in dict.fromkeys(df["model"]):
-        sub = g[g["model"] == name]
-        ax.errorbar(sub["held_out_kg"], sub["mean"], yerr=sub["std"].fillna(0.0), marker="o",
-                    capsize=3, label=name, linestyle="--" if name in (*THESIS, *ANALYTICAL) else "-")
-    ax.axhline(4.0, color="k", lw=0.8, ls=":")
-    ax.set_xlabel("held-out payload (kg)")
-    ax.set_ylabel("motor-angle RMSE (deg)")
-    ax.set_title("leave-one-payload-out, spring neck (mean ± sd over seeds)")
-    ax.legend(fontsize=7, ncol=2)
+    panels = [("rmse_deg", "motor-angle RMSE (deg)")]
+    if "pose_tilt_rmse_deg" in df.columns:
+        panels.append(("pose_tilt_rmse_deg", "pose (tilt vector) error vs IMU (deg)"))
+    fig, axes = plt.subplots(1, len(panels), figsize=(8 * len(panels), 5), squeeze=False)
+    for ax, (col, label) in zip(axes[0], panels):
+        g = df.groupby(["model", "held_out_kg"])[col].agg(["mean", "std"]).reset_index()
+        for name in dict.fromkeys(df["model"]):
+            sub = g[g["model"] == name]
+            ax.errorbar(sub["held_out_kg"], sub["mean"], yerr=sub["std"].fillna(0.0), marker="o",
+                        capsize=3, label=name, linestyle="--" if name in (*THESIS, *ANALYTICAL) else "-")
+        if col == "rmse_deg":
+            ax.axhline(4.0, color="k", lw=0.8, ls=":")
+        ax.set_yscale("log")
+        ax.set_xlabel("held-out payload (kg)")
+        ax.set_ylabel(label)
+        ax.set_title("leave-one-payload-out, spring neck (mean ± sd over seeds)")
+        ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()
     fig.savefig(out, dpi=120)
     plt.close(fig)
