@@ -50,7 +50,7 @@ def register(sub) -> None:
                    help="readme: every table of the README's real-data section (see above)")
     p.add_argument("--seeds", type=seed_int("--seeds"), nargs="+", default=[0, 1, 2], help="seeds (0 1 2)")
     p.add_argument("--epochs", type=positive_int("--epochs"), default=None,
-                   help="every network's epochs (default: each config's own; --preset readme: 100)")
+                   help="every network's epochs (default: each config's own)")
     p.add_argument("--rows-per-pose", type=int_arg("--rows-per-pose", 0), default=20,
                    help="evenly spaced settled rows kept per pose (20; 0 keeps all)")
     p.add_argument("--pooling", choices=("all", "per-kind"), default=None,

@@ -803,8 +803,9 @@ FLAGGED_REASON = ("at the same IMU pose their motor angles are 1.3 and 1.6 times
                   "so no label-free correction exists")
 
 #: ``neckid evaluate-real --preset readme``: the README's real-data section.
-README = {"seeds": (0, 1, 2), "epochs": 100, "rows_per_pose": 20, "pooling": "per-kind",
-          "candidates": CANDIDATES}
+#: epochs None: each config's own (the thesis configs' 100 or 200 epochs).
+README = {"seeds": (0, 1, 2), "epochs": None, "rows_per_pose": 20, "pooling": "per-kind",
+          "candidates": (*CANDIDATES, "neckid-best-tilt", "neckid-best-payload")}
 
 
 def readme_report(data_dir: str | Path, configs_dir: str | Path, *, seeds: Sequence[int] = README["seeds"],
