@@ -457,27 +457,52 @@ def summarize(df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
+def _margins(df: pd.DataFrame, best: str, names: Sequence[str]) -> tuple[dict[str, float], dict[str, float]]:
+    """Per interpolation fold: the smallest margin of ``best`` over the thesis configs and
+    the analytical models (seed means; positive: it wins), and the seed sd of that margin."""
+    interp = df[df["regime"] == "interpolation"]
+    g = interp.groupby(["held_out_kg", "model"])["rmse_deg"]
+    mean, sd = g.mean(), g.std().fillna(0.0)
+    rivals = [m for m in (*THESIS, *ANALYTICAL) if m in names and m != best]
+    margins, spread = {}, {}
+    for p in sorted(set(mean.index.get_level_values(0))):
+        if not rivals:
+            margins[f"{p:g}"] = spread[f"{p:g}"] = float("nan")
+            continue
+        r = min(rivals, key=lambda m: mean[(p, m)])
+        margins[f"{p:g}"] = float(mean[(p, r)] - mean[(p, best)])
+        spread[f"{p:g}"] = float(math.hypot(sd[(p, r)], sd[(p, best)]))
+    return margins, spread
+
+
 def verdict(df: pd.DataFrame, threshold_deg: float = 4.0) -> dict[str, Any]:
     """The recommended model (lowest interpolation mean) and the acceptance checks.
 
     ``beats_all_folds``: its seed-mean RMSE is below every thesis config's and
     both analytical models' in every interpolation fold; ``margins_deg`` the
-    smallest margin per fold (positive: it wins).
+    smallest margin per fold (positive: it wins), ``margin_sd_deg`` the seed sd of
+    that margin (the two models' sds combined). ``neckid``: the same for the best of
+    neckid's own candidates (neither a thesis config nor an analytical model), which
+    is the recommended one unless a thesis config has the lowest mean.
     """
     s = summarize(df).set_index("model")
-    best = str(s["interpolation mean"].idxmin())
-    fold_means = df[df["regime"] == "interpolation"].groupby(["held_out_kg", "model"])["rmse_deg"].mean()
-    rivals = [m for m in (*THESIS, *ANALYTICAL) if m in s.index and m != best]
-    margins = {}
-    for p in sorted(set(fold_means.index.get_level_values(0))):
-        fm = fold_means.loc[p]
-        margins[f"{p:g}"] = float(min(fm[r] for r in rivals) - fm[best]) if rivals else float("nan")
-    interp = float(s.loc[best, "interpolation mean"])
-    return {"recommended": best, "interpolation_mean_deg": interp,
-            "extrapolation_mean_deg": float(s.loc[best].get("extrapolation mean", float("nan"))),
-            "meets_threshold": interp <= threshold_deg, "threshold_deg": threshold_deg,
-            "gap_deg": max(0.0, interp - threshold_deg),
-            "beats_all_folds": all(v > 0 for v in margins.values()), "margins_deg": margins}
+    names = list(s.index)
+
+    def one(best: str) -> dict[str, Any]:
+        margins, spread = _margins(df, best, names)
+        interp = float(s.loc[best, "interpolation mean"])
+        return {"recommended": best, "interpolation_mean_deg": interp,
+                "interpolation_sd_deg": float(s.loc[best].get("interpolation sd", float("nan"))),
+                "extrapolation_mean_deg": float(s.loc[best].get("extrapolation mean", float("nan"))),
+                "meets_threshold": interp <= threshold_deg, "threshold_deg": threshold_deg,
+                "gap_deg": max(0.0, interp - threshold_deg),
+                "beats_all_folds": all(v > 0 for v in margins.values()), "margins_deg": margins,
+                "margin_sd_deg": spread}
+
+    out = one(str(s["interpolation mean"].idxmin()))
+    own = s.drop(index=[m for m in (*THESIS, *ANALYTICAL) if m in s.index])
+    out["neckid"] = one(str(own["interpolation mean"].idxmin())) if len(own) else None
+    return out
 
 
 def source_consistency(data_dir: str | Path, configs_dir: str | Path, *, model: str = "calibrated",
@@ -688,6 +713,12 @@ def pose_summary(df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
+def _margin_text(v: dict[str, Any]) -> str:
+    sd = v.get("margin_sd_deg", {})
+    return ", ".join(f"{k} kg {m:+.2f}" + (f" ± {sd[k]:.2f}" if k in sd else "")
+                     for k, m in v["margins_deg"].items())
+
+
 def markdown(df: pd.DataFrame, consistency: pd.DataFrame | None = None, *,
              title: str = "Leave-one-payload-out, spring neck") -> str:
     """The LOPO table (mean +- sd over seeds), the verdict, the pose errors and the consistency report."""
@@ -708,8 +739,15 @@ def markdown(df: pd.DataFrame, consistency: pd.DataFrame | None = None, *,
             f"({'meets' if v['meets_threshold'] else 'misses'} {v['threshold_deg']:g} deg"
             + ("" if v["meets_threshold"] else f" by {v['gap_deg']:.2f} deg") + "), "
             f"{v['extrapolation_mean_deg']:.2f} deg at 0 and 1 kg. Smallest margin over the thesis "
-            "configs and the analytical models per interpolation fold (deg, positive: it wins): "
-            + ", ".join(f"{k} kg {m:+.2f}" for k, m in v["margins_deg"].items()) + "."]
+            "configs and the analytical models per interpolation fold (deg, positive: it wins; "
+            "± its seed sd): " + _margin_text(v) + "."]
+    own = v.get("neckid")
+    if own and own["recommended"] != v["recommended"]:
+        text += ["", f"Best of neckid's own candidates: **{own['recommended']}**, "
+                 f"{own['interpolation_mean_deg']:.2f} deg on the inner payloads "
+                 f"({'meets' if own['meets_threshold'] else 'misses'} {own['threshold_deg']:g} deg), "
+                 f"{own['extrapolation_mean_deg']:.2f} deg at 0 and 1 kg; margins: "
+                 + _margin_text(own) + "."]
     if "same_command_rmse_deg" in df.columns:
         ref = df.groupby("held_out_kg")["same_command_rmse_deg"].first()
         text += ["", "Same-command reference (not an IK: it knows the command): the training files' "
