@@ -573,6 +573,8 @@ def closed_loop_evidence(data_dir: str | Path, rest_rows: int = 2) -> pd.DataFra
     * ``fk_scale``: the deg-per-unit factor that makes the group's forward
       kinematics reproduce the file's own kinematics column
       (:func:`neckid.datasets.humasoft_sources.closed_loop_scale`): a unit;
+      ``fk_rms_deg`` the tilt RMS there, ``fk_rms_if_deg`` / ``fk_rms_if_rad`` if the
+      encoders were degrees / plain radians;
     * against the median over the *other* closed-loop files of the settled motor
       angles (deg, :data:`SETTLE_S` window) at the same commanded pose:
       ``rmse_deg`` as recorded, ``offset_rmse_deg`` after the best per-motor offset
@@ -621,8 +623,11 @@ def closed_loop_evidence(data_dir: str | Path, rest_rows: int = 2) -> pd.DataFra
             # Circular mean: the IMU orientation can straddle 0 = 360 deg.
             b = np.deg2rad(t["orientation_sensor"][keep])
             imu_ori[target] = float(np.rad2deg(np.arctan2(np.sin(b).mean(), np.cos(b).mean())))
+        unit = closed_loop_scale(p, fk)
         per[p.name] = {"rest_encoder_max_deg": float(max(rest_enc)), "rest_imu_incl_deg": float(max(rest_imu)),
-                       "fk_scale": closed_loop_scale(p, fk)["scale"], "settled": settled, "ori": imu_ori}
+                       "fk_scale": unit["scale"], "fk_rms_deg": unit["rms_deg"],
+                       "fk_rms_if_deg": unit["rms_if_deg"], "fk_rms_if_rad": unit["rms_if_rad"],
+                       "settled": settled, "ori": imu_ori}
     rows = []
     for name, e in per.items():
         targets = sorted(e["settled"])
@@ -636,7 +641,8 @@ def closed_loop_evidence(data_dir: str | Path, rest_rows: int = 2) -> pd.DataFra
         ori = np.array([e["ori"][g] for g in targets])
         rows.append({"source": name, "payload_kg": payload_of(name),
                      "rest_encoder_max_deg": e["rest_encoder_max_deg"],
-                     "rest_imu_incl_deg": e["rest_imu_incl_deg"], "fk_scale": e["fk_scale"],
+                     "rest_imu_incl_deg": e["rest_imu_incl_deg"],
+                     **{k: e[k] for k in ("fk_scale", "fk_rms_deg", "fk_rms_if_deg", "fk_rms_if_rad")},
                      "rmse_deg": float(np.sqrt(np.mean(r ** 2))),
                      "offset_rmse_deg": float(np.sqrt(np.mean((r - r.mean(axis=0)) ** 2))),
                      "offset_deg": " ".join(f"{v:+.1f}" for v in r.mean(axis=0)),
@@ -877,6 +883,7 @@ def readme_report(data_dir: str | Path, configs_dir: str | Path, *, seeds: Seque
 def readme_markdown(parts: dict[str, Any]) -> str:
     """The README section's tables from :func:`readme_report`'s parts."""
     ev = parts["evidence"][["source", "payload_kg", "rest_encoder_max_deg", "rest_imu_incl_deg", "fk_scale",
+                            "fk_rms_deg", "fk_rms_if_deg", "fk_rms_if_rad",
                             "rmse_deg", "offset_rmse_deg", "gain", "gain_lo", "gain_hi", "gain_rmse_deg",
                             "ori_shift_deg"]]
     kind = parts["consistency"]

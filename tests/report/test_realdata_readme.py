@@ -40,8 +40,10 @@ def test_the_two_disagreeing_closed_loop_sessions_are_a_gain_not_a_zero():
     bad, good = ev.loc[list(rl.FLAGGED)], ev.drop(index=list(rl.FLAGGED))
     # Every run starts at rest with the encoders at zero: no encoder zero to correct.
     assert (ev["rest_encoder_max_deg"] < 2.0).all()
-    # The unit fits alike (within 0.3 %): not a unit.
-    assert (abs(ev["fk_scale"] / 42.78 - 1.0) < 0.003).all()
+    # The unit fits alike (within 0.3 %, to 0.02 deg of the files' own FK column; degrees
+    # or plain radians would miss it by 11 and 3.8 deg at least): not a unit.
+    assert (abs(ev["fk_scale"] / 42.78 - 1.0) < 0.003).all() and (ev["fk_rms_deg"] < 0.025).all()
+    assert (ev["fk_rms_if_deg"] > 10.9).all() and (ev["fk_rms_if_rad"] > 3.8).all()
     # The other four agree with each other to ~1 deg and a gain of 1 +- 4 %.
     assert (good["rmse_deg"] < 2.0).all() and (abs(good["gain"] - 1.0) < 0.04).all()
     # The flagged two: 1.3 and 1.6 times the motor angles; the best per-motor offset
