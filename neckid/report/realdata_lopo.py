@@ -725,6 +725,25 @@ def _margin_text(v: dict[str, Any]) -> str:
                      for k, m in v["margins_deg"].items())
 
 
+def _verdict_text(v: dict[str, Any]) -> str:
+    text = (f"Recommended (lowest interpolation mean): **{v['recommended']}**, "
+            f"{v['interpolation_mean_deg']:.2f} deg on the inner payloads "
+            f"({'meets' if v['meets_threshold'] else 'misses'} {v['threshold_deg']:g} deg"
+            + ("" if v["meets_threshold"] else f" by {v['gap_deg']:.2f} deg") + "), "
+            f"{v['extrapolation_mean_deg']:.2f} deg at 0 and 1 kg. Smallest margin over the thesis "
+            "configs and the analytical models per interpolation fold (deg, positive: it wins; "
+            "± its seed sd): " + _margin_text(v) + ".")
+    own = v.get("neckid")
+    if own and own["recommended"] != v["recommended"]:
+        text += ("\n\n" f"Best of neckid's own candidates: **{own['recommended']}**, "
+                 f"{own['interpolation_mean_deg']:.2f} deg on the inner payloads "
+                 f"({'meets' if own['meets_threshold'] else 'misses'} {own['threshold_deg']:g} deg"
+                 + ("" if own["meets_threshold"] else f" by {own['gap_deg']:.2f} deg") + "), "
+                 f"{own['extrapolation_mean_deg']:.2f} deg at 0 and 1 kg; margins: "
+                 + _margin_text(own) + ".")
+    return text
+
+
 def markdown(df: pd.DataFrame, consistency: pd.DataFrame | None = None, *,
              title: str = "Leave-one-payload-out, spring neck") -> str:
     """The LOPO table (mean +- sd over seeds), the verdict, the pose errors and the consistency report."""
@@ -740,20 +759,7 @@ def markdown(df: pd.DataFrame, consistency: pd.DataFrame | None = None, *,
     text = [(f"{title}, motor-angle RMSE (deg), mean ± sd over seeds "
              f"{', '.join(map(str, seeds))}; columns: the held-out payload "
              f"(0 and 1 kg: extrapolation)."), "", _md_table(show), "",
-            f"Recommended (lowest interpolation mean): **{v['recommended']}**, "
-            f"{v['interpolation_mean_deg']:.2f} deg on the inner payloads "
-            f"({'meets' if v['meets_threshold'] else 'misses'} {v['threshold_deg']:g} deg"
-            + ("" if v["meets_threshold"] else f" by {v['gap_deg']:.2f} deg") + "), "
-            f"{v['extrapolation_mean_deg']:.2f} deg at 0 and 1 kg. Smallest margin over the thesis "
-            "configs and the analytical models per interpolation fold (deg, positive: it wins; "
-            "± its seed sd): " + _margin_text(v) + "."]
-    own = v.get("neckid")
-    if own and own["recommended"] != v["recommended"]:
-        text += ["", f"Best of neckid's own candidates: **{own['recommended']}**, "
-                 f"{own['interpolation_mean_deg']:.2f} deg on the inner payloads "
-                 f"({'meets' if own['meets_threshold'] else 'misses'} {own['threshold_deg']:g} deg), "
-                 f"{own['extrapolation_mean_deg']:.2f} deg at 0 and 1 kg; margins: "
-                 + _margin_text(own) + "."]
+            _verdict_text(v)]
     if "same_command_rmse_deg" in df.columns:
         ref = df.groupby("held_out_kg")["same_command_rmse_deg"].first()
         text += ["", "Same-command reference (not an IK: it knows the command): the training files' "
@@ -898,8 +904,25 @@ def readme_markdown(parts: dict[str, Any]) -> str:
         ("Per-source consistency within each recording kind (each file under the calibrated "
          "model of the other files of its kind):"), "", _md_table(kind), "",
         markdown(parts["lopo"], title=f"Per kind, {flagged} left out (training and scoring)"),
-        markdown(parts["lopo_scored"], title=f"Per kind, {flagged} scored but never trained on"),
+        "", ("The same, the flagged files scored but never trained on (the folds that test "
+         "no flagged file, 0.4 to 1 kg, are the same runs as above; all columns in "
+         "lopo-scored.md):"), "", _md_table(_scored_short(parts["lopo_scored"], parts["lopo"])),
+        "", _verdict_text(verdict(parts["lopo_scored"])),
     ])
+
+
+def _scored_short(scored: pd.DataFrame, main: pd.DataFrame) -> pd.DataFrame:
+    """The scored table's columns that differ from the main table's, and both means."""
+    s = summarize(scored)
+    same = summarize(main).set_index("model")
+    cols = [c for c in s.columns if c.endswith(" kg") and not np.allclose(s[c].to_numpy(float),
+                                                                          same.loc[s["model"], c].to_numpy(float))]
+    show = pd.DataFrame({"model": s["model"]})
+    for c in cols:
+        show[c] = [f"{m:.2f} ± {sd:.2f}" for m, sd in zip(s[c], s[f"{c} sd"])]
+    for regime, short in (("interpolation", "interp."), ("extrapolation", "extrap.")):
+        show[f"{short} mean"] = [f"{m:.2f} ± {sd:.2f}" for m, sd in zip(s[f"{regime} mean"], s[f"{regime} sd"])]
+    return show
 
 
 def write_readme_report(out: str | Path, parts: dict[str, Any], info: dict[str, Any] | None = None
