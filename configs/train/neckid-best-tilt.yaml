@@ -1,7 +1,13 @@
-# A variant of configs/train/neckid-best.yaml measured by leave-one-payload-out on the
-# real spring recordings (neckid evaluate-real, neckid/report/realdata_lopo.py): the
-# same (64, 64) tanh network, the orientation as the tilt vector
-# (alpha cos beta, alpha sin beta), which is smooth through zero inclination.
+# neckid's recommended model for the real spring neck with a payload 0.2..1 kg: the
+# (64, 64) tanh network of configs/train/neckid-best.yaml with the orientation as the
+# tilt vector (alpha cos beta, alpha sin beta), smooth through zero inclination; no
+# payload input. Chosen by leave-one-payload-out over the real spring recordings, one
+# model per recording kind, the two disagreeing closed-loop sessions (0 g, 200 g) left
+# out (neckid evaluate-real --preset readme; README "On the real necks"; 3 seeds):
+#   motor-angle RMSE, inner payloads 1.10 +- 0.02 deg (neckid-best 1.18 +- 0.15, the
+#   thesis constant 10x25 ELU 1.07 +- 0.08: a tie within seed spread), 0 / 1 kg 10.35 deg
+#   (neckid-best 8.90); pose (tilt) error at 0 / 1 kg through the calibrated forward
+#   model 1.32 deg (neckid-best 2.64).
 name: neckid-best-tilt
 description: "MLP (64,64) tanh, tilt-vector orientation, standardised, 100 epochs"
 backend: torch

@@ -14,14 +14,14 @@
 # seen, which is where the other payload needs them. No payload input: with one
 # payload in the training data it cannot be learned. Lowest spread over seeds and
 # directions of the candidates; sin/cos respects 0 = 360 deg.
-# Re-checked by leave-one-payload-out over all 14 spring recordings (neckid evaluate-real,
-# data/humasoft/README.md; 3 seeds): this model 13.90 deg on the inner payloads, 9.94 deg
-# at 0 / 1 kg (the best extrapolation); the best payload-aware net (payload-mlp-sincos)
-# 12.03 inside but 43.3 outside. Trained one recording kind at a time with the two
-# flagged closed-loop files not trained on (--pooling per-kind --train-exclude ...):
-# this model 6.78 / 9.07 deg (1.2 to 1.4 deg at 0.4..0.8 kg; 23 deg at 0.2 kg, whose
-# file disagrees with all others), the best of the table. Not re-chosen: the table
-# says the payload input does not pay on these data.
+# Re-checked by leave-one-payload-out over the real spring recordings, one model per
+# recording kind, the two disagreeing closed-loop sessions left out (neckid evaluate-real
+# --preset readme; README "On the real necks"; 3 seeds): this model 1.18 +- 0.15 deg on
+# the inner payloads (0.2..0.8 kg), 8.90 deg at 0 / 1 kg. For the real neck the table's
+# lowest of neckid's candidates is the same network on the tilt vector
+# (configs/train/neckid-best-tilt.yaml, 1.10 +- 0.02 / 10.35 deg); this file is kept
+# unchanged as the virtual-neck demo's model. A payload input does not pay on these data
+# (configs/train/neckid-best-payload.yaml: 2.15 deg inside).
 name: neckid-best
 description: "MLP (64,64) tanh, sin/cos orientation, standardised, 100 epochs"
 backend: torch

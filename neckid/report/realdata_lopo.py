@@ -726,7 +726,7 @@ def _margin_text(v: dict[str, Any]) -> str:
 
 
 def _verdict_text(v: dict[str, Any]) -> str:
-    text = (f"Recommended (lowest interpolation mean): **{v['recommended']}**, "
+    text = (f"Lowest interpolation mean: **{v['recommended']}**, "
             f"{v['interpolation_mean_deg']:.2f} deg on the inner payloads "
             f"({'meets' if v['meets_threshold'] else 'misses'} {v['threshold_deg']:g} deg"
             + ("" if v["meets_threshold"] else f" by {v['gap_deg']:.2f} deg") + "), "
