@@ -34,6 +34,7 @@ from canopen.nmt import NMT_STATES
 from canopen.sdo import SdoAbortedError
 
 from neckid.errors import ConfigError, InputError
+from neckid.hardware.bus import LockstepBus
 from neckid.hardware.config import HardwareConfig
 from neckid.hardware.protocol import (
     COB_HEARTBEAT, COB_SYNC, CW_FAULT_RESET, CW_NEW_SET_POINT, EDS_PATH, EMCY_FOLLOWING_ERROR,
@@ -383,15 +384,21 @@ class VirtualRig:
         motion: the three axes the drives move; default the virtual neck's
             (:class:`TwinAxes` over ``simulator``). ``simulator`` may then be None
             (no IMU), as in the bus benchmark, which measures the bus alone.
+        lockstep: the drives' bus delivers synchronously
+            (:class:`neckid.hardware.bus.LockstepBus`): each frame is handled in
+            the thread that sent it, so a SYNC is answered before the host's
+            ``transmit`` returns; the frames are the same. Only with ``clock="sync"``.
 
     Use as a context manager, or call :meth:`close`.
     """
 
     def __init__(self, simulator, channel: str, config: HardwareConfig | None = None,
                  faults: tuple[FaultInjection, ...] | list = (), clock: str = "sync",
-                 motion=None) -> None:
+                 motion=None, lockstep: bool = False) -> None:
         if clock not in ("sync", "wall"):
             raise InputError(f"clock {clock!r}: expected 'sync' or 'wall'")
+        if lockstep and clock != "sync":
+            raise InputError("lockstep delivery needs clock='sync' (simulated time)")
         self.config = config or HardwareConfig()
         if motion is None:
             twin_cpr = simulator.config.drive.counts_per_rad
@@ -405,7 +412,8 @@ class VirtualRig:
         self.clock = clock
         self.faults = sorted(faults, key=lambda f: f.at_s)
         self._pending = list(self.faults)
-        self.bus = can.Bus(interface="virtual", channel=channel)
+        self.lockstep = bool(lockstep)
+        self.bus = LockstepBus(channel) if lockstep else can.Bus(interface="virtual", channel=channel)
         self.network = _SimNetwork(self.bus)
         self.drives = []
         for nid, axis in zip(self.config.node_ids, self.motion.axes):
@@ -419,7 +427,10 @@ class VirtualRig:
         self._wall = None
         self.imu_frozen = None
         self._lock = threading.Lock()
-        self.network.connect()
+        if self.lockstep:
+            self.bus.attach(self.network.listeners)  # no receiving thread: frames come to us
+        else:
+            self.network.connect()
 
     @property
     def time_s(self) -> float:

@@ -55,11 +55,13 @@ def virtual_can_neck(geometry, ik, *, payload_kg: float = 0.0, seed: int = 0, mo
     channel = f"neckid-evaluate-{next(_channels)}"
     with contextlib.ExitStack() as stack:
         sim = VirtualNeck(geometry, config=twin_config, seed=seed).simulator(payload_kg=float(payload_kg))
-        rig = stack.enter_context(VirtualRig(sim, channel, config, list(faults)))
-        host_bus = can.Bus(interface="virtual", channel=channel)
+        rig = stack.enter_context(VirtualRig(sim, channel, config, list(faults), lockstep=True))
+        from neckid.hardware.bus import LockstepBus
+        host_bus = LockstepBus(channel)
         stack.callback(host_bus.shutdown)
         neck = CanNeck(geometry, host_bus, rig, config=config, mode=mode, ik=ik,
                        strict_domain=strict_domain, clock="sync")
+        host_bus.attach(neck.network.listeners)
         with neck:
             yield neck
 
