@@ -184,15 +184,20 @@ class LockstepBus(VirtualBus):
         else:
             self._delivery.deliver(self, msg)
 
+    def recv(self, timeout: float | None = None) -> can.Message | None:
+        if self.listeners is None:
+            return super().recv(timeout)
+        self._check_if_open()
+        # Attached, nothing ever waits here: return soon, so a notifier's thread sees its stop.
+        self._stop.wait(self.IDLE_S if timeout is None else min(timeout, self.IDLE_S))
+        return None
+
     def _recv_internal(self, timeout: float | None):
         self._check_if_open()
-        if self.listeners is None:
-            try:
-                return self._buffer.get(block=True, timeout=timeout), False
-            except queue.Empty:
-                return None, False
-        self._stop.wait(self.IDLE_S if timeout is None else min(timeout, self.IDLE_S))
-        return None, False
+        try:
+            return self._buffer.get(block=True, timeout=timeout), False
+        except queue.Empty:
+            return None, False
 
     def send(self, msg: can.Message, timeout: float | None = None) -> None:
         """As python-can's virtual bus, but ordinary receivers (traces, taps) get the

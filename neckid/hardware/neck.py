@@ -103,7 +103,10 @@ class CanNeck:
             ``socketcan``, ``pcan`` ...); the caller owns it.
         imu: an IMU source: an object whose ``read_imu()`` returns the latest
             sample (``t_s`` in the neck's clock, ``quaternion_xyzw``), e.g. the
-            virtual neck's (:class:`neckid.hardware.simulated.VirtualRig`).
+            virtual neck's (:class:`neckid.hardware.simulated.VirtualRig`). The
+            watchdog checks that sample's age every SYNC period; a source with an
+            ``imu_time_s()`` (that sample's ``t_s``, without reading the sample)
+            is asked that instead, which spares a simulated IMU its work.
         config: node ids, encoder, timing (:class:`HardwareConfig`).
         mode: ``"pp"`` or ``"csp"``.
         ik: the IK whose targets the neck follows in :meth:`move_to`.
@@ -437,10 +440,14 @@ class CanNeck:
                                       f"{self._errors.count - self._errors_seen} error frames in one SYNC period"))
         self._errors_seen = self._errors.count
         if self.imu is not None:
-            imu = self.imu.read_imu()
-            age = t + self._imu_offset - float(imu.t_s)
+            age = t + self._imu_offset - self._imu_time_s()
             if age > cfg.imu_timeout_s:
                 self._faults.append(Fault("imu", None, t, f"IMU silent for {age:.3f} s (timeout {cfg.imu_timeout_s} s)"))
+
+    def _imu_time_s(self) -> float:
+        """The time stamp of the IMU's latest sample (its own clock), s."""
+        stamp = getattr(self.imu, "imu_time_s", None)
+        return float(stamp() if stamp is not None else self.imu.read_imu().t_s)
 
     def _cycle(self) -> None:
         self._raise_if_faulted()
@@ -507,7 +514,7 @@ class CanNeck:
             if self.imu is not None:
                 # The IMU's clock against the neck's: its newest sample is at most one
                 # IMU period old now.
-                self._imu_offset = float(self.imu.read_imu().t_s) - self.time_s
+                self._imu_offset = self._imu_time_s() - self.time_s
             faulted = [d for d in self.drives if d.state == "FAULT"]
             if faulted:
                 if not self.fault_reset:

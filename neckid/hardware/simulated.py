@@ -193,6 +193,14 @@ class SimulatedIpos:
         self._abort_next_sdo = False
         self._internal = False
         self.faults: list[tuple[float, int]] = []   # (time, EMCY code) this drive reported
+        # Objects the drive reads every SYNC, cached until written (by SDO or internally).
+        self._cache: dict[tuple[int, int], int] = {}
+        # The actual values (0x6041, 0x6064, 0x606C, 0x6078) are the drive's live state:
+        # an SDO read gets them from here, the TPDOs are packed from them.
+        self._live = {OBJ["statusword"]: 0, OBJ["position_actual"]: 1, OBJ["velocity_actual"]: 2,
+                      OBJ["current_actual"]: 3}
+        self._rx: dict[tuple[int, str], tuple] = {}
+        self._tx: dict[int, tuple] = {}
         # Heartbeats are produced in simulated time by step(): keep canopen's slave
         # from starting its wall-clock timer when 0x1017 is written or the state changes.
         self.node.nmt.start_heartbeat = self._set_heartbeat
@@ -205,20 +213,29 @@ class SimulatedIpos:
         if self._abort_next_sdo and not self._internal:
             self._abort_next_sdo = False
             raise SdoAbortedError(SDO_ABORT_CANNOT_TRANSFER)
+        if index in self._live:
+            return self.actual_values()[self._live[index]]
         return None
 
     def _sdo_hook_write(self, index, subindex, od, data):
         self._sdo_hook(index, subindex, od)
+        self._cache.pop((index, subindex), None)
 
     def _set_heartbeat(self, ms: int) -> None:
         self._heartbeat_ms = int(ms)
 
     def _get(self, index: int, subindex: int = 0) -> int:
+        value = self._cache.get((index, subindex))
+        if value is not None:
+            return value
         self._internal = True
         try:
-            return self.node.sdo[index].raw if subindex == 0 else self.node.sdo[index][subindex].raw
+            value = self.node.sdo[index].raw if subindex == 0 else self.node.sdo[index][subindex].raw
         finally:
             self._internal = False
+        if index not in self._live:
+            self._cache[(index, subindex)] = value
+        return value
 
     def _put(self, index: int, value: int) -> None:
         self._internal = True
@@ -238,10 +255,66 @@ class SimulatedIpos:
                 self.node.tpdo.read()
             finally:
                 self._internal = False
+            self._layouts()
             self._heartbeat_ms = int(self._get(OBJ["heartbeat_producer"]))
             self._put(OBJ["modes_display"], int(self._get(OBJ["modes_of_operation"])))
 
+    def _layouts(self) -> None:
+        """Where the mapped objects sit in the PDOs the host mapped (read at NMT start):
+        the drive then packs and unpacks its PDOs with :mod:`struct` (the byte layout
+        canopen's PdoMap gives them), not object by object through canopen's maps."""
+        def place(var):
+            byte, bit = divmod(var.offset, 8)
+            fmt = var.od.STRUCT_TYPES.get(var.od.data_type)
+            if bit or var.length % 8 or fmt is None or fmt.size * 8 != var.length:
+                return None
+            return byte, fmt
+
+        self._rx = {}
+        for no in (1, 2):
+            for var in self.node.rpdo[no].map:
+                at = place(var)
+                if at is not None:
+                    self._rx[(no, var.name)] = (self.node.rpdo[no], *at)
+        self._tx = {}
+        for no in (1, 2):
+            pdo_map = self.node.tpdo[no]
+            fields = [(place(v), self._live.get(v.od.index)) for v in pdo_map.map]
+            if fields and all(at is not None and k is not None for at, k in fields):
+                self._tx[no] = (pdo_map, [(at[0], at[1], k) for at, k in fields])
+
+    def _rpdo(self, no: int, name: str) -> int:
+        """The value of ``name`` in the last RPDO ``no`` received."""
+        at = self._rx.get((no, name))
+        if at is None:
+            return int(self.node.rpdo[no][name].raw)
+        pdo_map, byte, fmt = at
+        return fmt.unpack_from(pdo_map.data, byte)[0]
+
+    def _transmit(self, no: int, values: tuple) -> None:
+        """Send TPDO ``no`` with the actual values (statusword, position, velocity, current)."""
+        layout = self._tx.get(no)
+        pdo_map = self.node.tpdo[no]
+        if layout is None:  # a mapping without a fixed byte layout: canopen packs it
+            for var in pdo_map.map:
+                var.raw = values[self._live[var.od.index]]
+            pdo_map.transmit()
+            return
+        data = bytearray(len(pdo_map.data))
+        for byte, fmt, k in layout[1]:
+            fmt.pack_into(data, byte, values[k])
+        self.node.network.send_message(pdo_map.cob_id, data)
+
     # -- the drive --------------------------------------------------------------------
+    def actual_values(self) -> tuple[int, int, int, int]:
+        """(statusword, position counts, velocity counts/s, current in thousandths of
+        the rated current): 0x6041, 0x6064, 0x606C, 0x6078 now."""
+        pos = int(round(self.axis.position_rad * self._cpr))
+        vel = int(round(self.axis.velocity_rad_s * self._cpr))
+        permille = int(np.clip(round(1000.0 * self.axis.current_a / self.config.rated_current_a),
+                               -32768, 32767))
+        return self.statusword(), pos, vel, permille
+
     def statusword(self) -> int:
         sw = State402.SW_MASK[self.state][1] | SW_REMOTE
         if self.set_point_ack:
@@ -267,7 +340,7 @@ class SimulatedIpos:
         set-points): called at every SYNC, before the neck advances."""
         if self.node.nmt.state != "OPERATIONAL":
             return
-        cw = int(self.node.rpdo[1]["Controlword"].raw)
+        cw = int(self._rpdo(1, "Controlword"))
         rising = cw & ~self._prev_cw
         self._prev_cw = cw
         st = self.state
@@ -317,7 +390,7 @@ class SimulatedIpos:
         if self.state != "OPERATION ENABLED":
             return
         mode = int(self._get(OBJ["modes_of_operation"]))
-        target = int(self.node.rpdo[2]["Target position"].raw)
+        target = int(self._rpdo(2, "Target position"))
         if mode == OperationMode.PROFILED_POSITION:
             if rising & CW_NEW_SET_POINT:
                 if self._within_limits(t_s, target):
@@ -350,26 +423,9 @@ class SimulatedIpos:
             self._next_heartbeat_s = t_s + self._heartbeat_ms / 1000.0
         if nmt != "OPERATIONAL":
             return
-        sw = self.statusword()
-        pos = int(round(self.axis.position_rad * self._cpr))
-        vel = int(round(self.axis.velocity_rad_s * self._cpr))
-        permille = int(np.clip(round(1000.0 * self.axis.current_a / self.config.rated_current_a),
-                               -32768, 32767))
-        self._internal = True
-        try:
-            for index, value in ((OBJ["statusword"], sw), (OBJ["position_actual"], pos),
-                                 (OBJ["velocity_actual"], vel), (OBJ["current_actual"], permille)):
-                self.node.sdo[index].raw = value
-        finally:
-            self._internal = False
-        t2 = self.node.tpdo[2]
-        t2["Velocity actual value"].raw = vel
-        t2["Current actual value"].raw = permille
-        t2.transmit()
-        t1 = self.node.tpdo[1]
-        t1["Statusword"].raw = sw
-        t1["Position actual value"].raw = pos
-        t1.transmit()
+        values = self.actual_values()
+        self._transmit(2, values)
+        self._transmit(1, values)
 
 
 class VirtualRig:
@@ -491,6 +547,14 @@ class VirtualRig:
     def read_imu(self):
         """The virtual neck's IMU (frozen once an ``imu-silent`` fault was injected)."""
         return self.imu_frozen if self.imu_frozen is not None else self.simulator.read_imu()
+
+    def imu_time_s(self) -> float:
+        """The time stamp of the sample :meth:`read_imu` returns, s (for the host's IMU
+        watchdog: the virtual neck then solves its statics only when they are read)."""
+        if self.imu_frozen is not None:
+            return float(self.imu_frozen.t_s)
+        stamp = getattr(self.simulator, "imu_time_s", None)
+        return float(stamp() if stamp is not None else self.simulator.read_imu().t_s)
 
     def close(self) -> None:
         self.network.disconnect()

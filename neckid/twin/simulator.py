@@ -14,6 +14,14 @@ chunk in the load the current limit sees), then all the statics instants of the
 chunk are solved in one batch and the IMU samples its instants from them (zero
 order hold). When the drives are idle the chunk is skipped in closed form.
 
+The statics and the IMU samples are solved when they are read (:meth:`read_imu`,
+:attr:`state`, :meth:`true_pose`, a new command ...), or once a chunk's worth is
+due: nothing the drives do depends on them inside a move (their load is the
+interpolation of :meth:`_load`), so a caller that advances in small steps (the
+simulated drives, one SYNC period at a time) gets one batch per read instead of
+one solve per step, and the same numbers. :meth:`imu_time_s` gives the newest
+sample's time stamp without solving anything (what a watchdog needs).
+
 Friction and hysteresis of the cable path: a play operator of width ``play_m``
 per cable between the winch and the cable, theta_eff follows theta once the
 difference exceeds half the band (in cable length), so a cable reached from
@@ -83,6 +91,12 @@ class NeckSimulator:
         self._emit_imu_until(0)
         self._pending: list[ImuSample] = []
         self._move = None
+        # Statics instants recorded but not yet solved (see the module docstring): each
+        # (angles (k, 3), play offsets (k, 3), warm start or None for "the latest state",
+        # steps (k,)); _emitted is the step up to which the IMU has sampled.
+        self._due: list[tuple] = []
+        self._due_count = 0
+        self._emitted = 0
 
     # -- properties -------------------------------------------------------------------
     @property
@@ -100,6 +114,7 @@ class NeckSimulator:
     @property
     def state(self) -> SettleResult:
         """The current settled statics (batch of one)."""
+        self._flush()
         return self._state
 
     # -- statics ----------------------------------------------------------------------
@@ -118,33 +133,34 @@ class NeckSimulator:
 
     def _warm(self, theta_rad: np.ndarray):
         """Warm start for the statics at angles (n, 3): the base wrench interpolated
-        between the solutions at the start and at the target of the current move."""
+        between the solutions at the start and at the target of the current move
+        (None: the latest solved state, known only once the statics before are solved)."""
         if self._move is None:
-            return self._state
+            return None
         th0, th1, s0, s1 = self._move
         d = th1 - th0
         j = int(np.argmax(np.abs(d)))
         if abs(d[j]) < 1e-9:
-            return self._state
+            return None
         f = np.clip((theta_rad[:, j] - th0[j]) / d[j], 0.0, 1.0)[:, None]
         force = (1 - f) * s0.base_force_n[-1] + f * s1.base_force_n[-1]
         moment = (1 - f) * s0.base_moment_n_m[-1] + f * s1.base_moment_n_m[-1]
         return _Warm(force, moment)
 
-    def _load(self, fallback: np.ndarray) -> np.ndarray:
+    def _load(self) -> np.ndarray:
         """Cable tensions (3,) the drives hold now: during a move, the equilibrium
         tensions at its start and at its target interpolated by the progress of the
         motor that moves most (the statics are nearly linear along a move); the last
         solved tensions otherwise."""
-        if self._move is None:
-            return fallback
-        th0, th1, s0, s1 = self._move
-        d = th1 - th0
-        j = int(np.argmax(np.abs(d)))
-        if abs(d[j]) < 1e-9:
-            return fallback
-        f = min(max((self.axes[j].theta - th0[j]) / d[j], 0.0), 1.0)
-        return (1.0 - f) * s0.tensions_n[-1] + f * s1.tensions_n[-1]
+        if self._move is not None:
+            th0, th1, s0, s1 = self._move
+            d = th1 - th0
+            j = int(np.argmax(np.abs(d)))
+            if abs(d[j]) >= 1e-9:
+                f = min(max((self.axes[j].theta - th0[j]) / d[j], 0.0), 1.0)
+                return (1.0 - f) * s0.tensions_n[-1] + f * s1.tensions_n[-1]
+        self._flush()
+        return self._state.tensions_n[-1]
 
     def _offsets(self, theta_rad: np.ndarray) -> np.ndarray:
         """Free-length offsets of the cable-path play for a sequence of angles (n, 3)."""
@@ -171,6 +187,7 @@ class NeckSimulator:
         th = validate_motor_angles(motor_targets_rad, self._limits)
         if th.shape[0] != 1:
             raise InputError(f"motor targets: expected 3 numbers, got shape {np.shape(motor_targets_rad)}")
+        self._flush()  # the move starts from the state solved up to now
         # Cold start (from the CC guess): the current state can be far from the
         # target, and a Newton started there may settle on a spurious equilibrium.
         res = self._solve(th, np.zeros((1, 3)), None, check=True)
@@ -191,6 +208,7 @@ class NeckSimulator:
     def set_payload(self, kg: float) -> None:
         """Change the payload (kg) now; the neck re-settles at once (quasi-static)."""
         p = float(validate_payload(kg, 1, self._limits.payload_max_kg)[0])
+        self._flush()
         th = self.true_motor_angles()[None, :]
         off = self.neck.built.winch_radii_m * (th[0] - self._theta_eff)
         self._state = self._solve(th, off[None, :], self._state, check=True, payload=p)
@@ -217,6 +235,7 @@ class NeckSimulator:
         every = self._steps_of("period_s", period_s)
         if every < 1:
             raise InputError(f"period_s={period_s!r}: must be at least one step ({self.dt_s} s)")
+        self._flush()
         return self._advance(self._steps_of("duration_s", duration_s), every)
 
     def _steps_of(self, name: str, value: float) -> int:
@@ -238,13 +257,11 @@ class NeckSimulator:
             samples = ([] if not sample_every else
                        list(range(origin + sample_every * (-(-(start + 1 - origin) // sample_every)),
                                   end + 1, sample_every)))
-            tensions = self._state.tensions_n[-1]
             if self._idle():
-                self._hold(self._load(tensions))
+                self._hold(self._load())
                 pos, vel, cur = self.read_encoders()
                 readings.extend((k, pos, vel, cur) for k in samples)
                 self._step = end
-                self._emit_imu_until(self._step)
             else:
                 every = self._statics_every
                 statics = set(range(start + every, end + 1, every)) | {end}
@@ -257,9 +274,9 @@ class NeckSimulator:
                     # at these instants, so the drive run is the same however
                     # advance() is called.
                     if self._idle():
-                        self._hold(self._load(tensions))
+                        self._hold(self._load())
                     else:
-                        load = self._load(tensions)
+                        load = self._load()
                         for i, axis in enumerate(self.axes):
                             axis.run_steps(b - at, float(load[i]) * self._winch_r[i])
                     at = b
@@ -271,20 +288,50 @@ class NeckSimulator:
                 theta_rad = np.array(rec)
                 offsets = self._offsets(theta_rad)
                 eff = theta_rad - offsets / self.neck.built.winch_radii_m
-                moved = np.abs(eff - self._solved_eff).max() > tol
-                if moved:
-                    res = self._solve(theta_rad, offsets, self._warm(theta_rad), check=False)
+                if np.abs(eff - self._solved_eff).max() > tol:
+                    # Solved when read (_flush): the decision and the warm start are this chunk's.
                     self._solved_eff = eff[-1].copy()
-                    self._emit_imu_until(end, np.array(rec_steps), res.rotation)
-                    self._state = SettleResult(*(None if f is None else f[-1:] for f in res))
-                else:
-                    self._emit_imu_until(end)
+                    self._due.append((theta_rad, offsets, self._warm(theta_rad), np.array(rec_steps)))
+                    self._due_count += len(rec_steps)
                 self._step = end
+            if self._due_count >= chunk // self._statics_every or self._step - self._emitted >= chunk:
+                self._flush()  # at most a chunk's worth waits
             done += steps
         if not sample_every:
             return []
+        self._flush()
         return [(k * self.dt_s, pos, vel, cur, self._imu_at(k * self.dt_s))
                 for k, pos, vel, cur in readings]
+
+    def _flush(self) -> None:
+        """Solve the statics instants due and sample the IMU up to now (see the module
+        docstring): batches as large as their warm starts allow (an instant warm-started
+        from the latest state waits for the solution before it)."""
+        due, self._due, self._due_count = self._due, [], 0
+        before = self._state
+        steps, rotations = [], []
+        i = 0
+        while i < len(due):
+            j = i + 1
+            while j < len(due) and due[j][2] is not None:
+                j += 1
+            batch = due[i:j]
+            theta = np.concatenate([b[0] for b in batch])
+            offsets = np.concatenate([b[1] for b in batch])
+            last = self._state
+            warm = _Warm(*(np.concatenate([
+                np.broadcast_to(getattr(last, name)[-1:], (len(b[0]), 3)) if b[2] is None
+                else getattr(b[2], name) for b in batch]) for name in ("base_force_n", "base_moment_n_m")))
+            res = self._solve(theta, offsets, warm, check=False)
+            steps.append(np.concatenate([b[3] for b in batch]))
+            rotations.append(res.rotation)
+            self._state = SettleResult(*(None if f is None else f[-1:] for f in res))
+            i = j
+        if steps:
+            self._emit_imu_until(self._step, np.concatenate(steps), np.concatenate(rotations), before)
+        else:
+            self._emit_imu_until(self._step)
+        self._emitted = self._step
 
     def _imu_at(self, t_s: float) -> ImuSample:
         """The latest IMU sample at or before ``t_s`` among those of the current span."""
@@ -293,8 +340,10 @@ class NeckSimulator:
         return log[max(k, 0)]
 
     def _emit_imu_until(self, step: int, rec_steps: np.ndarray | None = None,
-                        rotations: np.ndarray | None = None) -> None:
-        """IMU samples at every IMU instant up to (and at) ``step``."""
+                        rotations: np.ndarray | None = None, before: SettleResult | None = None) -> None:
+        """IMU samples at every IMU instant up to (and at) ``step``: the statics solved
+        at ``rec_steps`` (zero-order hold; ``before`` holds until the first), or the
+        current state throughout."""
         period = 1.0 / self.imu_rate_hz
         t_end = step * self.dt_s + 1e-9
         k_end = int(math.floor(t_end / period))
@@ -309,7 +358,7 @@ class NeckSimulator:
             rec_t = rec_steps * self.dt_s
             idx = np.searchsorted(rec_t, times + 1e-9, side="right") - 1
             all_dirs = self.imu.sensed_direction(rotations)
-            prev = self.imu.sensed_direction(self._state.rotation)[-1]
+            prev = self.imu.sensed_direction((before or self._state).rotation)[-1]
             dirs = np.where((idx >= 0)[:, None], all_dirs[np.maximum(idx, 0)], prev)
         samples = self.imu.sample(times, np.ascontiguousarray(dirs))
         if hasattr(self, "_pending"):
@@ -328,15 +377,24 @@ class NeckSimulator:
 
     def read_imu(self) -> ImuSample:
         """The latest IMU sample (at or before :attr:`time_s`)."""
+        self._flush()
         return self.imu.last
+
+    def imu_time_s(self) -> float:
+        """The time stamp of the sample :meth:`read_imu` would return, s, computed
+        without solving the statics due (a watchdog on the IMU's age needs no more)."""
+        period = 1.0 / self.imu_rate_hz
+        return float(math.floor((self._step * self.dt_s + 1e-9) / period) * period)
 
     def imu_samples(self) -> list[ImuSample]:
         """All IMU samples since the previous call (for a recorder at the IMU rate)."""
+        self._flush()
         out, self._pending = self._pending, []
         return out
 
     def true_pose(self) -> tuple[float, float]:
         """Ground truth (inclination rad, orientation rad) of the platform now."""
+        self._flush()
         s = self._state
         return float(s.inclination_rad[-1]), float(s.orientation_rad[-1])
 
