@@ -98,7 +98,6 @@ def deploy(geometry, ik, trajectory, *, bus: str = "virtual", mode: str = "pp",
     from neckid.hardware.bus import CanTrace, parse_bus
     from neckid.hardware.config import HardwareConfig
     from neckid.hardware.neck import CanNeck, HardwareFault
-    from neckid.hardware.simulated import VirtualRig
     from neckid.logs.session import record_run, run_metadata
     from neckid.necks.limits import validate_motor_angles
     from neckid.trajectories import load_trajectory
@@ -131,10 +130,13 @@ def deploy(geometry, ik, trajectory, *, bus: str = "virtual", mode: str = "pp",
     fault = None
     with contextlib.ExitStack() as stack:  # closes, in reverse, whatever was opened
         if spec.virtual:
+            from neckid.hardware.virtual import open_virtual_neck
             from neckid.twin import VirtualNeck
 
             sim = VirtualNeck(geometry, seed=seed).simulator(payload_kg=float(traj.payload_kg[0]))
-            imu = stack.enter_context(VirtualRig(sim, spec.channel, config, faults))
+            # Simulated drives run in lock-step with SYNC (deterministic).
+            neck, _ = open_virtual_neck(stack, geometry, sim, channel=spec.channel, config=config, mode=mode,
+                                        ik=ik, strict_domain=strict_domain, faults=faults, can_trace=can_trace)
         else:
             kind, _, port = (imu_spec or "").partition(":")
             if kind not in ("arduino", "gx5") or not port:
@@ -148,13 +150,13 @@ def deploy(geometry, ik, trajectory, *, bus: str = "virtual", mode: str = "pp",
             deadline = time.monotonic() + 2.0
             while imu.samples == 0 and time.monotonic() < deadline:
                 time.sleep(0.01)
-        if can_trace is not None:
-            stack.callback(CanTrace(can_trace, spec).close)
-        host_bus = can.Bus(interface=spec.interface, channel=spec.channel)
-        stack.callback(host_bus.shutdown)
-        # Simulated drives run in lock-step with SYNC (deterministic); real ones on the wall clock.
-        neck = CanNeck(geometry, host_bus, imu, config=config, mode=mode, ik=ik,
-                       strict_domain=strict_domain, clock="sync" if spec.virtual else "wall")
+            if can_trace is not None:
+                stack.callback(CanTrace(can_trace, spec).close)
+            host_bus = can.Bus(interface=spec.interface, channel=spec.channel)
+            stack.callback(host_bus.shutdown)
+            # Real drives run on the wall clock.
+            neck = CanNeck(geometry, host_bus, imu, config=config, mode=mode, ik=ik,
+                           strict_domain=strict_domain, clock="wall")
         tracked = _Tracked(neck)
         meta = run_metadata(geometry, ik, traj, payload_kg=None, seed=seed,
                             plant=f"neckid.hardware.CanNeck({spec.interface}, {mode})",

@@ -104,7 +104,7 @@ class _Delivery:
         self.pending: deque = deque()
         self.active = False
 
-    def deliver(self, bus: "LockstepBus", msg: can.Message) -> None:
+    def deliver(self, bus: LockstepBus, msg: can.Message) -> None:
         with self.lock:
             self.pending.append((bus, msg))
             if self.active:
@@ -127,7 +127,7 @@ class _Inbox:
     """A lock-step bus's place in the virtual channel's list of receive queues:
     ``put`` hands the frame to the bus (what python-can's virtual bus calls on send)."""
 
-    def __init__(self, bus: "LockstepBus") -> None:
+    def __init__(self, bus: LockstepBus) -> None:
         self.bus = bus
 
     def put(self, msg: can.Message, block: bool = True, timeout: float | None = None) -> None:

@@ -396,9 +396,12 @@ class CanNeck:
             while time.perf_counter() < self._next_sync:
                 time.sleep(0)  # the last half millisecond: sleep() alone is too coarse
             self._next_sync += self.config.sync_period_s
+        # The clock ticks before the SYNC goes out: the frames that answer it (heartbeats,
+        # EMCY) are stamped with its instant, whether they arrive during transmit()
+        # (a lock-step bus) or after it (a receiving thread).
+        self.cycles += 1
         self.network.sync.transmit()
         self.sync_times.append(time.perf_counter())
-        self.cycles += 1
         wait = self.config.pdo_timeout_s
         if self.clock == "wall":
             # Late TPDOs delay the next SYNC (the period grid restarts) rather than stop

@@ -38,30 +38,23 @@ _channels = itertools.count()
 
 @contextlib.contextmanager
 def virtual_can_neck(geometry, ik, *, payload_kg: float = 0.0, seed: int = 0, mode: str = "pp",
-                     config=None, twin_config=None, faults=(), strict_domain: bool = False) -> Iterator[Any]:
+                     config=None, twin_config=None, faults=(), strict_domain: bool = False,
+                     lockstep: bool = True) -> Iterator[Any]:
     """The virtual neck behind simulated iPOS drives on a fresh virtual CAN channel, started.
 
     Yields the running :class:`neckid.hardware.CanNeck` (a :class:`neckid.plant.Plant`);
-    on leaving, the drives are shut down and every bus is closed.
+    on leaving, the drives are shut down and every bus is closed. The set-up is
+    ``neckid deploy``'s (:func:`neckid.hardware.virtual.open_virtual_neck`);
+    ``lockstep`` False runs it with a receiving thread per bus (the same run, slower).
     """
-    import can
-
-    from neckid.hardware.config import HardwareConfig
-    from neckid.hardware.neck import CanNeck
-    from neckid.hardware.simulated import VirtualRig
+    from neckid.hardware.virtual import open_virtual_neck
     from neckid.twin import VirtualNeck
 
-    config = config or HardwareConfig()
-    channel = f"neckid-evaluate-{next(_channels)}"
     with contextlib.ExitStack() as stack:
         sim = VirtualNeck(geometry, config=twin_config, seed=seed).simulator(payload_kg=float(payload_kg))
-        rig = stack.enter_context(VirtualRig(sim, channel, config, list(faults), lockstep=True))
-        from neckid.hardware.bus import LockstepBus
-        host_bus = LockstepBus(channel)
-        stack.callback(host_bus.shutdown)
-        neck = CanNeck(geometry, host_bus, rig, config=config, mode=mode, ik=ik,
-                       strict_domain=strict_domain, clock="sync")
-        host_bus.attach(neck.network.listeners)
+        neck, _ = open_virtual_neck(stack, geometry, sim, channel=f"neckid-evaluate-{next(_channels)}",
+                                    config=config, mode=mode, ik=ik, strict_domain=strict_domain,
+                                    faults=faults, lockstep=lockstep)
         with neck:
             yield neck
 
