@@ -291,19 +291,19 @@ class SimulatedIpos:
         pdo_map, byte, fmt = at
         return fmt.unpack_from(pdo_map.data, byte)[0]
 
-    def _transmit(self, no: int, values: tuple) -> None:
-        """Send TPDO ``no`` with the actual values (statusword, position, velocity, current)."""
+    def pack_tpdo(self, no: int, values: tuple) -> bytes:
+        """The data of TPDO ``no`` with the actual values (statusword, position, velocity,
+        current), laid out as the host mapped it."""
         layout = self._tx.get(no)
         pdo_map = self.node.tpdo[no]
         if layout is None:  # a mapping without a fixed byte layout: canopen packs it
             for var in pdo_map.map:
                 var.raw = values[self._live[var.od.index]]
-            pdo_map.transmit()
-            return
+            return bytes(pdo_map.data)
         data = bytearray(len(pdo_map.data))
         for byte, fmt, k in layout[1]:
             fmt.pack_into(data, byte, values[k])
-        self.node.network.send_message(pdo_map.cob_id, data)
+        return bytes(data)
 
     # -- the drive --------------------------------------------------------------------
     def actual_values(self) -> tuple[int, int, int, int]:
@@ -424,8 +424,8 @@ class SimulatedIpos:
         if nmt != "OPERATIONAL":
             return
         values = self.actual_values()
-        self._transmit(2, values)
-        self._transmit(1, values)
+        for no in (2, 1):
+            self.node.network.send_message(self.node.tpdo[no].cob_id, self.pack_tpdo(no, values))
 
 
 class VirtualRig:
