@@ -34,7 +34,9 @@ manufacturing offsets from ``[seed, 0]`` (see :class:`~neckid.twin.neck.VirtualN
 from __future__ import annotations
 
 import bisect
+import copy
 import math
+from collections import deque
 from typing import NamedTuple
 
 import numpy as np
@@ -97,6 +99,7 @@ class NeckSimulator:
         self._due: list[tuple] = []
         self._due_count = 0
         self._emitted = 0
+        self._solved_ahead: dict[int, tuple] = {}  # step -> (inputs, solution), see _ahead_rows
 
     # -- properties -------------------------------------------------------------------
     @property
@@ -188,6 +191,7 @@ class NeckSimulator:
         if th.shape[0] != 1:
             raise InputError(f"motor targets: expected 3 numbers, got shape {np.shape(motor_targets_rad)}")
         self._flush()  # the move starts from the state solved up to now
+        self._solved_ahead.clear()
         # Cold start (from the CC guess): the current state can be far from the
         # target, and a Newton started there may settle on a spurious equilibrium.
         res = self._solve(th, np.zeros((1, 3)), None, check=True)
@@ -209,6 +213,7 @@ class NeckSimulator:
         """Change the payload (kg) now; the neck re-settles at once (quasi-static)."""
         p = float(validate_payload(kg, 1, self._limits.payload_max_kg)[0])
         self._flush()
+        self._solved_ahead.clear()
         th = self.true_motor_angles()[None, :]
         off = self.neck.built.winch_radii_m * (th[0] - self._theta_eff)
         self._state = self._solve(th, off[None, :], self._state, check=True, payload=p)
@@ -305,33 +310,99 @@ class NeckSimulator:
 
     def _flush(self) -> None:
         """Solve the statics instants due and sample the IMU up to now (see the module
-        docstring): batches as large as their warm starts allow (an instant warm-started
-        from the latest state waits for the solution before it)."""
+        docstring). Instants solved ahead (:meth:`_ahead_rows`) with exactly these
+        inputs are taken from there; the others are solved in batches as large as
+        their warm starts allow (an instant warm-started from the latest state waits
+        for the solution before it)."""
         due, self._due, self._due_count = self._due, [], 0
         before = self._state
-        steps, rotations = [], []
-        i = 0
-        while i < len(due):
-            j = i + 1
-            while j < len(due) and due[j][2] is not None:
-                j += 1
-            batch = due[i:j]
-            theta = np.concatenate([b[0] for b in batch])
-            offsets = np.concatenate([b[1] for b in batch])
-            last = self._state
-            warm = _Warm(*(np.concatenate([
-                np.broadcast_to(getattr(last, name)[-1:], (len(b[0]), 3)) if b[2] is None
-                else getattr(b[2], name) for b in batch]) for name in ("base_force_n", "base_moment_n_m")))
-            res = self._solve(theta, offsets, warm, check=False)
-            steps.append(np.concatenate([b[3] for b in batch]))
-            rotations.append(res.rotation)
-            self._state = SettleResult(*(None if f is None else f[-1:] for f in res))
-            i = j
-        if steps:
-            self._emit_imu_until(self._step, np.concatenate(steps), np.concatenate(rotations), before)
+        rows = []  # (step, angles (3,), play offsets (3,), warm (force, moment) or None)
+        for theta, offsets, warm, steps in due:
+            for i, step in enumerate(steps):
+                rows.append((int(step), theta[i], offsets[i], None if warm is None else
+                             (warm.base_force_n[i], warm.base_moment_n_m[i])))
+        solved: list[SettleResult | None] = [None] * len(rows)
+        for k, (step, *inputs) in enumerate(rows):
+            hit = self._solved_ahead.pop(step, None)
+            if hit is not None and inputs[2] is not None and all(
+                    np.array_equal(a, b) for a, b in zip(hit[0], (inputs[0], inputs[1], *inputs[2]))):
+                solved[k] = hit[1]
+        k = 0
+        while k < len(rows):
+            if solved[k] is not None:
+                k += 1
+                continue
+            batch = [k]
+            while (batch[-1] + 1 < len(rows) and solved[batch[-1] + 1] is None
+                   and rows[batch[-1] + 1][3] is not None):
+                batch.append(batch[-1] + 1)
+            last = solved[k - 1] if k > 0 else before
+            warm = [rows[i][3] or (last.base_force_n[-1], last.base_moment_n_m[-1]) for i in batch]
+            ahead = self._ahead_rows() if rows[batch[-1]][3] is not None else []
+            theta = np.array([rows[i][1] for i in batch] + [a[1] for a in ahead])
+            offsets = np.array([rows[i][2] for i in batch] + [a[2] for a in ahead])
+            res = self._solve(theta, offsets, _Warm(np.array([w[0] for w in warm] + [a[3][0] for a in ahead]),
+                                                    np.array([w[1] for w in warm] + [a[3][1] for a in ahead])),
+                              check=False)
+            for n, i in enumerate(batch + [None] * len(ahead)):
+                row = SettleResult(*(None if f is None else f[n:n + 1] for f in res))
+                if i is not None:
+                    solved[i] = row
+                else:
+                    a = ahead[n - len(batch)]
+                    self._solved_ahead[a[0]] = ((a[1], a[2], *a[3]), row)
+            k = batch[-1] + 1
+        if rows:
+            self._state = solved[-1]
+            self._emit_imu_until(self._step, np.array([r[0] for r in rows]),
+                                 np.concatenate([r.rotation for r in solved]), before)
         else:
             self._emit_imu_until(self._step)
         self._emitted = self._step
+
+    def _ahead_rows(self) -> list[tuple]:
+        """The statics instants of the rest of the current move, from now: what the
+        drives will do if no new command comes (a copy of them runs ahead, as
+        :meth:`_advance` would run them, one statics period at a time), with the play
+        offsets and warm starts :meth:`_advance` would record. Solving them in the
+        batch of the instants due makes one solve per move instead of one per read;
+        :meth:`_flush` takes one only where its inputs turn out exactly the same.
+        Empty when nothing is ahead or it cannot be foreseen (an external position
+        controller keeps state of its own; a move that is not one, see :meth:`_warm`)."""
+        every = self._statics_every
+        first = self._step + every
+        if (self._move is None or first in self._solved_ahead
+                or any(a._controller is not None for a in self.axes)):
+            return []
+        th0, th1, s0, s1 = self._move
+        d = th1 - th0
+        j = int(np.argmax(np.abs(d)))
+        if abs(d[j]) < 1e-9:
+            return []
+        axes = [copy.copy(a) for a in self.axes]
+        for c, a in zip(axes, self.axes):
+            c._hist = deque(a._hist, maxlen=a._hist.maxlen)
+        limit = max(1, round(self.config.simulation.chunk_s / self.dt_s)) // every
+        tail = 10  # instants recorded after the drives stop (a chunk ends where its caller says)
+        thetas = []
+        while len(thetas) < limit and tail > 0:
+            if all(a.target_reached for a in axes):
+                tail -= 1
+            else:
+                f = min(max((axes[j].theta - th0[j]) / d[j], 0.0), 1.0)
+                load = (1.0 - f) * s0.tensions_n[-1] + f * s1.tensions_n[-1]
+                for i, axis in enumerate(axes):
+                    axis.run_steps(every, float(load[i]) * self._winch_r[i])
+            thetas.append(tuple(a.theta for a in axes))
+        if not thetas:
+            return []
+        theta = np.array(thetas)
+        saved = self._theta_eff
+        offsets = self._offsets(theta)
+        self._theta_eff = saved  # the real play state moves only when the instants are recorded
+        warm = self._warm(theta)
+        return [(first + n * every, theta[n], offsets[n], (warm.base_force_n[n], warm.base_moment_n_m[n]))
+                for n in range(len(thetas))]
 
     def _imu_at(self, t_s: float) -> ImuSample:
         """The latest IMU sample at or before ``t_s`` among those of the current span."""
