@@ -24,19 +24,31 @@ anti-windup.
 Sequence per target: the IK's own motor angles are sent first (feed-forward);
 the loop engages ``engage_after_s`` later (the IMU's filter lags by about 0.5 s,
 so the error during the move is mostly the sensor's lag, not the model's), with
-a bumpless start at zero correction. The pose is settled once the error (closed
-loop) or the pose's drift from its running mean (open loop) has stayed within
-``settle_tolerance_deg`` for ``settle_hold_s`` (open loop, with also a drift between
-the window's first and last quarters below a quarter of it: the IMU's lag approaches
-the pose exponentially); the reported pose is the mean over that hold window.
-``timeout_s`` bounds the wait.
+a bumpless start at zero correction. Closed loop, the pose is settled once the
+error has stayed within ``settle_tolerance_deg`` for ``settle_hold_s``; the
+reported pose is the mean over that hold window. ``timeout_s`` bounds the wait.
+
+Open loop there is no reference but the pose itself, and the IMU's filter
+approaches it exponentially (a first-order lag of ``imu_time_constant_s``, thesis
+Section 6.2, Figure 5.4), so the last ``settle_hold_s`` of samples are read
+through that model (``settle_method="fit"``, the default): once the drives report
+rest (encoder velocities below ``rest_velocity_rad_s``) for the whole window, the
+tilt is fitted per component as c + d exp(-t / tau) by least squares; the pose is
+settled when the fit explains the window (every residual within
+``settle_tolerance_deg``) and the lag left at the window's end, |d exp(-t_end /
+tau)|, is within ``settle_tolerance_deg``; the reported pose is the fitted
+asymptote c. The neck is quasi-static, so at rest its pose is constant and the
+model is the filter's own; it needs no wait until the lag has died out, which a
+model-free window (``settle_method="window"``: the window's spread within the
+tolerance and the drift between its first and last quarters within a quarter of
+it, the mean reported) needs, and it has no bias from that tail.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -62,6 +74,8 @@ class OuterLoopConfig:
     sample period (a whole number of the plant's steps: SYNC periods on the bus);
     ``enabled`` False runs the same sequence open loop (feed-forward only), which is
     how an evaluation without the outer loop measures the settled pose.
+    ``settle_method``, ``imu_time_constant_s`` and ``rest_velocity_rad_s`` select and
+    parametrise the open-loop settle test (see the module docstring).
     """
 
     kp: NonNegFloat = THESIS_OUTER_LOOP["kp"]
@@ -75,6 +89,10 @@ class OuterLoopConfig:
     settle_hold_s: PosFloat = 0.5
     timeout_s: PosFloat = 10.0
     enabled: Bool = True
+    settle_method: Literal["fit", "window"] = "fit"
+    imu_time_constant_s: PosFloat = 0.5
+    rest_velocity_rad_s: PosFloat = 0.05
+    settle_sample_s: PosFloat = 0.01
 
     def __post_init__(self) -> None:
         if not self.lam <= 1.0:
@@ -154,6 +172,10 @@ class OuterLoop:
                                      None if payload_kg is None else np.array([payload_kg]))
         return validate_motor_angles(theta, self.ik.geometry.limits)[0]
 
+    def _moving(self, plant) -> bool:
+        """The drives report motion (an encoder velocity above ``rest_velocity_rad_s``)."""
+        return bool(np.abs(plant.read_encoders()[1]).max() > self.config.rest_velocity_rad_s)
+
     def move_to(self, plant, inclination_deg: float, orientation_deg: float,
                 payload_kg: float | None = None) -> PoseRun:
         """Run one target on ``plant`` until it settles or ``timeout_s`` passes.
@@ -179,11 +201,28 @@ class OuterLoop:
         refused = 0
         times, meas, cmds, tilts = [], [], [], []
         settled_at = None
+        fit = not cfg.enabled and cfg.settle_method == "fit"
+        # The open-loop fit reads the IMU at settle_sample_s once the drives rest (its
+        # samples, fit_t / fit_m; the window may start at rest_from), at period_s before.
+        fit_t: list[float] = []
+        fit_m: list[np.ndarray] = []
+        rest_from = 0
+        n_sub = max(1, int(round(cfg.period_s / cfg.settle_sample_s)))
+        n_win = max(3, int(round(cfg.settle_hold_s / (cfg.period_s / n_sub))))
+        resting = False
+        fit_settled = None
         for k in range(n_max):
-            plant.advance(cfg.period_s)
-            a, b = pose_from_quaternion(plant.read_imu().quaternion_xyzw)
-            m_inc, m_ori = float(a) * RAD2DEG, float(b) * RAD2DEG
-            m = tilt_from_pose_deg(m_inc, m_ori)
+            if fit and resting and n_sub > 1:
+                for _ in range(n_sub - 1):
+                    plant.advance(cfg.period_s / n_sub)
+                    fit_t.append(float(plant.time_s))
+                    fit_m.append(_read_tilt(plant)[1])
+                    if self._moving(plant):
+                        rest_from = len(fit_m)
+                plant.advance(cfg.period_s / n_sub)
+            else:
+                plant.advance(cfg.period_s)
+            (m_inc, m_ori), m = _read_tilt(plant)
             e = r - m
             if cfg.enabled and k >= n_engage:
                 if ctrls is None:  # bumpless: the first update returns zero correction
@@ -206,14 +245,27 @@ class OuterLoop:
             meas.append((m_inc, m_ori))
             cmds.append(cmd)
             tilts.append(m)
-            if len(tilts) >= n_hold and (not cfg.enabled or k >= n_engage):
+            if fit:
+                fit_t.append(times[-1])
+                fit_m.append(m)
+                resting = not self._moving(plant)
+                if not resting:
+                    rest_from = len(fit_m)  # the window may only start after the motion
+                if len(fit_m) - n_win >= rest_from:
+                    asymptote, ok = _fit_settled(np.asarray(fit_t[-n_win:]), np.asarray(fit_m[-n_win:]),
+                                                 cfg.imu_time_constant_s, cfg.settle_tolerance_deg)
+                    if ok:
+                        fit_settled = (asymptote, fit_t[-n_win])
+                        settled_at = int(np.searchsorted(times, fit_t[-n_win] - 1e-9))
+                        break
+            elif len(tilts) >= n_hold and (not cfg.enabled or k >= n_engage):
                 window = np.asarray(tilts[-n_hold:])
                 if cfg.enabled:
                     ok = np.hypot(*(window - r).T).max() <= cfg.settle_tolerance_deg
                 else:
-                    # Open loop there is no reference but the pose itself: it must stay near
-                    # its mean AND have stopped drifting (the IMU's lag approaches the pose
-                    # exponentially, so a spread test alone would stop short of it).
+                    # Model-free: the pose must stay near its mean AND have stopped drifting
+                    # (the IMU's lag approaches the pose exponentially, so a spread test
+                    # alone would stop short of it).
                     q = max(1, n_hold // 4)
                     drift = np.hypot(*(window[-q:].mean(axis=0) - window[:q].mean(axis=0)))
                     ok = (np.hypot(*(window - window.mean(axis=0)).T).max() <= cfg.settle_tolerance_deg
@@ -228,8 +280,38 @@ class OuterLoop:
         else:
             window = slice(settled_at, settled_at + n_hold)
             settling = times[settled_at] - t0  # the first sample of the settled window
-        reached = pose_from_tilt_deg(np.asarray(tilts[window]).mean(axis=0))
+        if fit_settled is not None:
+            reached = pose_from_tilt_deg(fit_settled[0])
+            settling = fit_settled[1] - t0
+        else:
+            reached = pose_from_tilt_deg(np.asarray(tilts[window]).mean(axis=0))
         return PoseRun(target_deg=(inc_t, ori_t), time_s=np.asarray(times), measured_deg=meas_a,
                        commanded_deg=np.asarray(cmds), reached_inclination_deg=reached[0],
                        reached_orientation_deg=reached[1], settled=settled_at is not None,
                        settling_time_s=settling, refused_corrections=refused, outer_loop=cfg.enabled)
+
+
+def _read_tilt(plant) -> tuple[tuple[float, float], np.ndarray]:
+    """The IMU's pose now: ((inclination, orientation), tilt vector (2,)), deg."""
+    a, b = pose_from_quaternion(plant.read_imu().quaternion_xyzw)
+    m_inc, m_ori = float(a) * RAD2DEG, float(b) * RAD2DEG
+    return (m_inc, m_ori), tilt_from_pose_deg(m_inc, m_ori)
+
+
+def _fit_settled(times_s: np.ndarray, tilts_deg: np.ndarray, tau_s: float,
+                 tolerance_deg: float) -> tuple[np.ndarray, bool]:
+    """The open-loop settle test on a window at rest (see the module docstring).
+
+    Least squares of tilts (n, 2) = c + d exp(-(t - t_0) / tau) per component.
+
+    Returns:
+        (c, ok): the fitted asymptote (2,), deg, and whether the fit explains the
+        window (every residual within ``tolerance_deg``) and the lag left at the
+        window's end is within ``tolerance_deg``.
+    """
+    e = np.exp(-(times_s - times_s[0]) / tau_s)
+    X = np.column_stack([np.ones_like(e), e])
+    coef, *_ = np.linalg.lstsq(X, tilts_deg, rcond=None)
+    residual = np.hypot(*(tilts_deg - X @ coef).T).max()
+    lag = float(np.hypot(*(coef[1] * e[-1])))
+    return coef[0], bool(residual <= tolerance_deg and lag <= tolerance_deg)
