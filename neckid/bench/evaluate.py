@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 
-from neckid.argtypes import payload_list, positive_int
+from neckid.argtypes import finite_float, payload_list, positive_int
 
 __all__ = ["DESCRIPTION", "add_arguments", "run"]
 
@@ -19,9 +19,19 @@ the same process: the same poses on the virtual neck directly (no bus), which
 shows what the CAN stack costs. --poses N runs the first N poses of the
 trajectory at each payload and extrapolates the whole run's wall time from them.
 
+The virtual bus delivers in lock-step (neckid.hardware.bus.LockstepBus: each
+frame handled in the thread that sent it); --threaded runs the same evaluation
+with a receiving thread per bus, as python-can's virtual bus does (the same frames
+and results, slower). --sync-period sets the SYNC period of drives and host (the
+hardware config's 10 ms by default, the real neck's); a longer one is fewer SYNC
+periods per pose, but pp's set-point handshake then takes longer in neck time, so
+settling times and, through the IMU noise, reached poses shift slightly.
+
 examples:
   neckid bench evaluate
   neckid bench evaluate --poses 6 --json
+  neckid bench evaluate --poses 6 --threaded
+  neckid bench evaluate --poses 6 --sync-period 0.05
   neckid bench evaluate --ik models/elu-constant --payload 0,0.5,1 --outer-loop
 """
 
@@ -37,6 +47,10 @@ def add_arguments(parser) -> None:
     parser.add_argument("--poses", type=positive_int("--poses"), default=None,
                         help="only the first N poses at each payload (the total is extrapolated)")
     parser.add_argument("--outer-loop", action="store_true", help="with the outer IMU loop")
+    parser.add_argument("--threaded", action="store_true",
+                        help="a receiving thread per bus instead of lock-step delivery")
+    parser.add_argument("--sync-period", type=finite_float("--sync-period", 0.001, 0.1), default=None,
+                        help="SYNC period in s (default the hardware config's, 0.01)")
 
 
 def run(args) -> dict:
@@ -44,6 +58,7 @@ def run(args) -> dict:
 
     from neckid.control.outer_loop import OuterLoop, OuterLoopConfig
     from neckid.errors import InputError
+    from neckid.hardware.config import HardwareConfig
     from neckid.ik import resolve_ik
     from neckid.necks import get_neck
     from neckid.pipeline.evaluate_closed_loop import evaluate_closed_loop
@@ -58,8 +73,10 @@ def run(args) -> dict:
     traj = replace(full, poses=full.poses[:n], payload_kg=full.payload_kg[:n], dwell_s=full.dwell_s[:n])
 
     t0 = time.perf_counter()
+    hardware = HardwareConfig() if args.sync_period is None else HardwareConfig(sync_period_s=args.sync_period)
     poses, trace = evaluate_closed_loop(geometry, {"model": ik}, traj, payloads_kg=payloads,
-                                        outer_loop=args.outer_loop)
+                                        outer_loop=args.outer_loop, hardware_config=hardware,
+                                        lockstep=not args.threaded)
     wall = time.perf_counter() - t0
     neck_s = float(trace.groupby(["payload_kg"])["time_s"].max().sum()) if len(trace) else 0.0
 
@@ -80,6 +97,7 @@ def run(args) -> dict:
     figures = {
         "neck": geometry.name, "ik": args.ik, "trajectory": full.name, "payloads_kg": payloads,
         "outer_loop": bool(args.outer_loop), "poses_run_per_payload": n, "poses_per_payload": full.n_poses,
+        "delivery": "threaded" if args.threaded else "lockstep", "sync_period_s": hardware.sync_period_s,
         "wall_s": wall, "neck_time_s": neck_s, "real_time_factor": neck_s / wall if wall > 0 else float("nan"),
         "wall_s_per_pose": wall / (n * len(payloads)),
         "direct_twin_wall_s": direct, "can_stack_vs_direct_twin": wall / direct if direct > 0 else float("nan"),

@@ -13,6 +13,10 @@ waits for those TPDOs before the next SYNC, so a run is deterministic whatever
 the threads do. With ``clock="wall"`` the neck advances by the wall time between
 SYNCs instead (for the bus benchmark).
 
+In profile position mode a new set-point moves its axis with the profile velocity
+and acceleration the host last wrote (0x6081, 0x6083), as the drive does; the
+host scales them per move so that the three axes arrive together.
+
 The CiA 402 state machine is the standard one (CiA 402-2 Figure 4) as the iPOS
 implements it, with two simplifications: QUICK STOP ACTIVE stays until the host
 disables the voltage (quick stop option code 6: stop, then stay), and a software
@@ -89,7 +93,7 @@ class TwinAxes:
     """Today's virtual neck (:class:`neckid.twin.NeckSimulator`) as three single-axis drives.
 
     The one adapter between the simulated drives and the twin: each axis offers
-    ``set_target(rad)``, ``position_rad``, ``velocity_rad_s``, ``current_a``,
+    ``set_target(rad)``, ``set_profile(rad/s, rad/s^2)``, ``position_rad``, ``velocity_rad_s``, ``current_a``,
     ``encoder_counts``, ``following_error_rad`` and ``reset()``, and the group
     ``advance(duration_s)``; the twin couples the three axes through the neck's
     statics, so it advances them together. A target the twin refuses (a holding
@@ -134,6 +138,9 @@ class _TwinAxis:
 
     def set_target(self, rad: float) -> None:
         self._g._set(self.index, float(rad))
+
+    def set_profile(self, velocity_rad_s: float, acceleration_rad_s2: float) -> None:
+        self._g.sim.axes[self.index].set_profile(velocity_rad_s, acceleration_rad_s2)
 
     def reset(self) -> None:
         self._g._set(self.index, float(self._g._read[0][self.index]))
@@ -311,8 +318,7 @@ class SimulatedIpos:
         the rated current): 0x6041, 0x6064, 0x606C, 0x6078 now."""
         pos = int(round(self.axis.position_rad * self._cpr))
         vel = int(round(self.axis.velocity_rad_s * self._cpr))
-        permille = int(np.clip(round(1000.0 * self.axis.current_a / self.config.rated_current_a),
-                               -32768, 32767))
+        permille = min(max(round(1000.0 * self.axis.current_a / self.config.rated_current_a), -32768), 32767)
         return self.statusword(), pos, vel, permille
 
     def statusword(self) -> int:
@@ -394,6 +400,11 @@ class SimulatedIpos:
         if mode == OperationMode.PROFILED_POSITION:
             if rising & CW_NEW_SET_POINT:
                 if self._within_limits(t_s, target):
+                    # The set-point takes the profile the host wrote (0x6081, 0x6083, counts).
+                    set_profile = getattr(self.axis, "set_profile", None)
+                    if set_profile is not None:
+                        set_profile(self._get(OBJ["profile_velocity"]) / self._cpr,
+                                    self._get(OBJ["profile_acceleration"]) / self._cpr)
                     self.axis.set_target(target / self._cpr)
                     self.set_point_ack = True
             elif not cw & CW_NEW_SET_POINT:

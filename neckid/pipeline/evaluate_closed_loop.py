@@ -66,7 +66,8 @@ def _circular_error_deg(reached, target) -> np.ndarray:
 def evaluate_closed_loop(geometry, models: Mapping[str, Any], trajectory, *,
                          payloads_kg: Sequence[float] = (0.0, 0.5, 1.0), outer_loop: bool = False,
                          loop_config: OuterLoopConfig | None = None, seed: int = 0, twin_config=None,
-                         hardware_config=None, mode: str = "pp", progress: bool = False) -> tuple[pd.DataFrame, pd.DataFrame]:
+                         hardware_config=None, mode: str = "pp", progress: bool = False,
+                         lockstep: bool = True) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Run every model at every payload over ``trajectory`` through the virtual CAN stack.
 
     Args:
@@ -77,6 +78,8 @@ def evaluate_closed_loop(geometry, models: Mapping[str, Any], trajectory, *,
         outer_loop: close the IMU loop (Figure 6.11) on every pose.
         loop_config: gains, settle criterion and timeout (``enabled`` is set from ``outer_loop``).
         hardware_config: the drives' :class:`neckid.hardware.config.HardwareConfig` (SYNC period ...).
+        lockstep: synchronous delivery on the virtual bus (the same run as with a
+            receiving thread per bus, False, without the thread hand-offs).
 
     Returns:
         (poses, trace): one row per model, payload and pose (target, reached, errors,
@@ -100,7 +103,7 @@ def evaluate_closed_loop(geometry, models: Mapping[str, Any], trajectory, *,
         payload_arg = payload if getattr(ik, "payload_aware", False) else None
         loop = OuterLoop(ik, cfg)
         with virtual_can_neck(geometry, ik, payload_kg=payload, seed=seed, mode=mode,
-                              config=hardware_config, twin_config=twin_config) as neck:
+                              config=hardware_config, twin_config=twin_config, lockstep=lockstep) as neck:
             for k, (inc, ori) in enumerate(zip(traj.inclination_deg, traj.orientation_deg)):
                 row = {"model": label, "payload_kg": payload, "outer_loop": cfg.enabled, "pose_id": k,
                        "target_inclination_deg": float(inc), "target_orientation_deg": float(ori) % 360.0}

@@ -79,6 +79,9 @@ class DriveAxis:
         self._window_s = self._window_steps * self.dt_s
         self._controller: PositionController | None = None
         self._fopi = None
+        #: The profile of profile position mode (0x6081, 0x6083): the config's until set.
+        self.profile_velocity_rad_s = config.profile_velocity_rad_s
+        self.profile_acceleration_rad_s2 = config.profile_acceleration_rad_s2
         self.reset()
         if config.position_controller == "fopi":
             # Same layer (control is pure numpy/scipy and never imports the twin); lazy so
@@ -109,6 +112,15 @@ class DriveAxis:
         if not math.isfinite(t):
             raise InputError(f"target_rad={t}: must be a finite number")
         self.target = t
+
+    def set_profile(self, velocity_rad_s: float, acceleration_rad_s2: float) -> None:
+        """Profile velocity and acceleration, rad/s and rad/s^2 (CiA 402 0x6081, 0x6083):
+        the generator uses them from the next step, as a drive takes them with its next
+        set-point."""
+        v, a = float(velocity_rad_s), float(acceleration_rad_s2)
+        if not (math.isfinite(v) and v > 0.0 and math.isfinite(a) and a > 0.0):
+            raise InputError(f"profile {v} rad/s, {a} rad/s^2: both must be finite numbers > 0")
+        self.profile_velocity_rad_s, self.profile_acceleration_rad_s2 = v, a
 
     def set_position_controller(self, controller: PositionController | None) -> None:
         """Replace profile position by ``controller`` (None: back to profile position).
@@ -143,7 +155,7 @@ class DriveAxis:
         """``n_steps`` steps with the load torque held (the simulator's inner loop)."""
         c = self.config
         dt, cpr = self.dt_s, self.cpr
-        vp, ap = c.profile_velocity_rad_s, c.profile_acceleration_rad_s2
+        vp, ap = self.profile_velocity_rad_s, self.profile_acceleration_rad_s2
         vmax, kp, pole = c.max_velocity_rad_s, c.position_gain_1_s, c.velocity_pole_rad_s
         J, kt = c.inertia_kg_m2, c.torque_constant_n_m_a
         tmax = kt * c.current_limit_a
