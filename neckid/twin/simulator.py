@@ -50,6 +50,8 @@ from neckid.twin.statics import SettleResult, validate_payload
 
 __all__ = ["NeckSimulator"]
 
+_IMU_AHEAD = 50  # IMU samples drawn ahead while the pose holds (0.5 s at 100 Hz)
+
 
 class _Warm(NamedTuple):
     base_force_n: np.ndarray
@@ -90,6 +92,7 @@ class NeckSimulator:
         self._theta_eff = np.zeros(3)
         self._state = self._solve(np.zeros((1, 3)), np.zeros((1, 3)), None, check=True)
         self._solved_eff = self._theta_eff.copy()
+        self._imu_ahead: dict | None = None  # IMU samples drawn ahead at rest, see _emit_imu_until
         self._emit_imu_until(0)
         self._pending: list[ImuSample] = []
         self._move = None
@@ -420,23 +423,64 @@ class NeckSimulator:
         k_end = int(math.floor(t_end / period))
         if k_end < self._imu_k:
             return
+        if rotations is None:
+            self._emit_held(k_end, period)
+            return
+        self._drop_imu_ahead()
         ks = np.arange(self._imu_k, k_end + 1)
         times = ks * period
-        if rotations is None:
-            dirs = np.broadcast_to(self.imu.sensed_direction(self._state.rotation)[-1], (ks.size, 3))
-        else:
-            # Zero-order hold: the last statics solved at or before each IMU instant.
-            rec_t = rec_steps * self.dt_s
-            idx = np.searchsorted(rec_t, times + 1e-9, side="right") - 1
-            all_dirs = self.imu.sensed_direction(rotations)
-            prev = self.imu.sensed_direction((before or self._state).rotation)[-1]
-            dirs = np.where((idx >= 0)[:, None], all_dirs[np.maximum(idx, 0)], prev)
-        samples = self.imu.sample(times, np.ascontiguousarray(dirs))
+        # Zero-order hold: the last statics solved at or before each IMU instant.
+        rec_t = rec_steps * self.dt_s
+        idx = np.searchsorted(rec_t, times + 1e-9, side="right") - 1
+        all_dirs = self.imu.sensed_direction(rotations)
+        prev = self.imu.sensed_direction((before or self._state).rotation)[-1]
+        dirs = np.where((idx >= 0)[:, None], all_dirs[np.maximum(idx, 0)], prev)
+        self._keep_imu(self.imu.sample(times, np.ascontiguousarray(dirs)), k_end)
+
+    def _keep_imu(self, samples: list[ImuSample], k_end: int) -> None:
         if hasattr(self, "_pending"):
             self._pending.extend(samples)
         if hasattr(self, "_imu_log"):
             self._imu_log.extend(samples)
         self._imu_k = k_end + 1
+
+    def _emit_held(self, k_end: int, period: float) -> None:
+        """The IMU samples up to ``k_end`` while the pose holds (the current state).
+
+        A held pose is what a settle test reads at the IMU's rate, one sample per
+        read; the filter and its noise are drawn ahead in one batch instead
+        (``_IMU_AHEAD`` samples), handed out as time reaches them, and rolled back
+        (:meth:`_drop_imu_ahead`) when the pose changes: the same samples either way.
+        """
+        d = self.imu.sensed_direction(self._state.rotation)[-1]
+        ah = self._imu_ahead
+        if ah is not None and not (np.array_equal(ah["dir"], d) and k_end < ah["k0"] + len(ah["samples"])):
+            self._drop_imu_ahead()
+            ah = None
+        if ah is None:
+            n = max(k_end - self._imu_k + 1, _IMU_AHEAD)
+            ah = {"k0": self._imu_k, "dir": d, "rng": copy.deepcopy(self.imu.rng.bit_generator.state),
+                  "y": None if self.imu.y is None else self.imu.y.copy(), "last": self.imu.last}
+            ah["samples"] = self.imu.sample(np.arange(self._imu_k, self._imu_k + n) * period,
+                                            np.ascontiguousarray(np.broadcast_to(d, (n, 3))))
+            self._imu_ahead = ah
+        out = ah["samples"][self._imu_k - ah["k0"]:k_end - ah["k0"] + 1]
+        self.imu.last = ah["samples"][k_end - ah["k0"]]
+        self._keep_imu(out, k_end)
+
+    def _drop_imu_ahead(self) -> None:
+        """Roll the IMU back to the last sample handed out: its noise generator and filter
+        as before the batch drawn ahead, then the samples handed out drawn again."""
+        ah, self._imu_ahead = self._imu_ahead, None
+        if ah is None:
+            return
+        self.imu.rng.bit_generator.state = ah["rng"]
+        self.imu.y, self.imu.last = ah["y"], ah["last"]
+        used = self._imu_k - ah["k0"]
+        if used > 0:
+            period = 1.0 / self.imu_rate_hz
+            self.imu.sample(np.arange(ah["k0"], self._imu_k) * period,
+                            np.ascontiguousarray(np.broadcast_to(ah["dir"], (used, 3))))
 
     # -- sensors ----------------------------------------------------------------------
     def read_encoders(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

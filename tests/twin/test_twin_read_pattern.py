@@ -38,8 +38,10 @@ def test_reading_often_or_rarely_gives_the_same_numbers():
     per_sync, extra, _, _ = _run(0.01, 1)
     some, _, _, _ = _run(0.01, 3)
     assert not none and len(extra) > 90
-    np.testing.assert_array_equal(rare, per_sync)
-    np.testing.assert_array_equal(rare, some)
+    # The same arithmetic in other batches (equal here; a vectorised ufunc may round a
+    # batch's tail otherwise on another CPU, hence round-off and no more).
+    np.testing.assert_allclose(rare, per_sync, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(rare, some, rtol=0, atol=1e-12)
     # The neck moved: the marks are not one repeated reading.
     assert np.ptp(rare[:, 5]) > 0.1
 
@@ -73,3 +75,25 @@ def test_sampled_advance_matches_stepping():
         # The same instants, solved in other batches: equal up to round-off.
         assert got.t_s == imu.t_s
         np.testing.assert_allclose([got.pitch_rad, got.roll_rad], [imu.pitch_rad, imu.roll_rad], atol=1e-12)
+
+
+def test_work_done_ahead_changes_no_number(monkeypatch):
+    """Statics solved ahead of a move and IMU samples drawn ahead of a held pose, against
+    the same run with both switched off (each instant solved, each sample drawn, when due)."""
+    from neckid.twin.simulator import NeckSimulator
+
+    ahead, _, _, samples_ahead = _run(0.01, 1)
+
+    def plain_held(self, k_end, period):
+        d = self.imu.sensed_direction(self._state.rotation)[-1]
+        ks = np.arange(self._imu_k, k_end + 1)
+        self._keep_imu(self.imu.sample(ks * period, np.ascontiguousarray(np.broadcast_to(d, (ks.size, 3)))),
+                       k_end)
+
+    monkeypatch.setattr(NeckSimulator, "_ahead_rows", lambda self: [])
+    monkeypatch.setattr(NeckSimulator, "_emit_held", plain_held)
+    plain, _, _, samples_plain = _run(0.01, 1)
+    np.testing.assert_allclose(ahead, plain, rtol=0, atol=1e-12)
+    assert [s.t_s for s in samples_ahead] == [s.t_s for s in samples_plain]
+    np.testing.assert_allclose([s.pitch_rad for s in samples_ahead], [s.pitch_rad for s in samples_plain],
+                               rtol=0, atol=1e-12)
