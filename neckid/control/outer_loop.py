@@ -75,7 +75,9 @@ class OuterLoopConfig:
     ``enabled`` False runs the same sequence open loop (feed-forward only), which is
     how an evaluation without the outer loop measures the settled pose.
     ``settle_method``, ``imu_time_constant_s`` and ``rest_velocity_rad_s`` select and
-    parametrise the open-loop settle test (see the module docstring).
+    parametrise the open-loop settle test (see the module docstring); at rest it reads
+    the IMU every ``settle_sample_s`` (its 100 Hz; a plant that steps coarser, a
+    longer SYNC period, is read every ``period_s``).
     """
 
     kp: NonNegFloat = THESIS_OUTER_LOOP["kp"]
@@ -213,13 +215,20 @@ class OuterLoop:
         fit_settled = None
         for k in range(n_max):
             if fit and resting and n_sub > 1:
-                for _ in range(n_sub - 1):
-                    plant.advance(cfg.period_s / n_sub)
-                    fit_t.append(float(plant.time_s))
-                    fit_m.append(_read_tilt(plant)[1])
-                    if self._moving(plant):
-                        rest_from = len(fit_m)
+                t_before = float(plant.time_s)
                 plant.advance(cfg.period_s / n_sub)
+                if float(plant.time_s) <= t_before:
+                    # The plant steps coarser than settle_sample_s (a longer SYNC period):
+                    # read at the loop period instead.
+                    n_sub, n_win = 1, n_hold
+                    plant.advance(cfg.period_s)
+                else:
+                    for _ in range(n_sub - 1):
+                        fit_t.append(float(plant.time_s))
+                        fit_m.append(_read_tilt(plant)[1])
+                        if self._moving(plant):
+                            rest_from = len(fit_m)
+                        plant.advance(cfg.period_s / n_sub)
             else:
                 plant.advance(cfg.period_s)
             (m_inc, m_ori), m = _read_tilt(plant)

@@ -56,3 +56,27 @@ def test_fit_reports_the_long_hold_pose_and_stops_sooner(sequence, payload_kg):
     # The trace keeps one row per loop period, and the settling time lies inside it.
     assert np.allclose(np.diff(fit.time_s), OuterLoopConfig().period_s)
     assert 0.0 < fit.settling_time_s < fit.time_s[-1] - fit.time_s[0] + OuterLoopConfig().period_s
+
+
+class _Coarse:
+    """The virtual neck behind a plant that only steps 50 ms at a time (a 50 ms SYNC)."""
+
+    def __init__(self, sim):
+        self.sim = sim
+
+    def __getattr__(self, name):
+        return getattr(self.sim, name)
+
+    def advance(self, duration_s):
+        self.sim.advance(0.05 * round(duration_s / 0.05))
+
+
+def test_a_coarse_plant_is_read_at_the_loop_period():
+    ref = _long_hold([(15.0, 280.0), (15.0, 290.0)], 1.0)
+    sim = VirtualNeck(GEOMETRY, seed=2).simulator(payload_kg=1.0)
+    loop = OuterLoop(IK, OuterLoopConfig(enabled=False))
+    runs = [loop.move_to(_Coarse(sim), inc, ori) for inc, ori in ((15.0, 280.0), (15.0, 290.0))]
+    run = runs[-1]
+    assert run.settled and run.settling_time_s > 0.2  # it waited for the neck, not for nothing
+    got = tilt_from_pose_deg(run.reached_inclination_deg, run.reached_orientation_deg)
+    assert np.hypot(*(got - ref)) <= 0.08  # ten samples a window: noisier than at 100 Hz
