@@ -209,8 +209,8 @@ class OuterLoop:
         fit_t: list[float] = []
         fit_m: list[np.ndarray] = []
         rest_from = 0
-        n_sub = max(1, int(round(cfg.period_s / cfg.settle_sample_s)))
-        n_win = max(3, int(round(cfg.settle_hold_s / (cfg.period_s / n_sub))))
+        n_sub = max(1, round(cfg.period_s / cfg.settle_sample_s))
+        n_win = max(3, round(cfg.settle_hold_s / (cfg.period_s / n_sub)))
         resting = False
         fit_settled = None
         for k in range(n_max):

@@ -29,7 +29,7 @@ def _runs(sequence, payload_kg, method):
 
 def _long_hold(sequence, payload_kg):
     """The last pose held 6 s after the same sequence: the mean IMU tilt of its last 2 s."""
-    runs, sim = _runs(sequence[:-1], payload_kg, "fit")
+    _, sim = _runs(sequence[:-1], payload_kg, "fit")
     inc, ori = sequence[-1]
     sim.command(IK.motor_angles(np.array([float(inc)]), np.array([float(ori)]))[0])
     sim.advance(4.0)

@@ -21,7 +21,7 @@ def test_the_three_motors_arrive_together_with_the_profile_the_host_wrote():
     ik = analytical_ik(GEOMETRY)
     with contextlib.ExitStack() as stack:
         sim = VirtualNeck(GEOMETRY, seed=0).simulator()
-        neck, rig = open_virtual_neck(stack, GEOMETRY, sim, config=cfg, ik=ik)
+        neck, _ = open_virtual_neck(stack, GEOMETRY, sim, config=cfg, ik=ik)
         with neck:
             start = np.array(neck.read_encoders()[0])
             target = ik.motor_angles(np.array([20.0]), np.array([75.0]))[0]

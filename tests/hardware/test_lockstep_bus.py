@@ -30,8 +30,8 @@ def _run(tmp_path, name, lockstep, faults=()):
     reads, fault = [], None
     with contextlib.ExitStack() as stack:
         sim = VirtualNeck(GEOMETRY, seed=0).simulator()
-        neck, rig = open_virtual_neck(stack, GEOMETRY, sim, config=HardwareConfig(), ik=ik,
-                                      can_trace=tmp_path / f"{name}.asc", lockstep=lockstep, faults=faults)
+        neck, _ = open_virtual_neck(stack, GEOMETRY, sim, config=HardwareConfig(), ik=ik,
+                                    can_trace=tmp_path / f"{name}.asc", lockstep=lockstep, faults=faults)
         try:
             with neck:
                 for inc, ori in ((8.0, 30.0), (12.0, 200.0)):
@@ -58,7 +58,7 @@ def test_lockstep_gives_the_threaded_frames_and_run(tmp_path, faults):
 
 
 def test_every_sync_is_answered_before_the_next(tmp_path):
-    frames, _, _ = _run(tmp_path, "order", True)
+    _run(tmp_path, "order", True)
     traced = read_trace(tmp_path / "order.asc")
     sync_at = [f.index for f in syncs(traced)]
     for node in NODES:

@@ -17,7 +17,7 @@ def _run(step_s: float, read_every: int, payload_kg: float = 0.5):
     ik = analytical_ik(GEOMETRY)
     sim = VirtualNeck(GEOMETRY, seed=4).simulator(payload_kg=payload_kg)
     marks, extra, stamps = [], [], []
-    per_mark = int(round(0.1 / step_s))
+    per_mark = round(0.1 / step_s)
     for inc, ori in POSES:
         sim.command(ik.motor_angles(np.array([inc]), np.array([ori]))[0])
         for k in range(4 * per_mark):
