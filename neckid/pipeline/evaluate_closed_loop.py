@@ -38,28 +38,23 @@ _channels = itertools.count()
 
 @contextlib.contextmanager
 def virtual_can_neck(geometry, ik, *, payload_kg: float = 0.0, seed: int = 0, mode: str = "pp",
-                     config=None, twin_config=None, faults=(), strict_domain: bool = False) -> Iterator[Any]:
+                     config=None, twin_config=None, faults=(), strict_domain: bool = False,
+                     lockstep: bool = True) -> Iterator[Any]:
     """The virtual neck behind simulated iPOS drives on a fresh virtual CAN channel, started.
 
     Yields the running :class:`neckid.hardware.CanNeck` (a :class:`neckid.plant.Plant`);
-    on leaving, the drives are shut down and every bus is closed.
+    on leaving, the drives are shut down and every bus is closed. The set-up is
+    ``neckid deploy``'s (:func:`neckid.hardware.virtual.open_virtual_neck`);
+    ``lockstep`` False runs it with a receiving thread per bus (the same run, slower).
     """
-    import can
-
-    from neckid.hardware.config import HardwareConfig
-    from neckid.hardware.neck import CanNeck
-    from neckid.hardware.simulated import VirtualRig
+    from neckid.hardware.virtual import open_virtual_neck
     from neckid.twin import VirtualNeck
 
-    config = config or HardwareConfig()
-    channel = f"neckid-evaluate-{next(_channels)}"
     with contextlib.ExitStack() as stack:
         sim = VirtualNeck(geometry, config=twin_config, seed=seed).simulator(payload_kg=float(payload_kg))
-        rig = stack.enter_context(VirtualRig(sim, channel, config, list(faults)))
-        host_bus = can.Bus(interface="virtual", channel=channel)
-        stack.callback(host_bus.shutdown)
-        neck = CanNeck(geometry, host_bus, rig, config=config, mode=mode, ik=ik,
-                       strict_domain=strict_domain, clock="sync")
+        neck, _ = open_virtual_neck(stack, geometry, sim, channel=f"neckid-evaluate-{next(_channels)}",
+                                    config=config, mode=mode, ik=ik, strict_domain=strict_domain,
+                                    faults=faults, lockstep=lockstep)
         with neck:
             yield neck
 
@@ -71,7 +66,8 @@ def _circular_error_deg(reached, target) -> np.ndarray:
 def evaluate_closed_loop(geometry, models: Mapping[str, Any], trajectory, *,
                          payloads_kg: Sequence[float] = (0.0, 0.5, 1.0), outer_loop: bool = False,
                          loop_config: OuterLoopConfig | None = None, seed: int = 0, twin_config=None,
-                         hardware_config=None, mode: str = "pp", progress: bool = False) -> tuple[pd.DataFrame, pd.DataFrame]:
+                         hardware_config=None, mode: str = "pp", progress: bool = False,
+                         lockstep: bool = True) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Run every model at every payload over ``trajectory`` through the virtual CAN stack.
 
     Args:
@@ -82,6 +78,8 @@ def evaluate_closed_loop(geometry, models: Mapping[str, Any], trajectory, *,
         outer_loop: close the IMU loop (Figure 6.11) on every pose.
         loop_config: gains, settle criterion and timeout (``enabled`` is set from ``outer_loop``).
         hardware_config: the drives' :class:`neckid.hardware.config.HardwareConfig` (SYNC period ...).
+        lockstep: synchronous delivery on the virtual bus (the same run as with a
+            receiving thread per bus, False, without the thread hand-offs).
 
     Returns:
         (poses, trace): one row per model, payload and pose (target, reached, errors,
@@ -105,7 +103,7 @@ def evaluate_closed_loop(geometry, models: Mapping[str, Any], trajectory, *,
         payload_arg = payload if getattr(ik, "payload_aware", False) else None
         loop = OuterLoop(ik, cfg)
         with virtual_can_neck(geometry, ik, payload_kg=payload, seed=seed, mode=mode,
-                              config=hardware_config, twin_config=twin_config) as neck:
+                              config=hardware_config, twin_config=twin_config, lockstep=lockstep) as neck:
             for k, (inc, ori) in enumerate(zip(traj.inclination_deg, traj.orientation_deg)):
                 row = {"model": label, "payload_kg": payload, "outer_loop": cfg.enabled, "pose_id": k,
                        "target_inclination_deg": float(inc), "target_orientation_deg": float(ori) % 360.0}

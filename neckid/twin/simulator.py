@@ -14,6 +14,14 @@ chunk in the load the current limit sees), then all the statics instants of the
 chunk are solved in one batch and the IMU samples its instants from them (zero
 order hold). When the drives are idle the chunk is skipped in closed form.
 
+The statics and the IMU samples are solved when they are read (:meth:`read_imu`,
+:attr:`state`, :meth:`true_pose`, a new command ...), or once a chunk's worth is
+due: nothing the drives do depends on them inside a move (their load is the
+interpolation of :meth:`_load`), so a caller that advances in small steps (the
+simulated drives, one SYNC period at a time) gets one batch per read instead of
+one solve per step, and the same numbers. :meth:`imu_time_s` gives the newest
+sample's time stamp without solving anything (what a watchdog needs).
+
 Friction and hysteresis of the cable path: a play operator of width ``play_m``
 per cable between the winch and the cable, theta_eff follows theta once the
 difference exceeds half the band (in cable length), so a cable reached from
@@ -26,7 +34,9 @@ manufacturing offsets from ``[seed, 0]`` (see :class:`~neckid.twin.neck.VirtualN
 from __future__ import annotations
 
 import bisect
+import copy
 import math
+from collections import deque
 from typing import NamedTuple
 
 import numpy as np
@@ -39,6 +49,8 @@ from neckid.necks.limits import validate_motor_angles
 from neckid.twin.statics import SettleResult, validate_payload
 
 __all__ = ["NeckSimulator"]
+
+_IMU_AHEAD = 50  # IMU samples drawn ahead while the pose holds (0.5 s at 100 Hz)
 
 
 class _Warm(NamedTuple):
@@ -80,9 +92,17 @@ class NeckSimulator:
         self._theta_eff = np.zeros(3)
         self._state = self._solve(np.zeros((1, 3)), np.zeros((1, 3)), None, check=True)
         self._solved_eff = self._theta_eff.copy()
+        self._imu_ahead: dict | None = None  # IMU samples drawn ahead at rest, see _emit_imu_until
         self._emit_imu_until(0)
         self._pending: list[ImuSample] = []
         self._move = None
+        # Statics instants recorded but not yet solved (see the module docstring): each
+        # (angles (k, 3), play offsets (k, 3), warm start or None for "the latest state",
+        # steps (k,)); _emitted is the step up to which the IMU has sampled.
+        self._due: list[tuple] = []
+        self._due_count = 0
+        self._emitted = 0
+        self._solved_ahead: dict[int, tuple] = {}  # step -> (inputs, solution), see _ahead_rows
 
     # -- properties -------------------------------------------------------------------
     @property
@@ -100,6 +120,7 @@ class NeckSimulator:
     @property
     def state(self) -> SettleResult:
         """The current settled statics (batch of one)."""
+        self._flush()
         return self._state
 
     # -- statics ----------------------------------------------------------------------
@@ -118,33 +139,34 @@ class NeckSimulator:
 
     def _warm(self, theta_rad: np.ndarray):
         """Warm start for the statics at angles (n, 3): the base wrench interpolated
-        between the solutions at the start and at the target of the current move."""
+        between the solutions at the start and at the target of the current move
+        (None: the latest solved state, known only once the statics before are solved)."""
         if self._move is None:
-            return self._state
+            return None
         th0, th1, s0, s1 = self._move
         d = th1 - th0
         j = int(np.argmax(np.abs(d)))
         if abs(d[j]) < 1e-9:
-            return self._state
+            return None
         f = np.clip((theta_rad[:, j] - th0[j]) / d[j], 0.0, 1.0)[:, None]
         force = (1 - f) * s0.base_force_n[-1] + f * s1.base_force_n[-1]
         moment = (1 - f) * s0.base_moment_n_m[-1] + f * s1.base_moment_n_m[-1]
         return _Warm(force, moment)
 
-    def _load(self, fallback: np.ndarray) -> np.ndarray:
+    def _load(self) -> np.ndarray:
         """Cable tensions (3,) the drives hold now: during a move, the equilibrium
         tensions at its start and at its target interpolated by the progress of the
         motor that moves most (the statics are nearly linear along a move); the last
         solved tensions otherwise."""
-        if self._move is None:
-            return fallback
-        th0, th1, s0, s1 = self._move
-        d = th1 - th0
-        j = int(np.argmax(np.abs(d)))
-        if abs(d[j]) < 1e-9:
-            return fallback
-        f = min(max((self.axes[j].theta - th0[j]) / d[j], 0.0), 1.0)
-        return (1.0 - f) * s0.tensions_n[-1] + f * s1.tensions_n[-1]
+        if self._move is not None:
+            th0, th1, s0, s1 = self._move
+            d = th1 - th0
+            j = int(np.argmax(np.abs(d)))
+            if abs(d[j]) >= 1e-9:
+                f = min(max((self.axes[j].theta - th0[j]) / d[j], 0.0), 1.0)
+                return (1.0 - f) * s0.tensions_n[-1] + f * s1.tensions_n[-1]
+        self._flush()
+        return self._state.tensions_n[-1]
 
     def _offsets(self, theta_rad: np.ndarray) -> np.ndarray:
         """Free-length offsets of the cable-path play for a sequence of angles (n, 3)."""
@@ -171,6 +193,8 @@ class NeckSimulator:
         th = validate_motor_angles(motor_targets_rad, self._limits)
         if th.shape[0] != 1:
             raise InputError(f"motor targets: expected 3 numbers, got shape {np.shape(motor_targets_rad)}")
+        self._flush()  # the move starts from the state solved up to now
+        self._solved_ahead.clear()
         # Cold start (from the CC guess): the current state can be far from the
         # target, and a Newton started there may settle on a spurious equilibrium.
         res = self._solve(th, np.zeros((1, 3)), None, check=True)
@@ -191,6 +215,8 @@ class NeckSimulator:
     def set_payload(self, kg: float) -> None:
         """Change the payload (kg) now; the neck re-settles at once (quasi-static)."""
         p = float(validate_payload(kg, 1, self._limits.payload_max_kg)[0])
+        self._flush()
+        self._solved_ahead.clear()
         th = self.true_motor_angles()[None, :]
         off = self.neck.built.winch_radii_m * (th[0] - self._theta_eff)
         self._state = self._solve(th, off[None, :], self._state, check=True, payload=p)
@@ -217,6 +243,7 @@ class NeckSimulator:
         every = self._steps_of("period_s", period_s)
         if every < 1:
             raise InputError(f"period_s={period_s!r}: must be at least one step ({self.dt_s} s)")
+        self._flush()
         return self._advance(self._steps_of("duration_s", duration_s), every)
 
     def _steps_of(self, name: str, value: float) -> int:
@@ -238,13 +265,11 @@ class NeckSimulator:
             samples = ([] if not sample_every else
                        list(range(origin + sample_every * (-(-(start + 1 - origin) // sample_every)),
                                   end + 1, sample_every)))
-            tensions = self._state.tensions_n[-1]
             if self._idle():
-                self._hold(self._load(tensions))
+                self._hold(self._load())
                 pos, vel, cur = self.read_encoders()
                 readings.extend((k, pos, vel, cur) for k in samples)
                 self._step = end
-                self._emit_imu_until(self._step)
             else:
                 every = self._statics_every
                 statics = set(range(start + every, end + 1, every)) | {end}
@@ -257,9 +282,9 @@ class NeckSimulator:
                     # at these instants, so the drive run is the same however
                     # advance() is called.
                     if self._idle():
-                        self._hold(self._load(tensions))
+                        self._hold(self._load())
                     else:
-                        load = self._load(tensions)
+                        load = self._load()
                         for i, axis in enumerate(self.axes):
                             axis.run_steps(b - at, float(load[i]) * self._winch_r[i])
                     at = b
@@ -271,20 +296,116 @@ class NeckSimulator:
                 theta_rad = np.array(rec)
                 offsets = self._offsets(theta_rad)
                 eff = theta_rad - offsets / self.neck.built.winch_radii_m
-                moved = np.abs(eff - self._solved_eff).max() > tol
-                if moved:
-                    res = self._solve(theta_rad, offsets, self._warm(theta_rad), check=False)
+                if np.abs(eff - self._solved_eff).max() > tol:
+                    # Solved when read (_flush): the decision and the warm start are this chunk's.
                     self._solved_eff = eff[-1].copy()
-                    self._emit_imu_until(end, np.array(rec_steps), res.rotation)
-                    self._state = SettleResult(*(None if f is None else f[-1:] for f in res))
-                else:
-                    self._emit_imu_until(end)
+                    self._due.append((theta_rad, offsets, self._warm(theta_rad), np.array(rec_steps)))
+                    self._due_count += len(rec_steps)
                 self._step = end
+            if self._due_count >= chunk // self._statics_every or self._step - self._emitted >= chunk:
+                self._flush()  # at most a chunk's worth waits
             done += steps
         if not sample_every:
             return []
+        self._flush()
         return [(k * self.dt_s, pos, vel, cur, self._imu_at(k * self.dt_s))
                 for k, pos, vel, cur in readings]
+
+    def _flush(self) -> None:
+        """Solve the statics instants due and sample the IMU up to now (see the module
+        docstring). Instants solved ahead (:meth:`_ahead_rows`) with exactly these
+        inputs are taken from there; the others are solved in batches as large as
+        their warm starts allow (an instant warm-started from the latest state waits
+        for the solution before it)."""
+        due, self._due, self._due_count = self._due, [], 0
+        before = self._state
+        rows = []  # (step, angles (3,), play offsets (3,), warm (force, moment) or None)
+        for theta, offsets, warm, steps in due:
+            for i, step in enumerate(steps):
+                rows.append((int(step), theta[i], offsets[i], None if warm is None else
+                             (warm.base_force_n[i], warm.base_moment_n_m[i])))
+        solved: list[SettleResult | None] = [None] * len(rows)
+        for k, (step, *inputs) in enumerate(rows):
+            hit = self._solved_ahead.pop(step, None)
+            if hit is not None and inputs[2] is not None and all(
+                    np.array_equal(a, b) for a, b in zip(hit[0], (inputs[0], inputs[1], *inputs[2]))):
+                solved[k] = hit[1]
+        k = 0
+        while k < len(rows):
+            if solved[k] is not None:
+                k += 1
+                continue
+            batch = [k]
+            while (batch[-1] + 1 < len(rows) and solved[batch[-1] + 1] is None
+                   and rows[batch[-1] + 1][3] is not None):
+                batch.append(batch[-1] + 1)
+            last = solved[k - 1] if k > 0 else before
+            warm = [rows[i][3] or (last.base_force_n[-1], last.base_moment_n_m[-1]) for i in batch]
+            ahead = self._ahead_rows() if rows[batch[-1]][3] is not None else []
+            theta = np.array([rows[i][1] for i in batch] + [a[1] for a in ahead])
+            offsets = np.array([rows[i][2] for i in batch] + [a[2] for a in ahead])
+            res = self._solve(theta, offsets, _Warm(np.array([w[0] for w in warm] + [a[3][0] for a in ahead]),
+                                                    np.array([w[1] for w in warm] + [a[3][1] for a in ahead])),
+                              check=False)
+            for n, i in enumerate(batch + [None] * len(ahead)):
+                row = SettleResult(*(None if f is None else f[n:n + 1] for f in res))
+                if i is not None:
+                    solved[i] = row
+                else:
+                    a = ahead[n - len(batch)]
+                    self._solved_ahead[a[0]] = ((a[1], a[2], *a[3]), row)
+            k = batch[-1] + 1
+        if rows:
+            self._state = solved[-1]
+            self._emit_imu_until(self._step, np.array([r[0] for r in rows]),
+                                 np.concatenate([r.rotation for r in solved]), before)
+        else:
+            self._emit_imu_until(self._step)
+        self._emitted = self._step
+
+    def _ahead_rows(self) -> list[tuple]:
+        """The statics instants of the rest of the current move, from now: what the
+        drives will do if no new command comes (a copy of them runs ahead, as
+        :meth:`_advance` would run them, one statics period at a time), with the play
+        offsets and warm starts :meth:`_advance` would record. Solving them in the
+        batch of the instants due makes one solve per move instead of one per read;
+        :meth:`_flush` takes one only where its inputs turn out exactly the same.
+        Empty when nothing is ahead or it cannot be foreseen (an external position
+        controller keeps state of its own; a move that is not one, see :meth:`_warm`)."""
+        every = self._statics_every
+        first = self._step + every
+        if (self._move is None or first in self._solved_ahead
+                or any(a._controller is not None for a in self.axes)):
+            return []
+        th0, th1, s0, s1 = self._move
+        d = th1 - th0
+        j = int(np.argmax(np.abs(d)))
+        if abs(d[j]) < 1e-9:
+            return []
+        axes = [copy.copy(a) for a in self.axes]
+        for c, a in zip(axes, self.axes):
+            c._hist = deque(a._hist, maxlen=a._hist.maxlen)
+        limit = max(1, round(self.config.simulation.chunk_s / self.dt_s)) // every
+        tail = 10  # instants recorded after the drives stop (a chunk ends where its caller says)
+        thetas = []
+        while len(thetas) < limit and tail > 0:
+            if all(a.target_reached for a in axes):
+                tail -= 1
+            else:
+                f = min(max((axes[j].theta - th0[j]) / d[j], 0.0), 1.0)
+                load = (1.0 - f) * s0.tensions_n[-1] + f * s1.tensions_n[-1]
+                for i, axis in enumerate(axes):
+                    axis.run_steps(every, float(load[i]) * self._winch_r[i])
+            thetas.append(tuple(a.theta for a in axes))
+        if not thetas:
+            return []
+        theta = np.array(thetas)
+        saved = self._theta_eff
+        offsets = self._offsets(theta)
+        self._theta_eff = saved  # the real play state moves only when the instants are recorded
+        warm = self._warm(theta)
+        return [(first + n * every, theta[n], offsets[n], (warm.base_force_n[n], warm.base_moment_n_m[n]))
+                for n in range(len(thetas))]
 
     def _imu_at(self, t_s: float) -> ImuSample:
         """The latest IMU sample at or before ``t_s`` among those of the current span."""
@@ -293,30 +414,73 @@ class NeckSimulator:
         return log[max(k, 0)]
 
     def _emit_imu_until(self, step: int, rec_steps: np.ndarray | None = None,
-                        rotations: np.ndarray | None = None) -> None:
-        """IMU samples at every IMU instant up to (and at) ``step``."""
+                        rotations: np.ndarray | None = None, before: SettleResult | None = None) -> None:
+        """IMU samples at every IMU instant up to (and at) ``step``: the statics solved
+        at ``rec_steps`` (zero-order hold; ``before`` holds until the first), or the
+        current state throughout."""
         period = 1.0 / self.imu_rate_hz
         t_end = step * self.dt_s + 1e-9
         k_end = int(math.floor(t_end / period))
         if k_end < self._imu_k:
             return
+        if rotations is None:
+            self._emit_held(k_end, period)
+            return
+        self._drop_imu_ahead()
         ks = np.arange(self._imu_k, k_end + 1)
         times = ks * period
-        if rotations is None:
-            dirs = np.broadcast_to(self.imu.sensed_direction(self._state.rotation)[-1], (ks.size, 3))
-        else:
-            # Zero-order hold: the last statics solved at or before each IMU instant.
-            rec_t = rec_steps * self.dt_s
-            idx = np.searchsorted(rec_t, times + 1e-9, side="right") - 1
-            all_dirs = self.imu.sensed_direction(rotations)
-            prev = self.imu.sensed_direction(self._state.rotation)[-1]
-            dirs = np.where((idx >= 0)[:, None], all_dirs[np.maximum(idx, 0)], prev)
-        samples = self.imu.sample(times, np.ascontiguousarray(dirs))
+        # Zero-order hold: the last statics solved at or before each IMU instant.
+        rec_t = rec_steps * self.dt_s
+        idx = np.searchsorted(rec_t, times + 1e-9, side="right") - 1
+        all_dirs = self.imu.sensed_direction(rotations)
+        prev = self.imu.sensed_direction((before or self._state).rotation)[-1]
+        dirs = np.where((idx >= 0)[:, None], all_dirs[np.maximum(idx, 0)], prev)
+        self._keep_imu(self.imu.sample(times, np.ascontiguousarray(dirs)), k_end)
+
+    def _keep_imu(self, samples: list[ImuSample], k_end: int) -> None:
         if hasattr(self, "_pending"):
             self._pending.extend(samples)
         if hasattr(self, "_imu_log"):
             self._imu_log.extend(samples)
         self._imu_k = k_end + 1
+
+    def _emit_held(self, k_end: int, period: float) -> None:
+        """The IMU samples up to ``k_end`` while the pose holds (the current state).
+
+        A held pose is what a settle test reads at the IMU's rate, one sample per
+        read; the filter and its noise are drawn ahead in one batch instead
+        (``_IMU_AHEAD`` samples), handed out as time reaches them, and rolled back
+        (:meth:`_drop_imu_ahead`) when the pose changes: the same samples either way.
+        """
+        d = self.imu.sensed_direction(self._state.rotation)[-1]
+        ah = self._imu_ahead
+        if ah is not None and not (np.array_equal(ah["dir"], d) and k_end < ah["k0"] + len(ah["samples"])):
+            self._drop_imu_ahead()
+            ah = None
+        if ah is None:
+            n = max(k_end - self._imu_k + 1, _IMU_AHEAD)
+            ah = {"k0": self._imu_k, "dir": d, "rng": copy.deepcopy(self.imu.rng.bit_generator.state),
+                  "y": None if self.imu.y is None else self.imu.y.copy(), "last": self.imu.last}
+            ah["samples"] = self.imu.sample(np.arange(self._imu_k, self._imu_k + n) * period,
+                                            np.ascontiguousarray(np.broadcast_to(d, (n, 3))))
+            self._imu_ahead = ah
+        out = ah["samples"][self._imu_k - ah["k0"]:k_end - ah["k0"] + 1]
+        self.imu.last = ah["samples"][k_end - ah["k0"]]
+        self._keep_imu(out, k_end)
+
+    def _drop_imu_ahead(self) -> None:
+        """Roll the IMU back to the last sample handed out: its noise generator and filter
+        as before the batch drawn ahead, then the samples handed out drawn again."""
+        ah, self._imu_ahead = self._imu_ahead, None
+        if ah is None:
+            return
+        self.imu.rng.bit_generator.state = ah["rng"]
+        self.imu.y, self.imu.last = ah["y"], ah["last"]
+        used = self._imu_k - ah["k0"]
+        if used > 0:
+            period = 1.0 / self.imu_rate_hz
+            self.imu.sample(np.arange(ah["k0"], self._imu_k) * period,
+                            np.ascontiguousarray(np.broadcast_to(ah["dir"], (used, 3))))
 
     # -- sensors ----------------------------------------------------------------------
     def read_encoders(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -328,15 +492,24 @@ class NeckSimulator:
 
     def read_imu(self) -> ImuSample:
         """The latest IMU sample (at or before :attr:`time_s`)."""
+        self._flush()
         return self.imu.last
+
+    def imu_time_s(self) -> float:
+        """The time stamp of the sample :meth:`read_imu` would return, s, computed
+        without solving the statics due (a watchdog on the IMU's age needs no more)."""
+        period = 1.0 / self.imu_rate_hz
+        return float(math.floor((self._step * self.dt_s + 1e-9) / period) * period)
 
     def imu_samples(self) -> list[ImuSample]:
         """All IMU samples since the previous call (for a recorder at the IMU rate)."""
+        self._flush()
         out, self._pending = self._pending, []
         return out
 
     def true_pose(self) -> tuple[float, float]:
         """Ground truth (inclination rad, orientation rad) of the platform now."""
+        self._flush()
         s = self._state
         return float(s.inclination_rad[-1]), float(s.orientation_rad[-1])
 
