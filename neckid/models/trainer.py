@@ -531,14 +531,64 @@ def _prepare(config: TrainConfig, dataset) -> dict[str, Any]:
             "zv": (zv - x_mean) / x_scale, "tv": (tv - y_mean) / y_scale}
 
 
-def _init_model(config: TrainConfig, prep: dict[str, Any]) -> NeckMLP:
-    """The seeded initial network of a run, with the run's scaling (as every run starts)."""
+def _init_model(config: TrainConfig, prep: dict[str, Any],
+                init_state: dict[str, torch.Tensor] | None = None) -> NeckMLP:
+    """The seeded initial network of a run, with the run's scaling (as every run starts).
+
+    ``init_state`` (a warm start, :func:`_init_state_dict`): its weights *and* its
+    scaling replace the seeded ones, so the network computes exactly the function
+    it was given; :func:`_warm_prep` re-standardises the run's data with that
+    scaling.
+    """
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(config.trainer.seed)
         init_gen = torch.Generator().manual_seed(config.trainer.seed)
         model = build_model(config.model, dtype=config.trainer.dtype, generator=init_gen)
     model.set_scaling(*prep["scaling"])
+    if init_state is not None:
+        own = model.state_dict()
+        for k, v in init_state.items():
+            if k in own and tuple(own[k].shape) != tuple(v.shape):
+                raise ConfigError(f"init_state: {k} has shape {tuple(v.shape)}, the config's "
+                                  f"model needs {tuple(own[k].shape)} (another architecture)")
+        missing = sorted(set(own) - set(init_state))
+        unknown = sorted(set(init_state) - set(own))
+        if missing or unknown:
+            raise ConfigError(f"init_state: {'lacks ' + missing[0] if missing else 'has unknown ' + unknown[0]}"
+                              " (not a state of this config's model)")
+        model.load_state_dict({k: v.detach().to(own[k].dtype) for k, v in init_state.items()})
     return model
+
+
+def _init_state_dict(init_state: Any, config: TrainConfig) -> dict[str, torch.Tensor] | None:
+    """A warm start as a state dict: from a :class:`TrainResult` (its architecture must be
+    the config's), a :class:`NeckMLP`, or a state dict itself; None stays None."""
+    if init_state is None:
+        return None
+    if isinstance(init_state, TrainResult):
+        init_state = init_state.model
+    if isinstance(init_state, NeckMLP):
+        from neckid.models.model_mlp import architecture_from_config
+
+        want, have = architecture_from_config(config.model), init_state.architecture
+        diff = next((k for k in want if want[k] != have.get(k)), None)
+        if diff is not None:
+            raise ConfigError(f"init_state: model.{diff} is {have.get(diff)!r}, the config has "
+                              f"{want[diff]!r} (a warm start needs the same architecture)")
+        init_state = init_state.state_dict()
+    if not isinstance(init_state, dict) or not all(isinstance(v, torch.Tensor) for v in init_state.values()):
+        raise ConfigError("init_state: expected a TrainResult, a NeckMLP or its state_dict")
+    return {k: v.detach().cpu().clone() for k, v in init_state.items()}
+
+
+def _warm_prep(prep: dict[str, Any], model: NeckMLP) -> dict[str, Any]:
+    """``prep`` standardised with the scaling of a warm-started ``model`` (its buffers)."""
+    sc = model.scaling()
+    new = tuple(np.asarray(sc[k], float) for k in ("x_mean", "x_scale", "y_mean", "y_scale"))
+    (xm0, xs0, ym0, ys0), (xm, xs, ym, ys) = prep["scaling"], new
+    return dict(prep, scaling=new,
+                z=(prep["z"] * xs0 + xm0 - xm) / xs, zv=(prep["zv"] * xs0 + xm0 - xm) / xs,
+                t=(prep["t"] * ys0 + ym0 - ym) / ys, tv=(prep["tv"] * ys0 + ym0 - ym) / ys)
 
 
 def _threads(config: TrainConfig, prep: dict[str, Any], n_params: int) -> int:
@@ -576,6 +626,7 @@ def train(
     checkpoint_dir: str | Path | None = None,
     resume: bool = False,
     stop_after: int | None = None,
+    init_state: TrainResult | NeckMLP | dict[str, torch.Tensor] | None = None,
 ) -> TrainResult:
     """Train the model a config describes on a dataset's grouped train split.
 
@@ -587,6 +638,13 @@ def train(
         resume: continue from the checkpoint in ``checkpoint_dir``; the result is
             the same as that of an uninterrupted run.
         stop_after: stop after this many epochs (simulates an interruption).
+        init_state: a warm start (fine-tuning, e.g. of a network pretrained on
+            virtual-neck data, thesis Section 5.3): a :class:`TrainResult`, a
+            :class:`NeckMLP` or its ``state_dict``, of this config's architecture.
+            The run starts from its weights and keeps its input/output scaling
+            (the dataset's data are standardised with it), so before the first
+            step the network is exactly the given one. torch backend only.
+            ``extra["training_range"]`` then spans both runs' data.
 
     Returns:
         A :class:`TrainResult`; ``metrics`` are on the grouped validation set.
@@ -601,7 +659,12 @@ def train(
     tc = config.trainer
     prep = _prepare(config, dataset)
     device = resolve_device(tc.device) if config.backend == "torch" else torch.device("cpu")
-    model = _init_model(config, prep)
+    init = _init_state_dict(init_state, config)
+    if init is not None and config.backend != "torch":
+        raise ConfigError(f"init_state: a warm start needs backend torch (this config: {config.backend})")
+    model = _init_model(config, prep, init)
+    if init is not None:
+        prep = _warm_prep(prep, model)
     threads = _threads(config, prep, model.n_params)
     if config.backend == "sklearn":
         loop = _fit_sklearn(model, prep["z"], prep["t"], prep["zv"], prep["tv"], config)
@@ -619,7 +682,15 @@ def train(
                 resume=resume, stop_after=stop_after,
                 checkpoint_meta=resume_meta(config, getattr(dataset, "manifest_hash", None)))
         model = model.cpu()
-    return _result(config, model, loop, prep, dataset, device, threads)
+    res = _result(config, model, loop, prep, dataset, device, threads)
+    if init is not None:
+        res.extra["init_state"] = "warm start"
+        before = getattr(init_state, "extra", {}).get("training_range") or {}
+        rng = res.extra["training_range"]
+        for k, (lo, hi) in before.items():
+            if k in rng:
+                rng[k] = [min(lo, rng[k][0]), max(hi, rng[k][1])]
+    return res
 
 
 # -- many runs as one stack -------------------------------------------------------------------
