@@ -160,6 +160,11 @@ def _with_seed(data: dict[str, Any], seed: int, epochs: int | None) -> dict[str,
 def fit_candidate(name: str, train_ds, geometry, *, seed: int, configs_dir: str | Path,
                   epochs: int | None = None):
     """Train candidate ``name`` on ``train_ds``'s train split; returns the IK."""
+    if name.startswith(("transfer-", "twin-only-")):
+        from neckid.report.transfer import fit_transfer_candidate
+
+        return fit_transfer_candidate(name, train_ds, geometry, seed=seed, configs_dir=configs_dir,
+                                      epochs=epochs)
     from neckid.ik import ConstantCurvatureIK
     from neckid.ik.calibrated import CalibratedAnalyticalIK
 
