@@ -23,6 +23,13 @@ examples:
   neckid evaluate-real --out reports/quick --seeds 0 1 2 --epochs 60 --rows-per-pose 10
   neckid evaluate-real --out reports/mlp --models calibrated payload-mlp-tilt payload-mlp-sincos --json
   neckid evaluate-real --out reports/per-kind --pooling per-kind --train-exclude frontier_test_000gr.csv frontier_test_200gr.csv
+  neckid evaluate-real --out reports/transfer --models analytical-cc --no-consistency --transfer --epochs 100
+
+--transfer adds the sim-to-real study (neckid/report/transfer.py): the twin calibrated on
+the training files only, a payload-aware net pretrained on it and fine-tuned on the real
+files of the nearest one, two nearest and all other payloads, against real-only training;
+writes transfer.csv, transfer.md, transfer.png and transfer_calibration.csv. The
+candidates transfer-<config> and twin-only-<config> also work in --models.
 """
 
 
@@ -48,6 +55,10 @@ def register(sub) -> None:
     p.add_argument("--consistency-model", default="calibrated",
                    help="the model each source is checked against (calibrated)")
     p.add_argument("--no-consistency", action="store_true", help="skip the per-source report")
+    p.add_argument("--transfer", action="store_true",
+                   help="also run the sim-to-real transfer study (transfer.csv/.md/.png)")
+    p.add_argument("--transfer-config", default="payload-mlp-tilt",
+                   help="the payload-aware train config of the transfer study (payload-mlp-tilt)")
     p.add_argument("--json", action="store_true", help="print the verdict as JSON")
     p.set_defaults(func=run)
 
@@ -63,9 +74,12 @@ def run(args) -> int:
         raise InputError(f"--data-dir {args.data_dir!r}: not a folder (the HumaSoft recordings, "
                          "data/humasoft in a clone of neckid)")
     models = tuple(args.models) if args.models else rl.CANDIDATES
-    for m in models:
-        if m not in ("analytical-cc", "calibrated") and not (Path(args.configs) / f"{m}.yaml").is_file():
-            raise InputError(f"--models {m}: no config {Path(args.configs) / (m + '.yaml')}")
+    from neckid.report.transfer import PREFIXES, split_name
+
+    for m in (*models, *((args.transfer_config,) if args.transfer else ())):
+        c = split_name(m)[1] if m.startswith(PREFIXES) else m
+        if c not in ("analytical-cc", "calibrated") and not (Path(args.configs) / f"{c}.yaml").is_file():
+            raise InputError(f"--models {m}: no config {Path(args.configs) / (c + '.yaml')}")
     rows = args.rows_per_pose or None
     df = rl.run_lopo(args.data_dir, args.configs, seeds=tuple(args.seeds), candidates=models,
                      epochs=args.epochs, rows_per_pose=rows, pooling=args.pooling,
@@ -82,10 +96,25 @@ def run(args) -> int:
     info = {"seeds": list(args.seeds), "epochs": args.epochs, "rows_per_pose": rows,
             "models": list(models), "pooling": args.pooling, "excluded": list(args.exclude),
             "train_excluded": list(args.train_exclude)}
+    study = None
+    if args.transfer:
+        from neckid.report.transfer import run_transfer_study
+
+        study = run_transfer_study(args.data_dir, args.configs, seeds=tuple(args.seeds),
+                                   epochs=args.epochs, rows_per_pose=rows, progress=True,
+                                   config=args.transfer_config)
     with output_folder(args.out, command="neckid evaluate-real", force=args.force,
                        sources=sources) as work:
         rl.write_report(work, df, cons, info)
+        if study is not None:
+            from neckid.report.transfer import write_transfer
+
+            write_transfer(work, study)
     paths = rl.report_paths(Path(args.out), with_consistency=cons is not None)
+    if study is not None:
+        from neckid.report.transfer import transfer_paths
+
+        paths.update(transfer_paths(Path(args.out)))
     if args.json:
         emit_json({**rl.verdict(df), "files": {k: str(v) for k, v in paths.items()}})
     else:

@@ -43,10 +43,26 @@ import pandas as pd
 
 from neckid.errors import ConfigError, InputError
 
-__all__ = ["PREFIXES", "TWIN_PAYLOADS_KG", "TWIN_INCLINATIONS_DEG", "TWIN_ORIENTATIONS_DEG",
-           "STUDY_MODELS", "MAX_REACHED_DEG", "fold_twin", "twin_fold_dataset", "pretrain", "fit_transfer_candidate",
-           "training_payloads", "run_transfer_study", "transfer_markdown", "plot_transfer",
-           "split_name"]
+__all__ = [
+    "MAX_REACHED_DEG",
+    "PREFIXES",
+    "STUDY_MODELS",
+    "TWIN_INCLINATIONS_DEG",
+    "TWIN_ORIENTATIONS_DEG",
+    "TWIN_PAYLOADS_KG",
+    "calibrate_on",
+    "fit_transfer_candidate",
+    "fold_twin",
+    "plot_transfer",
+    "pretrain",
+    "run_transfer_study",
+    "split_name",
+    "training_payloads",
+    "transfer_markdown",
+    "transfer_paths",
+    "twin_fold_dataset",
+    "write_transfer",
+]
 
 #: Candidate name prefixes: pretrain + fine-tune, and pretrain only.
 PREFIXES = ("transfer-", "twin-only-")
@@ -87,41 +103,56 @@ def _fold_key(frame: pd.DataFrame, geometry) -> str:
     return h.hexdigest()
 
 
+def calibrate_on(frame: pd.DataFrame, geometry, *, poses_per_file: int = 6,
+                 max_nfev: int = 5) -> dict[str, Any]:
+    """The twin calibrated on the recordings in ``frame`` (importer rows, any kinds).
+
+    Starts from configs/twin/<neck>.yaml's calibrated values and refits
+    :data:`~neckid.twin.calibrate.FAST_FIT` on at most ``poses_per_file`` held
+    poses per file. One payload cannot tell the bending stiffness (what the
+    payload bends) from the winch scale (what the motors bend): then only the
+    winch is refitted. The bounds keep a fit of a few poses near the full
+    calibration's values (bending within a factor 2, winch 0.8 to 1.25).
+
+    Returns ``calibration``, ``steady`` (the poses fitted), ``report`` (residual
+    per payload and per file) and ``calibrate_s``.
+    """
+    from neckid.twin.calibrate import FAST_FIT, fit_twin, residual_report, steady_states_from_frame
+    from neckid.twin.config import load_twin_config
+
+    t0 = time.perf_counter()
+    steady = steady_states_from_frame(frame, poses_per_file=poses_per_file)
+    base = load_twin_config(geometry.name)
+    one_payload = np.unique(np.round(steady.payload_kg, 6)).size < 2
+    b0 = base.rod.bending_scale
+    cal = fit_twin(geometry, steady, base, fit=("winch_radius_scale",) if one_payload else FAST_FIT,
+                   bounds={"bending_scale": (b0 / 2.0, b0 * 2.0), "winch_radius_scale": (0.8, 1.25)},
+                   max_nfev=max_nfev)
+    return {"calibration": cal, "steady": steady, "report": residual_report(cal, steady),
+            "calibrate_s": time.perf_counter() - t0}
+
+
 def fold_twin(train_frame: pd.DataFrame, geometry, *, poses_per_file: int = 6,
               max_nfev: int = 5, payloads_kg: Sequence[float] = TWIN_PAYLOADS_KG,
               inclinations_deg: Sequence[float] = TWIN_INCLINATIONS_DEG,
               orientations_deg: Sequence[float] = TWIN_ORIENTATIONS_DEG) -> dict[str, Any]:
     """The twin of one fold: calibrated on ``train_frame``'s recordings, settled over a grid.
 
-    Returns a dict: ``calibration`` (:class:`~neckid.twin.calibrate.CalibrationResult`),
-    ``report`` (its residual per payload and per file,
-    :func:`~neckid.twin.calibrate.residual_report`), ``steady`` (the held poses it
-    was fitted to), ``grid`` (a frame: commanded pose and motor angles, payload,
-    reached pose, one row per converged settle), ``calibrate_s`` and
-    ``generate_s`` (seconds). Cached per training rows.
+    Returns :func:`calibrate_on`'s dict plus ``grid`` (a frame: commanded pose
+    and motor angles, payload, reached pose, one row per converged settle at most
+    :data:`MAX_REACHED_DEG`), ``commander`` (the calibrated analytical IK's
+    parameters) and ``generate_s`` (seconds). Cached per training rows and options.
     """
     from neckid.ik.calibrated import CalibratedAnalyticalIK
     from neckid.twin import VirtualNeck
-    from neckid.twin.calibrate import FAST_FIT, fit_twin, residual_report, steady_states_from_frame
-    from neckid.twin.config import load_twin_config
 
     key = "|".join([_fold_key(train_frame, geometry), str(poses_per_file), str(max_nfev),
                     repr(tuple(payloads_kg)), repr(tuple(inclinations_deg)),
                     repr(tuple(orientations_deg))])
     if key in _TWIN_CACHE:
         return _TWIN_CACHE[key]
-    t0 = time.perf_counter()
-    steady = steady_states_from_frame(train_frame, poses_per_file=poses_per_file)
-    base = load_twin_config(geometry.name)
-    # One payload cannot tell the bending stiffness (what the payload bends) from
-    # the winch scale (what the motors bend): then only the winch is refitted. The
-    # bounds keep a fit of a few poses near the full calibration's values.
-    one_payload = np.unique(np.round(steady.payload_kg, 6)).size < 2
-    b0 = base.rod.bending_scale
-    cal = fit_twin(geometry, steady, base, fit=("winch_radius_scale",) if one_payload else FAST_FIT,
-                   bounds={"bending_scale": (b0 / 2.0, b0 * 2.0), "winch_radius_scale": (0.8, 1.25)},
-                   max_nfev=max_nfev)
-    report = residual_report(cal, steady)
+    calibrated = calibrate_on(train_frame, geometry, poses_per_file=poses_per_file, max_nfev=max_nfev)
+    cal = calibrated["calibration"]
     t1 = time.perf_counter()
     # The commands in the recordings' own motor zero: the CC model calibrated on
     # the same training rows (its common-mode offset is the group's zero).
@@ -148,8 +179,7 @@ def fold_twin(train_frame: pd.DataFrame, geometry, *, poses_per_file: int = 6,
     grid = pd.concat(parts, ignore_index=True)
     if grid.empty:
         raise InputError("transfer: the twin settled none of the grid's commands")
-    out = {"key": key, "calibration": cal, "report": report, "steady": steady, "grid": grid,
-           "commander": commander.params.to_dict(), "calibrate_s": t1 - t0,
+    out = {**calibrated, "key": key, "grid": grid, "commander": commander.params.to_dict(),
            "generate_s": time.perf_counter() - t1}
     if len(_TWIN_CACHE) >= 4:
         _TWIN_CACHE.pop(next(iter(_TWIN_CACHE)))
@@ -239,18 +269,19 @@ def _as_ik(res, geometry):
 
 
 def fit_transfer_candidate(name: str, train_ds, geometry, *, seed: int, configs_dir: str | Path,
-                           epochs: int | None = None):
+                           epochs: int | None = None, twin_options: dict[str, Any] | None = None):
     """A ``transfer-<config>`` or ``twin-only-<config>`` IK for a fold's training rows.
 
     The twin is calibrated on ``train_ds``'s rows (train and val: every row of
     the fold's training payloads, nothing of the held-out one); the network
     pretrains on the twin's data and, for ``transfer-``, fine-tunes on the
-    ``train`` split (val early-stops it if the config asks). ``epochs`` caps both.
+    ``train`` split (val early-stops it if the config asks). ``epochs`` caps both;
+    ``twin_options``: keyword arguments of :func:`fold_twin` (grid, calibration budget).
     """
     from neckid.models.trainer import train
 
     kind, config = split_name(name)
-    twin = fold_twin(train_ds.frame, geometry)
+    twin = fold_twin(train_ds.frame, geometry, **(twin_options or {}))
     pre = pretrain(twin, geometry, config=config, configs_dir=configs_dir, seed=seed, epochs=epochs)
     if kind == "twin-only":
         return _as_ik(pre, geometry)
@@ -277,7 +308,9 @@ def run_transfer_study(data_dir: str | Path, configs_dir: str | Path, *,
                        rows_per_pose: int | None = 20, progress: bool = True,
                        config: str = "payload-mlp-tilt",
                        held_out_kg: Sequence[float] | None = None,
-                       n_train: Sequence[str] = ("1", "2", "all")) -> pd.DataFrame:
+                       n_train: Sequence[str] = ("1", "2", "all"),
+                       twin_options: dict[str, Any] | None = None,
+                       calibrate_all: bool = True) -> pd.DataFrame:
     """Real-only vs transfer vs twin-only with one, two and all training payloads.
 
     For each held-out inner payload (default 0.2..0.8 kg: interpolation) and each
@@ -292,7 +325,10 @@ def run_transfer_study(data_dir: str | Path, configs_dir: str | Path, *,
     (training rows), ``n_train_poses``, ``train_payloads_kg``, ``n_test``,
     ``calib_rms_deg`` (the fold twin's residual on its own training poses),
     ``train_time_s``. ``df.attrs["calibration"]`` holds the residual report of
-    every fold twin (per payload and per file).
+    every fold twin (per payload and per file); with ``calibrate_all``,
+    ``df.attrs["calibration_all"]`` that of the twin calibrated on every payload's
+    files (no payload held out). ``twin_options``: keyword arguments of
+    :func:`fold_twin` (a small grid and budget for tests).
     """
     from tqdm import tqdm
 
@@ -313,6 +349,7 @@ def run_transfer_study(data_dir: str | Path, configs_dir: str | Path, *,
     for k in n_train:
         if k not in ("1", "2", "all"):
             raise InputError(f"n_train {k!r}: 1, 2 or all")
+    opts = dict(twin_options or {})
     jobs = [(p, k, s) for p in held for k in n_train for s in seeds]
     rows: list[dict[str, Any]] = []
     reports = []
@@ -324,7 +361,7 @@ def run_transfer_study(data_dir: str | Path, configs_dir: str | Path, *,
         fold = Fold(p, "interpolation" if levels.min() < p < levels.max() else "extrapolation",
                     tr_idx, te_idx)
         train_ds = fold_dataset(ds, fold, seed)
-        twin = fold_twin(train_ds.frame, geometry)
+        twin = fold_twin(train_ds.frame, geometry, **opts)
         if (p, k) not in seen:
             seen.add((p, k))
             rep = twin["report"].copy()
@@ -336,19 +373,31 @@ def run_transfer_study(data_dir: str | Path, configs_dir: str | Path, *,
         test = ds.frame.iloc[te_idx]
         base = {"held_out_kg": p, "n_train_payloads": k,
                 "train_payloads_kg": " ".join(f"{q:g}" for q in train_pay), "seed": seed,
-                "n_train": int(len(train_ds.frame)), "n_train_poses": int(train_ds.frame.groupby(
-                    ["source", "pose_id"]).ngroups), "n_test": int(len(test)),
+                "n_train": len(train_ds.frame), "n_train_poses": int(train_ds.frame.groupby(
+                    ["source", "pose_id"]).ngroups), "n_test": len(test),
                 "calib_rms_deg": twin["calibration"].rms_deg, "config": config}
-        for model, name in (("real-only", config), ("transfer", f"transfer-{config}"),
-                            ("twin-only", f"twin-only-{config}")):
+        for model in STUDY_MODELS:
             t0 = time.perf_counter()
-            ik = fit_candidate(name, train_ds, geometry, seed=seed, configs_dir=configs_dir,
-                               epochs=epochs)
+            if model == "real-only":
+                ik = fit_candidate(config, train_ds, geometry, seed=seed, configs_dir=configs_dir,
+                                   epochs=epochs)
+            else:
+                ik = fit_transfer_candidate(f"{model}-{config}", train_ds, geometry, seed=seed,
+                                            configs_dir=configs_dir, epochs=epochs,
+                                            twin_options=opts)
             dt = time.perf_counter() - t0
             m = evaluate_ik(ik, test)
             rows.append({"model": model, **base, "rmse_deg": m["rmse_deg"], "train_time_s": dt})
     df = pd.DataFrame(rows)
     df.attrs["calibration"] = pd.concat(reports, ignore_index=True) if reports else pd.DataFrame()
+    if calibrate_all:
+        keep = {k: opts[k] for k in ("poses_per_file", "max_nfev") if k in opts}
+        full = calibrate_on(ds.frame, geometry, **keep)
+        rep = full["report"].copy()
+        rep["fit_params"] = ", ".join(f"{n} {v:.4g}" for n, v in full["calibration"].params.items())
+        rep["initial_rms_deg"] = full["calibration"].initial_rms_deg
+        rep["calibrate_s"] = full["calibrate_s"]
+        df.attrs["calibration_all"] = rep
     return df
 
 
@@ -387,22 +436,34 @@ def transfer_markdown(df: pd.DataFrame) -> str:
         d = (a - b).to_numpy()
         gain.append(f"{k}: {d.mean():+.2f} deg" + (f" (sd {d.std(ddof=1):.2f})" if len(d) > 1 else ""))
     sizes = df.groupby("n_train_payloads")["n_train_poses"].mean()
-    text = [f"Sim-to-real transfer, spring neck ({df['config'].iloc[0]}): motor-angle RMSE (deg) "
+    head = (f"Sim-to-real transfer, spring neck ({df['config'].iloc[0]}): motor-angle RMSE (deg) "
             f"on the held-out payload ({', '.join(f'{p:g}' for p in held)} kg), mean over those "
             f"folds, ± sd over seeds {', '.join(map(str, seeds))}. Columns: the real training "
             "files of the nearest one, the two nearest or all other payloads "
             f"(mean real training poses: {', '.join(f'{k}: {sizes[k]:.0f}' for k in order)}). "
             "transfer = pretrained on the fold's twin (calibrated on the training files only) "
-            "and fine-tuned; twin-only = pretrained only.", "", _md_table(pd.DataFrame(lines)), "",
-            "Gain of pretraining (real-only minus transfer, positive: the twin helps): "
-            + "; ".join(gain) + ".", "", "Per held-out payload (seed means):", "",
-            _md_table(pd.DataFrame(detail))]
+            "and fine-tuned; twin-only = pretrained only.")
+    gains = ("Gain of pretraining (real-only minus transfer, positive: the twin helps): "
+             + "; ".join(gain) + ".")
+    text = [head, "", _md_table(pd.DataFrame(lines)), "", gains, "",
+            "Per held-out payload (seed means):", "", _md_table(pd.DataFrame(detail))]
+    full = df.attrs.get("calibration_all")
+    if isinstance(full, pd.DataFrame) and not full.empty:
+        c = full[["scope", "payload_kg", "file", "poses", "rms_deg", "mean_deg", "max_abs_deg"]]
+        pp = full[full["scope"] == "payload"]
+        rms = float(np.sqrt((pp["rms_deg"] ** 2 * pp["poses"]).sum() / pp["poses"].sum()))
+        intro = ("The twin calibrated on every payload's files (open loop, closed loop, step; "
+                 f"fitted {full['fit_params'].iloc[0]}; all poses {rms:.2f} deg RMS, "
+                 f"{full['initial_rms_deg'].iloc[0]:.2f} deg at configs/twin/spring.yaml's values, "
+                 f"{full['calibrate_s'].iloc[0]:.0f} s): inclination residual (deg) per payload "
+                 "and per file (mean: twin minus IMU).")
+        text += ["", intro, "", _md_table(c)]
     cal = df.attrs.get("calibration")
     if isinstance(cal, pd.DataFrame) and not cal.empty:
         c = cal[cal["scope"] == "payload"][["held_out_kg", "n_train_payloads", "payload_kg",
                                             "poses", "rms_deg", "mean_deg", "max_abs_deg"]]
-        text += ["", "Fold twins: inclination residual (deg) per training payload of the twin "
-                 "calibrated on that fold's files (mean: twin minus IMU).", "", _md_table(c)]
+        text += ["", ("Fold twins: inclination residual (deg) per training payload of the twin "
+                 "calibrated on that fold's files (mean: twin minus IMU)."), "", _md_table(c)]
     return "\n".join(text) + "\n"
 
 
@@ -432,3 +493,26 @@ def plot_transfer(df: pd.DataFrame, path: str | Path) -> Path:
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def transfer_paths(out: str | Path) -> dict[str, Path]:
+    """The files :func:`write_transfer` writes into ``out``."""
+    out = Path(out)
+    return {"transfer_csv": out / "transfer.csv", "transfer_md": out / "transfer.md",
+            "transfer_png": out / "transfer.png",
+            "transfer_calibration": out / "transfer_calibration.csv"}
+
+
+def write_transfer(out: str | Path, df: pd.DataFrame) -> dict[str, Path]:
+    """transfer.csv (the long table), transfer.md, transfer.png and transfer_calibration.csv
+    (every fold twin's residual report, and the all-files twin's with held_out_kg NaN)."""
+    paths = transfer_paths(out)
+    Path(out).mkdir(parents=True, exist_ok=True)
+    df.to_csv(paths["transfer_csv"], index=False)
+    paths["transfer_md"].write_text(transfer_markdown(df))
+    plot_transfer(df, paths["transfer_png"])
+    cal = [df.attrs.get("calibration"), df.attrs.get("calibration_all")]
+    cal = [c for c in cal if isinstance(c, pd.DataFrame) and not c.empty]
+    (pd.concat(cal, ignore_index=True) if cal else pd.DataFrame()).to_csv(
+        paths["transfer_calibration"], index=False)
+    return paths
