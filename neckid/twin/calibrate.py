@@ -27,13 +27,16 @@ quasi-static model can be compared with). The files are read strictly
 imported dataset, so the units and settling windows stay in one place.
 
 Cost, measured on the shared two-core machine (spring neck): one cold
-:meth:`VirtualNeck.settle` of the 70 open-loop poses takes 0.4 to 0.5 s (Newton
-from the constant-curvature start, up to 40 iterations); started from the
-previous solution (a small parameter step of the fit) it takes 0.06 s (6
-iterations). :func:`fit_twin` therefore warm-starts every evaluation from the
-last converged one: the 42-pose calibration of configs/twin/spring.yaml fell from
-98 s to a few seconds. :func:`residual_report` states the residual per payload
-and per file.
+:meth:`VirtualNeck.settle` of the 70 open-loop poses takes 0.4 to 0.5 s on a quiet
+machine (Newton from the constant-curvature start, up to 40 iterations); started
+from the previous solution (a small parameter step of the fit) it takes 0.06 s
+(6 iterations). :func:`fit_twin` therefore warm-starts every evaluation from the
+last converged solve of each pose. The 42-pose, three-parameter calibration of
+configs/twin/spring.yaml took 98 s cold (load about 2); a per-fold refit
+(:data:`FAST_FIT`, at most 6 poses per file, ``max_nfev`` 5, started from the
+spring.yaml values, :func:`neckid.report.transfer.calibrate_on`) takes seconds
+to tens of seconds. :func:`residual_report` states the residual per payload and
+per file.
 """
 
 from __future__ import annotations
