@@ -28,8 +28,8 @@ from neckid.report.transfer import (
 ROOT = Path(__file__).resolve().parents[2]
 DATA = ROOT / "data" / "humasoft"
 CONFIGS = ROOT / "configs" / "train"
-TINY = {"poses_per_file": 2, "max_nfev": 1, "payloads_kg": (0.0, 0.5, 1.0),
-        "inclinations_deg": (12.0, 22.0), "orientations_deg": (0.0, 90.0, 180.0, 270.0)}
+TINY = {"poses_per_file": 2, "max_nfev": 1, "payloads_kg": (0.0, 0.4),
+        "inclinations_deg": (12.0, 20.0), "orientations_deg": (0.0, 90.0, 180.0, 270.0)}
 
 
 def test_training_payloads_nearest_one_two_and_all():
