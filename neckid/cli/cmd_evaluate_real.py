@@ -119,5 +119,7 @@ def run(args) -> int:
         emit_json({**rl.verdict(df), "files": {k: str(v) for k, v in paths.items()}})
     else:
         print(paths["md"].read_text(), end="")
+        if study is not None:
+            print(paths["transfer_md"].read_text(), end="")
         print(f"wrote {', '.join(str(p) for p in paths.values())}")
     return 0

@@ -103,3 +103,31 @@ def test_transfer_candidates_plug_into_lopo(monkeypatch):
     th, th0 = (np.asarray(m.motor_angles(15.0, 45.0, 0.6)).reshape(-1, 3) for m in (ik, ik0))
     assert np.isfinite(th).all()
     assert not np.allclose(th, th0)   # fine-tuning changed the pretrained net
+
+
+def test_cli_transfer_flag_writes_the_study_into_out(tmp_path, monkeypatch, capsys):
+    import functools
+
+    import neckid.report.transfer as tr
+    from neckid.cli.main import main
+
+    # The CLI's study at the tiny budget: one held-out payload, the nearest payload only.
+    monkeypatch.setattr(tr, "run_transfer_study", functools.partial(
+        tr.run_transfer_study, held_out_kg=(0.6,), n_train=("1",), twin_options=TINY,
+        calibrate_all=False))
+    out = tmp_path / "o"
+    rc = main(["evaluate-real", "--out", str(out), "--data-dir", str(DATA), "--configs", str(CONFIGS),
+               "--models", "analytical-cc", "--no-consistency", "--seeds", "0", "--epochs", "2",
+               "--rows-per-pose", "2", "--transfer"])
+    assert rc == 0
+    for name in ("transfer.csv", "transfer.md", "transfer.png", "transfer_calibration.csv",
+                 "lopo.csv"):
+        assert (out / name).is_file(), name
+    df = pd.read_csv(out / "transfer.csv")
+    assert sorted(df["model"]) == sorted(STUDY_MODELS)
+    printed = capsys.readouterr().out
+    assert "Sim-to-real transfer" in printed and "transfer.md" in printed
+    # A transfer candidate of a config that does not exist is refused in one line.
+    assert main(["evaluate-real", "--out", str(tmp_path / "p"), "--data-dir", str(DATA),
+                 "--configs", str(CONFIGS), "--models", "transfer-nope"]) == 2
+    assert "transfer-nope" in capsys.readouterr().err
