@@ -28,6 +28,30 @@ Candidates for :func:`neckid.report.realdata_lopo.fit_candidate`:
 (pretrained, no real row seen). :func:`run_transfer_study` asks the question of
 the small real training set: with the real files of one, two or all other
 payloads, does pretraining on the twin help?
+
+Measured with ``run_transfer_study(seeds=(0, 1, 2), epochs=100, rows_per_pose=20)``
+(what ``neckid evaluate-real --out reports/transfer --models analytical-cc
+--no-consistency --transfer --seeds 0 1 2 --epochs 100`` runs; 21 min on two
+busy cores, of which 1 to 38 s per fold calibration): motor-angle RMSE (deg) on the held-out inner
+payload (0.2..0.8 kg), mean over the four folds, ± sd over seeds 0, 1, 2;
+payload-mlp-tilt; real training poses 22 / 43 / 160 on average.
+
+=========  ==============  ==============  ==============
+model      1 payload       2 payloads      all payloads
+=========  ==============  ==============  ==============
+real-only  15.22 ± 0.66    14.76 ± 1.86    12.42 ± 0.96
+transfer   17.16 ± 0.91    13.96 ± 2.74    13.28 ± 0.80
+twin-only  20.95 ± 0.18    18.61 ± 0.34    19.26 ± 0.12
+=========  ==============  ==============  ==============
+
+Pretraining on the twin does not help on these recordings: it costs 1.9 deg
+with one payload, is within the seed spread with two (+0.8 ± 2.8 deg) and
+costs 0.9 deg with all. The twin alone is 19 to 21 deg off. The twin reproduces
+the inclination of the open-loop and step files to 1 to 5 deg but not the
+motor angles the closed-loop sessions hold at a pose (their own zero,
+data/humasoft/README.md), which are most of the inner payloads' test rows: the
+twin calibrated on every file under-predicts the 0.4 to 0.8 kg closed-loop
+inclinations by 7 to 9 deg (mean residual).
 """
 
 from __future__ import annotations
