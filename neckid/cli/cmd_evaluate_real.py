@@ -76,10 +76,13 @@ def run(args) -> int:
     models = tuple(args.models) if args.models else rl.CANDIDATES
     from neckid.report.transfer import PREFIXES, split_name
 
-    for m in (*models, *((args.transfer_config,) if args.transfer else ())):
+    named = [("--models", m) for m in models]
+    if args.transfer:
+        named.append(("--transfer-config", args.transfer_config))
+    for flag, m in named:
         c = split_name(m)[1] if m.startswith(PREFIXES) else m
         if c not in ("analytical-cc", "calibrated") and not (Path(args.configs) / f"{c}.yaml").is_file():
-            raise InputError(f"--models {m}: no config {Path(args.configs) / (c + '.yaml')}")
+            raise InputError(f"{flag} {m}: no config {Path(args.configs) / (c + '.yaml')}")
     rows = args.rows_per_pose or None
     df = rl.run_lopo(args.data_dir, args.configs, seeds=tuple(args.seeds), candidates=models,
                      epochs=args.epochs, rows_per_pose=rows, pooling=args.pooling,
