@@ -231,7 +231,13 @@ def fit_candidate(name: str, train_ds, geometry, *, seed: int, configs_dir: str 
     from neckid.models.folder import export_model
     from neckid.models.trainer import train
 
-    res = train(train_config_from_dict(data), train_ds, progress=False)
+    cfg = train_config_from_dict(data)
+    if cfg.ensemble.enabled:  # one candidate, one network: an ensemble would silently be its first seed
+        from neckid.errors import ConfigError
+
+        raise ConfigError(f"{name}: ensemble.seeds: the leave-one-payload-out table trains one network "
+                          "per seed itself (--seeds); drop the ensemble section")
+    res = train(cfg, train_ds, progress=False)
     with tempfile.TemporaryDirectory() as tmp:
         export_model(res, Path(tmp) / "m", geometry)
         return load_model(Path(tmp) / "m", geometry=geometry)

@@ -47,6 +47,7 @@ import numpy as np
 import pandas as pd
 import yaml
 
+from neckid.errors import ConfigError
 from neckid.search.config_grid import (
     ENGINES,
     CVConfig,
@@ -327,6 +328,10 @@ def run_grid(config: GridConfig, dataset, *, progress: bool | None = None,
         from neckid.models.trainer import stack_key
 
         typed = [train_config_from_dict(c) for c in cfgs]  # validated before any training starts
+        for tcfg in typed:
+            if tcfg.ensemble.enabled:  # a grid scores one network per setting, never an ensemble
+                raise ConfigError(f"ensemble.seeds: {list(tcfg.ensemble.seeds)}: a grid trains one network "
+                                  "per setting; drop the ensemble section (neckid train --seeds trains one)")
         seeds = [int(c.get("trainer", {}).get("seed", 0)) for c in cfgs]
         # configs of one stack key train together, one stack per fold
         stacks: dict[Any, list[int]] = {}
