@@ -99,6 +99,17 @@ def test_train_engine_family_grid(small_grid_dataset):
     assert len(res.table.loc[0, "histories"][0]) == 2
 
 
+def test_train_engine_refuses_an_ensemble_base(small_grid_dataset):
+    """A grid scores one network per setting: an ensemble section would silently be its first seed."""
+    base = {"name": "b", "model": {"kind": "mlp", "family": "constant", "depth": 2, "activation": "tanh"},
+            "trainer": {"epochs": 1, "seed": 0}, "ensemble": {"seeds": [0, 1]}}
+    cfg = grid_config_from_dict(dict(name="fam", engine="train", base=base, grid={"model.depth": [2]},
+                                     cv={"strategy": "split"}, scoring="neg_mean_squared_error",
+                                     runner={"n_jobs": 1}))
+    with pytest.raises(ConfigError, match=r"ensemble.seeds: \[0, 1\]: a grid trains one network"):
+        run_grid(cfg, small_grid_dataset, progress=False)
+
+
 def test_train_engine_stacks_a_depth_and_scores_as_alone(small_grid_dataset):
     """The family grid trains one stack per depth; every row is what train() gives alone."""
     from neckid.datasets.schema import Dataset
