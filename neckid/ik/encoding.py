@@ -41,6 +41,7 @@ __all__ = [
     "decode_pose_columns",
     "feature_gains_rad",
     "pose_features_rad",
+    "fill_pose_features_rad",
 ]
 
 ENCODINGS = ("raw", "sincos", "tilt")
@@ -165,21 +166,36 @@ def pose_features_rad(inclination_rad: np.ndarray, orientation_rad: np.ndarray,
     """:func:`encode_pose` divided by :func:`feature_gains_rad`, from poses in rad.
 
     ``orientation_rad`` must already be wrapped into [0, 2 pi) (as
-    :func:`neckid.ik.base.validate_poses` returns it); the result has ``dtype``.
+    :func:`neckid.ik.base.validate_poses` returns it); the result, of shape (n, k),
+    has ``dtype``.
     """
     n = inclination_rad.shape[0]
     k = {"raw": 2, "sincos": 3, "tilt": 2}[check_encoding(encoding)] + int(with_payload)
     x = np.empty((n, k), dtype=dtype)
-    if encoding == "tilt":
-        np.multiply(inclination_rad, np.cos(orientation_rad), out=x[:, 0])
-        np.multiply(inclination_rad, np.sin(orientation_rad), out=x[:, 1])
-    elif encoding == "sincos":
-        x[:, 0] = inclination_rad
-        x[:, 1] = np.sin(orientation_rad)
-        x[:, 2] = np.cos(orientation_rad)
-    else:
-        x[:, 0] = inclination_rad
-        x[:, 1] = orientation_rad
-    if with_payload:
-        x[:, -1] = 0.0 if payload_kg is None else payload_kg
+    fill_pose_features_rad(x.T, inclination_rad, orientation_rad, payload_kg, encoding, with_payload)
     return x
+
+
+def fill_pose_features_rad(xrows: np.ndarray, inclination_rad: np.ndarray,
+                           orientation_rad: np.ndarray, payload_kg: np.ndarray | None,
+                           encoding: str, with_payload: bool) -> None:
+    """:func:`pose_features_rad` written feature-major into ``xrows`` (k, n), in place.
+
+    The form :meth:`neckid.ik.mlp.CompiledMLP.forward_filled` takes, chunk by chunk,
+    with no temporary array (sin and cos are written into their rows, tilt scales
+    them there).
+    """
+    if encoding == "tilt":
+        np.cos(orientation_rad, out=xrows[0])
+        np.multiply(xrows[0], inclination_rad, out=xrows[0])
+        np.sin(orientation_rad, out=xrows[1])
+        np.multiply(xrows[1], inclination_rad, out=xrows[1])
+    elif encoding == "sincos":
+        xrows[0] = inclination_rad
+        np.sin(orientation_rad, out=xrows[1])
+        np.cos(orientation_rad, out=xrows[2])
+    else:
+        xrows[0] = inclination_rad
+        xrows[1] = orientation_rad
+    if with_payload:
+        xrows[-1] = 0.0 if payload_kg is None else payload_kg

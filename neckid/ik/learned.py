@@ -29,7 +29,7 @@ import numpy as np
 from neckid.errors import ConfigError
 from neckid.ik.base import InverseKinematics
 from neckid.ik.domain import TrainingDomain
-from neckid.ik.encoding import encoded_names, feature_gains_rad, pose_features_rad
+from neckid.ik.encoding import encoded_names, feature_gains_rad, fill_pose_features_rad
 from neckid.ik.folder import ModelFolderError, folder_geometry, mlp_layers
 from neckid.ik.mlp import CompiledMLP, fold_affine
 from neckid.necks.geometry import NeckGeometry
@@ -132,9 +132,14 @@ class LearnedIK(InverseKinematics):
     # -- the batch path ------------------------------------------------------------------------
     def _motor_angles(self, inclination_rad: np.ndarray, orientation_rad: np.ndarray,
                       payload_kg: np.ndarray) -> np.ndarray:
-        x = pose_features_rad(inclination_rad, orientation_rad, payload_kg, self._encoding,
-                              self.payload_aware, self._batch_dtype)
-        return self._net.forward(x)
+        enc, with_payload = self._encoding, self.payload_aware
+
+        def fill(s: int, e: int, xrows: np.ndarray) -> None:
+            fill_pose_features_rad(xrows, inclination_rad[s:e], orientation_rad[s:e],
+                                   None if payload_kg is None else payload_kg[s:e], enc,
+                                   with_payload)
+
+        return self._net.forward_filled(inclination_rad.shape[0], fill)
 
     # -- self-description ----------------------------------------------------------------------
     @property

@@ -20,6 +20,7 @@ One implementation serves every numpy-side prediction: :class:`neckid.ik.learned
 
 from __future__ import annotations
 
+import itertools
 import os
 from concurrent.futures import ThreadPoolExecutor
 from typing import Callable, Sequence
@@ -30,11 +31,14 @@ from neckid.errors import ConfigError
 
 __all__ = ["ACTIVATIONS", "mlp_forward", "check_activation", "fold_affine", "CompiledMLP"]
 
-#: Multiply-adds per layer product of a chunk: small enough that the chunk's
-#: activations stay in the L2 cache and that OpenBLAS runs each product on the
-#: calling thread (measured: its own threads cost more than they give at this size,
-#: ten times more on a loaded machine); large batches use threads of our own.
-_CHUNK_MACS = 655_360
+#: The largest m * n * k of a product that OpenBLAS (0.3.31, the one numpy wheels
+#: bundle) still runs on the calling thread; measured: a (50, 51) @ (51, c) product
+#: stays on one thread up to c = 385 (m n k = 981,750) and uses OpenBLAS's own
+#: threads from c = 386 on, which cost more than they give at this size (ten times
+#: more wall time on a loaded machine) and fight with our own threads. A chunk is
+#: sized below it; it also keeps a chunk's activations (about 400 x 51 floats) in
+#: the L1/L2 caches. Large batches use threads of our own.
+_BLAS_SINGLE_THREAD_MNK = 983_040
 #: Fewest rows worth a thread of their own.
 _ROWS_PER_THREAD = 16384
 
@@ -177,11 +181,20 @@ class CompiledMLP:
         weights, biases: ``x @ W + b`` layout (fold scaling in first with :func:`fold_affine`).
         activation: a key of :data:`ACTIVATIONS`.
         batch_dtype: ``"float64"`` or ``"float32"`` (faster, about 1e-6 relative error).
-        chunk: rows per batch chunk (None: about 650,000 multiply-adds per layer).
+        chunk: rows per batch chunk (None: the most that keeps every layer product
+            below OpenBLAS's threading threshold, see :data:`_BLAS_SINGLE_THREAD_MNK`).
         threads: threads for large batches (None: the CPUs this process may use).
 
+    Both paths store every layer as ``W^T`` with the bias as an extra column
+    (shape (n_out_k, n_in_k + 1)) and every activation buffer with a trailing
+    row of ones, so that one BLAS product computes ``W^T h + b`` (no separate
+    bias pass). A batch runs feature-major: a chunk of m poses is the buffer
+    (n_k + 1, m), the activation runs on its contiguous first n_k rows.
+
     Single pose: write the features into :attr:`x_one` (``x_one[:n_in]``) and call
-    :meth:`forward_one`. Batch: :meth:`forward` on an (n, n_in) array.
+    :meth:`forward_one`. Batch: :meth:`forward` on an (n, n_in) array, or
+    :meth:`forward_filled` with a function that writes the features of each
+    chunk straight into the network's input buffer.
     """
 
     def __init__(self, weights: Sequence[np.ndarray], biases: Sequence[np.ndarray],
@@ -195,28 +208,32 @@ class CompiledMLP:
         self.activation = activation
         self.n_in = ws[0].shape[0]
         self.n_out = ws[-1].shape[1]
-        widest = max(w.shape[0] * w.shape[1] for w in ws)
-        self.chunk = int(chunk) if chunk is not None else int(np.clip(_CHUNK_MACS // widest, 16, 4096))
+        widest = max((w.shape[0] + 1) * w.shape[1] for w in ws)
+        self.chunk = (int(chunk) if chunk is not None
+                      else int(np.clip(_BLAS_SINGLE_THREAD_MNK // widest // 8 * 8, 16, 4096)))
         self.threads = _default_threads() if threads is None else max(1, int(threads))
         if activation == "logistic":
             ws, bs = _tanh_form(ws, bs)
         self._kind = "tanh" if activation == "logistic" else activation
-        # single pose: buffers [units..., 1]; the bias is the last column of W^T
+        # [W^T | b], shape (n_out_k, n_in_k + 1), float64 for the single pose
+        wt = [np.ascontiguousarray(np.hstack([w.T, b[:, None]])) for w, b in zip(ws, bs)]
+        # single pose: buffers [units..., 1]
         self.x_one = np.zeros(self.n_in + 1)
         self.x_one[-1] = 1.0
         plan = []
         prev = self.x_one
-        for w, b in zip(ws[:-1], bs[:-1]):
-            h = np.ones(w.shape[1] + 1)
-            plan.append((np.ascontiguousarray(np.vstack([w, b[None, :]]).T), prev, h[:-1]))
+        for w in wt[:-1]:
+            h = np.ones(w.shape[0] + 1)
+            plan.append((w, prev, h[:-1]))
             prev = h
         self._plan = plan
-        self._last = (np.ascontiguousarray(np.vstack([ws[-1], bs[-1][None, :]]).T), prev)
+        self._last = (wt[-1], prev)
         self._out_one = np.zeros(self.n_out)
-        self._tmp = [np.zeros(w.shape[1]) for w in ws[:-1]]
+        self._tmp = [np.zeros(w.shape[0]) for w in wt[:-1]]
         self.dtype = np.dtype(batch_dtype)
-        self._w = [np.ascontiguousarray(w, dtype=self.dtype) for w in ws]
-        self._b = [np.asarray(b, dtype=self.dtype) for b in bs]
+        self._wt = [np.ascontiguousarray(w, dtype=self.dtype) for w in wt[:-1]]
+        # the output layer as (n_last + 1, n_out): chunk rows (m, n_last + 1) @ it = (m, n_out)
+        self._wl = np.ascontiguousarray(wt[-1], dtype=self.dtype).T
 
     def _hidden(self, z: np.ndarray, tmp: np.ndarray | None) -> None:
         kind = self._kind
@@ -248,50 +265,76 @@ class CompiledMLP:
         return tuple(self._out_one.tolist())
 
     def forward(self, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """Features (n, n_in) to outputs (n, n_out), float64 (computed in ``batch_dtype``).
-
-        Large batches are split into one contiguous block per thread (numpy releases
-        the GIL in matmul and ufuncs); every row is computed the same way whatever
-        the split, up to BLAS rounding (about 1e-16 relative).
-        """
+        """Features (n, n_in) to outputs (n, n_out), float64 (computed in ``batch_dtype``)."""
         x = np.asarray(x)
-        n = x.shape[0]
-        dt = self.dtype
-        res = np.empty((n, self.n_out), dtype=dt)
-        if n:
-            workers = min(self.threads, max(1, n // _ROWS_PER_THREAD))
-            if workers == 1:
-                self._forward_block(x, res)
-            else:
-                edges = np.linspace(0, n, workers + 1).astype(int)
-                jobs = [(x[a:b], res[a:b]) for a, b in zip(edges[:-1], edges[1:])]
-                with ThreadPoolExecutor(workers) as pool:
-                    list(pool.map(lambda job: self._forward_block(*job), jobs))
-        if dt != np.float64:
-            res = res.astype(np.float64)
+
+        def fill(s: int, e: int, xrows: np.ndarray) -> None:
+            xrows[...] = x[s:e].T
+
+        res = self.forward_filled(x.shape[0], fill)
         if out is not None:
             out[...] = res
             return out
         return res
 
-    def _forward_block(self, x: np.ndarray, res: np.ndarray) -> None:
-        n = x.shape[0]
+    def forward_filled(self, n: int, fill: Callable[[int, int, np.ndarray], None]) -> np.ndarray:
+        """Outputs (n, n_out), float64, for features that ``fill`` writes chunk by chunk.
+
+        ``fill(s, e, xrows)`` writes the features of rows ``s:e`` into ``xrows``, of
+        shape (n_in, e - s) and dtype ``batch_dtype`` (feature-major). It runs in the
+        worker threads, so the features are made where they are used, in cache.
+
+        Large batches are split into one contiguous block per thread (numpy releases
+        the GIL in matmul and ufuncs; the calling thread computes the first block);
+        every row is computed the same way whatever the split, up to BLAS rounding
+        (about 1e-16 relative).
+        """
+        res = np.empty((n, self.n_out))
+        if n:
+            workers = min(self.threads, max(1, n // _ROWS_PER_THREAD))
+            if workers == 1:
+                self._forward_block(fill, 0, n, res)
+            else:
+                edges = np.linspace(0, n, workers + 1).astype(int).tolist()
+                with ThreadPoolExecutor(workers - 1) as pool:
+                    futures = [pool.submit(self._forward_block, fill, a, b, res)
+                               for a, b in itertools.pairwise(edges[1:])]
+                    self._forward_block(fill, edges[0], edges[1], res)
+                    for f in futures:
+                        f.result()
+        return res
+
+    def _forward_block(self, fill: Callable[[int, int, np.ndarray], None], start: int, stop: int,
+                       res: np.ndarray) -> None:
+        """Rows ``start:stop`` of ``res``, chunk by chunk, in buffers of this call's own."""
         dt = self.dtype
-        c = min(self.chunk, n)
-        bufs = [np.empty((c, w.shape[1]), dtype=dt) for w in self._w[:-1]]
-        tmps = [np.empty((c, w.shape[1]), dtype=dt) if self._kind == "elu" else None
-                for w in self._w[:-1]]
-        wl, bl = self._w[-1], self._b[-1]
-        for s in range(0, n, c):
-            e = min(s + c, n)
-            m = e - s
-            h = x[s:e] if x.dtype == dt else x[s:e].astype(dt)
-            for w, b, buf, t in zip(self._w[:-1], self._b[:-1], bufs, tmps):
-                z = buf[:m]
-                np.matmul(h, w, out=z)
-                z += b
-                self._hidden(z, None if t is None else t[:m])
-                h = z
-            o = res[s:e]
-            np.matmul(h, wl, out=o)
-            o += bl
+        c = min(self.chunk, stop - start)
+        n_in = self.n_in
+        xbuf = np.ones((n_in + 1, c), dtype=dt)
+        bufs = [np.ones((w.shape[0] + 1, c), dtype=dt) for w in self._wt]
+        tmps = [np.empty((w.shape[0], c), dtype=dt) if self._kind == "elu" else None
+                for w in self._wt]
+        wl = self._wl
+        # float32 outputs go through a chunk buffer into the float64 result
+        obuf = None if dt == np.float64 else np.empty((c, self.n_out), dtype=dt)
+        tanh = self._kind == "tanh"
+        matmul = np.matmul
+        for s in range(start, stop, c):
+            m = min(c, stop - s)
+            h = xbuf if m == c else xbuf[:, :m]
+            fill(s, s + m, h[:n_in])
+            for w, buf, t in zip(self._wt, bufs, tmps):
+                hn = buf if m == c else buf[:, :m]
+                z = hn[:-1]
+                matmul(w, h, out=z)
+                if tanh:
+                    np.tanh(z, out=z)
+                else:
+                    self._hidden(z, None if t is None else t[:, :m])
+                h = hn
+            if obuf is None:
+                matmul(h.T, wl, out=res[s:s + m])
+            else:
+                o = obuf[:m]
+                matmul(h.T, wl, out=o)
+                res[s:s + m] = o
