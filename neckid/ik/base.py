@@ -274,11 +274,14 @@ class InverseKinematics(abc.ABC):
             a, b, p = validate_pose(float(inclination_deg), float(orientation_deg),
                                     None if payload_kg is None else float(payload_kg),
                                     self.workspace, self.payload_max_kg)
-            t1, t2, t3 = self._motor_angles_one(a, b, p)
+            th = self._motor_angles_one(a, b, p)
+            if type(th) is not np.ndarray:
+                th = np.array(th, dtype=float)
+            t1, t2, t3 = th.tolist()
             lim = self._position_max_rad
             if not (-lim <= t1 <= lim and -lim <= t2 <= lim and -lim <= t3 <= lim):  # NaN fails too
-                validate_motor_angles((t1, t2, t3), self.geometry.limits)
-            return np.array((t1, t2, t3))
+                validate_motor_angles(th, self.geometry.limits)
+            return th
         poses = validate_poses(inclination_deg, orientation_deg, payload_kg,
                                self.workspace, self.payload_max_kg)
         out = self._motor_angles(*poses)
@@ -322,8 +325,12 @@ class InverseKinematics(abc.ABC):
         """Validated 1-D arrays (rad, rad, kg) to an (n, 3) array of motor angles, rad."""
 
     def _motor_angles_one(self, inclination_rad: float, orientation_rad: float,
-                          payload_kg: float) -> tuple[float, float, float]:
-        """One validated pose (floats) to three motor angles; override for latency."""
+                          payload_kg: float) -> tuple[float, float, float] | np.ndarray:
+        """One validated pose (floats) to three motor angles; override for latency.
+
+        Returns three floats, or a new float64 array of shape (3,) that the caller
+        then owns (it is returned to the user as it is).
+        """
         out = self._motor_angles(np.array([inclination_rad]), np.array([orientation_rad]),
                                  np.array([payload_kg]))
         return tuple(out[0].tolist())  # type: ignore[return-value]

@@ -109,7 +109,7 @@ class LearnedIK(InverseKinematics):
 
     # -- the single-pose path ------------------------------------------------------------------
     def _motor_angles_one(self, inclination_rad: float, orientation_rad: float,
-                          payload_kg: float) -> tuple[float, float, float]:
+                          payload_kg: float) -> np.ndarray:
         x = self._x
         enc = self._encoding
         if enc == "tilt":
@@ -127,7 +127,7 @@ class LearnedIK(InverseKinematics):
             j = 2
         if self.payload_aware:
             x[j] = payload_kg
-        return self._net.forward_one()  # type: ignore[return-value]
+        return self._net.forward_one()  # a new array: base returns it as it is
 
     # -- the batch path ------------------------------------------------------------------------
     def _motor_angles(self, inclination_rad: np.ndarray, orientation_rad: np.ndarray,

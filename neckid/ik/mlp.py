@@ -228,7 +228,6 @@ class CompiledMLP:
             prev = h
         self._plan = plan
         self._last = (wt[-1], prev)
-        self._out_one = np.zeros(self.n_out)
         self._tmp = [np.zeros(w.shape[0]) for w in wt[:-1]]
         self.dtype = np.dtype(batch_dtype)
         self._wt = [np.ascontiguousarray(w, dtype=self.dtype) for w in wt[:-1]]
@@ -247,8 +246,13 @@ class CompiledMLP:
             np.maximum(z, 0.0, out=z)
             z += tmp
 
-    def forward_one(self) -> tuple[float, ...]:
-        """The outputs for the features in ``x_one[:n_in]``, as floats."""
+    def forward_one(self) -> np.ndarray:
+        """The outputs for the features in ``x_one[:n_in]``: a new float64 array (n_out,).
+
+        One ``np.dot`` per layer into the preallocated buffers (the bias is the last
+        weight column, the buffers end in a one) and one ufunc per hidden layer; the
+        last product allocates the result, which the caller may keep.
+        """
         dot = _DOT
         if self._kind == "tanh":  # the common case, without a call per layer
             tanh = np.tanh
@@ -261,8 +265,7 @@ class CompiledMLP:
                 dot(w, inp, h)
                 hidden(h, t)
         w, inp = self._last
-        dot(w, inp, self._out_one)
-        return tuple(self._out_one.tolist())
+        return dot(w, inp)
 
     def forward(self, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """Features (n, n_in) to outputs (n, n_out), float64 (computed in ``batch_dtype``)."""
