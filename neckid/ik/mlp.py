@@ -23,7 +23,7 @@ from __future__ import annotations
 import itertools
 import os
 from concurrent.futures import ThreadPoolExecutor
-from typing import Callable, Sequence
+from typing import Callable, Iterator, Sequence
 
 import numpy as np
 
@@ -287,31 +287,35 @@ class CompiledMLP:
         shape (n_in, e - s) and dtype ``batch_dtype`` (feature-major). It runs in the
         worker threads, so the features are made where they are used, in cache.
 
-        Large batches are split into one contiguous block per thread (numpy releases
-        the GIL in matmul and ufuncs; the calling thread computes the first block);
-        every row is computed the same way whatever the split, up to BLAS rounding
-        (about 1e-16 relative).
+        The rows are cut into chunks at fixed multiples of :attr:`chunk`; large
+        batches are shared by threads (numpy releases the GIL in matmul and ufuncs;
+        the calling thread is one of them) that take the next chunk as they finish
+        one, so that a thread the OS holds back on a busy machine does not hold the
+        others up. Each chunk is computed the same way whatever thread takes it:
+        the result does not depend on the number of threads.
         """
         res = np.empty((n, self.n_out))
         if n:
-            workers = min(self.threads, max(1, n // _ROWS_PER_THREAD))
+            n_chunks = -(-n // self.chunk)
+            workers = min(self.threads, max(1, n // _ROWS_PER_THREAD), n_chunks)
+            # next() on an itertools.count is atomic under the GIL: each chunk once
+            todo = itertools.count()
             if workers == 1:
-                self._forward_block(fill, 0, n, res)
+                self._work(fill, n, res, todo)
             else:
-                edges = np.linspace(0, n, workers + 1).astype(int).tolist()
                 with ThreadPoolExecutor(workers - 1) as pool:
-                    futures = [pool.submit(self._forward_block, fill, a, b, res)
-                               for a, b in itertools.pairwise(edges[1:])]
-                    self._forward_block(fill, edges[0], edges[1], res)
+                    futures = [pool.submit(self._work, fill, n, res, todo)
+                               for _ in range(workers - 1)]
+                    self._work(fill, n, res, todo)
                     for f in futures:
                         f.result()
         return res
 
-    def _forward_block(self, fill: Callable[[int, int, np.ndarray], None], start: int, stop: int,
-                       res: np.ndarray) -> None:
-        """Rows ``start:stop`` of ``res``, chunk by chunk, in buffers of this call's own."""
+    def _work(self, fill: Callable[[int, int, np.ndarray], None], n: int, res: np.ndarray,
+              todo: Iterator[int]) -> None:
+        """Chunks ``next(todo)`` of ``res`` until none is left, in buffers of this thread's own."""
         dt = self.dtype
-        c = min(self.chunk, stop - start)
+        c = min(self.chunk, n)  # the chunk grid: multiples of self.chunk (one chunk if n is less)
         n_in = self.n_in
         xbuf = np.ones((n_in + 1, c), dtype=dt)
         bufs = [np.ones((w.shape[0] + 1, c), dtype=dt) for w in self._wt]
@@ -322,8 +326,11 @@ class CompiledMLP:
         obuf = None if dt == np.float64 else np.empty((c, self.n_out), dtype=dt)
         tanh = self._kind == "tanh"
         matmul = np.matmul
-        for s in range(start, stop, c):
-            m = min(c, stop - s)
+        for i in todo:
+            s = i * c
+            if s >= n:
+                return
+            m = min(c, n - s)
             h = xbuf if m == c else xbuf[:, :m]
             fill(s, s + m, h[:n_in])
             for w, buf, t in zip(self._wt, bufs, tmps):

@@ -165,10 +165,12 @@ def test_compiled_and_folded_equal_mlp_forward(activation):
     assert net.forward(x[:0]).shape == (0, 3)
 
 
-def test_threaded_batches_equal_one_thread():
+@pytest.mark.parametrize("activation", ["elu", "logistic"])
+def test_threaded_batches_equal_one_thread(activation):
+    """Threads share a fixed chunk grid, so the thread count does not change a bit."""
     ws, bs = _net([3, 20, 20, 3], seed=5)
     x = np.random.default_rng(2).normal(size=(3 * 16384 + 17, 3))
-    one = CompiledMLP(ws, bs, "elu", threads=1).forward(x)
-    three = CompiledMLP(ws, bs, "elu", threads=3).forward(x)
-    np.testing.assert_allclose(three, one, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(one, mlp_forward(x, ws, bs, "elu"), rtol=0, atol=1e-12)
+    one = CompiledMLP(ws, bs, activation, threads=1, chunk=1000).forward(x)
+    three = CompiledMLP(ws, bs, activation, threads=3, chunk=1000).forward(x)
+    np.testing.assert_array_equal(three, one)
+    np.testing.assert_allclose(one, mlp_forward(x, ws, bs, activation), rtol=0, atol=1e-12)
