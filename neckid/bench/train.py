@@ -13,7 +13,9 @@
     stack of networks per depth, against one run per config in the same process.
 (c) LearnedIK inference of a (50,50,50) logistic net: single-pose latency and batch
     throughput (float64, and float32 like the torch baseline) against scikit-learn
-    ``predict`` and torch eager (float32), all in the same process.
+    ``predict`` and torch eager (float32), all in the same process; best of several
+    rounds, with the CPU time of each batch (what a loaded machine cannot hide) and
+    the time of the net's bare arithmetic (its products and tanh) as a ceiling.
 
 examples:
   neckid bench train --quick
@@ -264,12 +266,54 @@ def _family(args, ds) -> dict[str, Any]:
     return out
 
 
-def _timeit(fn, n: int) -> float:
+def _timeit(fn, n: int, rounds: int = 5) -> tuple[float, float]:
+    """(wall, CPU) seconds per call of ``fn``: the best of ``rounds`` rounds of ``n // rounds``.
+
+    The best round is the one least disturbed by other processes on a shared
+    machine (as :mod:`timeit` advises); the CPU time (every thread of the process)
+    tells on a loaded machine what the wall time would be on a quiet one.
+    """
     fn()
-    t0 = time.perf_counter()
-    for _ in range(n):
-        fn()
-    return (time.perf_counter() - t0) / n
+    per = max(1, n // rounds)
+    wall, cpu = np.inf, np.inf
+    for _ in range(rounds):
+        t0, c0 = time.perf_counter(), time.process_time()
+        for _ in range(per):
+            fn()
+        wall = min(wall, (time.perf_counter() - t0) / per)
+        cpu = min(cpu, (time.process_time() - c0) / per)
+    return wall, cpu
+
+
+def _net_floor_s(n: int, chunk: int, rng) -> dict[str, float]:
+    """One thread's time for the arithmetic of n poses through a (50, 50, 50) net alone.
+
+    The two 50 x 50 products (with the bias as a 51st column) and the three tanh of
+    50 values per pose, on chunk-sized buffers as :class:`neckid.ik.mlp.CompiledMLP`
+    runs them, with nothing else: what no numpy serving code can go below.
+    """
+    w = rng.normal(size=(50, 51))
+    h = np.ones((51, chunk))
+    h[:50] = rng.uniform(-1, 1, (50, chunk))
+    z = np.empty((50, chunk))
+    reps = max(1, n // chunk)
+
+    def gemm():
+        for _ in range(reps):
+            np.matmul(w, h, out=z)
+
+    def tanh():
+        for _ in range(reps):
+            np.tanh(h[:50], out=z)
+
+    t0 = time.thread_time()
+    gemm()
+    g = time.thread_time() - t0
+    t0 = time.thread_time()
+    tanh()
+    t = time.thread_time() - t0
+    scale = n / (reps * chunk)
+    return {"gemm_50x50_s": 2 * g * scale, "tanh_50_s": 3 * t * scale}
 
 
 def _inference(args) -> dict[str, Any]:
@@ -312,6 +356,7 @@ def _inference(args) -> dict[str, Any]:
     x1 = X[:1]
     t1 = torch.tensor(x1, dtype=torch.float32)
     tb = torch.tensor(X, dtype=torch.float32)
+    rounds = 3 if args.quick else 5
     single = {
         "learned_ik_s": _timeit(lambda: ik.motor_angles(20.0, 90.0), reps),
         "sklearn_predict_s": _timeit(lambda: sk.predict(x1), max(reps // 10, 100)),
@@ -319,19 +364,25 @@ def _inference(args) -> dict[str, Any]:
     with torch.inference_mode():
         single["torch_eager_s"] = _timeit(lambda: net(t1), max(reps // 4, 100))
         batch = {
-            "learned_ik_s": _timeit(lambda: ik.motor_angles(inc, ori), 3),
-            "learned_ik_float32_s": _timeit(lambda: ik32.motor_angles(inc, ori), 3),
-            "sklearn_predict_s": _timeit(lambda: sk.predict(X), 3),
-            "torch_eager_s": _timeit(lambda: net(tb), 3),
+            "learned_ik_s": _timeit(lambda: ik.motor_angles(inc, ori), rounds, rounds),
+            "learned_ik_float32_s": _timeit(lambda: ik32.motor_angles(inc, ori), rounds, rounds),
+            "sklearn_predict_s": _timeit(lambda: sk.predict(X), 2, 2),
+            "torch_eager_s": _timeit(lambda: net(tb), rounds, rounds),
         }
-    return {"n_batch": n_batch,
-            "single_us": {k: v * 1e6 for k, v in single.items()},
-            "batch_poses_per_s": {k: n_batch / v for k, v in batch.items()},
-            "single_speedup_vs_sklearn": single["sklearn_predict_s"] / single["learned_ik_s"],
-            "single_speedup_vs_torch": single["torch_eager_s"] / single["learned_ik_s"],
-            "batch_speedup_vs_sklearn": batch["sklearn_predict_s"] / batch["learned_ik_s"],
-            "batch_speedup_vs_torch": batch["torch_eager_s"] / batch["learned_ik_s"],
-            "batch_float32_speedup_vs_torch": batch["torch_eager_s"] / batch["learned_ik_float32_s"]}
+    floor = _net_floor_s(n_batch, ik._net.chunk, rng)
+    floor_s = sum(floor.values())
+    wall = {k: v[0] for k, v in batch.items()}
+    return {"n_batch": n_batch, "threads": ik._net.threads, "torch_threads": torch.get_num_threads(),
+            "single_us": {k: v[0] * 1e6 for k, v in single.items()},
+            "batch_poses_per_s": {k: n_batch / v for k, v in wall.items()},
+            "batch_cpu_s": {k: v[1] for k, v in batch.items()},
+            "net_floor_one_thread_s": floor,
+            "net_floor_poses_per_s": n_batch * ik._net.threads / floor_s,
+            "single_speedup_vs_sklearn": single["sklearn_predict_s"][0] / single["learned_ik_s"][0],
+            "single_speedup_vs_torch": single["torch_eager_s"][0] / single["learned_ik_s"][0],
+            "batch_speedup_vs_sklearn": wall["sklearn_predict_s"] / wall["learned_ik_s"],
+            "batch_speedup_vs_torch": wall["torch_eager_s"] / wall["learned_ik_s"],
+            "batch_float32_speedup_vs_torch": wall["torch_eager_s"] / wall["learned_ik_float32_s"]}
 
 
 def run(args) -> dict[str, Any]:
@@ -365,4 +416,10 @@ def run(args) -> dict[str, Any]:
               f"{b['torch_eager_s'] / 1e6:.2f} M/s (x{i['batch_speedup_vs_torch']:.1f}); LearnedIK float32 "
               f"{b['learned_ik_float32_s'] / 1e6:.2f} M/s (x{i['batch_float32_speedup_vs_torch']:.1f} torch eager, "
               f"both float32)")
+        c, fl = i["batch_cpu_s"], i["net_floor_one_thread_s"]
+        print(f"    CPU s per batch (all threads; {i['threads']} ours, {i['torch_threads']} torch's): LearnedIK "
+              f"{c['learned_ik_s']:.3f}, float32 {c['learned_ik_float32_s']:.3f}, torch eager "
+              f"{c['torch_eager_s']:.3f}; the net's arithmetic alone on one thread: two 50x50 products "
+              f"{fl['gemm_50x50_s']:.3f} s + three tanh {fl['tanh_50_s']:.3f} s, a ceiling of "
+              f"{i['net_floor_poses_per_s'] / 1e6:.2f} M poses/s on {i['threads']} threads")
     return figures
