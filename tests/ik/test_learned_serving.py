@@ -1,0 +1,103 @@
+"""LearnedIK's serving paths (single pose, chunked and threaded batch) against the
+plain forward pass of the unfolded net, without torch."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from neckid.errors import InputError
+from neckid.ik.encoding import ENCODINGS, encode_pose, encoded_names
+from neckid.ik.learned import LearnedIK
+from neckid.ik.mlp import mlp_forward
+from neckid.necks import get_neck
+
+THESIS = get_neck("thesis-soft")
+
+
+def _learned(encoding, payload, activation="logistic", seed=0, **kwargs):
+    """A LearnedIK of random weights and scaling (a trained net is not needed to test serving)."""
+    rng = np.random.default_rng(seed)
+    inputs = ["inclination_deg", "orientation_deg"] + (["payload_kg"] if payload else [])
+    k = len(encoded_names(inputs, encoding))
+    sizes = [k, 50, 50, 50, 3]
+    ws = [rng.normal(0, 1.5 / np.sqrt(a), (a, b)) for a, b in zip(sizes[:-1], sizes[1:])]
+    bs = [rng.normal(0, 0.5, b) for b in sizes[1:]]
+    scaling = {"x_mean": rng.normal(0, 5, k), "x_scale": rng.uniform(1, 30, k),
+               "y_mean": rng.normal(0, 0.3, 3), "y_scale": rng.uniform(0.1, 0.5, 3)}
+    arch = {"direction": "inverse", "inputs": inputs, "orientation_encoding": encoding,
+            "activation": activation, "hidden": sizes[1:-1]}
+    ik = LearnedIK(arch, ws, bs, scaling, THESIS, "0" * 64, **kwargs)
+    return ik, (ws, bs, scaling, arch)
+
+
+def _oracle(parts, inc, ori, pay):
+    """The net as trained: encoded degree features, standardised, mlp_forward, unscaled."""
+    ws, bs, sc, arch = parts
+    x = encode_pose(inc, ori, pay, arch["orientation_encoding"], "payload_kg" in arch["inputs"])
+    z = (x - sc["x_mean"]) / sc["x_scale"]
+    return mlp_forward(z, ws, bs, arch["activation"]) * sc["y_scale"] + sc["y_mean"]
+
+
+def _poses(n, seed=1):
+    rng = np.random.default_rng(seed)
+    inc = rng.uniform(0, 40, n)
+    inc[:5] = 0.0
+    ori = rng.uniform(-720, 720, n)
+    return inc, ori, rng.uniform(0, 3, n)
+
+
+@pytest.mark.parametrize("payload", [False, True])
+@pytest.mark.parametrize("encoding", ENCODINGS)
+def test_single_and_batch_equal_the_unfolded_net(encoding, payload):
+    ik, parts = _learned(encoding, payload)
+    inc, ori, pay = _poses(3 * 16384 + 11)  # several threads, a partial last chunk
+    ref = _oracle(parts, inc, ori, pay if payload else None)
+    np.testing.assert_allclose(ik.motor_angles(inc, ori, pay), ref, rtol=0, atol=1e-12)
+    for k in range(0, 40, 3):
+        one = ik.motor_angles(float(inc[k]), float(ori[k]), float(pay[k]))
+        np.testing.assert_allclose(one, ref[k], rtol=0, atol=1e-12)
+
+
+def test_float32_batches_are_close():
+    ik, parts = _learned("tilt", True, batch_dtype="float32")
+    inc, ori, pay = _poses(5000)
+    got = ik.motor_angles(inc, ori, pay)
+    assert got.dtype == np.float64
+    np.testing.assert_allclose(got, _oracle(parts, inc, ori, pay), rtol=0, atol=1e-5)
+
+
+def test_thread_count_and_chunk_do_not_change_results():
+    inc, ori, pay = _poses(2 * 16384 + 7)
+    ik1, _ = _learned("sincos", True)
+    ik1._net.threads = 1
+    ik2, _ = _learned("sincos", True)
+    ik2._net.threads = 2
+    np.testing.assert_array_equal(ik1.motor_angles(inc, ori, pay), ik2.motor_angles(inc, ori, pay))
+    ik2._net.chunk = 100  # another chunk grid: equal to rounding
+    np.testing.assert_allclose(ik2.motor_angles(inc, ori, pay), ik1.motor_angles(inc, ori, pay),
+                               rtol=0, atol=1e-13)
+
+
+def test_a_returned_pose_is_the_callers():
+    ik, _ = _learned("raw", False)
+    a = ik.motor_angles(20.0, 90.0)
+    want = a.copy()
+    a[:] = 99.0
+    b = ik.motor_angles(20.0, 90.0)
+    assert b is not a
+    np.testing.assert_array_equal(b, want)
+
+
+def test_bad_poses_are_refused_before_the_net():
+    ik, _ = _learned("raw", True)
+    calls = []
+    fill = ik._net.forward_filled
+    ik._net.forward_filled = lambda *a: calls.append(1) or fill(*a)
+    for bad in [(np.array([10.0, np.nan]), np.zeros(2), None), (np.array([10.0, 41.0]), np.zeros(2), None),
+                (np.array([10.0]), np.zeros(1), np.array([-0.1])), (np.array([10.0]), np.array([np.inf]), None)]:
+        with pytest.raises(InputError):
+            ik.motor_angles(*bad)
+    assert not calls
+    with pytest.raises(InputError, match="payload_kg=3.5"):
+        ik.motor_angles(10.0, 0.0, 3.5)
