@@ -13,9 +13,17 @@ One implementation serves every numpy-side prediction: :class:`neckid.ik.learned
 * :func:`fold_affine` and :class:`CompiledMLP`: the same function, rearranged for
   speed. Input gain, standardisation and output scaling are folded into the first
   and last layers; a logistic net is rewritten as a tanh net (one SIMD ufunc per
-  layer, no overflow); a batch runs in cache-sized chunks into preallocated
-  buffers; a single pose runs ``np.dot`` into preallocated buffers with the bias
-  as an extra weight column. All exact up to rounding (about 1e-15 relative).
+  layer, no overflow); the bias is an extra weight column against a constant one
+  (one BLAS product per layer, no bias pass); a batch runs feature-major in
+  cache-sized chunks, in preallocated buffers, on threads that share the chunks;
+  a single pose is one ``np.dot`` and one ufunc per layer. All exact up to
+  rounding (about 1e-15 relative).
+
+What is left is the arithmetic itself: per pose of a (50, 50, 50) net, two
+50 x 51 products and 150 float64 tanh, about 0.2 us each on one core of the
+2-core Xeon this was measured on (``neckid bench train --part inference`` prints
+both); the rest of a validated batch call (validation, features, first and last
+layer, output check) adds about a third.
 """
 
 from __future__ import annotations
@@ -32,13 +40,17 @@ from neckid.errors import ConfigError
 __all__ = ["ACTIVATIONS", "mlp_forward", "check_activation", "fold_affine", "CompiledMLP"]
 
 #: The largest m * n * k of a product that OpenBLAS (0.3.31, the one numpy wheels
-#: bundle) still runs on the calling thread; measured: a (50, 51) @ (51, c) product
-#: stays on one thread up to c = 385 (m n k = 981,750) and uses OpenBLAS's own
-#: threads from c = 386 on, which cost more than they give at this size (ten times
-#: more wall time on a loaded machine) and fight with our own threads. A chunk is
-#: sized below it; it also keeps a chunk's activations (about 400 x 51 floats) in
-#: the L1/L2 caches. Large batches use threads of our own.
+#: bundle) still runs on the calling thread; measured: a (50, 51) @ (51, c) product,
+#: float64 or float32, stays on one thread up to c = 385 (m n k = 981,750) and uses
+#: OpenBLAS's own threads from c = 386 on, which cost more than they give at this
+#: size (ten times more wall time on a loaded machine) and fight with our own
+#: threads. Large batches use threads of our own instead.
 _BLAS_SINGLE_THREAD_MNK = 983_040
+#: A chunk's products stay at two thirds of that (a margin for other OpenBLAS
+#: builds): 256 rows for a 50-unit net, whose activations (256 x 51 floats) stay in
+#: the L1/L2 caches. Measured on one thread: 192 to 384 rows take the same time
+#: (within 5 %), 128 rows 10 % more (per-call overhead).
+_CHUNK_MNK = _BLAS_SINGLE_THREAD_MNK * 2 // 3
 #: Fewest rows worth a thread of their own.
 _ROWS_PER_THREAD = 16384
 
@@ -181,8 +193,8 @@ class CompiledMLP:
         weights, biases: ``x @ W + b`` layout (fold scaling in first with :func:`fold_affine`).
         activation: a key of :data:`ACTIVATIONS`.
         batch_dtype: ``"float64"`` or ``"float32"`` (faster, about 1e-6 relative error).
-        chunk: rows per batch chunk (None: the most that keeps every layer product
-            below OpenBLAS's threading threshold, see :data:`_BLAS_SINGLE_THREAD_MNK`).
+        chunk: rows per batch chunk (None: every layer product well below OpenBLAS's
+            threading threshold, see :data:`_CHUNK_MNK`).
         threads: threads for large batches (None: the CPUs this process may use).
 
     Both paths store every layer as ``W^T`` with the bias as an extra column
@@ -210,7 +222,7 @@ class CompiledMLP:
         self.n_out = ws[-1].shape[1]
         widest = max((w.shape[0] + 1) * w.shape[1] for w in ws)
         self.chunk = (int(chunk) if chunk is not None
-                      else int(np.clip(_BLAS_SINGLE_THREAD_MNK // widest // 8 * 8, 16, 4096)))
+                      else int(np.clip(_CHUNK_MNK // widest // 8 * 8, 16, 4096)))
         self.threads = _default_threads() if threads is None else max(1, int(threads))
         if activation == "logistic":
             ws, bs = _tanh_form(ws, bs)

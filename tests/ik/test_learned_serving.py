@@ -3,6 +3,8 @@ plain forward pass of the unfolded net, without torch."""
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -21,7 +23,7 @@ def _learned(encoding, payload, activation="logistic", seed=0, **kwargs):
     inputs = ["inclination_deg", "orientation_deg"] + (["payload_kg"] if payload else [])
     k = len(encoded_names(inputs, encoding))
     sizes = [k, 50, 50, 50, 3]
-    ws = [rng.normal(0, 1.5 / np.sqrt(a), (a, b)) for a, b in zip(sizes[:-1], sizes[1:])]
+    ws = [rng.normal(0, 1.5 / np.sqrt(a), (a, b)) for a, b in itertools.pairwise(sizes)]
     bs = [rng.normal(0, 0.5, b) for b in sizes[1:]]
     scaling = {"x_mean": rng.normal(0, 5, k), "x_scale": rng.uniform(1, 30, k),
                "y_mean": rng.normal(0, 0.3, 3), "y_scale": rng.uniform(0.1, 0.5, 3)}
