@@ -357,12 +357,13 @@ def _inference(args) -> dict[str, Any]:
     t1 = torch.tensor(x1, dtype=torch.float32)
     tb = torch.tensor(X, dtype=torch.float32)
     rounds = 3 if args.quick else 5
+    # rounds of a few ms: short enough that some run between two preemptions
     single = {
-        "learned_ik_s": _timeit(lambda: ik.motor_angles(20.0, 90.0), reps),
-        "sklearn_predict_s": _timeit(lambda: sk.predict(x1), max(reps // 10, 100)),
+        "learned_ik_s": _timeit(lambda: ik.motor_angles(20.0, 90.0), reps, reps // 400),
+        "sklearn_predict_s": _timeit(lambda: sk.predict(x1), max(reps // 10, 100), reps // 400),
     }
     with torch.inference_mode():
-        single["torch_eager_s"] = _timeit(lambda: net(t1), max(reps // 4, 100))
+        single["torch_eager_s"] = _timeit(lambda: net(t1), max(reps // 4, 100), reps // 400)
         batch = {
             "learned_ik_s": _timeit(lambda: ik.motor_angles(inc, ori), rounds, rounds),
             "learned_ik_float32_s": _timeit(lambda: ik32.motor_angles(inc, ori), rounds, rounds),
