@@ -112,22 +112,28 @@ class LearnedIK(InverseKinematics):
                           payload_kg: float) -> np.ndarray:
         x = self._x
         enc = self._encoding
-        if enc == "tilt":
-            x[0] = inclination_rad * math.cos(orientation_rad)
-            x[1] = inclination_rad * math.sin(orientation_rad)
-            j = 2
-        elif enc == "sincos":
-            x[0] = inclination_rad
-            x[1] = math.sin(orientation_rad)
-            x[2] = math.cos(orientation_rad)
-            j = 3
-        else:  # raw: orientation arrives wrapped into [0, 2 pi)
-            x[0] = inclination_rad
-            x[1] = orientation_rad
-            j = 2
-        if self.payload_aware:
-            x[j] = payload_kg
-        return self._net.forward_one()  # a new array: base returns it as it is
+        lock = self._net.one_lock
+        # one pose at a time through the shared buffers (acquire/release costs half of `with`)
+        lock.acquire()
+        try:
+            if enc == "tilt":
+                x[0] = inclination_rad * math.cos(orientation_rad)
+                x[1] = inclination_rad * math.sin(orientation_rad)
+                j = 2
+            elif enc == "sincos":
+                x[0] = inclination_rad
+                x[1] = math.sin(orientation_rad)
+                x[2] = math.cos(orientation_rad)
+                j = 3
+            else:  # raw: orientation arrives wrapped into [0, 2 pi)
+                x[0] = inclination_rad
+                x[1] = orientation_rad
+                j = 2
+            if self.payload_aware:
+                x[j] = payload_kg
+            return self._net.forward_one()  # a new array: base returns it as it is
+        finally:
+            lock.release()
 
     # -- the batch path ------------------------------------------------------------------------
     def _motor_angles(self, inclination_rad: np.ndarray, orientation_rad: np.ndarray,

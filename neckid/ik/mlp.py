@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import itertools
 import os
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from typing import Callable, Iterator, Sequence
 
@@ -204,7 +205,9 @@ class CompiledMLP:
     (n_k + 1, m), the activation runs on its contiguous first n_k rows.
 
     Single pose: write the features into :attr:`x_one` (``x_one[:n_in]``) and call
-    :meth:`forward_one`. Batch: :meth:`forward` on an (n, n_in) array, or
+    :meth:`forward_one`, both while holding :attr:`one_lock` (the buffers are shared,
+    and numpy releases the GIL inside ``np.dot``: two threads would mix their poses).
+    Batch (buffers of each call's own, thread-safe): :meth:`forward` on an (n, n_in) array, or
     :meth:`forward_filled` with a function that writes the features of each
     chunk straight into the network's input buffer.
     """
@@ -232,6 +235,7 @@ class CompiledMLP:
         # single pose: buffers [units..., 1]
         self.x_one = np.zeros(self.n_in + 1)
         self.x_one[-1] = 1.0
+        self.one_lock = threading.Lock()
         plan = []
         prev = self.x_one
         for w in wt[:-1]:

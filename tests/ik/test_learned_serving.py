@@ -103,3 +103,24 @@ def test_bad_poses_are_refused_before_the_net():
     assert not calls
     with pytest.raises(InputError, match="payload_kg=3.5"):
         ik.motor_angles(10.0, 0.0, 3.5)
+
+
+def test_single_poses_from_two_threads_do_not_mix():
+    """The single-pose buffers are shared; numpy releases the GIL in np.dot."""
+    import threading
+
+    ik, _ = _learned("tilt", True)
+    poses = [(5.0, 30.0, 0.5), (35.0, 250.0, 2.0)]
+    ref = [ik.motor_angles(*p) for p in poses]
+    wrong = [0, 0]
+
+    def run(k):
+        for _ in range(20000):
+            wrong[k] += not np.array_equal(ik.motor_angles(*poses[k]), ref[k])
+
+    threads = [threading.Thread(target=run, args=(k,)) for k in (0, 1)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert wrong == [0, 0]
