@@ -23,7 +23,7 @@ What is left is the arithmetic itself: per pose of a (50, 50, 50) net, two
 50 x 51 products and 150 float64 tanh, about 0.2 us each on one core of the
 2-core Xeon this was measured on (``neckid bench train --part inference`` prints
 both); the rest of a validated batch call (validation, features, first and last
-layer, output check) adds about a third.
+layer, the chunk loop, output check) adds about a quarter.
 """
 
 from __future__ import annotations
