@@ -29,7 +29,7 @@ import numpy as np
 from neckid.errors import ConfigError
 from neckid.ik.base import InverseKinematics
 from neckid.ik.domain import TrainingDomain
-from neckid.ik.encoding import encoded_names, feature_gains_rad, pose_features_rad
+from neckid.ik.encoding import encoded_names, feature_gains_rad, fill_pose_features_rad
 from neckid.ik.folder import ModelFolderError, folder_geometry, mlp_layers
 from neckid.ik.mlp import CompiledMLP, fold_affine
 from neckid.necks.geometry import NeckGeometry
@@ -109,32 +109,43 @@ class LearnedIK(InverseKinematics):
 
     # -- the single-pose path ------------------------------------------------------------------
     def _motor_angles_one(self, inclination_rad: float, orientation_rad: float,
-                          payload_kg: float) -> tuple[float, float, float]:
+                          payload_kg: float) -> np.ndarray:
         x = self._x
         enc = self._encoding
-        if enc == "tilt":
-            x[0] = inclination_rad * math.cos(orientation_rad)
-            x[1] = inclination_rad * math.sin(orientation_rad)
-            j = 2
-        elif enc == "sincos":
-            x[0] = inclination_rad
-            x[1] = math.sin(orientation_rad)
-            x[2] = math.cos(orientation_rad)
-            j = 3
-        else:  # raw: orientation arrives wrapped into [0, 2 pi)
-            x[0] = inclination_rad
-            x[1] = orientation_rad
-            j = 2
-        if self.payload_aware:
-            x[j] = payload_kg
-        return self._net.forward_one()  # type: ignore[return-value]
+        lock = self._net.one_lock
+        # one pose at a time through the shared buffers (acquire/release costs half of `with`)
+        lock.acquire()
+        try:
+            if enc == "tilt":
+                x[0] = inclination_rad * math.cos(orientation_rad)
+                x[1] = inclination_rad * math.sin(orientation_rad)
+                j = 2
+            elif enc == "sincos":
+                x[0] = inclination_rad
+                x[1] = math.sin(orientation_rad)
+                x[2] = math.cos(orientation_rad)
+                j = 3
+            else:  # raw: orientation arrives wrapped into [0, 2 pi)
+                x[0] = inclination_rad
+                x[1] = orientation_rad
+                j = 2
+            if self.payload_aware:
+                x[j] = payload_kg
+            return self._net.forward_one()  # a new array: base returns it as it is
+        finally:
+            lock.release()
 
     # -- the batch path ------------------------------------------------------------------------
     def _motor_angles(self, inclination_rad: np.ndarray, orientation_rad: np.ndarray,
                       payload_kg: np.ndarray) -> np.ndarray:
-        x = pose_features_rad(inclination_rad, orientation_rad, payload_kg, self._encoding,
-                              self.payload_aware, self._batch_dtype)
-        return self._net.forward(x)
+        enc, with_payload = self._encoding, self.payload_aware
+
+        def fill(s: int, e: int, xrows: np.ndarray) -> None:
+            fill_pose_features_rad(xrows, inclination_rad[s:e], orientation_rad[s:e],
+                                   None if payload_kg is None else payload_kg[s:e], enc,
+                                   with_payload)
+
+        return self._net.forward_filled(inclination_rad.shape[0], fill)
 
     # -- self-description ----------------------------------------------------------------------
     @property
