@@ -52,11 +52,15 @@ def validate_motor_angles(theta_rad: ArrayLike, limits: Limits) -> np.ndarray:
         th = th[None, :]
     if th.ndim != 2 or th.shape[1] != 3:
         raise InputError(f"motor angles: expected shape (3,) or (n, 3), got {np.shape(theta_rad)}")
+    limit = limits.motor_position_max_rad
+    # One pass each for max and min and no temporary array: NaN propagates through both and
+    # fails the comparison, so only a bad batch pays for the naming checks below.
+    if th.size == 0 or (th.max() <= limit and th.min() >= -limit):
+        return th
     bad = ~np.isfinite(th)
     if bad.any():
         i, j = np.argwhere(bad)[0]
         raise InputError(f"motor angle {j + 1} = {float(th[i, j])} (command {i}): must be a finite number")
-    limit = limits.motor_position_max_rad
     over = np.abs(th) > limit
     if over.any():
         i, j = np.argwhere(over)[0]
