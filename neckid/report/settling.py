@@ -1,0 +1,430 @@
+"""Closed-loop settling: the recorded IMU loop of the spring neck against the twin's.
+
+The HumaSoft group closed an outer loop on the IMU (thesis Figure 6.11, Section
+6.4.1: a fractional-order PI on the measured inclination, tuned for a 20 rad/s
+crossover and a 45 deg phase margin) and recorded it on the spring neck in
+``data/humasoft/spring-closed-loop/frontier_test_{000..1000}gr.csv``: 50 Hz, three
+5 s segments per file, each a step from the rest pose (inclination near 0) to
+inclination 15 deg at orientation 0, 45 and 90 deg, payloads 0 to 1 kg. This
+module measures how fast those runs settle and runs the virtual spring neck
+(:class:`neckid.twin.VirtualNeck`) through the project's outer loop
+(:class:`neckid.control.outer_loop.OuterLoop`) on the same steps.
+
+What the recordings show (so what "the group's set-up" is here):
+
+* the loop acts from the first sample: the ``control_signal_m*`` columns change
+  every 20 ms from t = 0 (no open-loop wait), so the loop period is 0.02 s and it
+  engages at once (:data:`GROUP_LOOP`); ``OuterLoopConfig``'s own defaults (0.05 s,
+  engaged after 1 s) are the project's choice, not the group's;
+* ``control_signal_m*`` are motor *position* targets, not velocities: they are
+  constant whenever the encoders are, and the encoders follow them (gain 0.95
+  to 0.97 in the encoder unit of :mod:`neckid.datasets.humasoft_sources`), with the
+  motors moving at up to 170 to 300 deg/s;
+* only the inclination is closed: the orientation ends 2 to 10 deg from its target
+  (0 g at 90 deg: 90.6; 200 g at 90 deg: 99.5) and stays there, so the
+  orientation's settling is taken against its own final value;
+* the steps are fast and mostly underdamped at 0.4 kg and above (peak 16 to 18 deg
+  for a 15 deg target, then back within a second), slower and closer to
+  overdamped at 0 and 0.2 kg; at 1 kg the first segment keeps oscillating by about
+  +-1.5 deg (a limit cycle), so it never settles in a 1 deg band.
+
+Settling time (:func:`settling_time`): the first sample time after the step from
+which the signal stays within a band around its reference until the end of the
+segment (NaN when the last sample is outside it, or when that final in-band run
+lasts less than :data:`FINAL_WINDOW_S`). The inclination's reference is
+the target, its band :data:`INCLINATION_BAND_DEG` = 1 deg (6.7 % of 15 deg): the
+recordings wander by 0.1 to 0.4 deg (standard deviation after 2 s) around the
+target, so a 2 % band (0.3 deg) or 0.5 deg band would time the last excursion of
+that wander rather than the transient; both are available through ``band_deg``.
+The orientation's reference is its final value (circular mean of the last
+:data:`FINAL_WINDOW_S`) and its band is the same displacement of the tilt vector:
+``band_deg / (target inclination in rad)``, 3.8 deg at 15 deg (:func:`orientation_band_deg`).
+
+The twin side (:func:`twin_segments`) starts every segment from a fresh
+simulator at rest in the straight pose, as each recorded segment starts near
+zero inclination, commands the target through the group's analytical IK
+(:func:`neckid.ik.analytical.analytical_ik`, which the outer loop corrects) and
+records the IMU for the segment's 5 s; the loop's own settle test is switched
+off (a tolerance of :data:`NEVER_SETTLE_DEG`) so that every run lasts the full
+segment, as a recorded one does.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+import pandas as pd
+
+from neckid.control.outer_loop import OuterLoop, OuterLoopConfig
+from neckid.errors import InputError
+from neckid.units import DEG2RAD
+
+__all__ = ["INCLINATION_BAND_DEG", "FINAL_WINDOW_S", "RATIO_TOLERANCE", "GROUP_LOOP", "NEVER_SETTLE_DEG",
+           "CLOSED_LOOP_GLOB", "Segment", "settling_time", "final_value", "orientation_band_deg",
+           "segment_settling", "read_closed_loop_segments", "closed_loop_files", "recorded_settling",
+           "twin_segments", "twin_settling", "compare_settling", "summarise", "write_settling_report"]
+
+#: The inclination band of the settling time, deg (module docstring: the recordings'
+#: steady-state wander is 0.1 to 0.4 deg, standard deviation).
+INCLINATION_BAND_DEG = 1.0
+#: The window over which a segment's final value is averaged, s; also how long the
+#: final in-band run must last for a segment to count as settled (``min_hold_s``).
+FINAL_WINDOW_S = 1.0
+#: The acceptance: the twin's settling time within 30 % of the recorded one.
+RATIO_TOLERANCE = 0.30
+#: A settle tolerance the IMU's noise never meets: the loop then runs its whole timeout.
+NEVER_SETTLE_DEG = 1e-9
+#: The closed-loop recordings under a data folder (data/humasoft).
+CLOSED_LOOP_GLOB = "spring-closed-loop/frontier_test_*gr.csv"
+
+#: The group's loop as the recordings show it (module docstring): thesis gains, a
+#: 20 ms period, engaged from the first sample, run for the recorded 5 s segment.
+GROUP_LOOP = OuterLoopConfig(period_s=0.02, engage_after_s=0.0, timeout_s=5.0,
+                             settle_tolerance_deg=NEVER_SETTLE_DEG, settle_hold_s=0.5)
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One step of a closed-loop run: the IMU's pose from the command on.
+
+    ``time_s`` counts from the step's command (s); ``inclination_deg`` and
+    ``orientation_deg`` are the IMU's, same shape. ``note`` says why a twin
+    segment holds no samples (a command the twin refused).
+    """
+
+    source: str
+    payload_kg: float
+    index: int
+    inclination_target_deg: float
+    orientation_target_deg: float
+    time_s: np.ndarray
+    inclination_deg: np.ndarray
+    orientation_deg: np.ndarray
+    note: str = ""
+
+
+def _wrapped(diff: np.ndarray, period: float | None) -> np.ndarray:
+    if period is None:
+        return diff
+    return (diff + 0.5 * period) % period - 0.5 * period
+
+
+def settling_time(time_s, value, reference: float, band: float, *, period: float | None = None,
+                  min_hold_s: float = 0.0) -> float:
+    """The first time from which ``value`` stays within ``reference +- band`` to the end.
+
+    Args:
+        time_s: sample times (n,), s, increasing; the result is one of them.
+        value: the signal (n,); NaN counts as outside the band.
+        reference: what it settles to (a target, or the final value).
+        band: half-width of the band, > 0, in the signal's unit.
+        period: for an angle that wraps (orientation: 360), the difference is
+            taken on the circle.
+        min_hold_s: the final in-band run must last at least this long (from its
+            first sample to the last of the record), or the record ends before the
+            signal has shown it settled: a run still oscillating through the band
+            would otherwise count as settled at its last crossing.
+
+    Returns:
+        ``time_s[k]`` of the first sample of the final in-band run; NaN when the
+        last sample is outside the band, or the run is shorter than ``min_hold_s``
+        (not settled within the record).
+    """
+    t = np.asarray(time_s, float)
+    y = np.asarray(value, float)
+    if t.ndim != 1 or t.shape != y.shape or t.size == 0:
+        raise InputError(f"settling_time: time and value must be 1-D of the same non-zero length, got "
+                         f"shapes {t.shape} and {y.shape}")
+    if not (math.isfinite(band) and band > 0):
+        raise InputError(f"settling_time: band = {band:g}: must be a finite number > 0")
+    outside = ~(np.abs(_wrapped(y - float(reference), period)) <= band)
+    if outside[-1]:
+        return float("nan")
+    idx = np.flatnonzero(outside)
+    start = float(t[idx[-1] + 1] if idx.size else t[0])
+    return start if t[-1] - start >= min_hold_s - 1e-12 else float("nan")
+
+
+def final_value(time_s, value, window_s: float = FINAL_WINDOW_S, *, period: float | None = None) -> float:
+    """Mean of ``value`` over the last ``window_s`` (circular mean when ``period`` is given)."""
+    t = np.asarray(time_s, float)
+    y = np.asarray(value, float)
+    last = y[t >= t[-1] - window_s]
+    if period is None:
+        return float(np.mean(last))
+    a = last * (2.0 * math.pi / period)
+    return float(math.atan2(np.sin(a).mean(), np.cos(a).mean()) * period / (2.0 * math.pi) % period)
+
+
+def orientation_band_deg(band_deg: float, inclination_deg: float) -> float:
+    """The orientation band that moves the tilt vector as far as ``band_deg`` of inclination.
+
+    At inclination alpha a change d beta of the orientation moves the tilt vector
+    (alpha cos beta, alpha sin beta) by alpha d beta (beta in rad): 1 deg at 15 deg
+    is 3.8 deg of orientation.
+    """
+    return float(band_deg / (inclination_deg * DEG2RAD))
+
+
+def segment_settling(seg: Segment, band_deg: float = INCLINATION_BAND_DEG) -> dict[str, Any]:
+    """Settling of one segment: inclination (to the target) and orientation (to its final value).
+
+    Returns a row: ``inclination_settling_s``, ``orientation_settling_s``, the final
+    inclination and orientation, the orientation's offset from its target, the
+    peak inclination and the overshoot in percent of the target.
+    """
+    row: dict[str, Any] = {"source": seg.source, "payload_kg": seg.payload_kg, "segment": seg.index,
+                           "inclination_target_deg": seg.inclination_target_deg,
+                           "orientation_target_deg": seg.orientation_target_deg, "note": seg.note}
+    if seg.time_s.size == 0:
+        return {**row, "inclination_settling_s": float("nan"), "orientation_settling_s": float("nan"),
+                "final_inclination_deg": float("nan"), "final_orientation_deg": float("nan"),
+                "orientation_offset_deg": float("nan"), "peak_inclination_deg": float("nan"),
+                "overshoot_pct": float("nan")}
+    t, inc, ori = seg.time_s, seg.inclination_deg, seg.orientation_deg
+    ori_final = final_value(t, ori, period=360.0)
+    peak = float(np.max(inc))
+    return {**row,
+            "inclination_settling_s": settling_time(t, inc, seg.inclination_target_deg, band_deg,
+                                                    min_hold_s=FINAL_WINDOW_S),
+            "orientation_settling_s": settling_time(
+                t, ori, ori_final, orientation_band_deg(band_deg, seg.inclination_target_deg), period=360.0,
+                min_hold_s=FINAL_WINDOW_S),
+            "final_inclination_deg": final_value(t, inc),
+            "final_orientation_deg": ori_final,
+            "orientation_offset_deg": float(_wrapped(np.array(ori_final - seg.orientation_target_deg), 360.0)),
+            "peak_inclination_deg": peak,
+            "overshoot_pct": 100.0 * max(0.0, peak - seg.inclination_target_deg) / seg.inclination_target_deg}
+
+
+def read_closed_loop_segments(path: str | os.PathLike) -> list[Segment]:
+    """The segments of one closed-loop recording, read by the strict HumaSoft reader.
+
+    :func:`neckid.datasets.humasoft.read_humasoft_csv` splits the file where the
+    command changes or the clock restarts (``pose_id``) and gives each row its
+    time since that command (``t_s - t_cmd_s``); the payload comes from the name.
+    """
+    from neckid.datasets.humasoft import read_humasoft_csv
+
+    frame, note = read_humasoft_csv(path)
+    out = []
+    for k, (_, g) in enumerate(frame.groupby("pose_id", sort=True)):
+        out.append(Segment(source=note["name"], payload_kg=float(note["payload_kg"]), index=k,
+                           inclination_target_deg=float(g["cmd_inclination_deg"].iloc[0]),
+                           orientation_target_deg=float(g["cmd_orientation_deg"].iloc[0]),
+                           time_s=(g["t_s"] - g["t_cmd_s"]).to_numpy(float),
+                           inclination_deg=g["inclination_deg"].to_numpy(float),
+                           orientation_deg=g["orientation_deg"].to_numpy(float)))
+    return out
+
+
+def closed_loop_files(data_dir: str | os.PathLike) -> list[Path]:
+    """The closed-loop recordings under ``data_dir`` (data/humasoft), by payload.
+
+    Raises:
+        InputError: none found.
+    """
+    from neckid.datasets.humasoft import payload_from_name
+
+    files = sorted(Path(data_dir).glob(CLOSED_LOOP_GLOB), key=lambda p: (payload_from_name(p) or 0.0, p.name))
+    if not files:
+        raise InputError(f"--data {str(data_dir)!r}: no closed-loop recordings ({CLOSED_LOOP_GLOB}) there")
+    return files
+
+
+def recorded_settling(data_dir: str | os.PathLike, *, band_deg: float = INCLINATION_BAND_DEG,
+                      payloads_kg: Sequence[float] | None = None) -> pd.DataFrame:
+    """One row per recorded segment (:func:`segment_settling`) of the closed-loop files."""
+    rows = []
+    for path in closed_loop_files(data_dir):
+        for seg in read_closed_loop_segments(path):
+            if payloads_kg is None or any(abs(seg.payload_kg - p) < 1e-9 for p in payloads_kg):
+                rows.append(segment_settling(seg, band_deg))
+    if not rows:
+        raise InputError(f"--payloads {', '.join(f'{p:g}' for p in payloads_kg or ())}: no closed-loop "
+                         "recording at these payloads (0, 0.2, 0.4, 0.6, 0.8, 1 kg)")
+    return pd.DataFrame(rows)
+
+
+def twin_segments(payload_kg: float, *, targets_deg: Sequence[tuple[float, float]] = ((15.0, 0.0), (15.0, 45.0),
+                                                                                      (15.0, 90.0)),
+                  geometry="spring", twin_config=None, loop_config: OuterLoopConfig = GROUP_LOOP,
+                  ik=None, segment_s: float = 5.0, seed: int = 0) -> list[Segment]:
+    """The twin's closed-loop steps: one fresh simulator at rest per target (module docstring).
+
+    Args:
+        payload_kg: the head's payload.
+        targets_deg: (inclination, orientation) of each segment, deg.
+        twin_config: a :class:`neckid.twin.TwinConfig` (None: configs/twin/<neck>.yaml).
+        loop_config: the outer loop; its ``timeout_s`` is set to ``segment_s`` and its
+            settle test switched off, so each run lasts the segment.
+        ik: the IK the loop corrects (default: the neck's analytical IK, the group's).
+        seed: the twin's seed (manufacturing offsets, IMU noise).
+
+    A target or a correction the twin refuses (a cable past its tension limit)
+    ends that segment: its samples so far are dropped and ``note`` says why.
+    """
+    from neckid.ik.analytical import analytical_ik
+    from neckid.twin import VirtualNeck
+
+    neck = VirtualNeck(geometry, config=twin_config, seed=seed)
+    ik = ik if ik is not None else analytical_ik(neck.geometry)
+    hold = min(loop_config.settle_hold_s, 0.5 * segment_s)
+    cfg = replace(loop_config, timeout_s=float(segment_s), settle_hold_s=hold, settle_tolerance_deg=NEVER_SETTLE_DEG)
+    loop = OuterLoop(ik, cfg)
+    payload_arg = payload_kg if getattr(ik, "payload_aware", False) else None
+    out = []
+    for k, (inc, ori) in enumerate(targets_deg):
+        sim = neck.simulator(payload_kg=payload_kg)
+        t0 = float(sim.time_s)
+        empty = np.zeros(0)
+        try:
+            run = loop.move_to(sim, float(inc), float(ori), payload_arg)
+        except InputError as exc:
+            out.append(Segment(f"twin {neck.geometry.name}", float(payload_kg), k, float(inc), float(ori),
+                               empty, empty, empty, note=f"refused: {exc}"))
+            continue
+        out.append(Segment(f"twin {neck.geometry.name}", float(payload_kg), k, float(inc), float(ori),
+                           run.time_s - t0, run.measured_deg[:, 0], run.measured_deg[:, 1]))
+    return out
+
+
+def twin_settling(payloads_kg: Sequence[float], *, band_deg: float = INCLINATION_BAND_DEG,
+                  progress: bool = False, **kwargs: Any) -> tuple[pd.DataFrame, list[Segment]]:
+    """:func:`twin_segments` at each payload, scored by :func:`segment_settling`.
+
+    Returns the rows and the segments (for plots)."""
+    segs: list[Segment] = []
+    payloads = list(payloads_kg)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(payloads), desc="twin", unit="payload")
+    for p in payloads:
+        segs.extend(twin_segments(float(p), **kwargs))
+        if bar is not None:
+            bar.update(1)
+    if bar is not None:
+        bar.close()
+    return pd.DataFrame([segment_settling(s, band_deg) for s in segs]), segs
+
+
+def compare_settling(recorded: pd.DataFrame, twin: pd.DataFrame,
+                     tolerance: float = RATIO_TOLERANCE) -> pd.DataFrame:
+    """Per payload and segment: recorded and twin settling times, their ratio, within ``tolerance``.
+
+    ``ratio`` is twin / recorded; ``within`` is ``|ratio - 1| <= tolerance`` (False
+    when either side did not settle).
+    """
+    keys = ["payload_kg", "segment"]
+    cols = ["inclination_settling_s", "orientation_settling_s", "overshoot_pct", "final_inclination_deg"]
+    rec = recorded[keys + ["orientation_target_deg"] + cols].copy()
+    rec["payload_kg"] = rec["payload_kg"].round(6)
+    tw = twin[keys + cols + ["note"]].copy()
+    tw["payload_kg"] = tw["payload_kg"].round(6)
+    df = rec.merge(tw, on=keys, suffixes=("_recorded", "_twin"))
+    for what in ("inclination", "orientation"):
+        r, t = df[f"{what}_settling_s_recorded"], df[f"{what}_settling_s_twin"]
+        df[f"{what}_ratio"] = t / r
+        df[f"{what}_within"] = (df[f"{what}_ratio"] - 1.0).abs() <= tolerance
+    return df
+
+
+def summarise(table: pd.DataFrame, tolerance: float = RATIO_TOLERANCE) -> dict[str, Any]:
+    """Counts of the comparison and, per payload, the median settling over its segments."""
+    per = table.groupby("payload_kg").agg(
+        recorded_median_s=("inclination_settling_s_recorded", "median"),
+        twin_median_s=("inclination_settling_s_twin", "median")).reset_index()
+    per["ratio"] = per["twin_median_s"] / per["recorded_median_s"]
+    per["within"] = (per["ratio"] - 1.0).abs() <= tolerance
+    return {"segments": int(len(table)),
+            "inclination_within": int(table["inclination_within"].sum()),
+            "orientation_within": int(table["orientation_within"].sum()),
+            "recorded_not_settled": int(table["inclination_settling_s_recorded"].isna().sum()),
+            "twin_not_settled": int(table["inclination_settling_s_twin"].isna().sum()),
+            "tolerance": tolerance,
+            "per_payload": per.to_dict(orient="records"),
+            "payloads_within": int(per["within"].sum())}
+
+
+def _markdown(table: pd.DataFrame, summary: dict[str, Any], info: dict[str, Any]) -> str:
+    def f(v, fmt="{:.2f}"):
+        return "n/s" if v is None or (isinstance(v, float) and math.isnan(v)) else fmt.format(v)
+
+    lines = ["# Closed-loop settling: recorded spring neck vs twin (thesis Section 6.4.1)", "",
+             f"Band: inclination +-{info['band_deg']:g} deg of the target, orientation the same tilt "
+             f"displacement around its final value; ratio = twin / recorded, within {100 * summary['tolerance']:.0f} %."
+             " n/s: not settled in the 5 s segment.", "",
+             "| payload kg | orientation deg | rec inc s | twin inc s | ratio | rec ori s | twin ori s | ratio |"
+             " rec overshoot % | twin overshoot % |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for _, r in table.iterrows():
+        lines.append(f"| {r['payload_kg']:g} | {r['orientation_target_deg']:g} | "
+                     f"{f(r['inclination_settling_s_recorded'])} | {f(r['inclination_settling_s_twin'])} | "
+                     f"{f(r['inclination_ratio'])} | {f(r['orientation_settling_s_recorded'])} | "
+                     f"{f(r['orientation_settling_s_twin'])} | {f(r['orientation_ratio'])} | "
+                     f"{f(r['overshoot_pct_recorded'], '{:.0f}')} | {f(r['overshoot_pct_twin'], '{:.0f}')} |")
+    lines += ["", "| payload kg | recorded median s | twin median s | ratio |", "| --- | --- | --- | --- |"]
+    for r in summary["per_payload"]:
+        lines.append(f"| {r['payload_kg']:g} | {f(r['recorded_median_s'])} | {f(r['twin_median_s'])} | "
+                     f"{f(r['ratio'])} |")
+    lines += ["", f"Inclination within {100 * summary['tolerance']:.0f} %: {summary['inclination_within']} of "
+              f"{summary['segments']} segments; orientation: {summary['orientation_within']}; per-payload "
+              f"medians: {summary['payloads_within']} of {len(summary['per_payload'])}.", ""]
+    return "\n".join(lines)
+
+
+def _plot(path: Path, recorded: Sequence[Segment], twin: Sequence[Segment], band_deg: float) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    payloads = sorted({s.payload_kg for s in twin})
+    fig, axes = plt.subplots(len(payloads), 3, figsize=(12, 2.4 * len(payloads)), squeeze=False, sharex=True)
+    for i, p in enumerate(payloads):
+        for j in range(3):
+            ax = axes[i, j]
+            for segs, style, label in ((recorded, "-", "recorded"), (twin, "--", "twin")):
+                s = next((s for s in segs if abs(s.payload_kg - p) < 1e-9 and s.index == j), None)
+                if s is not None and s.time_s.size:
+                    ax.plot(s.time_s, s.inclination_deg, style, label=label)
+                    lo, hi = s.inclination_target_deg - band_deg, s.inclination_target_deg + band_deg
+                    ax.axhspan(lo, hi, color="0.9", zorder=0)
+            ax.set_title(f"{p:g} kg, segment {j}", fontsize=9)
+            ax.grid(True, alpha=0.3)
+            if j == 0:
+                ax.set_ylabel("IMU inclination, deg")
+    axes[0, 0].legend(fontsize=8)
+    for ax in axes[-1]:
+        ax.set_xlabel("time since the step, s")
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+
+def write_settling_report(folder: str | os.PathLike, table: pd.DataFrame, summary: dict[str, Any],
+                          info: dict[str, Any], recorded: Sequence[Segment] = (),
+                          twin: Sequence[Segment] = ()) -> dict[str, Path]:
+    """Write settling.csv, settling.md, settling.json and (with segments) settling.png into ``folder``."""
+    import json
+
+    from neckid.ik.folder import jsonable
+
+    folder = Path(folder)
+    paths = {"csv": folder / "settling.csv", "md": folder / "settling.md", "json": folder / "settling.json"}
+    table.to_csv(paths["csv"], index=False)
+    paths["md"].write_text(_markdown(table, summary, info))
+    paths["json"].write_text(json.dumps(jsonable({"info": info, "summary": summary,
+                                                     "rows": table.to_dict(orient="records")}),
+                                        indent=2, allow_nan=False) + "\n")
+    if twin:
+        paths["png"] = folder / "settling.png"
+        _plot(paths["png"], recorded, twin, float(info["band_deg"]))
+    return paths
