@@ -27,13 +27,20 @@ command when the loop is switched on); :meth:`FOPID.reset` starts from rest.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Annotated, Any, Literal
 
 import numpy as np
+from pydantic import Field
 
-from neckid.control.fractional import (FORMS, FractionalIntegrator, GLDerivative, OustaloupDerivative,
-                                       gl_memory_length)
+from neckid.configio import Float, NonNegFloat, PosFloat, schema, validate_config
+from neckid.control.fractional import (
+    FORMS,
+    FractionalIntegrator,
+    GLDerivative,
+    OustaloupDerivative,
+    gl_memory_length,
+)
 from neckid.control.tuning import THESIS_EQ_6_4
 from neckid.errors import ConfigError, InputError
 from neckid.necks.limits import Limits
@@ -193,49 +200,33 @@ class FOPI(FOPID):
         super().__init__(kp, ki, lam, dt_s, **kwargs)
 
 
-@dataclass(frozen=True)
+@schema
 class PositionFOPIConfig:
     """The settings of a :class:`PositionFOPI` (e.g. a ``fopi:`` block of a twin config).
 
     Defaults: thesis Equation 6.4 in SI (see :class:`PositionFOPI`); ``velocity_max_rad_s``
-    None means the neck's :class:`neckid.necks.limits.Limits` value.
+    None means the neck's :class:`neckid.necks.limits.Limits` value. Validated by the
+    project's config schema (:func:`neckid.configio.schema`): strict numbers, unknown
+    keys refused, one-line errors naming the key, the value and the rule.
     """
 
-    kp: float = THESIS_EQ_6_4["kp"] * THESIS_SI_GAIN_FACTOR
-    ki: float = THESIS_EQ_6_4["ki"] * THESIS_SI_GAIN_FACTOR
-    lam: float = THESIS_EQ_6_4["lam"]
-    velocity_max_rad_s: float | None = None
-    form: str = "gl"
-    crossover_rad_s: float = 12.0
-
-    def __post_init__(self):
-        for name in ("kp", "ki", "lam", "crossover_rad_s"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ConfigError(f"{name}={v!r}: must be a finite number")
-        if self.ki < 0:
-            raise ConfigError(f"ki={self.ki}: must be >= 0")
-        if not 0.0 < self.lam <= 1.0:
-            raise ConfigError(f"lam={self.lam}: must lie in (0, 1]")
-        if self.crossover_rad_s <= 0:
-            raise ConfigError(f"crossover_rad_s={self.crossover_rad_s}: must be > 0")
-        v = self.velocity_max_rad_s
-        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0):
-            raise ConfigError(f"velocity_max_rad_s={v!r}: must be a finite number > 0")
-        if self.form not in FORMS:
-            raise ConfigError(f"form={self.form!r}: must be one of {', '.join(FORMS)}")
+    kp: Float = THESIS_EQ_6_4["kp"] * THESIS_SI_GAIN_FACTOR
+    ki: NonNegFloat = THESIS_EQ_6_4["ki"] * THESIS_SI_GAIN_FACTOR
+    lam: Annotated[Float, Field(gt=0.0, le=1.0)] = THESIS_EQ_6_4["lam"]
+    velocity_max_rad_s: PosFloat | None = None
+    form: Literal[FORMS] = "gl"  # type: ignore[valid-type]
+    crossover_rad_s: PosFloat = 12.0
 
     @classmethod
-    def from_mapping(cls, data: Mapping[str, Any] | None) -> "PositionFOPIConfig":
-        """Build from a parsed YAML mapping; unknown keys are refused (ConfigError names them)."""
+    def from_mapping(cls, data: Mapping[str, Any] | None) -> PositionFOPIConfig:
+        """Build from a parsed YAML mapping (None: the defaults); errors read ``fopi.KEY = value: rule``."""
         data = {} if data is None else data
         if not isinstance(data, Mapping):
             raise ConfigError(f"fopi: expected a mapping, got {type(data).__name__}")
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ConfigError(f"fopi: unknown key(s) {', '.join(map(str, unknown))} (known: {', '.join(sorted(known))})")
-        return cls(**data)
+        try:
+            return validate_config(cls, dict(data))
+        except ConfigError as exc:
+            raise ConfigError(f"fopi.{exc}") from None
 
 
 class PositionFOPI:
@@ -267,7 +258,7 @@ class PositionFOPI:
         self._ctrl: FOPID | None = None
 
     @classmethod
-    def from_config(cls, config: PositionFOPIConfig) -> "PositionFOPI":
+    def from_config(cls, config: PositionFOPIConfig) -> PositionFOPI:
         return cls(config.kp, config.ki, config.lam, velocity_max_rad_s=config.velocity_max_rad_s,
                    form=config.form, crossover_rad_s=config.crossover_rad_s)
 

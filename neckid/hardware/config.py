@@ -1,24 +1,31 @@
 """The hardware layer's configuration: one frozen dataclass per neck on a bus.
 
 The values a real neck needs beyond its geometry (encoder resolution, node ids,
-the bus timing) live here, validated where they are built; the position and
-velocity limits are not repeated: they are the neck's own
+the bus timing) live here, validated where they are built by the project's one
+config schema (:func:`neckid.configio.schema`: strict numbers, unknown keys
+refused, one-line errors naming the key, the value and the rule); the position
+and velocity limits are not repeated: they are the neck's own
 (:class:`neckid.necks.limits.Limits`, key ``limits`` of the neck's YAML).
 """
 
 from __future__ import annotations
 
-import math
 import os
-from dataclasses import dataclass, fields
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Annotated, Any
 
+from pydantic import Field
+
+from neckid.configio import FieldError, Int, PosFloat, PosInt, schema, validate_config
 from neckid.errors import ConfigError
 
 __all__ = ["HardwareConfig", "hardware_config_from_dict", "load_hardware_config"]
 
+#: A CANopen node id (CiA 301: 1..127).
+NodeId = Annotated[Int, Field(ge=1, le=127)]
 
-@dataclass(frozen=True)
+
+@schema
 class HardwareConfig:
     """How the neck's three iPOS drives sit on the CAN bus.
 
@@ -50,36 +57,26 @@ class HardwareConfig:
             wall clock the wait is at most ``heartbeat_timeout_s``).
     """
 
-    encoder_lines: int = 512
-    gear_ratio: float = 24.0
-    node_ids: tuple[int, int, int] = (1, 2, 3)
-    sync_period_s: float = 0.01
-    heartbeat_producer_ms: int = 20
-    heartbeat_timeout_s: float = 0.05
-    missed_pdo_limit: int = 1
-    imu_timeout_s: float = 0.05
-    profile_velocity_rad_s: float = 10.0
-    profile_acceleration_rad_s2: float = 60.0
-    rated_current_a: float = 2.0
-    sdo_timeout_s: float = 0.3
-    pdo_timeout_s: float = 2.0
+    encoder_lines: PosInt = 512
+    gear_ratio: PosFloat = 24.0
+    node_ids: tuple[NodeId, NodeId, NodeId] = (1, 2, 3)
+    sync_period_s: PosFloat = 0.01
+    heartbeat_producer_ms: PosInt = 20
+    heartbeat_timeout_s: PosFloat = 0.05
+    missed_pdo_limit: PosInt = 1
+    imu_timeout_s: PosFloat = 0.05
+    profile_velocity_rad_s: PosFloat = 10.0
+    profile_acceleration_rad_s2: PosFloat = 60.0
+    rated_current_a: PosFloat = 2.0
+    sdo_timeout_s: PosFloat = 0.3
+    pdo_timeout_s: PosFloat = 2.0
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            if f.name == "node_ids":
-                continue
-            v = getattr(self, f.name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-                raise ConfigError(f"hardware.{f.name}: must be a finite number > 0, got {v!r}")
-        ids = tuple(self.node_ids)
-        if len(ids) != 3 or len(set(ids)) != 3 or not all(
-                isinstance(i, int) and not isinstance(i, bool) and 1 <= i <= 127 for i in ids):
-            raise ConfigError(f"hardware.node_ids: expected 3 distinct CANopen node ids in 1..127, "
-                              f"got {self.node_ids!r}")
-        object.__setattr__(self, "node_ids", ids)
+        if len(set(self.node_ids)) != 3:
+            raise FieldError("node_ids", list(self.node_ids), "expected 3 distinct CANopen node ids in 1..127")
         if self.heartbeat_timeout_s * 1000.0 <= self.heartbeat_producer_ms:
-            raise ConfigError(f"hardware.heartbeat_timeout_s = {self.heartbeat_timeout_s} s: must exceed "
-                              f"the heartbeat period of {self.heartbeat_producer_ms} ms")
+            raise FieldError("heartbeat_timeout_s", self.heartbeat_timeout_s,
+                             f"must exceed the heartbeat period of {self.heartbeat_producer_ms} ms")
 
     @property
     def counts_per_turn(self) -> float:
@@ -89,17 +86,13 @@ class HardwareConfig:
 
 def hardware_config_from_dict(cfg: Mapping[str, Any]) -> HardwareConfig:
     """A :class:`HardwareConfig` from a mapping (a YAML file's ``hardware`` keys); unknown
-    keys are refused, missing ones take the defaults."""
+    keys are refused, missing ones take the defaults (errors: one line, key path ``hardware.KEY``)."""
     if not isinstance(cfg, Mapping):
-        raise ConfigError(f"hardware config: expected a mapping, got {type(cfg).__name__}")
-    known = {f.name for f in fields(HardwareConfig)}
-    unknown = sorted(set(cfg) - known)
-    if unknown:
-        raise ConfigError(f"hardware config: unknown keys {unknown}; known: {sorted(known)}")
-    values = dict(cfg)
-    if "node_ids" in values:
-        values["node_ids"] = tuple(values["node_ids"])
-    return HardwareConfig(**values)
+        raise ConfigError(f"hardware: expected a mapping of hardware keys, got {type(cfg).__name__}")
+    try:
+        return validate_config(HardwareConfig, dict(cfg))
+    except ConfigError as exc:
+        raise ConfigError(f"hardware.{exc}") from None
 
 
 def load_hardware_config(path: str | os.PathLike) -> HardwareConfig:

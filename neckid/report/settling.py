@@ -53,9 +53,10 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -240,15 +241,15 @@ def closed_loop_files(data_dir: str | os.PathLike) -> list[Path]:
 def recorded_settling(data_dir: str | os.PathLike, *, band_deg: float = INCLINATION_BAND_DEG,
                       payloads_kg: Sequence[float] | None = None) -> pd.DataFrame:
     """One row per recorded segment (:func:`segment_settling`) of the closed-loop files."""
-    rows = []
-    for path in closed_loop_files(data_dir):
-        for seg in read_closed_loop_segments(path):
-            if payloads_kg is None or any(abs(seg.payload_kg - p) < 1e-9 for p in payloads_kg):
-                rows.append(segment_settling(seg, band_deg))
-    if not rows:
-        raise InputError(f"--payloads {', '.join(f'{p:g}' for p in payloads_kg or ())}: no closed-loop "
-                         "recording at these payloads (0, 0.2, 0.4, 0.6, 0.8, 1 kg)")
-    return pd.DataFrame(rows)
+    segs = [seg for path in closed_loop_files(data_dir) for seg in read_closed_loop_segments(path)]
+    have = sorted({seg.payload_kg for seg in segs})
+    if payloads_kg is not None:
+        missing = [p for p in payloads_kg if not any(abs(h - p) < 1e-9 for h in have)]
+        if missing:
+            raise InputError(f"--payloads {missing[0]:g}: no closed-loop recording at this payload "
+                             f"(recorded: {', '.join(f'{h:g}' for h in have)} kg)")
+        segs = [seg for seg in segs if any(abs(seg.payload_kg - p) < 1e-9 for p in payloads_kg)]
+    return pd.DataFrame([segment_settling(seg, band_deg) for seg in segs])
 
 
 def twin_segments(payload_kg: float, *, targets_deg: Sequence[tuple[float, float]] = ((15.0, 0.0), (15.0, 45.0),
@@ -343,7 +344,7 @@ def summarise(table: pd.DataFrame, tolerance: float = RATIO_TOLERANCE) -> dict[s
         twin_median_s=("inclination_settling_s_twin", "median")).reset_index()
     per["ratio"] = per["twin_median_s"] / per["recorded_median_s"]
     per["within"] = (per["ratio"] - 1.0).abs() <= tolerance
-    return {"segments": int(len(table)),
+    return {"segments": len(table),
             "inclination_within": int(table["inclination_within"].sum()),
             "orientation_within": int(table["orientation_within"].sum()),
             "recorded_not_settled": int(table["inclination_settling_s_recorded"].isna().sum()),
@@ -358,11 +359,11 @@ def _markdown(table: pd.DataFrame, summary: dict[str, Any], info: dict[str, Any]
         return "n/s" if v is None or (isinstance(v, float) and math.isnan(v)) else fmt.format(v)
 
     lines = ["# Closed-loop settling: recorded spring neck vs twin (thesis Section 6.4.1)", "",
-             f"Band: inclination +-{info['band_deg']:g} deg of the target, orientation the same tilt "
-             f"displacement around its final value; ratio = twin / recorded, within {100 * summary['tolerance']:.0f} %."
-             " n/s: not settled in the 5 s segment.", "",
-             "| payload kg | orientation deg | rec inc s | twin inc s | ratio | rec ori s | twin ori s | ratio |"
-             " rec overshoot % | twin overshoot % |",
+             (f"Band: inclination +-{info['band_deg']:g} deg of the target, orientation the same tilt "
+              f"displacement around its final value; ratio = twin / recorded, within "
+              f"{100 * summary['tolerance']:.0f} %. n/s: not settled in the 5 s segment."), "",
+             ("| payload kg | orientation deg | rec inc s | twin inc s | ratio | rec ori s | twin ori s | ratio |"
+              " rec overshoot % | twin overshoot % |"),
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for _, r in table.iterrows():
         lines.append(f"| {r['payload_kg']:g} | {r['orientation_target_deg']:g} | "
@@ -374,9 +375,9 @@ def _markdown(table: pd.DataFrame, summary: dict[str, Any], info: dict[str, Any]
     for r in summary["per_payload"]:
         lines.append(f"| {r['payload_kg']:g} | {f(r['recorded_median_s'])} | {f(r['twin_median_s'])} | "
                      f"{f(r['ratio'])} |")
-    lines += ["", f"Inclination within {100 * summary['tolerance']:.0f} %: {summary['inclination_within']} of "
-              f"{summary['segments']} segments; orientation: {summary['orientation_within']}; per-payload "
-              f"medians: {summary['payloads_within']} of {len(summary['per_payload'])}.", ""]
+    lines += ["", (f"Inclination within {100 * summary['tolerance']:.0f} %: {summary['inclination_within']} of "
+                   f"{summary['segments']} segments; orientation: {summary['orientation_within']}; per-payload "
+                   f"medians: {summary['payloads_within']} of {len(summary['per_payload'])}."), ""]
     return "\n".join(lines)
 
 

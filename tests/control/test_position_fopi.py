@@ -137,9 +137,12 @@ def test_config_defaults_build_the_default_loop_and_yaml_round_trips(tmp_path):
 
 
 @pytest.mark.parametrize("data,fragment", [
-    ({"kp": "fast"}, "kp='fast'"), ({"lam": 1.5}, "lam=1.5"), ({"ki": -1.0}, "ki=-1.0"),
-    ({"form": "euler"}, "form='euler'"), ({"velocity_max_rad_s": 0}, "velocity_max_rad_s=0"),
-    ({"gain": 1.0}, "unknown key(s) gain"), ([1, 2], "expected a mapping"),
+    ({"kp": "fast"}, "fopi.kp = 'fast': expected a number"),
+    ({"lam": 1.5}, "fopi.lam = 1.5: must be less than or equal to 1"),
+    ({"ki": -1.0}, "fopi.ki = -1.0: must be greater than or equal to 0"),
+    ({"form": "euler"}, "fopi.form = 'euler': must be 'gl' or 'oustaloup'"),
+    ({"velocity_max_rad_s": 0}, "fopi.velocity_max_rad_s = 0: must be greater than 0"),
+    ({"gain": 1.0}, "fopi.gain = 1.0: unknown key"), ([1, 2], "fopi: expected a mapping"),
 ])
 def test_bad_config_is_refused(data, fragment):
     from neckid.control import PositionFOPIConfig

@@ -53,7 +53,7 @@ def test_config_from_yaml(tmp_path):
     f.write_text("hardware:\n  encoder_lines: 1024\n  node_ids: [31, 32, 33]\n")
     cfg = load_hardware_config(f)
     assert cfg.counts_per_turn == 1024 * 4 * 24 and cfg.node_ids == (31, 32, 33)
-    with pytest.raises(ConfigError, match="unknown keys"):
+    with pytest.raises(ConfigError, match="encoder_line = 512: unknown key"):
         hardware_config_from_dict({"encoder_line": 512})
 
 

@@ -1,0 +1,96 @@
+"""``neckid settling``: the recorded closed-loop settling of the spring neck against the twin's."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from neckid.argtypes import payload_list
+from neckid.cli.common import add_command, add_output_args, emit_json, finite_float, seed_int
+from neckid.errors import InputError
+
+__all__ = ["register", "run"]
+
+DESCRIPTION = """How fast does the outer IMU loop settle (thesis Section 6.4.1, Figure 6.11)?
+Measures the settling time of every step of data/humasoft/spring-closed-loop (target
+inclination 15 deg at orientations 0, 45, 90; payloads 0..1 kg), runs the twin's spring
+neck through neckid's outer loop on the same steps and compares them: per payload and
+segment the twin / recorded ratio (acceptance: within 30 %). Settling: the first time
+from which the IMU inclination stays within +-BAND deg of the target to the end of the
+5 s segment (and lasts at least 1 s); the orientation likewise around its own final
+value, with the same tilt displacement (3.8 deg at 15 deg). Definitions and the
+evidence for the loop's set-up: neckid/report/settling.py. Writes settling.csv,
+settling.md (the table), settling.json and settling.png (recorded vs twin traces).
+
+The twin run takes minutes per payload (a 50 Hz loop, three 5 s segments each).
+
+examples:
+  neckid settling --data data/humasoft --out reports/settling
+  neckid settling --data data/humasoft --out reports/settling-quick --payloads 0,1 --json
+  neckid settling --data data/humasoft --out reports/settling-band05 --band-deg 0.5
+  neckid settling --data data/humasoft --out reports/settling-imu015 --imu-filter-s 0.15
+  neckid settling --data data/humasoft --out reports/settling-thesis --loop-config loop.yaml
+"""
+
+
+def register(sub) -> None:
+    p = add_command(sub, "settling", help="closed-loop settling: recorded spring neck vs the twin",
+                    description=DESCRIPTION)
+    p.add_argument("--data", default="data/humasoft", help="the HumaSoft data folder (default data/humasoft)")
+    add_output_args(p, help="report folder to write (never around --data)")
+    p.add_argument("--payloads", type=payload_list("--payloads"), default=None,
+                   help="payloads to compare, kg, separated by commas (default: all six, 0,0.2,...,1)")
+    p.add_argument("--band-deg", type=finite_float("--band-deg", 0.0, 15.0, lo_open=True), default=None,
+                   help="settling band of the inclination, deg (default 1)")
+    p.add_argument("--twin-config", default="configs/twin/spring.yaml",
+                   help="twin config of the spring neck (default configs/twin/spring.yaml)")
+    p.add_argument("--imu-filter-s", type=finite_float("--imu-filter-s", 0.0), default=None,
+                   help="what-if: the twin IMU's filter time constant, s (default: the twin config's)")
+    p.add_argument("--loop-config", default=None, metavar="FILE.yaml",
+                   help="outer-loop YAML (OuterLoopConfig keys); default: the group's set-up as the "
+                        "recordings show it (thesis gains, 20 ms period, engaged at once)")
+    p.add_argument("--seed", type=seed_int(), default=0, help="seed of the twin (default 0)")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from neckid.cli.cmd_twin import load_twin_config_for
+    from neckid.outputs import check_output_folder, output_folder
+    from neckid.report import settling as st
+
+    sources = [("--data", args.data), ("--twin-config", args.twin_config), ("--loop-config", args.loop_config)]
+    check_output_folder(args.out, command="neckid settling", force=args.force, sources=sources)
+    if not Path(args.data).is_dir():
+        raise InputError(f"--data {args.data!r}: not a folder (the HumaSoft recordings, data/humasoft "
+                         "in a clone of neckid)")
+    band = st.INCLINATION_BAND_DEG if args.band_deg is None else args.band_deg
+    twin_cfg = load_twin_config_for(args.twin_config, "spring")
+    if args.imu_filter_s is not None:
+        twin_cfg = twin_cfg.replace(imu={"filter_time_constant_s": args.imu_filter_s})
+    loop = st.GROUP_LOOP
+    if args.loop_config:
+        from neckid.control.outer_loop import load_outer_loop_config
+
+        loop = load_outer_loop_config(args.loop_config)
+    recorded = st.recorded_settling(args.data, band_deg=band, payloads_kg=args.payloads)
+    rec_segs = [s for f in st.closed_loop_files(args.data) for s in st.read_closed_loop_segments(f)]
+    payloads = sorted(set(recorded["payload_kg"]))
+    targets = [(float(r.inclination_target_deg), float(r.orientation_target_deg))
+               for r in recorded[recorded["payload_kg"] == payloads[0]].itertuples()]
+    twin, twin_segs = st.twin_settling(payloads, band_deg=band, progress=True, targets_deg=targets,
+                                       geometry="spring", twin_config=twin_cfg, loop_config=loop, seed=args.seed)
+    table = st.compare_settling(recorded, twin)
+    summary = st.summarise(table)
+    info = {"data": str(args.data), "band_deg": band, "payloads_kg": payloads, "seed": args.seed,
+            "twin_config": str(args.twin_config), "imu_filter_time_constant_s": twin_cfg.imu.filter_time_constant_s,
+            "loop": {k: getattr(loop, k) for k in loop.__dataclass_fields__}}
+    with output_folder(args.out, command="neckid settling", force=args.force, sources=sources) as work:
+        st.write_settling_report(work, table, summary, info, rec_segs, twin_segs)
+    out = Path(args.out)
+    files = {k: str(out / f"settling.{k}") for k in ("csv", "md", "json", "png")}
+    if args.json:
+        emit_json({"summary": summary, "info": info, "files": files})
+    else:
+        print((out / "settling.md").read_text(), end="")
+        print(f"wrote {', '.join(files.values())}")
+    return 0
