@@ -16,10 +16,12 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Annotated, Any, Literal, Mapping, Sequence
 
 import numpy as np
+from pydantic import Field
 
+from neckid.configio import Bool, Float, Int, NonNegFloat, PosInt, schema
 from neckid.errors import ConfigError
 from neckid.ik.base import InverseKinematics
 from neckid.ik.calibrated import CalibratedAnalyticalIK, CalibrationParams, calibrated_motor_angles
@@ -28,34 +30,35 @@ from neckid.ik.encoding import ENCODINGS, encoded_names, feature_gains_rad, pose
 from neckid.ik.mlp import ACTIVATIONS, fold_affine, mlp_forward
 from neckid.necks.geometry import Workspace
 
-__all__ = ["MODEL_KIND", "ResidualConfig", "ResidualNet", "HybridIK"]
+__all__ = ["MODEL_KIND", "RESIDUAL_ACTIVATIONS", "ResidualConfig", "ResidualNet", "HybridIK"]
 
 MODEL_KIND = "hybrid-cc"
 
 
-@dataclass(frozen=True)
+#: The hidden layers' activations of a residual network (the output layer is linear).
+RESIDUAL_ACTIVATIONS = tuple(k for k in ACTIVATIONS if k != "identity")
+
+
+@schema
 class ResidualConfig:
-    """The residual network and its training (a small MLP; Adam; grouped early stopping)."""
+    """The residual network and its training (a small MLP; Adam; grouped early stopping).
 
-    hidden: tuple[int, ...] = (32, 32)
-    activation: str = "tanh"
-    orientation_encoding: str = "sincos"
-    payload_input: bool = False
-    weight_decay: float = 1e-3
-    learning_rate: float = 3e-3
-    epochs: int = 300
-    batch_size: int = 256
-    patience: int = 30
-    val_fraction: float = 0.2
-    seed: int = 0
+    Validated by the project's config schema (:func:`neckid.configio.schema`): strict
+    types, unknown keys refused, one-line errors naming the key, the value and the rule.
+    """
 
-    def __post_init__(self) -> None:
-        if self.activation not in ACTIVATIONS or self.activation == "identity":
-            raise ConfigError(f"residual.activation: tanh, elu, logistic or relu, got {self.activation!r}")
-        if self.orientation_encoding not in ENCODINGS:
-            raise ConfigError(f"residual.orientation_encoding: one of {', '.join(ENCODINGS)}, "
-                              f"got {self.orientation_encoding!r}")
-        object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
+    hidden: Annotated[tuple[Annotated[Int, Field(ge=1, le=4096)], ...],
+                      Field(min_length=1, max_length=100)] = (32, 32)
+    activation: Literal[RESIDUAL_ACTIVATIONS] = "tanh"  # type: ignore[valid-type]
+    orientation_encoding: Literal[ENCODINGS] = "sincos"  # type: ignore[valid-type]
+    payload_input: Bool = False
+    weight_decay: NonNegFloat = 1e-3
+    learning_rate: Annotated[Float, Field(gt=0.0, le=10.0)] = 3e-3
+    epochs: PosInt = 300
+    batch_size: PosInt = 256
+    patience: PosInt = 30
+    val_fraction: Annotated[Float, Field(gt=0.0, lt=1.0)] = 0.2
+    seed: Annotated[Int, Field(ge=0, le=2**32 - 1)] = 0
 
     @property
     def inputs(self) -> tuple[str, ...]:
@@ -169,7 +172,7 @@ class HybridIK(InverseKinematics):
         geometry = folder_geometry(mf, geometry)
         try:
             cfg = ResidualConfig(**rec.residual)
-        except TypeError as exc:
+        except (TypeError, ConfigError) as exc:
             raise ModelFolderError(f"model folder {mf.path}: residual: {exc}") from None
         if rec.n_layers != len(cfg.hidden) + 1:
             raise ModelFolderError(f"model folder {mf.path}: n_layers {rec.n_layers} does not match "

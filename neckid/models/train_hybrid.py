@@ -16,6 +16,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from neckid.configio import validate_config
 from neckid.errors import ConfigError
 from neckid.ik.calibrated import CalibratedAnalyticalIK, calibrated_motor_angles
 from neckid.ik.domain import TrainingDomain
@@ -152,10 +153,9 @@ def train_hybrid_from_dict(data: Mapping[str, Any], dataset, geometry: NeckGeome
         res.setdefault("seed", seed)
     if epochs is not None:
         res["epochs"] = epochs
-    known = set(ResidualConfig.__dataclass_fields__)
-    bad = sorted(set(res) - known)
-    if bad:
-        raise ConfigError(f"model.residual.{bad[0]}: unknown key (known: {', '.join(sorted(known))})")
-    cfg = ResidualConfig(**res)
+    try:
+        cfg = validate_config(ResidualConfig, res)
+    except ConfigError as exc:
+        raise ConfigError(f"model.residual.{exc}") from None
     offsets = (model.get("base") or {}).get("offsets", "common")
     return fit_hybrid(geometry, dataset, split="train", config=cfg, offsets=offsets)
