@@ -43,25 +43,14 @@ def register(sub) -> None:
 
 
 def load_twin_config_for(path: str, neck: str):
-    """The twin config ``path``, refused when it is empty or names another neck than ``neck``.
+    """The twin config ``path``, refused when it names another neck than ``neck``.
 
-    An empty file would silently give the built-in defaults, and a config of
-    another neck (its stiffness, play, pretension) would simulate the wrong neck."""
-    from pathlib import Path
-
-    import yaml
-
+    The loader (:func:`neckid.twin.load_twin_config`) already refuses an empty file
+    (or one holding only comments) and a file without its ``neck:``, each in one
+    line naming the file; a config of another neck (its stiffness, play,
+    pretension) would simulate the wrong neck, so it is refused here."""
     from neckid.twin import load_twin_config
 
-    p = Path(path)
-    if p.is_file():
-        try:
-            data = yaml.safe_load(p.read_text())
-        except (OSError, UnicodeDecodeError, yaml.YAMLError):
-            data = True  # the loader reports the read or syntax error with its details
-        if data is None or data == {}:
-            raise InputError(f"--config {path!r}: the file is empty (no keys); give a twin config "
-                             f"with at least 'neck: {neck}', or leave --config out for the defaults")
     config = load_twin_config(path)
     if config.neck and config.neck != neck:
         raise InputError(f"--config {path!r} is the twin config of neck {config.neck!r}, "

@@ -266,12 +266,16 @@ def test_twin_config_of_another_neck_is_refused(cli_sources):
     assert_one_line_error(res, "neck 'teo'", "--neck 'thesis-soft'")
 
 
-@pytest.mark.parametrize("text", ["", "\n# only a comment\n", "{}\n"])
-def test_twin_empty_config_is_refused(tmp_path, text):
+@pytest.mark.parametrize("text,fragments", [
+    ("", ("empty.yaml: the file is empty",)), ("\n# only a comment\n", ("empty.yaml: the file is empty",)),
+    # An empty mapping is not an empty file: the loader names the key it lacks.
+    ("{}\n", ("empty.yaml: neck: a required key is missing",)),
+])
+def test_twin_empty_config_is_refused(tmp_path, text, fragments):
     cfg = tmp_path / "empty.yaml"
     cfg.write_text(text)
     res = run_cli("twin", "--neck", "thesis-soft", "--motor-angles", 1, 0, 0, "--config", cfg)
-    assert_one_line_error(res, "empty")
+    assert_one_line_error(res, *fragments)
 
 
 def test_grid_negative_alpha_is_refused(cli_sources, tmp_path):
