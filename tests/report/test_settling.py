@@ -1,0 +1,118 @@
+"""Settling times of the closed loop: the definition against closed forms, the recordings, the twin."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from neckid.errors import InputError
+from neckid.report import settling as st
+
+ROOT = Path(__file__).resolve().parents[2]
+DATA = ROOT / "data" / "humasoft"
+
+
+@pytest.mark.parametrize("tau,band", [(0.3, 1.0), (0.15, 0.3), (0.5, 0.5)])
+def test_first_order_step_settles_at_the_closed_form(tau, band):
+    # y = r (1 - exp(-t / tau)): |y - r| = r exp(-t / tau) <= band from t* = tau ln(r / band) on.
+    r, dt = 15.0, 1e-3
+    t = np.arange(0.0, 5.0, dt)
+    y = r * (1.0 - np.exp(-t / tau))
+    t_star = tau * math.log(r / band)
+    got = st.settling_time(t, y, r, band)
+    assert t_star <= got < t_star + dt + 1e-12
+    # Approached from above (an overdamped step down), the same closed form.
+    assert st.settling_time(t, r + (r - y), r, band) == pytest.approx(got, abs=1e-12)
+
+
+def test_a_late_excursion_moves_the_settling_time_and_a_short_final_run_is_not_settled():
+    t = np.arange(0.0, 5.0, 0.02)
+    y = np.full_like(t, 15.0)
+    y[:10] = 0.0                      # the step: outside until t = 0.2
+    assert st.settling_time(t, y, 15.0, 1.0) == pytest.approx(0.2)
+    y[150] = 16.5                     # one sample out at t = 3.0: settled only after it
+    assert st.settling_time(t, y, 15.0, 1.0) == pytest.approx(3.02)
+    y[-1] = 13.0                      # outside at the end: not settled
+    assert math.isnan(st.settling_time(t, y, 15.0, 1.0))
+    y[-1] = 15.0
+    y[230] = 13.0                     # in band only over the last 0.38 s
+    assert st.settling_time(t, y, 15.0, 1.0) == pytest.approx(4.62)
+    assert math.isnan(st.settling_time(t, y, 15.0, 1.0, min_hold_s=1.0))
+    y[:] = np.nan                     # NaN is never inside a band
+    assert math.isnan(st.settling_time(t, y, 15.0, 1.0))
+
+
+def test_orientation_is_compared_on_the_circle():
+    t = np.arange(0.0, 3.0, 0.02)
+    rng = np.random.default_rng(0)
+    ori = (rng.normal(0.0, 0.5, t.size)) % 360.0   # noise around 0 = 360
+    ori[:5] = 180.0
+    ori[-1] = 359.5
+    assert st.settling_time(t, ori, 0.0, 2.0, period=360.0) == pytest.approx(0.1)
+    final = st.final_value(t, ori, period=360.0)
+    assert min(final, 360.0 - final) < 0.3     # the circular mean of values around 0 = 360
+    # A plain difference would call the samples near 360 far from 0.
+    assert math.isnan(st.settling_time(t, ori, 0.0, 2.0))
+
+
+def test_orientation_band_moves_the_tilt_vector_as_far_as_the_inclination_band():
+    alpha, band = 15.0, 1.0
+    d_beta = st.orientation_band_deg(band, alpha)
+    a = np.array([alpha, 0.0])
+    b = alpha * np.array([math.cos(math.radians(d_beta)), math.sin(math.radians(d_beta))])
+    assert np.hypot(*(b - a)) == pytest.approx(band, rel=1e-3)   # chord = arc to 0.1 %
+
+
+def test_bad_inputs_are_refused():
+    with pytest.raises(InputError, match="band = 0"):
+        st.settling_time([0.0, 1.0], [0.0, 1.0], 1.0, 0.0)
+    with pytest.raises(InputError, match="same non-zero length"):
+        st.settling_time([0.0, 1.0], [0.0], 1.0, 1.0)
+    with pytest.raises(InputError, match="no closed-loop recording at this payload"):
+        st.recorded_settling(DATA, payloads_kg=[0.3])
+
+
+@pytest.fixture(scope="module")
+def recorded():
+    return st.recorded_settling(DATA)
+
+
+def test_recorded_segments_are_the_documented_steps(recorded):
+    assert len(recorded) == 18
+    assert sorted(set(recorded["payload_kg"])) == [0.0, 0.2, 0.4, 0.6, 0.8, 1.0]
+    assert set(recorded["inclination_target_deg"]) == {15.0}
+    for p, g in recorded.groupby("payload_kg"):
+        assert list(g["orientation_target_deg"]) == [0.0, 45.0, 90.0]
+    # The loop drives the IMU inclination to the target: the final value is within the band.
+    assert (recorded["final_inclination_deg"] - 15.0).abs().max() < st.INCLINATION_BAND_DEG
+
+
+def test_recorded_settling_times_satisfy_the_definition(recorded):
+    # An independent check on the raw samples: from the settling time on every sample
+    # is in band; the sample before it is not.
+    for path in st.closed_loop_files(DATA):
+        for seg in st.read_closed_loop_segments(path):
+            row = recorded[(recorded["payload_kg"] == seg.payload_kg) & (recorded["segment"] == seg.index)].iloc[0]
+            ts = row["inclination_settling_s"]
+            err = np.abs(seg.inclination_deg - 15.0)
+            if math.isnan(ts):
+                continue
+            k = int(np.flatnonzero(np.isclose(seg.time_s, ts))[0])
+            assert (err[k:] <= st.INCLINATION_BAND_DEG).all()
+            assert k == 0 or err[k - 1] > st.INCLINATION_BAND_DEG
+            assert seg.time_s[-1] - ts >= st.FINAL_WINDOW_S
+
+
+def test_what_the_recordings_show(recorded):
+    inc = recorded.set_index(["payload_kg", "segment"])["inclination_settling_s"]
+    # 1 kg at orientation 0 is a limit cycle of about +-1.5 deg: never settled in 1 deg.
+    assert math.isnan(inc[(1.0, 0)])
+    settled = inc.drop((1.0, 0))
+    assert settled.notna().all() and settled.between(0.5, 3.5).all()
+    # Underdamped from 0.4 kg on (thesis Section 6.4.1 calls the loop overdamped):
+    # every segment there overshoots the target by more than 5 %.
+    heavy = recorded[recorded["payload_kg"] >= 0.4]
+    assert (heavy["overshoot_pct"] > 5.0).all()
+    # Only the inclination is closed: the orientation ends off its target by degrees.
+    assert recorded["orientation_offset_deg"].abs().max() > 5.0
