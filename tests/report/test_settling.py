@@ -116,3 +116,34 @@ def test_what_the_recordings_show(recorded):
     assert (heavy["overshoot_pct"] > 5.0).all()
     # Only the inclination is closed: the orientation ends off its target by degrees.
     assert recorded["orientation_offset_deg"].abs().max() > 5.0
+
+
+def test_comparison_of_the_recordings_with_themselves_is_exact(recorded, tmp_path):
+    # The comparison's oracle: the recordings against themselves give ratio 1 everywhere
+    # both sides settled, and the report files say so.
+    segs = [s for f in st.closed_loop_files(DATA) for s in st.read_closed_loop_segments(f)]
+    table = st.compare_settling(recorded, recorded.assign(note=""))
+    settled = table["inclination_settling_s_recorded"].notna()
+    assert np.allclose(table.loc[settled, "inclination_ratio"], 1.0)
+    assert table["inclination_within"].sum() == settled.sum() == 17
+    summary = st.summarise(table)
+    assert summary["recorded_not_settled"] == summary["twin_not_settled"] == 1
+    assert summary["payloads_within"] == 6
+    few = [s for s in segs if s.payload_kg in (0.0, 1.0)]  # the plot of two payloads: fast
+    paths = st.write_settling_report(tmp_path, table, summary, {"band_deg": 1.0}, few, few)
+    assert all(p.is_file() for p in paths.values()) and set(paths) == {"csv", "md", "json", "png"}
+    assert "17 of 18 segments" in paths["md"].read_text()
+
+
+@pytest.mark.slow
+def test_twin_step_settles_like_the_recording_at_0_4_kg():
+    # One segment of the group's set-up (50 Hz loop, engaged at once), 3 s of it: the
+    # twin's settling time against the recorded 0.4 kg step at orientation 0.
+    (seg,) = st.twin_segments(0.4, targets_deg=((15.0, 0.0),), segment_s=3.0)
+    twin = st.segment_settling(seg)
+    rec = st.recorded_settling(DATA, payloads_kg=[0.4]).iloc[0]
+    assert seg.note == "" and seg.time_s[0] == pytest.approx(st.GROUP_LOOP.period_s)
+    ratio = twin["inclination_settling_s"] / rec["inclination_settling_s"]
+    assert abs(ratio - 1.0) <= st.RATIO_TOLERANCE, (twin["inclination_settling_s"], rec["inclination_settling_s"])
+    # What does not hold: the recording overshoots by 16 %, the twin does not overshoot.
+    assert rec["overshoot_pct"] > 10.0 and twin["overshoot_pct"] < 1.0
