@@ -6,9 +6,15 @@ import math
 
 import numpy as np
 
+from neckid.cli.common import (
+    add_command,
+    check_payload,
+    emit_json,
+    finite_float,
+    printable_pose_deg,
+    seed_int,
+)
 from neckid.errors import InputError
-from neckid.cli.common import (add_command, check_payload, emit_json, finite_float,
-                               printable_pose_deg, seed_int)
 
 __all__ = ["register", "load_twin_config_for"]
 
