@@ -19,7 +19,8 @@ from which the IMU inclination stays within +-BAND deg of the target to the end 
 5 s segment (and lasts at least 1 s); the orientation likewise around its own final
 value, with the same tilt displacement (3.8 deg at 15 deg). Definitions and the
 evidence for the loop's set-up: neckid/report/settling.py. Writes settling.csv,
-settling.md (the table), settling.json and settling.png (recorded vs twin traces).
+settling.md (the table), settling.json (with the recorded IMU's lag behind the encoders,
+a first-order fit) and settling.png (recorded vs twin traces).
 
 The twin run takes minutes per payload (a 50 Hz loop, three 5 s segments each).
 
@@ -83,7 +84,8 @@ def run(args) -> int:
     summary = st.summarise(table)
     info = {"data": str(args.data), "band_deg": band, "payloads_kg": payloads, "seed": args.seed,
             "twin_config": str(args.twin_config), "imu_filter_time_constant_s": twin_cfg.imu.filter_time_constant_s,
-            "loop": {k: getattr(loop, k) for k in loop.__dataclass_fields__}}
+            "loop": {k: getattr(loop, k) for k in loop.__dataclass_fields__},
+            "recorded_imu_lag": st.imu_lag_fit(args.data)}
     with output_folder(args.out, command="neckid settling", force=args.force, sources=sources) as work:
         st.write_settling_report(work, table, summary, info, rec_segs, twin_segs)
     out = Path(args.out)

@@ -68,7 +68,8 @@ from neckid.units import DEG2RAD
 __all__ = ["INCLINATION_BAND_DEG", "FINAL_WINDOW_S", "RATIO_TOLERANCE", "GROUP_LOOP", "NEVER_SETTLE_DEG",
            "CLOSED_LOOP_GLOB", "Segment", "settling_time", "final_value", "orientation_band_deg",
            "segment_settling", "read_closed_loop_segments", "closed_loop_files", "recorded_settling",
-           "twin_segments", "twin_settling", "compare_settling", "summarise", "write_settling_report"]
+           "twin_segments", "twin_settling", "compare_settling", "summarise", "write_settling_report",
+           "imu_lag_fit"]
 
 #: The inclination band of the settling time, deg (module docstring: the recordings'
 #: steady-state wander is 0.1 to 0.4 deg, standard deviation).
@@ -378,6 +379,13 @@ def _markdown(table: pd.DataFrame, summary: dict[str, Any], info: dict[str, Any]
     lines += ["", (f"Inclination within {100 * summary['tolerance']:.0f} %: {summary['inclination_within']} of "
                    f"{summary['segments']} segments; orientation: {summary['orientation_within']}; per-payload "
                    f"medians: {summary['payloads_within']} of {len(summary['per_payload'])}."), ""]
+    lag = info.get("recorded_imu_lag")
+    if lag:
+        best = lag["best_tau_s"]
+        lines += [(f"Recorded IMU lag behind the encoders (first-order fit over the first {lag['window_s']:g} s "
+                   f"of each step): best tau {best:g} s, RMS {lag['rms_deg'][best]:.2f} deg"
+                   + (f" (at 0.5 s: {lag['rms_deg'][0.5]:.2f} deg)" if 0.5 in lag["rms_deg"] else "")
+                   + f"; the twin's IMU filter: {info.get('imu_filter_time_constant_s', float('nan')):g} s."), ""]
     return "\n".join(lines)
 
 
@@ -429,3 +437,58 @@ def write_settling_report(folder: str | os.PathLike, table: pd.DataFrame, summar
         paths["png"] = folder / "settling.png"
         _plot(paths["png"], recorded, twin, float(info["band_deg"]))
     return paths
+
+
+def imu_lag_fit(data_dir: str | os.PathLike, taus_s: Sequence[float] = (0.0, 0.05, 0.1, 0.15, 0.2, 0.3, 0.5),
+                window_s: float = 1.5) -> dict[str, Any]:
+    """How far the IMU lags the encoders in the closed-loop recordings: a first-order fit.
+
+    Over the first ``window_s`` of every step, the IMU inclination is fitted as
+    ``g * lag_tau(k) + c`` (least squares per segment), ``k`` the file's
+    ``kinematics_inclination`` (the group's forward kinematics of the encoders,
+    instantaneous), ``lag_tau`` the exact discretisation of 1 / (tau s + 1) at the
+    file's rate; the first row of each step is left out (in some files it still
+    holds the previous step's last IMU sample). The neck's own motion lags the motors too, so the best tau bounds
+    the IMU filter's time constant from above. The twin's IMU
+    (:class:`neckid.twin.config.ImuConfig`, ``filter_time_constant_s``) uses the
+    value fitted on data/humasoft/mocap-vs-imu.
+
+    Returns ``rms_deg`` (tau -> RMS over all segments), ``best_tau_s`` and the
+    per-segment best taus.
+    """
+    from scipy.signal import lfilter
+
+    from neckid.csvio import read_numeric_csv
+    from neckid.datasets.humasoft import read_humasoft_csv
+
+    sq = np.zeros(len(taus_s))
+    n = 0
+    best_per: list[float] = []
+    for path in closed_loop_files(data_dir):
+        frame, _ = read_humasoft_csv(path)
+        kin = read_numeric_csv(path, required=("kinematics_inclination",), extra="ignore",
+                               label=f"humasoft file {path.name}")["kinematics_inclination"]
+        if len(kin) != len(frame):  # rows dropped as out of range: the columns would not align
+            raise InputError(f"humasoft file {path.name}: {len(kin) - len(frame)} rows dropped, cannot align "
+                             "kinematics_inclination with the IMU")
+        for _, g in frame.groupby("pose_id", sort=True):
+            keep = ((g["t_s"] - g["t_cmd_s"]) <= window_s).to_numpy().copy()
+            keep[0] = False  # some segments' first row repeats the previous segment's last IMU sample
+            y = g["inclination_deg"].to_numpy(float)[keep]
+            k = kin[g.index.to_numpy()][keep]
+            dt = float(np.median(np.diff(g["t_s"].to_numpy())))
+            errs = []
+            for j, tau in enumerate(taus_s):
+                a = math.exp(-dt / tau) if tau > 0 else 0.0
+                x = lfilter([1.0 - a], [1.0, -a], k, zi=[a * k[0]])[0]
+                design = np.c_[x, np.ones_like(x)]
+                coef = np.linalg.lstsq(design, y, rcond=None)[0]
+                e = float(np.sum((design @ coef - y) ** 2))
+                sq[j] += e
+                errs.append(e)
+            n += y.size
+            best_per.append(float(taus_s[int(np.argmin(errs))]))
+    rms = np.sqrt(sq / n)
+    return {"taus_s": list(map(float, taus_s)), "rms_deg": dict(zip(map(float, taus_s), map(float, rms))),
+            "best_tau_s": float(taus_s[int(np.argmin(rms))]), "best_per_segment_s": best_per,
+            "window_s": window_s}

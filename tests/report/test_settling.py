@@ -135,6 +135,16 @@ def test_comparison_of_the_recordings_with_themselves_is_exact(recorded, tmp_pat
     assert "17 of 18 segments" in paths["md"].read_text()
 
 
+def test_the_recorded_imu_lags_the_encoders_by_about_0_15_s_not_0_5():
+    # The twin's IMU filter (0.5 s, fitted on the mocap-vs-imu recording) against the
+    # closed-loop sessions: a first-order lag on the encoders' kinematics fits best
+    # near 0.15 s, and 0.5 s fits more than twice as badly.
+    fit = st.imu_lag_fit(DATA)
+    assert 0.1 <= fit["best_tau_s"] <= 0.2
+    assert fit["rms_deg"][0.5] > 2.0 * fit["rms_deg"][fit["best_tau_s"]]
+    assert np.median(fit["best_per_segment_s"]) == pytest.approx(0.15)
+
+
 @pytest.mark.slow
 def test_twin_step_settles_like_the_recording_at_0_4_kg():
     # One segment of the group's set-up (50 Hz loop, engaged at once), 3 s of it: the
