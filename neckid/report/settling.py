@@ -219,7 +219,7 @@ def read_closed_loop_segments(path: str | os.PathLike) -> list[Segment]:
         out.append(Segment(source=note["name"], payload_kg=float(note["payload_kg"]), index=k,
                            inclination_target_deg=float(g["cmd_inclination_deg"].iloc[0]),
                            orientation_target_deg=float(g["cmd_orientation_deg"].iloc[0]),
-                           time_s=(g["t_s"] - g["t_cmd_s"]).to_numpy(float),
+                           time_s=np.round((g["t_s"] - g["t_cmd_s"]).to_numpy(float), 9),
                            inclination_deg=g["inclination_deg"].to_numpy(float),
                            orientation_deg=g["orientation_deg"].to_numpy(float)))
     return out
@@ -362,13 +362,16 @@ def _markdown(table: pd.DataFrame, summary: dict[str, Any], info: dict[str, Any]
     lines = ["# Closed-loop settling: recorded spring neck vs twin (thesis Section 6.4.1)", "",
              (f"Band: inclination +-{info['band_deg']:g} deg of the target, orientation the same tilt "
               f"displacement around its final value; ratio = twin / recorded, within "
-              f"{100 * summary['tolerance']:.0f} %. n/s: not settled in the 5 s segment."), "",
+              f"{100 * summary['tolerance']:.0f} %. n/s: not settled in the 5 s segment; refused: the twin "
+              "refused a command of the loop (a cable past its tension limit)."), "",
              ("| payload kg | orientation deg | rec inc s | twin inc s | ratio | rec ori s | twin ori s | ratio |"
               " rec overshoot % | twin overshoot % |"),
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for _, r in table.iterrows():
+        refused = str(r.get("note", "")).startswith("refused")
+        twin_inc = "refused" if refused else f(r["inclination_settling_s_twin"])
         lines.append(f"| {r['payload_kg']:g} | {r['orientation_target_deg']:g} | "
-                     f"{f(r['inclination_settling_s_recorded'])} | {f(r['inclination_settling_s_twin'])} | "
+                     f"{f(r['inclination_settling_s_recorded'])} | {twin_inc} | "
                      f"{f(r['inclination_ratio'])} | {f(r['orientation_settling_s_recorded'])} | "
                      f"{f(r['orientation_settling_s_twin'])} | {f(r['orientation_ratio'])} | "
                      f"{f(r['overshoot_pct_recorded'], '{:.0f}')} | {f(r['overshoot_pct_twin'], '{:.0f}')} |")
