@@ -47,6 +47,31 @@ zero inclination, commands the target through the group's analytical IK
 records the IMU for the segment's 5 s; the loop's own settle test is switched
 off (a tolerance of :data:`NEVER_SETTLE_DEG`) so that every run lasts the full
 segment, as a recorded one does.
+
+Findings (``neckid settling``, band 1 deg, configs/twin/spring.yaml, seed 0; the
+figures are in the command's settling.md):
+
+* recorded: every step settles in 0.7 to 2.5 s, except 1 kg at orientation 0
+  (limit cycle, never) and 1 kg at 90 deg (3.4 s); 6 to 21 % overshoot from
+  0.4 kg on, so the loop is underdamped there (Section 6.4.1 calls it overdamped);
+* twin, 0 to 0.6 kg: 0.8 to 1.5 s, never an overshoot, and nearly the same
+  trace at every payload (the quasi-static twin shows no payload effect on the
+  loop); within 30 % of the recorded time in about half of the segments: the
+  recorded times scatter 0.7 to 2.5 s over the three orientations of one
+  payload, the twin's do not;
+* twin, 0.8 and 1 kg: the twin refuses a command of the loop (a cable past
+  ``cables.max_tension_n``): at 1 kg the twin's spring sags to 22.4 deg with all
+  three cables slack for IK commands of 15 and 20 deg, and the command it refused
+  (0.57, -0.71, 1.91) rad solves to a 138 deg equilibrium with cable 2 at 64 N,
+  which the group's forward kinematics puts at 18.9 deg: the twin's statics at
+  that payload, not the loop, ends those runs;
+* IMU lag: :func:`imu_lag_fit` finds the recorded IMU 0.15 s behind the encoders
+  (RMS 0.79 deg; 1.91 deg with the twin's 0.5 s); with 0.15 s the twin's loop at
+  0.4 kg oscillates by about +-4 deg and never settles, so the twin's loop is
+  less damped than the real one once its IMU is as fast as the recorded one: the
+  preset's lag hides a second difference (drive speed: the recorded motors move
+  at 3 to 5 rad/s, the twin's profile velocity is 10 rad/s; or the group's
+  controller output scaling, which the files do not record).
 """
 
 from __future__ import annotations
