@@ -88,7 +88,7 @@ import pandas as pd
 
 from neckid.control.outer_loop import OuterLoop, OuterLoopConfig
 from neckid.errors import InputError
-from neckid.units import DEG2RAD
+from neckid.units import DEG2RAD, RAD2DEG
 
 __all__ = ["INCLINATION_BAND_DEG", "FINAL_WINDOW_S", "RATIO_TOLERANCE", "GROUP_LOOP", "NEVER_SETTLE_DEG",
            "CLOSED_LOOP_GLOB", "Segment", "settling_time", "final_value", "orientation_band_deg",
@@ -208,7 +208,7 @@ def segment_settling(seg: Segment, band_deg: float = INCLINATION_BAND_DEG) -> di
     row: dict[str, Any] = {"source": seg.source, "payload_kg": seg.payload_kg, "segment": seg.index,
                            "inclination_target_deg": seg.inclination_target_deg,
                            "orientation_target_deg": seg.orientation_target_deg, "note": seg.note}
-    if seg.time_s.size == 0:
+    if seg.time_s.size == 0 or seg.note.startswith("refused"):
         return {**row, "inclination_settling_s": float("nan"), "orientation_settling_s": float("nan"),
                 "final_inclination_deg": float("nan"), "final_orientation_deg": float("nan"),
                 "orientation_offset_deg": float("nan"), "peak_inclination_deg": float("nan"),
@@ -278,6 +278,38 @@ def recorded_settling(data_dir: str | os.PathLike, *, band_deg: float = INCLINAT
     return pd.DataFrame([segment_settling(seg, band_deg) for seg in segs])
 
 
+class _TracedPlant:
+    """A :class:`neckid.plant.Plant` that passes everything to ``plant`` and keeps each
+    IMU reading (time, inclination and orientation in deg, read from the quaternion
+    as :class:`~neckid.control.outer_loop.OuterLoop` reads it), so a run the plant
+    ends by refusing a command still leaves its trace up to the refusal."""
+
+    def __init__(self, plant) -> None:
+        self.plant = plant
+        self.trace: list[tuple[float, float, float]] = []
+
+    @property
+    def time_s(self) -> float:
+        return self.plant.time_s
+
+    def command(self, motor_targets_rad) -> None:
+        self.plant.command(motor_targets_rad)
+
+    def advance(self, duration_s: float) -> None:
+        self.plant.advance(duration_s)
+
+    def read_encoders(self):
+        return self.plant.read_encoders()
+
+    def read_imu(self):
+        from neckid.kinematics.imu import pose_from_quaternion
+
+        imu = self.plant.read_imu()
+        a, b = pose_from_quaternion(imu.quaternion_xyzw)
+        self.trace.append((float(self.plant.time_s), float(a) * RAD2DEG, float(b) * RAD2DEG))
+        return imu
+
+
 def twin_segments(payload_kg: float, *, targets_deg: Sequence[tuple[float, float]] = ((15.0, 0.0), (15.0, 45.0),
                                                                                       (15.0, 90.0)),
                   geometry="spring", twin_config=None, loop_config: OuterLoopConfig = GROUP_LOOP,
@@ -294,7 +326,8 @@ def twin_segments(payload_kg: float, *, targets_deg: Sequence[tuple[float, float
         seed: the twin's seed (manufacturing offsets, IMU noise).
 
     A target or a correction the twin refuses (a cable past its tension limit)
-    ends that segment: its samples so far are dropped and ``note`` says why.
+    ends that segment: it keeps its samples up to the refusal, ``note`` says when
+    and why, and :func:`segment_settling` gives it no settling time.
     """
     from neckid.ik.analytical import analytical_ik
     from neckid.twin import VirtualNeck
@@ -307,17 +340,17 @@ def twin_segments(payload_kg: float, *, targets_deg: Sequence[tuple[float, float
     payload_arg = payload_kg if getattr(ik, "payload_aware", False) else None
     out = []
     for k, (inc, ori) in enumerate(targets_deg):
-        sim = neck.simulator(payload_kg=payload_kg)
+        sim = _TracedPlant(neck.simulator(payload_kg=payload_kg))
         t0 = float(sim.time_s)
-        empty = np.zeros(0)
+        note = ""
         try:
-            run = loop.move_to(sim, float(inc), float(ori), payload_arg)
+            loop.move_to(sim, float(inc), float(ori), payload_arg)
         except InputError as exc:
-            out.append(Segment(f"twin {neck.geometry.name}", float(payload_kg), k, float(inc), float(ori),
-                               empty, empty, empty, note=f"refused: {exc}"))
-            continue
+            at = sim.trace[-1][0] - t0 if sim.trace else 0.0
+            note = f"refused at {at:.2f} s: {exc}"
+        tr = np.asarray(sim.trace, float).reshape(-1, 3)
         out.append(Segment(f"twin {neck.geometry.name}", float(payload_kg), k, float(inc), float(ori),
-                           run.time_s - t0, run.measured_deg[:, 0], run.measured_deg[:, 1]))
+                           np.round(tr[:, 0] - t0, 9), tr[:, 1], tr[:, 2], note=note))
     return out
 
 

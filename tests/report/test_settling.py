@@ -145,6 +145,24 @@ def test_the_recorded_imu_lags_the_encoders_by_about_0_15_s_not_0_5():
     assert np.median(fit["best_per_segment_s"]) == pytest.approx(0.15)
 
 
+def test_a_refused_twin_command_ends_the_segment_but_keeps_its_trace(monkeypatch):
+    from neckid.twin.simulator import NeckSimulator
+
+    real, calls = NeckSimulator.command, []
+
+    def command(self, theta):
+        calls.append(1)
+        if len(calls) == 4:  # the feed-forward, two corrections, then a refusal
+            raise InputError("cable 2 would be stretched to 64.1 N, past its limit of 30.0 N")
+        real(self, theta)
+
+    monkeypatch.setattr(NeckSimulator, "command", command)
+    (seg,) = st.twin_segments(0.0, targets_deg=((15.0, 0.0),), segment_s=1.0)
+    assert seg.note.startswith("refused at 0.06 s: cable 2") and np.allclose(seg.time_s, [0.02, 0.04, 0.06])
+    row = st.segment_settling(seg)
+    assert math.isnan(row["inclination_settling_s"]) and math.isnan(row["orientation_settling_s"])
+
+
 @pytest.mark.slow
 def test_twin_step_settles_like_the_recording_at_0_4_kg():
     # One segment of the group's set-up (50 Hz loop, engaged at once), 3 s of it: the
