@@ -27,13 +27,11 @@ command when the loop is switched on); :meth:`FOPID.reset` starts from rest.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
-from typing import Annotated, Any, Literal
+from typing import Any, Literal, Mapping
 
 import numpy as np
-from pydantic import Field
 
-from neckid.configio import Float, NonNegFloat, PosFloat, schema, validate_config
+from neckid.configio import FieldError, Float, NonNegFloat, PosFloat, schema, validate_config
 from neckid.control.fractional import (
     FORMS,
     FractionalIntegrator,
@@ -212,10 +210,14 @@ class PositionFOPIConfig:
 
     kp: Float = THESIS_EQ_6_4["kp"] * THESIS_SI_GAIN_FACTOR
     ki: NonNegFloat = THESIS_EQ_6_4["ki"] * THESIS_SI_GAIN_FACTOR
-    lam: Annotated[Float, Field(gt=0.0, le=1.0)] = THESIS_EQ_6_4["lam"]
+    lam: PosFloat = THESIS_EQ_6_4["lam"]
     velocity_max_rad_s: PosFloat | None = None
     form: Literal[FORMS] = "gl"  # type: ignore[valid-type]
     crossover_rad_s: PosFloat = 12.0
+
+    def __post_init__(self) -> None:
+        if not self.lam <= 1.0:
+            raise FieldError("lam", self.lam, "must lie in (0, 1]")
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any] | None) -> PositionFOPIConfig:

@@ -138,7 +138,7 @@ def test_config_defaults_build_the_default_loop_and_yaml_round_trips(tmp_path):
 
 @pytest.mark.parametrize("data,fragment", [
     ({"kp": "fast"}, "fopi.kp = 'fast': expected a number"),
-    ({"lam": 1.5}, "fopi.lam = 1.5: must be less than or equal to 1"),
+    ({"lam": 1.5}, "fopi.lam = 1.5: must lie in (0, 1]"),
     ({"ki": -1.0}, "fopi.ki = -1.0: must be greater than or equal to 0"),
     ({"form": "euler"}, "fopi.form = 'euler': must be 'gl' or 'oustaloup'"),
     ({"velocity_max_rad_s": 0}, "fopi.velocity_max_rad_s = 0: must be greater than 0"),
