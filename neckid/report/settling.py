@@ -54,20 +54,23 @@ figures are in the command's settling.md):
 * recorded: every step settles in 0.7 to 2.5 s, except 1 kg at orientation 0
   (limit cycle, never) and 1 kg at 90 deg (3.4 s); 6 to 21 % overshoot from
   0.4 kg on, so the loop is underdamped there (Section 6.4.1 calls it overdamped);
-* twin, 0 to 0.6 kg: 0.8 to 2.0 s, never an overshoot, and nearly the same
-  trace at every payload (the quasi-static twin shows no payload effect on the
-  loop). Within 30 % of the recorded time in 4 of its 11 finished segments
-  (ratios 0.35 to 1.52): the recorded times scatter 0.7 to 2.5 s over the three
-  orientations of one payload, the twin's do not. Per payload (median of the
-  three orientations) 2 of 4 within 30 % (0.58, 0.46, 0.70, 1.06 at 0, 0.2, 0.4,
-  0.6 kg); with a 0.5 deg band all 4 (0.90, 0.79, 0.87, 1.13), per segment 3 of 11;
-* twin, 0.8 and 1 kg: every segment ends early, the twin refusing a command of
-  the loop (a cable past ``cables.max_tension_n``, or at 1 kg and 90 deg a drive
-  that ran off to -23 rad inside the simulation): at 1 kg the twin's spring sags
-  to 22.4 deg with all three cables slack for IK commands of 15 and 20 deg, and a
-  command it refused, (0.57, -0.71, 1.91) rad, solves to a 138 deg equilibrium
-  with cable 2 at 64 N, which the group's forward kinematics puts at 18.9 deg:
-  the twin's statics at these payloads, not the loop, end those runs;
+* twin, 0 to 0.8 kg (the 13 segments it finished): 0.8 to 2.0 s, never an
+  overshoot, and nearly the same trace at every payload (the quasi-static twin
+  shows no payload effect on the loop). Within 30 % of the recorded time in 5
+  of the 18 segments (ratios 0.35 to 1.52 where both settled): the recorded
+  times scatter 0.7 to 2.5 s over the three orientations of one payload, the
+  twin's do not. Per payload (median over the settled orientations) 2 of 6
+  within 30 % (0.58, 0.46, 0.70, 0.61, 1.25 at 0 to 0.8 kg, none at 1 kg); with
+  a 0.5 deg band 4 of 6 (0.90, 0.79, 0.87, 0.86 at 0 to 0.6 kg; 0.8 kg 1.44 on
+  one segment), per segment 4 of 18;
+* twin, 0.8 kg (two of three) and 1 kg (all three): the segment ends early, the
+  twin refusing a command of the loop (a cable past ``cables.max_tension_n``,
+  or at 1 kg and 90 deg a drive that ran off to -23 rad inside the simulation):
+  at 1 kg the twin's spring sags to 22.4 deg with all three cables slack for IK
+  commands of 15 and 20 deg, and a command it refused, (0.57, -0.71, 1.91) rad,
+  solves to a 138 deg equilibrium with cable 2 at 64 N, which the group's forward
+  kinematics puts at 18.9 deg: the twin's statics at these payloads, not the
+  loop, end those runs;
 * IMU lag: :func:`imu_lag_fit` finds the recorded IMU 0.15 s behind the encoders
   (RMS 0.79 deg; 1.91 deg with the twin's 0.5 s); with 0.15 s the twin's loop at
   0.4 kg oscillates by about +-4 deg and never settles, so the twin's loop is
