@@ -96,11 +96,28 @@ from neckid.control.outer_loop import OuterLoop, OuterLoopConfig
 from neckid.errors import InputError
 from neckid.units import DEG2RAD, RAD2DEG
 
-__all__ = ["INCLINATION_BAND_DEG", "FINAL_WINDOW_S", "RATIO_TOLERANCE", "GROUP_LOOP", "NEVER_SETTLE_DEG",
-           "CLOSED_LOOP_GLOB", "Segment", "settling_time", "final_value", "orientation_band_deg",
-           "segment_settling", "read_closed_loop_segments", "closed_loop_files", "recorded_settling",
-           "twin_segments", "twin_settling", "compare_settling", "summarise", "write_settling_report",
-           "imu_lag_fit"]
+__all__ = [
+    "CLOSED_LOOP_GLOB",
+    "FINAL_WINDOW_S",
+    "GROUP_LOOP",
+    "INCLINATION_BAND_DEG",
+    "NEVER_SETTLE_DEG",
+    "RATIO_TOLERANCE",
+    "Segment",
+    "closed_loop_files",
+    "compare_settling",
+    "final_value",
+    "imu_lag_fit",
+    "orientation_band_deg",
+    "read_closed_loop_segments",
+    "recorded_settling",
+    "segment_settling",
+    "settling_time",
+    "summarise",
+    "twin_segments",
+    "twin_settling",
+    "write_settling_report",
+]
 
 #: The inclination band of the settling time, deg (module docstring: the recordings'
 #: steady-state wander is 0.1 to 0.4 deg, standard deviation).
