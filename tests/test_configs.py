@@ -38,6 +38,8 @@ LOADERS = {
     "trajectories": "from neckid.trajectories import load_trajectory as load",
     "train": "from neckid.models.config_train import load_train_config as load",
     "grid": "from neckid.search.config_grid import load_grid_config as load",
+    "control": "from neckid.control.outer_loop import load_outer_loop_config as load",
+    "demo": "from neckid.hardware.config import load_hardware_config as load",
 }
 
 _CHILD = """

@@ -1,22 +1,28 @@
-"""The main job on the embedded default: ``neckid demo``.
+"""The main job on the embedded default: ``neckid demo``, the thesis's whole study on the virtual neck.
 
-The whole pipeline of the thesis (Chapters 5 and 6) on the virtual neck, which
-stands in for the hardware:
+The pipeline of the thesis (Chapters 5 and 6) on the virtual neck, which stands
+in for the hardware, behind its three simulated iPOS drives on python-can's
+virtual bus (the host code of ``neckid deploy``):
 
 1. **kinematics**: every preset's analytical IK over the workspace and back
    through its DK (round-trip error), with a PNG of the motor angles;
-2. **collect**: the thesis data-collection grid (Section 5.3) commanded with the
-   analytical IK on the virtual neck and recorded as an MCAP log in ROS 2 types;
+2. **collect**: the data-collection grid (Section 5.3; 7 inclinations x 18
+   orientations by default, the thesis has 36) commanded with the analytical IK
+   through the CAN stack and recorded as an MCAP log in ROS 2 types;
 3. **dataset**: the log read back, the IMU-settling transient dropped, a 70/30
    split grouped by commanded pose;
-4. **train**: ``configs/train/neckid-best.yaml`` (or ``--train-config``) on it,
+4. **train**: the thesis's models, the simple MLP (Table 5.1), the constant
+   10 x 25 TANH and ELU networks (Table 5.2) and the grid-optimised one (Table
+   5.4), and neckid's recommended one (``configs/train/neckid-best.yaml``), each
    exported as a checksummed model folder;
-5. **deploy and evaluate**: random poses (not in the grid) commanded on the same
-   virtual neck with the learned IK and with the analytical IK, the reached pose
+5. **deploy and evaluate**: random poses (not on the grid) commanded through the
+   CAN stack by every exported model and by the analytical IK, at 0, 0.5 and
+   1 kg, open loop and with the outer IMU loop (Figure 6.11), the settled pose
    measured by the IMU and compared with the target (Section 6.6, Figures 6.18
-   to 6.26).
+   to 6.26): the comparison table in ``report.md`` and ``comparison.png``.
 
-``quick`` shrinks the data (a 4 x 12 grid, 12 evaluation poses) for tests.
+``quick`` shrinks every step (a 2 x 6 grid, two models, 20 epochs, one pose at
+0 and 1 kg) for tests; see :class:`neckid.pipeline.config_demo.DemoConfig`.
 """
 
 from __future__ import annotations
@@ -30,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from neckid.ik import analytical_ik, load_model
+from neckid.ik import analytical_ik
 from neckid.necks import configs_dir, get_neck, list_necks
 from neckid.pipeline.config_demo import DemoConfig
 
@@ -76,16 +82,33 @@ def _trajectories(cfg: DemoConfig):
     from neckid.trajectories import load_trajectory
 
     if cfg.quick:
-        collect = load_trajectory("thesis-grid", inclination_deg={"start": 5, "stop": 35, "step": 10},
-                                  orientation_deg={"start": 0, "stop": 330, "step": 30})
+        collect = load_trajectory("thesis-grid", inclination_deg={"start": 15, "stop": 30, "step": 15},
+                                  orientation_deg={"start": 0, "stop": 300, "step": 60})
     else:
-        collect = load_trajectory("thesis-grid")
-    n_eval = min(cfg.eval_poses, 12) if cfg.quick else cfg.eval_poses
-    # Random targets jump across the workspace, so each is held 3 s and scored on
-    # its last 0.5 s: the IMU filter needs about 2 s to settle (Figure 5.4).
-    evaluation = load_trajectory("random", n_poses=n_eval, inclination_deg={"min": 5, "max": 35},
-                                 seed=cfg.seed + 1, dwell_s=3.0)
+        step = cfg.collect_orientation_step_deg
+        collect = load_trajectory("thesis-grid", orientation_deg={"start": 0, "stop": 360 - step, "step": step})
+    # Random targets across the collection grid's range (not on it: the grid's
+    # inclinations are whole multiples of 5 deg, these are drawn uniformly).
+    lo, hi = float(collect.inclination_deg.min()), float(collect.inclination_deg.max())
+    evaluation = load_trajectory("random", n_poses=cfg.eval_poses_used, inclination_deg={"min": lo, "max": hi},
+                                 seed=cfg.seed + 1)
     return collect, evaluation
+
+
+def _config_file(name: str, folder: str, what: str) -> Path:
+    """A config by name in ``configs/FOLDER`` or by path; refused in one line when missing."""
+    from neckid.errors import ConfigError
+
+    if name.endswith((".yaml", ".yml")) or "/" in name:
+        path = Path(name)
+        if not path.is_file():
+            raise ConfigError(f"{what} {name!r}: no such file")
+        return path
+    path = configs_dir() / folder / f"{name}.yaml"
+    if not path.is_file():
+        known = ", ".join(sorted(p.stem for p in path.parent.glob("*.yaml")))
+        raise ConfigError(f"unknown {what} {name!r}: known are {known}")
+    return path
 
 
 def run_demo(config: DemoConfig, progress: bool = False) -> dict[str, Any]:
@@ -93,40 +116,69 @@ def run_demo(config: DemoConfig, progress: bool = False) -> dict[str, Any]:
 
     ``config.out`` follows :mod:`neckid.outputs` (``config.force`` for a non-empty
     folder neckid did not write)."""
+    from neckid.control.outer_loop import load_outer_loop_config
     from neckid.errors import ConfigError
+    from neckid.hardware.config import load_hardware_config
     from neckid.models.config_train import load_train_config
+    from neckid.outputs import output_folder
 
     # Every input is checked before any work starts.
     geometry = get_neck(config.neck)
-    train_cfg = configs_dir() / "train" / f"{config.train_config}.yaml"
-    if not train_cfg.is_file():
-        known = ", ".join(sorted(p.stem for p in train_cfg.parent.glob("*.yaml")))
-        raise ConfigError(f"unknown train config {config.train_config!r}: known configs are {known}")
-    load_train_config(train_cfg)
-    from neckid.outputs import output_folder
+    models = config.models
+    if len(set(models)) != len(models):
+        raise ConfigError(f"train configs {list(models)}: a model named twice")
+    train_cfgs = {}
+    for name in models:
+        path = _config_file(name, "train", "train config")
+        load_train_config(path)
+        train_cfgs[name] = path
+    loop_path = _config_file(config.loop_config, "control", "loop config")
+    bus_path = _config_file(config.bus_config, "demo", "bus config")
+    loop = load_outer_loop_config(loop_path)
+    bus = load_hardware_config(bus_path)
+    payload_max = geometry.limits.payload_max_kg
+    if max(config.payloads_used) > payload_max:
+        from neckid.errors import InputError
+
+        raise InputError(f"payload {max(config.payloads_used):g} kg: above the neck's payload limit "
+                         f"{payload_max:g} kg")
 
     # Every step writes into a temporary folder renamed into place at the end
     # (neckid.outputs): an interrupted demo leaves the previous one or nothing.
     with output_folder(config.out, command="neckid demo", force=config.force) as work:
-        summary = _run_steps(config, geometry, train_cfg, Path(work), Path(config.out), progress)
+        summary = _run_steps(config, geometry, train_cfgs, (loop_path, loop), (bus_path, bus), Path(work),
+                             Path(config.out), progress)
         (Path(work) / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
         (Path(work) / "report.md").write_text(_report(summary))
     return summary
 
 
-def _run_steps(config: DemoConfig, geometry, train_cfg: Path, out: Path, final: Path,
+def _run_steps(config: DemoConfig, geometry, train_cfgs: dict[str, Path], loop, bus, out: Path, final: Path,
                progress: bool) -> dict[str, Any]:
     """The demo's steps, writing under ``out``; paths in the summary name ``final``."""
     from neckid.datasets.builder import build_dataset
-    from neckid.logs.session import record_run, run_metadata
     from neckid.models.run import run_training
-    from neckid.pipeline.evaluate import evaluate_on_twin, plot_evaluation
-    from neckid.twin import VirtualNeck
+    from neckid.pipeline.evaluate_closed_loop import summarise, write_results
+    from neckid.pipeline.study import (
+        ANALYTICAL,
+        collect_through_can,
+        comparison_rows,
+        evaluate_study,
+        loop_config_dict,
+        plot_comparison,
+    )
 
+    loop_path, loop_cfg = loop
+    bus_path, bus_cfg = bus
     timings: dict[str, float] = {}
-    summary: dict[str, Any] = {"config": asdict(config)}
+    summary: dict[str, Any] = {"config": {**asdict(config), "models": list(config.models),
+                                          "epochs_used": config.epochs_used,
+                                          "eval_poses_used": config.eval_poses_used,
+                                          "payloads_used_kg": list(config.payloads_used)}}
 
     def step(name: str, fn):
+        if progress:
+            print(f"[demo] {name} ...", file=sys.stderr, flush=True)
         t0 = time.perf_counter()
         result = fn()
         timings[name] = time.perf_counter() - t0
@@ -137,24 +189,20 @@ def _run_steps(config: DemoConfig, geometry, train_cfg: Path, out: Path, final: 
     summary["kinematics"] = step("kinematics", lambda: _kinematics_step(out))
     collect, evaluation = _trajectories(config)
 
-    # 2. collect: the analytical IK commands the virtual neck, the recorder logs it.
-    ik_cc = analytical_ik(geometry)
+    # 2. collect: the analytical IK commands the neck through the CAN stack, the recorder logs it.
     log = out / "collect.mcap"
-
-    def collect_step():
-        sim = VirtualNeck(geometry, seed=config.seed).simulator()
-        meta = run_metadata(geometry, ik_cc, collect, payload_kg=None, seed=config.seed,
-                            plant="neckid.twin.VirtualNeck", extra={"purpose": "demo collection"})
-        return record_run(sim, ik_cc, collect, log, metadata=meta,
-                          start_ns=1_700_000_000_000_000_000, progress=progress)
-
-    rec = step("collect", collect_step)
-    summary["collect"] = {"log": str(final / log.name), "poses": rec["poses"], "samples": rec["samples"],
-                          "neck_time_s": rec["neck_time_s"], "bytes": log.stat().st_size}
+    rec = step("collect (CAN stack)", lambda: collect_through_can(
+        geometry, collect, log, seed=config.seed, hardware_config=bus_cfg, progress=progress))
+    summary["collect"] = {"log": str(final / log.name), "trajectory": collect.name,
+                          "inclination_levels": int(np.unique(collect.inclination_deg).size),
+                          "orientation_levels": int(np.unique(collect.orientation_deg).size),
+                          "poses": rec["poses"], "samples": rec["samples"],
+                          "neck_time_s": rec["neck_time_s"], "bytes": log.stat().st_size,
+                          "bus": {"config": str(bus_path), "sync_period_s": bus_cfg.sync_period_s}}
 
     # 3. dataset
     def dataset_step():
-        ds, report = build_dataset([log], seed=config.seed)
+        ds, _ = build_dataset([log], seed=config.seed)
         ds.save(out / "dataset")
         return ds
 
@@ -162,30 +210,50 @@ def _run_steps(config: DemoConfig, geometry, train_cfg: Path, out: Path, final: 
     summary["dataset"] = {"folder": str(final / "dataset"), **ds.counts(),
                           "settle_s": ds.manifest.get("settle_s")}
 
-    # 4. train and export
-    epochs = config.epochs
-    run = step("train", lambda: run_training(train_cfg, out / "dataset", out / "train",
-                                             neck=geometry.name, epochs=epochs, seed=config.seed,
-                                             progress=progress))
-    model_dir = Path(run["model"])
-    _name_final_paths(out / "train" / "run.json", out, final)
-    summary["train"] = {"config": str(train_cfg), "model": str(final / model_dir.relative_to(out)),
-                        "metrics": {k: run["metrics"][k] for k in
-                                    ("rmse_deg", "r2", "train_time_s", "n_params", "epochs_run")}}
+    # 4. train and export every model. The last one (neckid-best in the study) is the
+    # deployed default and keeps its run at train/; the others run under models/NAME/.
+    names = list(train_cfgs)
+    model_dirs: dict[str, str | None] = {ANALYTICAL: None}
+    summary["train"] = {}
+    for name in names:
+        rel = Path("train") if name == names[-1] else Path("models") / name
+        run = step(f"train {name}", lambda name=name, rel=rel: run_training(
+            train_cfgs[name], out / "dataset", out / rel, neck=geometry.name, epochs=config.epochs_used,
+            seed=config.seed, progress=progress))
+        model_dir = Path(run["model"])
+        _name_final_paths(out / rel / "run.json", out, final)
+        model_dirs[name] = str(model_dir)
+        summary["train"][name] = {
+            "config": str(train_cfgs[name]), "run": str(final / rel),
+            "model": str(final / model_dir.relative_to(out)),
+            "metrics": {k: run["metrics"][k] for k in ("rmse_deg", "r2", "train_time_s", "n_params", "epochs_run")}}
 
-    # 5. deploy the exported folder (as a user would) and evaluate both models.
-    learned = load_model(model_dir, geometry=geometry)
-    evals = {}
-    for label, ik in (("analytical CC", ik_cc), (f"learned ({config.train_config})", learned)):
-        name = "analytical" if ik is ik_cc else "learned"
-        res = step(f"evaluate {name}", lambda ik=ik, name=name: evaluate_on_twin(
-            ik, evaluation, out / "evaluation", seed=config.seed, name=name, settle_s=2.5,
-            progress=progress))
-        evals[label] = res.pop("errors")
-        res.update({k: str(final / Path(res[k]).relative_to(out)) for k in ("log", "poses_csv") if k in res})
-        summary.setdefault("evaluation", {})[name] = res
-    plot_evaluation(evals, out / "evaluation.png",
-                    f"{geometry.name}: {len(next(iter(evals.values())))} random poses on the virtual neck")
+    # 5. deploy the exported folders (as a user would) through the CAN stack and evaluate.
+    results = step("evaluate (CAN stack)", lambda: evaluate_study(
+        geometry.name, model_dirs, evaluation, payloads_kg=config.payloads_used, loop_config=loop_cfg,
+        hardware_config=bus_cfg, seed=config.seed, workers=config.workers, progress=progress))
+    summaries = {}
+    summary["evaluation"] = {"trajectory": {"n_poses": evaluation.n_poses,
+                                            "inclination_deg": evaluation.inclination_deg.tolist(),
+                                            "orientation_deg": evaluation.orientation_deg.tolist()},
+                             "loop_config": {"file": str(loop_path), **loop_config_dict(loop_cfg)},
+                             "sync_period_s": bus_cfg.sync_period_s, "workers": config.workers}
+    for loop_label, (poses, trace) in results.items():
+        summaries[loop_label] = summarise(poses)
+        sub = Path("evaluation") / loop_label.replace(" ", "-")
+        (out / sub).mkdir(parents=True)
+        meta = {"neck": geometry.name, "outer_loop": loop_label == "outer loop",
+                "payloads_kg": list(config.payloads_used), "seed": config.seed,
+                "loop_config": loop_config_dict(loop_cfg), "sync_period_s": bus_cfg.sync_period_s,
+                "models": {k: (None if v is None else str(final / Path(v).relative_to(out)))
+                           for k, v in model_dirs.items()}}
+        doc = write_results(poses, trace, summaries[loop_label], out / sub, meta, final=final / sub)
+        summary["evaluation"][loop_label] = {"folder": str(final / sub), "files": doc["files"]}
+    rows = comparison_rows(summaries)
+    summary["comparison"] = rows
+    plot_comparison(rows, out / "comparison.png",
+                    f"{geometry.name}: {evaluation.n_poses} random poses through the CAN stack, "
+                    f"open loop and outer loop (kp {loop_cfg.kp:g}, ki {loop_cfg.ki:g}, lambda {loop_cfg.lam:g})")
     summary["timings_s"] = timings
     summary["wall_time_s"] = sum(timings.values())
     return summary
@@ -202,26 +270,37 @@ def _name_final_paths(run_json: Path, work: Path, final: Path) -> None:
 
 
 def _report(s: dict[str, Any]) -> str:
-    ev = s["evaluation"]
+    from neckid.pipeline.study import comparison_markdown
+
+    c, ev, cfg = s["collect"], s["evaluation"], s["config"]
+    lc = ev["loop_config"]
     lines = [
-        f"# neckid demo: {s['config']['neck']}",
+        f"# neckid demo: the thesis's study on {cfg['neck']}",
         "",
-        f"- collected {s['collect']['poses']} poses ({s['collect']['samples']} samples, "
-        f"{s['collect']['neck_time_s']:.0f} s of neck time) on the virtual neck: `{s['collect']['log']}`",
-        f"- dataset: {s['dataset']['samples']} settled samples, {s['dataset']['train_poses']} train / "
-        f"{s['dataset']['val_poses']} validation poses (grouped split)",
-        f"- trained `{s['train']['config']}`: validation motor-angle RMSE "
-        f"{s['train']['metrics']['rmse_deg']:.3f} deg, {s['train']['metrics']['n_params']} parameters",
-        f"- model folder: `{s['train']['model']}`",
-        "",
-        "Deployed on the virtual neck, random target poses, reached pose measured by the IMU:",
-        "",
-        "| model | inclination RMSE (deg) | mean error (deg) | mean abs error (%) | orientation RMSE (deg) | refused |",
-        "| --- | --- | --- | --- | --- | --- |",
+        (f"- collected {c['poses']} poses ({c['inclination_levels']} inclinations x {c['orientation_levels']} "
+         f"orientations, {c['samples']} samples, {c['neck_time_s']:.0f} s of neck time) through the CAN stack "
+         f"(simulated iPOS drives, SYNC {c['bus']['sync_period_s'] * 1000:g} ms): `{c['log']}`"),
+        (f"- dataset: {s['dataset']['samples']} settled samples, {s['dataset']['train_poses']} train / "
+         f"{s['dataset']['val_poses']} validation poses (grouped split)"),
+        "- trained (validation motor-angle RMSE; epochs"
+        + (f" overridden to {cfg['epochs_used']}" if cfg["epochs_used"] else " as in each config") + "):",
     ]
-    for name, e in ev.items():
-        lines.append(f"| {name} | {e['inclination_rmse_deg']:.2f} | {e['inclination_mean_error_deg']:+.2f} | "
-                     f"{e['inclination_mean_abs_error_pct']:.1f} | {e['orientation_rmse_deg']:.2f} | "
-                     f"{e['refused_poses']} |")
-    lines += ["", "Plots: `kinematics.png`, `evaluation.png`, `train/loss.png`.", ""]
+    for name, t in s["train"].items():
+        m = t["metrics"]
+        lines.append(f"  - `{name}`: {m['rmse_deg']:.3f} deg, {m['n_params']} parameters, "
+                     f"{m['epochs_run']} epochs: `{t['model']}`")
+    lines += [
+        "",
+        (f"Deployed through the CAN stack: {ev['trajectory']['n_poses']} random target poses (not on the grid) "
+         f"at {', '.join(f'{p:g}' for p in cfg['payloads_used_kg'])} kg, open loop and with the outer IMU loop "
+         f"(FOPI kp {lc['kp']:g}, ki {lc['ki']:g}, lambda {lc['lam']:g}, every {lc['period_s']:g} s, "
+         f"`{lc['file']}`); the settled IMU pose against the target. Orientation errors count targets "
+         "of 5 deg and more; settled counts the poses whose IMU pose stayed within "
+         f"{lc['settle_tolerance_deg']:g} deg for {lc['settle_hold_s']:g} s before {lc['timeout_s']:g} s."),
+        "",
+        comparison_markdown(s["comparison"]),
+        ("Plots: `comparison.png`, `kinematics.png`, `evaluation/open-loop/*.png`, "
+         "`evaluation/outer-loop/*.png`, each model's `loss.png`."),
+        "",
+    ]
     return "\n".join(lines)

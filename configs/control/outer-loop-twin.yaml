@@ -1,0 +1,24 @@
+# The outer IMU loop (thesis Figure 6.11, Section 6.4.1) tuned for the virtual neck:
+# the FOPI C(s) = kp + ki s^-lambda on the tilt-vector error, keys of
+# neckid.control.outer_loop.OuterLoopConfig.
+#
+# Why not the thesis's gains (kp 2.99, ki 22.744, lambda 0.9, crossover 20 rad/s)?
+# They were tuned for the thesis neck's IMU. The virtual neck's IMU filter lags about
+# 0.5 s (Figure 5.4: about 2 s to settle), and a learned IK, whose local gain from
+# commanded to reached pose differs from the analytical one, limit-cycles with them
+# on the twin. kp 1, ki 2 keeps the loop's bandwidth (about 2 rad/s) well below the
+# filter's corner, so every model settles (tests/pipeline/test_evaluate_closed_loop.py
+# uses the same gains).
+#
+# period_s 0.1: ten corrections a second are thirty times the loop's bandwidth, and a
+# whole number of SYNC periods at 10 ms and at 20 ms (configs/demo/virtual-bus.yaml); each
+# correction is an IK call and a set-point on the bus, so a shorter period only costs.
+kp: 1.0
+ki: 2.0
+lam: 0.9
+period_s: 0.1
+engage_after_s: 1.0        # the IMU's lag: the error during the move is mostly the sensor's
+correction_max_deg: 8.0
+settle_tolerance_deg: 0.2
+settle_hold_s: 0.5
+timeout_s: 10.0
