@@ -58,7 +58,7 @@ def register(sub) -> None:
     p.add_argument("--neck", default="thesis-soft", help="neck preset")
     p.add_argument("--seed", type=seed_int(), default=0, help="seed, 0 .. 2**32-1 (default 0)")
     p.add_argument("--quick", action="store_true",
-                   help="smallest budgets that still run every step (a 2x6 grid, 2 models, 20 epochs, "
+                   help="smallest budgets that still run every step (a 3x8 grid, neckid-best alone, "
                         "1 pose at 0 and 1 kg; for tests)")
     p.add_argument("--train-config", nargs="+", default=None, metavar="NAME",
                    help="configs/train/ names to train and evaluate (default: thesis-simple-mlp "

@@ -14,8 +14,9 @@ __all__ = ["QUICK_MODELS", "STUDY_MODELS", "DemoConfig"]
 #: one, by their ``configs/train`` names, in the order of the report.
 STUDY_MODELS = ("thesis-simple-mlp", "thesis-table-5-2-constant-tanh", "thesis-table-5-2-constant-elu",
                 "thesis-table-5-4", "neckid-best")
-#: ``--quick``: one scikit-learn and one torch model, so that both backends run every step.
-QUICK_MODELS = ("thesis-simple-mlp", "neckid-best")
+#: ``--quick``: the recommended model alone (on the quick grid's 24 poses it still learns a
+#: map the outer loop can correct; the thesis's scikit-learn networks underfit there).
+QUICK_MODELS = ("neckid-best",)
 
 
 @schema
@@ -28,11 +29,11 @@ class DemoConfig:
         out: the output folder.
         neck: the neck preset (``configs/necks/NAME.yaml``).
         seed: the seed of the virtual neck, the split, the training and the evaluation poses.
-        quick: the smallest budgets that still run every step (tests): a 2 x 6
-            collection grid, 20 epochs, one evaluation pose at 0 and 1 kg, the
-            models of :data:`QUICK_MODELS`.
+        quick: the smallest budgets that still run every step (tests): a 3 x 8
+            collection grid, one evaluation pose at 0 and 1 kg, the models of
+            :data:`QUICK_MODELS`.
         train_configs: preset names in ``configs/train`` (default :data:`STUDY_MODELS`).
-        epochs: overrides every train config's epochs (None: keep them; 20 with ``quick``).
+        epochs: overrides every train config's epochs (None: keep them).
         eval_poses: random evaluation poses (default 5; 1 with ``quick``).
         payloads_kg: the evaluation payloads (default 0, 0.5, 1 kg; 0, 1 with ``quick``).
         collect_orientation_step_deg: the collection grid's orientation step (the
@@ -67,10 +68,6 @@ class DemoConfig:
         if self.train_configs is not None:
             return tuple(self.train_configs)
         return QUICK_MODELS if self.quick else STUDY_MODELS
-
-    @property
-    def epochs_used(self) -> int | None:
-        return self.epochs if self.epochs is not None else (20 if self.quick else None)
 
     @property
     def eval_poses_used(self) -> int:

@@ -21,8 +21,8 @@ virtual bus (the host code of ``neckid deploy``):
    measured by the IMU and compared with the target (Section 6.6, Figures 6.18
    to 6.26): the comparison table in ``report.md`` and ``comparison.png``.
 
-``quick`` shrinks every step (a 2 x 6 grid, two models, 20 epochs, one pose at
-0 and 1 kg) for tests; see :class:`neckid.pipeline.config_demo.DemoConfig`.
+``quick`` shrinks every step (a 3 x 8 grid, one model, one pose at 0 and 1 kg)
+for tests; see :class:`neckid.pipeline.config_demo.DemoConfig`.
 """
 
 from __future__ import annotations
@@ -82,8 +82,8 @@ def _trajectories(cfg: DemoConfig):
     from neckid.trajectories import load_trajectory
 
     if cfg.quick:
-        collect = load_trajectory("thesis-grid", inclination_deg={"start": 15, "stop": 30, "step": 15},
-                                  orientation_deg={"start": 0, "stop": 300, "step": 60})
+        collect = load_trajectory("thesis-grid", inclination_deg={"start": 10, "stop": 30, "step": 10},
+                                  orientation_deg={"start": 0, "stop": 315, "step": 45})
     else:
         step = cfg.collect_orientation_step_deg
         collect = load_trajectory("thesis-grid", orientation_deg={"start": 0, "stop": 360 - step, "step": step})
@@ -172,7 +172,6 @@ def _run_steps(config: DemoConfig, geometry, train_cfgs: dict[str, Path], loop, 
     bus_path, bus_cfg = bus
     timings: dict[str, float] = {}
     summary: dict[str, Any] = {"config": {**asdict(config), "models": list(config.models),
-                                          "epochs_used": config.epochs_used,
                                           "eval_poses_used": config.eval_poses_used,
                                           "payloads_used_kg": list(config.payloads_used)}}
 
@@ -218,7 +217,7 @@ def _run_steps(config: DemoConfig, geometry, train_cfgs: dict[str, Path], loop, 
     for name in names:
         rel = Path("train") if name == names[-1] else Path("models") / name
         run = step(f"train {name}", lambda name=name, rel=rel: run_training(
-            train_cfgs[name], out / "dataset", out / rel, neck=geometry.name, epochs=config.epochs_used,
+            train_cfgs[name], out / "dataset", out / rel, neck=geometry.name, epochs=config.epochs,
             seed=config.seed, progress=progress))
         model_dir = Path(run["model"])
         _name_final_paths(out / rel / "run.json", out, final)
@@ -283,7 +282,7 @@ def _report(s: dict[str, Any]) -> str:
         (f"- dataset: {s['dataset']['samples']} settled samples, {s['dataset']['train_poses']} train / "
          f"{s['dataset']['val_poses']} validation poses (grouped split)"),
         "- trained (validation motor-angle RMSE; epochs"
-        + (f" overridden to {cfg['epochs_used']}" if cfg["epochs_used"] else " as in each config") + "):",
+        + (f" overridden to {cfg['epochs']}" if cfg["epochs"] else " as in each config") + "):",
     ]
     for name, t in s["train"].items():
         m = t["metrics"]
