@@ -47,7 +47,7 @@ def _run(args) -> int:
         emit_json(summary)
     else:
         print((Path(args.out) / "report.md").read_text())
-        print(f"wrote {args.out}/ in {summary['wall_time_s']:.1f} s")
+        print(f"wrote {args.out}/ in {summary['wall_time_s']:.1f} s ({summary['cpu_time_s']:.1f} s of CPU)")
     return 0
 
 

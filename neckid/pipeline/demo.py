@@ -175,14 +175,23 @@ def _run_steps(config: DemoConfig, geometry, train_cfgs: dict[str, Path], loop, 
                                           "eval_poses_used": config.eval_poses_used,
                                           "payloads_used_kg": list(config.payloads_used)}}
 
+    cpu: dict[str, float] = {}
+
+    def cpu_s() -> float:
+        # this process and its finished workers: on a shared machine the wall time
+        # says more about the neighbours than about the demo
+        import resource
+
+        return time.process_time() + resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime
+
     def step(name: str, fn):
         if progress:
             print(f"[demo] {name} ...", file=sys.stderr, flush=True)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), cpu_s()
         result = fn()
-        timings[name] = time.perf_counter() - t0
+        timings[name], cpu[name] = time.perf_counter() - t0, cpu_s() - c0
         if progress:
-            print(f"[demo] {name}: {timings[name]:.1f} s", file=sys.stderr, flush=True)
+            print(f"[demo] {name}: {timings[name]:.1f} s ({cpu[name]:.1f} s of CPU)", file=sys.stderr, flush=True)
         return result
 
     summary["kinematics"] = step("kinematics", lambda: _kinematics_step(out))
@@ -251,10 +260,12 @@ def _run_steps(config: DemoConfig, geometry, train_cfgs: dict[str, Path], loop, 
     rows = comparison_rows(summaries)
     summary["comparison"] = rows
     plot_comparison(rows, out / "comparison.png",
-                    f"{geometry.name}: {evaluation.n_poses} random poses through the CAN stack, "
+                    f"{geometry.name}: {evaluation.n_poses} random pose{'s' * (evaluation.n_poses != 1)} through the CAN stack, "
                     f"open loop and outer loop (kp {loop_cfg.kp:g}, ki {loop_cfg.ki:g}, lambda {loop_cfg.lam:g})")
     summary["timings_s"] = timings
+    summary["cpu_s"] = cpu
     summary["wall_time_s"] = sum(timings.values())
+    summary["cpu_time_s"] = sum(cpu.values())
     return summary
 
 
@@ -290,7 +301,8 @@ def _report(s: dict[str, Any]) -> str:
                      f"{m['epochs_run']} epochs: `{t['model']}`")
     lines += [
         "",
-        (f"Deployed through the CAN stack: {ev['trajectory']['n_poses']} random target poses (not on the grid) "
+        (f"Deployed through the CAN stack: {ev['trajectory']['n_poses']} random target "
+         f"pose{'s' * (ev['trajectory']['n_poses'] != 1)} (not on the grid) "
          f"at {', '.join(f'{p:g}' for p in cfg['payloads_used_kg'])} kg, open loop and with the outer IMU loop "
          f"(FOPI kp {lc['kp']:g}, ki {lc['ki']:g}, lambda {lc['lam']:g}, every {lc['period_s']:g} s, "
          f"`{lc['file']}`); the settled IMU pose against the target. Orientation errors count targets "
@@ -300,6 +312,9 @@ def _report(s: dict[str, Any]) -> str:
         comparison_markdown(s["comparison"]),
         ("Plots: `comparison.png`, `kinematics.png`, `evaluation/open-loop/*.png`, "
          "`evaluation/outer-loop/*.png`, each model's `loss.png`."),
+        "",
+        (f"Run time {s['wall_time_s']:.0f} s ({s['cpu_time_s']:.0f} s of CPU): "
+         + ", ".join(f"{k} {v:.0f} s" for k, v in s["timings_s"].items()) + "."),
         "",
     ]
     return "\n".join(lines)
