@@ -140,7 +140,9 @@ def evaluate_study(neck: str, models: Mapping[str, str | None], trajectory, *, p
         # spawn: a fresh interpreter per worker (no forked torch or tqdm threads).
         ctx = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-            futures = {pool.submit(_run_job, *args(job)): i for i, job in enumerate(jobs)}
+            # The outer-loop runs take longest: submitted first, the pool ends evenly.
+            order = sorted(range(len(jobs)), key=lambda i: not jobs[i][1])
+            futures = {pool.submit(_run_job, *args(jobs[i])): i for i in order}
             for fut in as_completed(futures):
                 results[futures[fut]] = fut.result()
                 if bar is not None:
