@@ -18,7 +18,7 @@ $(STAMP): pyproject.toml constraints.txt
 
 setup: $(STAMP)
 
-## demo: the main job on the embedded default neck (see README)
+## demo: the thesis's study on the virtual neck through the CAN stack (a few minutes; see README)
 demo: $(STAMP)
 	$(BIN)/neckid demo --out runs/demo
 
