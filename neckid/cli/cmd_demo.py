@@ -65,7 +65,7 @@ def register(sub) -> None:
                         "thesis-table-5-2-constant-tanh thesis-table-5-2-constant-elu thesis-table-5-4 neckid-best)")
     p.add_argument("--epochs", type=positive_int("--epochs"), help="override every model's epochs (>= 1)")
     p.add_argument("--eval-poses", type=positive_int("--eval-poses"), default=None,
-                   help="random poses to evaluate (>= 1; default 5, 1 with --quick)")
+                   help="random poses to evaluate (>= 1; default 4, 1 with --quick)")
     p.add_argument("--payload", type=payload_list("--payload"), default=None, metavar="KG,KG,...",
                    help="evaluation payloads in kg (default 0,0.5,1; 0,1 with --quick)")
     p.add_argument("--collect-orientation-step", type=int_arg("--collect-orientation-step", 5, 120),

@@ -34,7 +34,7 @@ class DemoConfig:
             :data:`QUICK_MODELS`.
         train_configs: preset names in ``configs/train`` (default :data:`STUDY_MODELS`).
         epochs: overrides every train config's epochs (None: keep them).
-        eval_poses: random evaluation poses (default 5; 1 with ``quick``).
+        eval_poses: random evaluation poses (default 4; 1 with ``quick``).
         payloads_kg: the evaluation payloads (default 0, 0.5, 1 kg; 0, 1 with ``quick``).
         collect_orientation_step_deg: the collection grid's orientation step (the
             thesis's grid, Section 5.3, has 10 deg; the demo 20 deg by default).
@@ -71,7 +71,7 @@ class DemoConfig:
 
     @property
     def eval_poses_used(self) -> int:
-        return self.eval_poses if self.eval_poses is not None else (1 if self.quick else 5)
+        return self.eval_poses if self.eval_poses is not None else (1 if self.quick else 4)
 
     @property
     def payloads_used(self) -> tuple[float, ...]:

@@ -89,12 +89,18 @@ def _run_job(neck: str, label: str, model_dir: str | None, trajectory, payload_k
     with warnings.catch_warnings():
         # A correction of the outer loop may ask a learned IK for a pose just outside
         # its training grid; the target itself is inside (the evaluation poses are).
-        from neckid.errors import OutOfDomainWarning
+        from neckid.errors import NeckidError, OutOfDomainWarning
 
         warnings.simplefilter("ignore", OutOfDomainWarning)
-        return evaluate_closed_loop(geometry, {label: ik}, trajectory, payloads_kg=(payload_kg,),
-                                    outer_loop=outer_loop, loop_config=loop_config, seed=seed,
-                                    hardware_config=hardware_config)
+        try:
+            return evaluate_closed_loop(geometry, {label: ik}, trajectory, payloads_kg=(payload_kg,),
+                                        outer_loop=outer_loop, loop_config=loop_config, seed=seed,
+                                        hardware_config=hardware_config)
+        except NeckidError as exc:
+            # Re-raised as a plain NeckidError: it crosses the process boundary with its
+            # message whole (a HardwareFault rebuilt there from its message would not).
+            loop = "outer loop" if outer_loop else "open loop"
+            raise NeckidError(f"{label} at {payload_kg:g} kg, {loop}: {exc}") from None
 
 
 def evaluate_study(neck: str, models: Mapping[str, str | None], trajectory, *, payloads_kg: Sequence[float],
