@@ -191,6 +191,29 @@ def build_model(model: ModelConfig, dtype: str = "float64",
     return net
 
 
+def _elu_(a: torch.Tensor) -> torch.Tensor:
+    return torch.nn.functional.elu_(a)
+
+
+#: In-place activations of the stacked training path, and each one's derivative
+#: written in terms of its output y (ELU with alpha = 1: y + 1 = exp(x) for x <= 0).
+_INPLACE = {"tanh": torch.Tensor.tanh_, "elu": _elu_, "logistic": torch.Tensor.sigmoid_,
+            "relu": torch.Tensor.relu_}
+
+
+def _times_derivative_(delta: torch.Tensor, y: torch.Tensor, activation: str) -> None:
+    """``delta *= f'(x)`` in place, from the layer's output ``y = f(x)``."""
+    if activation == "tanh":
+        delta.addcmul_(delta, y * y, value=-1.0)
+    elif activation == "logistic":
+        delta.mul_(y)
+        delta.addcmul_(delta, y, value=-1.0)
+    elif activation == "relu":
+        delta.mul_(y > 0)
+    else:                                      # elu: 1 where y > 0, y + 1 elsewhere
+        delta.mul_(torch.clamp(y, max=0.0).add_(1.0))
+
+
 class StackedMLP(nn.Module):
     """G networks of one depth as one batched module (``torch.baddbmm``), for training
     many configs at once (the family study of thesis Section 5.4.2).
@@ -203,6 +226,13 @@ class StackedMLP(nn.Module):
     it would alone, up to the rounding of the longer dot products. Networks may
     differ in activation: the stack is ordered so that equal activations form
     contiguous blocks (``order``: stack row -> the index of the network given).
+
+    All parameters are one flat (G, n) tensor ``flat`` (every layer's weights, then
+    every layer's biases); ``weights`` and ``biases`` are views of it. The optimizers
+    used here (Adam, SGD) are elementwise, so one flat tensor updates as the
+    per-layer tensors would, in a few operations. :meth:`loss_and_grad` is the
+    training step's forward and backward pass written out (in-place activations,
+    no autograd graph), :meth:`forward_scaled` the differentiable forward pass.
 
     Args:
         nets: initialised :class:`NeckMLP` s with the same depth, inputs and
@@ -232,34 +262,60 @@ class StackedMLP(nn.Module):
                 self.blocks[-1] = (self.blocks[-1][0], g + 1, self.blocks[-1][2])
             else:
                 self.blocks.append((g, g + 1, ACTIVATION_MODULES[a]()))
+        self._act_names = [ordered[s].architecture["activation"] for s, _, _ in self.blocks]
         p = next(nets[0].parameters())
         n_layers = len(ordered[0].layers)
         self.fan_in = [max(n.layers[i].in_features for n in ordered) for i in range(n_layers)]
         self.fan_out = [max(n.layers[i].out_features for n in ordered) for i in range(n_layers)]
+        self._w_at, at = [], 0
+        for a, b in zip(self.fan_in, self.fan_out):
+            self._w_at.append((at, a, b))
+            at += a * b
+        self.n_weights = at
+        self._b_at = []
+        for b in self.fan_out:
+            self._b_at.append((at, b))
+            at += b
         G = len(ordered)
-        W = [torch.zeros(G, a, b, dtype=p.dtype, device=p.device) for a, b in zip(self.fan_in, self.fan_out)]
-        B = [torch.zeros(G, 1, b, dtype=p.dtype, device=p.device) for b in self.fan_out]
+        self.flat = nn.Parameter(torch.zeros(G, at, dtype=p.dtype, device=p.device))
         with torch.no_grad():
+            W, B = self.weights, self.biases
             for g, net in enumerate(ordered):
                 for i, layer in enumerate(net.layers):
                     W[i][g, :layer.in_features, :layer.out_features] = layer.weight.T
                     B[i][g, 0, :layer.out_features] = layer.bias
-        self.weights = nn.ParameterList(nn.Parameter(w) for w in W)
-        self.biases = nn.ParameterList(nn.Parameter(b) for b in B)
         self._templates = ordered
 
     @property
     def n_networks(self) -> int:
         return len(self.order)
 
+    def _views(self, t: torch.Tensor) -> tuple[list[torch.Tensor], list[torch.Tensor]]:
+        return ([t[:, o:o + a * b].view(-1, a, b) for o, a, b in self._w_at],
+                [t[:, o:o + b].view(-1, 1, b) for o, b in self._b_at])
+
+    @property
+    def weights(self) -> list[torch.Tensor]:
+        """Layer ``i``'s weights, (G, fan_in, fan_out) views of ``flat``."""
+        return self._views(self.flat)[0]
+
+    @property
+    def biases(self) -> list[torch.Tensor]:
+        """Layer ``i``'s biases, (G, 1, fan_out) views of ``flat``."""
+        return self._views(self.flat)[1]
+
     def _act(self, a: torch.Tensor) -> torch.Tensor:
         if len(self.blocks) == 1:
             return self.blocks[0][2](a)
         return torch.cat([fn(a[s:e]) for s, e, fn in self.blocks], dim=0)
 
+    def _act_(self, a: torch.Tensor) -> None:
+        for (s, e, _), name in zip(self.blocks, self._act_names):
+            _INPLACE[name](a if len(self.blocks) == 1 else a[s:e])
+
     def forward_scaled(self, z: torch.Tensor) -> torch.Tensor:
         """Standardised features, (n, k_in) shared by all or (G, n, k_in), to (G, n, k_out)."""
-        last = len(self.weights) - 1
+        last = len(self._w_at) - 1
         a = z
         for i, (W, b) in enumerate(zip(self.weights, self.biases)):
             a = torch.matmul(a, W) + b if a.dim() == 2 else torch.baddbmm(b, a, W)
@@ -267,14 +323,64 @@ class StackedMLP(nn.Module):
                 a = self._act(a)
         return a
 
+    def _forward_(self, z: torch.Tensor, keep: bool) -> list[torch.Tensor]:
+        """The forward pass without a graph (in-place activations); every layer's
+        output when ``keep``, else only the last."""
+        G = self.n_networks
+        W, B = self._views(self.flat)
+        a = z.expand(G, *z.shape) if z.dim() == 2 else z
+        outs = [a]
+        last = len(W) - 1
+        for i in range(len(W)):
+            a = torch.baddbmm(B[i], a, W[i])
+            if i < last:
+                self._act_(a)
+            outs.append(a) if keep else None
+        return outs if keep else [a]
+
+    def predict_scaled(self, z: torch.Tensor) -> torch.Tensor:
+        """:meth:`forward_scaled` without autograd (in-place activations): (G, n, k_out)."""
+        with torch.no_grad():
+            return self._forward_(z, keep=False)[-1]
+
+    def loss_and_grad(self, z: torch.Tensor, t: torch.Tensor, weight_decay: float) -> torch.Tensor:
+        """One batch: each network's MSE on ``t`` (G,), and in ``flat.grad`` the gradient
+        of ``sum_g mse_g + weight_decay / n * ||W_g||^2`` (:func:`neckid.models.trainer.train_step`'s
+        loss), computed by hand: the chain rule through the layers, in place, as
+        autograd would compute it (the same products, in another order: equal to rounding).
+        """
+        with torch.no_grad():
+            W, _ = self._views(self.flat)
+            acts = self._forward_(z, keep=True)
+            n, k = t.shape[-2], t.shape[-1]
+            delta = acts[-1].sub_(t)                           # (G, n, k), the error
+            mse = torch.linalg.vecdot(delta.flatten(1), delta.flatten(1)).div_(n * k)
+            delta.mul_(2.0 / (n * k))                          # d mse / d prediction
+            grad = self.flat.grad
+            if grad is None or grad.shape != self.flat.shape:
+                grad = self.flat.grad = torch.empty_like(self.flat)
+            GW, GB = self._views(grad)
+            torch.mul(self.flat[:, :self.n_weights], 2.0 * weight_decay / n, out=grad[:, :self.n_weights])
+            for i in range(len(W) - 1, -1, -1):
+                GW[i].baddbmm_(acts[i].transpose(1, 2), delta)
+                torch.sum(delta, dim=1, keepdim=True, out=GB[i])
+                if i > 0:
+                    delta = torch.bmm(delta, W[i].transpose(1, 2))
+                    y = acts[i]
+                    for (s, e, _), name in zip(self.blocks, self._act_names):
+                        one = len(self.blocks) == 1
+                        _times_derivative_(delta if one else delta[s:e], y if one else y[s:e], name)
+            return mse
+
     def unstack(self) -> list[NeckMLP]:
         """The networks, in the order they were given, each with its own widths and scaling."""
         out: list[NeckMLP | None] = [None] * self.n_networks
+        W, B = self.weights, self.biases
         for g, template in enumerate(self._templates):
             net = copy.deepcopy(template)
             with torch.no_grad():
                 for i, layer in enumerate(net.layers):
-                    layer.weight.copy_(self.weights[i][g, :layer.in_features, :layer.out_features].T)
-                    layer.bias.copy_(self.biases[i][g, 0, :layer.out_features])
+                    layer.weight.copy_(W[i][g, :layer.in_features, :layer.out_features].T)
+                    layer.bias.copy_(B[i][g, 0, :layer.out_features])
             out[self.order[g]] = net
         return out  # type: ignore[return-value]

@@ -25,6 +25,7 @@ runs for ``epochs`` unless early stopping on the grouped validation set stops it
 from __future__ import annotations
 
 import contextlib
+import itertools
 import math
 import os
 import sys
@@ -56,6 +57,8 @@ __all__ = [
     "fit_tensors",
     "make_scheduler",
     "resume_meta",
+    "plan_stacks",
+    "stack_cost",
     "stack_key",
     "train",
     "train_stacked",
@@ -239,8 +242,14 @@ def train_step(model, optimizer: torch.optim.Optimizer, z: torch.Tensor, t: torc
     :class:`~neckid.models.model_mlp.StackedMLP` whose per-network losses are
     summed (the networks share no parameter, so each gets its own gradient), or any
     module called as ``model(z)`` (e.g. a ``torch.nn.Sequential`` residual net).
-    This is the one training step of neckid's torch trainers.
+    This is the one training step of neckid's torch trainers. A stack's
+    gradient is its :meth:`~neckid.models.model_mlp.StackedMLP.loss_and_grad` (the
+    same loss, differentiated by hand: no graph for G networks of 30 layers).
     """
+    if hasattr(model, "loss_and_grad"):
+        mse = model.loss_and_grad(z, t, weight_decay)
+        optimizer.step()
+        return mse
     optimizer.zero_grad(set_to_none=True)
     pred = getattr(model, "forward_scaled", model)(z)
     nb = pred.shape[-2]
@@ -624,16 +633,13 @@ def train(
 
 # -- many runs as one stack -------------------------------------------------------------------
 def stack_key(config: TrainConfig) -> str | None:
-    """Runs with equal keys train as one :class:`StackedMLP` (None: this run trains alone).
+    """Runs with equal keys can train as one :class:`StackedMLP` (None: this run trains alone).
 
     Stackable: torch backend, no early stopping (each network would stop on its
     own), a schedule that does not depend on the network's loss (constant or
-    cosine). The key is the resolved config without the widths, plus the depth
-    (and the widths of logistic nets: they cannot be zero-padded). The activation
-    stays in the key: a stack of one activation runs fewer kernels per step than
-    two activations spliced per layer (6 depth-10 nets, batch 200, on a shared,
-    loaded 2-core machine: 40-47 ms a step as two stacks of 3, 44-76 ms as one
-    mixed stack, 47-88 ms one by one).
+    cosine). The key is the resolved config without the widths and the activation,
+    plus the depth (and the widths of logistic nets: they cannot be zero-padded).
+    Which of them *should* share a stack is :func:`plan_stacks`'s choice.
     """
     tc = config.trainer
     if (config.backend != "torch" or config.model.kind != "mlp" or tc.early_stopping.enabled
@@ -645,11 +651,84 @@ def stack_key(config: TrainConfig) -> str | None:
     d.pop("name", None)
     d.pop("description", None)
     model = dict(d["model"])
-    for k in ("hidden", "family", "depth"):
+    for k in ("hidden", "family", "depth", "activation"):
         model.pop(k, None)
     hidden = list(config.model.hidden_sizes)
     shape: Any = hidden if config.model.activation == "logistic" else len(hidden)
     return json.dumps({"config": dict(d, model=model), "shape": shape}, sort_keys=True)
+
+
+#: The step-cost model of :func:`stack_cost`, in microseconds, fitted to
+#: :meth:`StackedMLP.loss_and_grad` plus an Adam step on a shared 2-core machine
+#: (float64, 10 layers of 5, 25 or 75 units, 1 or 3 networks, batch 200): a fixed
+#: cost per layer and step (the kernel calls), per network a cost per
+#: multiply-add and row (the three products of the layer) and per unit and row
+#: (activation, its derivative, the bias), and per extra activation block.
+STACK_COST_US = {"layer": 64.0, "mac_row": 1.5e-4, "unit_row": 1.2e-2, "block": 15.0}
+
+
+def _layer_sizes(config: TrainConfig) -> tuple[int, ...]:
+    """Inputs, hidden widths and outputs of a run's network (encoded features)."""
+    from neckid.models.features import encoded_input_names, encoded_output_names
+
+    m = config.model
+    return (len(encoded_input_names(tuple(m.inputs or ()), m.orientation_encoding)),
+            *m.hidden_sizes, len(encoded_output_names(m.direction, m.orientation_encoding)))
+
+
+def stack_cost(configs: list[TrainConfig], rows: int) -> float:
+    """Modelled time of one step (microseconds) of runs of one depth as one zero-padded
+    stack (:data:`STACK_COST_US`); ``rows`` per batch."""
+    c = STACK_COST_US
+    widths = [_layer_sizes(cfg) for cfg in configs]
+    if len({len(w) for w in widths}) != 1:
+        raise ConfigError("stack_cost: the runs differ in depth")
+    pad = [max(w[i] for w in widths) for i in range(len(widths[0]))]
+    per_net = sum(c["mac_row"] * a * b + c["unit_row"] * b for a, b in itertools.pairwise(pad)) * rows
+    blocks = len({cfg.model.activation for cfg in configs})
+    return (len(pad) - 1) * (c["layer"] + c["block"] * (blocks - 1)) + len(configs) * per_net
+
+
+def plan_stacks(configs: list[TrainConfig], rows: int) -> list[list[int]]:
+    """Split runs of one :func:`stack_key` into the stacks that train them fastest.
+
+    A stack shares its kernel calls between its networks but pads each layer to
+    its widest network (:class:`~neckid.models.model_mlp.StackedMLP`): networks of
+    equal widths always gain from sharing, a narrow network with a wide one may
+    lose. Greedy: start from one stack per run and merge the pair of stacks whose
+    merge lowers the modelled cost (:func:`stack_cost`) most, while one does.
+    (The family study of thesis Section 5.4.2 at depth 30, batch 200: the
+    symmetric nets reach 75 units, the constant ones 25, the alternating 10/20;
+    one padded stack of all six costs 2.2x the multiply-adds of the six alone.)
+
+    Returns:
+        Stacks as lists of indices into ``configs``, each in ascending order.
+    """
+    if not configs:
+        return []
+    keys = {stack_key(c) for c in configs}
+    if None in keys or len(keys) != 1:
+        raise ConfigError("plan_stacks: the configs do not share a stack key (see stack_key)")
+
+    def cost(group: list[int]) -> float:
+        return stack_cost([configs[i] for i in group], rows)
+
+    stacks = [[i] for i in range(len(configs))]
+    costs = [cost(g) for g in stacks]
+    while len(stacks) > 1:
+        best = None
+        for a in range(len(stacks)):
+            for b in range(a + 1, len(stacks)):
+                merged = sorted(stacks[a] + stacks[b])
+                gain = costs[a] + costs[b] - cost(merged)
+                if gain > 0 and (best is None or gain > best[0]):
+                    best = (gain, a, b, merged)
+        if best is None:
+            break
+        _, a, b, merged = best
+        stacks[a], costs[a] = merged, cost(merged)
+        del stacks[b], costs[b]
+    return sorted(stacks)
 
 
 def fit_stacked(stack, z_train: torch.Tensor, t_train: torch.Tensor, z_val: torch.Tensor,
@@ -680,8 +759,7 @@ def fit_stacked(stack, z_train: torch.Tensor, t_train: torch.Tensor, z_val: torc
             lr = float(optimizer.param_groups[0]["lr"])
             train_loss = train_epoch(stack, optimizer, z_train, t_train, bs, gen,
                                      tc.weight_decay, weights).tolist()
-            with torch.no_grad():
-                val_loss = (stack.forward_scaled(z_val) - t_val).square().mean(dim=(1, 2)).tolist()
+            val_loss = stack.predict_scaled(z_val).sub_(t_val).square_().mean(dim=(1, 2)).tolist()
             elapsed += time.perf_counter() - t0
             for g in range(G):
                 if not (math.isfinite(train_loss[g]) and math.isfinite(val_loss[g])):
@@ -734,12 +812,13 @@ def train_stacked(configs: list[TrainConfig], dataset, *,
     with _torch_env(threads, tc.deterministic, device):
         loops = fit_stacked(stack, tens(prep["z"]), tens(prep["t"]), tens(prep["zv"]), tens(prep["tv"]),
                             tc, names=[configs[g].name for g in stack.order], progress=progress)
-    stack = stack.cpu()
-    by_input = [None] * len(configs)
-    for row, g in enumerate(stack.order):
-        by_input[g] = loops[row]
-    return [_result(c, net, loop, prep, dataset, device, threads)
-            for c, net, loop in zip(configs, stack.unstack(), by_input)]
+        stack = stack.cpu()
+        by_input = [None] * len(configs)
+        for row, g in enumerate(stack.order):
+            by_input[g] = loops[row]
+        # the metrics too in the run's threads (more threads than cores fight on a loaded machine)
+        return [_result(c, net, loop, prep, dataset, device, threads)
+                for c, net, loop in zip(configs, stack.unstack(), by_input)]
 
 
 def _fit_sklearn(model: NeckMLP, z: np.ndarray, t: np.ndarray, zv: np.ndarray, tv: np.ndarray,

@@ -64,9 +64,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field, replace
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
+
+if TYPE_CHECKING:
+    import torch
 
 from neckid.ik.mlp import mlp_forward
 
@@ -195,12 +198,49 @@ def _glorot(rs: np.random.RandomState, fan_in: int, fan_out: int, activation: st
     return W, b
 
 
+class _Stack:
+    """The parameters of G networks as one flat (G, P) tensor, weights first, then biases.
+
+    Layer ``i``'s weights ``W[i]`` (G, fan_in, fan_out) and biases ``B[i]`` (G, 1, fan_out)
+    are views of it, and the gradients and optimizer moments are tensors of the same
+    layout: an update step is a handful of whole-stack operations, not a few per layer
+    (scikit-learn's updates are elementwise, so the layout changes no number), and the
+    L2 norm of every network's weights is one row-wise dot product.
+    """
+
+    def __init__(self, units: Sequence[int]) -> None:
+        self.units = list(units)
+        shapes = list(zip(self.units[:-1], self.units[1:]))
+        self.n_weights = sum(a * b for a, b in shapes)
+        self._w_at, self._b_at, at = [], [], 0
+        for a, b in shapes:
+            self._w_at.append((at, a, b))
+            at += a * b
+        for _, b in shapes:
+            self._b_at.append((at, b))
+            at += b
+        self.size = at
+
+    def W(self, t: torch.Tensor) -> list[torch.Tensor]:
+        return [t[:, o:o + a * b].view(-1, a, b) for o, a, b in self._w_at]
+
+    def B(self, t: torch.Tensor) -> list[torch.Tensor]:
+        return [t[:, o:o + b].view(-1, 1, b) for o, b in self._b_at]
+
+
 def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: Any = None,
                 progress: Any = None) -> list[FittedMLP]:
     """Train jobs that share :func:`group_key` as one stack of networks.
 
     Networks that stop (the ``tol``/``n_iter_no_change`` rule) leave the stack, so
     the work done is the sum of the epochs each network runs, as in scikit-learn.
+
+    One step is, for the whole stack: a gather of the batch rows, per layer one
+    ``baddbmm`` and an in-place activation forward, one ``baddbmm_`` (weight
+    gradients, written into the flat gradient), one sum (bias gradients) and one
+    ``bmm`` plus the in-place derivative backward, then the update on the flat
+    tensors (:class:`_Stack`). No value leaves the stack during an epoch (the losses
+    accumulate in float64 tensors and are read once per epoch).
 
     Args:
         X: inputs, shape (n, n_features); Y: targets, shape (n, n_outputs).
@@ -238,13 +278,14 @@ def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: 
 
     # Init exactly as MLPRegressor: one RandomState per network, init then shuffles.
     states = [np.random.RandomState(j.spec.random_state) for j in jobs]
-    Ws = [np.empty((G, units[i], units[i + 1])) for i in range(L)]
-    Bs = [np.empty((G, 1, units[i + 1])) for i in range(L)]
+    layout = _Stack(units)
+    init = np.empty((G, layout.size))
     for g, rs in enumerate(states):
-        for i in range(L):
-            Ws[i][g], Bs[i][g, 0] = _glorot(rs, units[i], units[i + 1], activation)
-    W = [torch.tensor(w, dtype=dtype) for w in Ws]
-    B = [torch.tensor(b, dtype=dtype) for b in Bs]
+        drawn = [_glorot(rs, units[i], units[i + 1], activation) for i in range(L)]
+        init[g] = np.concatenate([w.ravel() for w, _ in drawn] + [b for _, b in drawn])
+    P = torch.tensor(init, dtype=dtype)           # parameters (G, size)
+    GR = torch.zeros_like(P)                       # gradients, same layout
+    nw = layout.n_weights
     Xt = torch.tensor(X, dtype=dtype)
     Yt = torch.tensor(Y, dtype=dtype)
     train_idx = np.stack([np.asarray(j.train_idx, dtype=np.int64) for j in jobs])  # (G, n)
@@ -265,22 +306,33 @@ def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: 
     result_B: list[list[np.ndarray] | None] = [None] * G
     if solver == "adam":
         b1, b2, eps = spec0.beta_1, spec0.beta_2, spec0.epsilon
-        M = [torch.zeros_like(p) for p in W + B]
-        V = [torch.zeros_like(p) for p in W + B]
+        moments = [torch.zeros_like(P), torch.zeros_like(P)]
         step_t = 0
     else:
         mom, nesterov = spec0.momentum, spec0.nesterovs_momentum
-        VEL = [torch.zeros_like(p) for p in W + B]
+        moments = [torch.zeros_like(P)]
     batches = [(s, min(s + bs, n)) for s in range(0, (n // bs) * bs, bs)]
     if (n // bs) * bs < n:
         batches.append(((n // bs) * bs, n))
     t_samples = 0
+    act_ = {"logistic": torch.Tensor.sigmoid_, "tanh": torch.Tensor.tanh_,
+            "relu": torch.Tensor.relu_, "identity": None}[activation]
 
     def column(values: np.ndarray) -> torch.Tensor:
-        return torch.tensor(values[alive], dtype=dtype).view(-1, 1, 1)
+        return torch.tensor(values[alive], dtype=dtype).view(-1, 1)
 
-    alpha_col = column(alpha)
+    def settle() -> None:
+        """Views and per-network columns of the rows alive now."""
+        nonlocal W, B, GW, GB, decay, lr_col
+        W, B, GW, GB = layout.W(P), layout.B(P), layout.W(GR), layout.B(GR)
+        # the gradient's L2 part alpha W / batch, one column per batch size
+        decay = {nb: column(alpha / nb) for nb in {e - s for s, e in batches}}
+        lr_col = column(lr)
+
+    W = B = GW = GB = []  # type: ignore[var-annotated]
+    decay: dict[int, torch.Tensor] = {}
     lr_col = column(lr)
+    settle()
 
     def harvest(rows: np.ndarray) -> None:
         for r in rows:
@@ -308,27 +360,20 @@ def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: 
                     acts = [a]
                     for i in range(L):
                         a = torch.baddbmm(B[i], a, W[i])
-                        if i != L - 1:
-                            if activation == "logistic":
-                                a.sigmoid_()
-                            elif activation == "tanh":
-                                a.tanh_()
-                            elif activation == "relu":
-                                a.relu_()
+                        if i != L - 1 and act_ is not None:
+                            act_(a)
                         acts.append(a)
-                    delta = a.sub_(Yt[idx])           # the output is not needed any more
-                    ssq += delta.square().sum(dim=(1, 2)).double()
-                    l2 = W[0].square().sum(dim=(1, 2))
-                    for w in W[1:]:
-                        l2 = l2 + w.square().sum(dim=(1, 2))
-                    l2acc += l2.double()
-                    grads: list[torch.Tensor] = [None] * (2 * L)  # type: ignore[list-item]
+                    delta = a.sub_(Yt[idx]).view(Ga, -1)  # the output is not needed any more
+                    ssq += torch.linalg.vecdot(delta, delta)
+                    Pw = P[:, :nw]
+                    l2acc += torch.linalg.vecdot(Pw, Pw)
+                    delta = delta.view(Ga, nb, n_out)
+                    # gradients (a^T delta + alpha W) / nb and mean(delta), into GR
+                    torch.mul(Pw, decay[nb], out=GR[:, :nw])
                     inv = 1.0 / nb
                     for i in range(L - 1, -1, -1):
-                        # (a^T delta + alpha W) / nb
-                        grads[i] = torch.baddbmm(W[i] * (alpha_col * inv), acts[i].transpose(1, 2),
-                                                 delta, alpha=inv)
-                        grads[L + i] = delta.sum(dim=1, keepdim=True).mul_(inv)
+                        GW[i].baddbmm_(acts[i].transpose(1, 2), delta, alpha=inv)
+                        torch.sum(delta, dim=1, keepdim=True, out=GB[i])
                         if i > 0:
                             delta = torch.bmm(delta, W[i].transpose(1, 2))
                             z = acts[i]
@@ -339,22 +384,22 @@ def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: 
                                 delta.addcmul_(delta, z * z, value=-1.0)
                             elif activation == "relu":
                                 delta.mul_(z > 0)
-                    params = W + B
+                    GR[:, nw:].mul_(inv)
                     if solver == "adam":
                         step_t += 1
                         step = spec0.learning_rate_init * math.sqrt(1.0 - b2 ** step_t) / (1.0 - b1 ** step_t)
-                        for p, gr, mi, vi in zip(params, grads, M, V):
-                            mi.mul_(b1).add_(gr, alpha=1.0 - b1)
-                            vi.mul_(b2).addcmul_(gr, gr, value=1.0 - b2)
-                            p.addcdiv_(mi, vi.sqrt().add_(eps), value=-step)
+                        M, V = moments
+                        M.mul_(b1).add_(GR, alpha=1.0 - b1)
+                        V.mul_(b2).addcmul_(GR, GR, value=1.0 - b2)
+                        P.addcdiv_(M, V.sqrt().add_(eps), value=-step)
                     else:
-                        for k, (p, gr) in enumerate(zip(params, grads)):
-                            gl = gr * lr_col
-                            vel = VEL[k].mul_(mom).sub_(gl)
-                            if nesterov:
-                                p.add_(vel * mom - gl)
-                            else:
-                                p.add_(vel)
+                        VEL = moments[0]
+                        gl = GR.mul_(lr_col)              # lr * grad (GR is rewritten next step)
+                        VEL.mul_(mom).sub_(gl)
+                        if nesterov:
+                            P.add_(torch.mul(VEL, mom).sub_(gl))
+                        else:
+                            P.add_(VEL)
                 t_samples += n
                 loss = ((0.5 / n_out) * ssq + 0.5 * torch.from_numpy(alpha[alive]) * l2acc).numpy() / n
                 stop_rows = []
@@ -389,17 +434,11 @@ def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: 
                         alive = alive[:0]
                         break
                     kt = torch.from_numpy(keep)
-                    W = [w[kt].contiguous() for w in W]
-                    B = [b[kt].contiguous() for b in B]
-                    if solver == "adam":
-                        M = [m[kt].contiguous() for m in M]
-                        V = [v[kt].contiguous() for v in V]
-                    else:
-                        VEL = [v[kt].contiguous() for v in VEL]
+                    P, GR = P[kt].contiguous(), GR[kt].contiguous()
+                    moments = [m[kt].contiguous() for m in moments]
                     alive = alive[keep]
-                    alpha_col = column(alpha)
-                    lr_changed = True
-                if lr_changed:
+                    settle()
+                elif lr_changed:
                     lr_col = column(lr)
             harvest(np.arange(len(alive)))
     finally:

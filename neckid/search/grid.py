@@ -167,6 +167,23 @@ def _task_train(payload: dict[str, Any]) -> dict[str, Any]:
     return {"results": out}
 
 
+def _batch_rows(config, n_train: int) -> int:
+    bs = config.trainer.batch_size
+    return n_train if bs == "full" else min(int(bs), n_train)
+
+
+def _stack_seconds(configs: list, n_train: int) -> float:
+    """Modelled training time of one stack on one fold (for packing tasks onto cores):
+    :func:`neckid.models.trainer.stack_cost` per step, times steps and epochs."""
+    from neckid.models.trainer import stack_cost
+
+    if len({len(c.model.hidden_sizes) for c in configs}) > 1:   # not a stack: each alone
+        return sum(_stack_seconds([c], n_train) for c in configs)
+    rows = _batch_rows(configs[0], n_train)
+    steps = math.ceil(n_train / rows) * configs[0].trainer.epochs
+    return 1e-6 * steps * stack_cost(configs, rows)
+
+
 def _canonical_spec(spec: MLPSpec) -> MLPSpec:
     """The spec with the settings its solver ignores set to defaults (for de-duplication)."""
     from dataclasses import replace
@@ -324,24 +341,30 @@ def run_grid(config: GridConfig, dataset, *, progress: bool | None = None,
         cfgs = [train_config_for(config, s, i) for i, s in enumerate(settings)]
         from neckid.models.config_train import train_config_from_dict
 
-        from neckid.models.trainer import stack_key
+        from neckid.models.trainer import plan_stacks, stack_key
 
         typed = [train_config_from_dict(c) for c in cfgs]  # validated before any training starts
         seeds = [int(c.get("trainer", {}).get("seed", 0)) for c in cfgs]
-        # configs of one stack key train together, one stack per fold
-        stacks: dict[Any, list[int]] = {}
+        # configs of one stack key may train together (one stack per fold); plan_stacks
+        # splits them where padding to the widest would cost more than sharing saves
+        by_key: dict[Any, list[int]] = {}
         for i, tcfg in enumerate(typed):
             key = stack_key(tcfg) if stack else None
-            stacks.setdefault(key if key is not None else ("alone", i), []).append(i)
+            by_key.setdefault(key if key is not None else ("alone", i), []).append(i)
+        n_tr = len(folds[0][0])
+        stacks: list[list[int]] = []
+        for members_i in by_key.values():
+            rows = _batch_rows(typed[members_i[0]], n_tr)
+            parts = plan_stacks([typed[i] for i in members_i], rows) if len(members_i) > 1 else [[0]]
+            stacks.extend([members_i[j] for j in part] for part in parts)
         payloads, where, costs = [], [], []
-        for members_i in stacks.values():
+        for members_i in stacks:
             for k, (tr, te) in enumerate(folds):
                 payloads.append({"frame": frame, "train": tr, "test": te,
                                  "configs": [cfgs[i] for i in members_i],
                                  "neck": getattr(dataset, "neck", None)})
                 where.append((members_i, k))
-                depth = max(len(typed[i].model.hidden_sizes) for i in members_i)
-                costs.append(float(depth * typed[members_i[0]].trainer.epochs * len(tr)))
+                costs.append(_stack_seconds([typed[i] for i in members_i], len(tr)))
         bar = tqdm(total=len(payloads), desc=f"grid {config.name}", disable=not show)
         results = run_tasks(_task_train, payloads, config.runner, costs=costs, progress=bar)
         bar.close()
