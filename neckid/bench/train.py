@@ -7,8 +7,10 @@
     ``GridSearchCV(MLPRegressor, n_jobs=-1)`` (refit) on the same data, folds and
     cores; wall time, and every configuration's mean CV score (R^2) on both sides.
     Configurations further off than the tolerance (1e-6 in float64, 0.01 in
-    float32) are named and traced fold by fold: both loss curves, and
-    scikit-learn's own fit on inputs moved by one ulp (a chaotic fit moves as far).
+    float32) are named, each with its own control: scikit-learn refitted on inputs
+    moved by one ulp. Only a config whose control parts from scikit-learn at least
+    as far as the fast path does is counted chaotic; the others are printed as not
+    explained. The furthest off are traced fold by fold (both loss curves).
 (b) The 18-run family study (configs/grid/thesis-families.yaml) at 100 epochs: one
     stack of networks per depth, against one run per config in the same process.
 (c) LearnedIK inference of a (50,50,50) logistic net: single-pose latency and batch
@@ -108,30 +110,53 @@ def _first_divergence(a: list[float], b: list[float], rtol: float = 1e-9) -> int
     return None if len(a) == len(b) else n + 1
 
 
-def _divergence(X, Y, folds, params: dict[str, Any], fast_row, max_iter: int,
-                rtol: float = 1e-9) -> dict[str, Any]:
-    """Fold by fold: scikit-learn's and the fast path's loss curves of one config, and
-    scikit-learn against itself on inputs moved by one ulp (a chaotic fit moves too)."""
+def _sklearn_fold(X, Y, tr, te, params: dict[str, Any], max_iter: int, ulp: bool) -> dict[str, Any]:
+    """One scikit-learn fit of a fold, on the inputs as they are or moved by one ulp
+    (``np.nextafter`` towards +inf): its test score, epochs and loss curve."""
     from sklearn.exceptions import ConvergenceWarning
     from sklearn.neural_network import MLPRegressor
 
+    Xin = np.nextafter(X, np.inf) if ulp else X
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        sk = MLPRegressor(random_state=0, max_iter=max_iter, **params).fit(Xin[tr], Y[tr])
+    return {"score": float(sk.score(Xin[te], Y[te])), "n_iter": int(sk.n_iter_),
+            "curve": list(map(float, sk.loss_curve_))}
+
+
+def _ulp_controls(X, Y, folds, settings: list[dict[str, Any]], which: list[int], max_iter: int,
+                  n_jobs: int) -> dict[int, list[dict[str, Any]]]:
+    """scikit-learn's fit of every fold of the configs ``which`` on inputs moved by one
+    ulp: the evidence a config is chaotic (its own fit moves as far as the fast path's)."""
+    from joblib import Parallel, delayed
+
+    tasks = [(i, k) for i in which for k in range(len(folds))]
+    res = Parallel(n_jobs=n_jobs)(delayed(_sklearn_fold)(X, Y, folds[k][0], folds[k][1], settings[i],
+                                                         max_iter, True) for i, k in tasks)
+    out: dict[int, list[dict[str, Any]]] = {i: [] for i in which}
+    for (i, _), r in zip(tasks, res):
+        out[i].append(r)
+    return out
+
+
+def _divergence(X, Y, folds, params: dict[str, Any], fast_row, max_iter: int, ulp_folds,
+                rtol: float = 1e-9) -> dict[str, Any]:
+    """Fold by fold: scikit-learn's and the fast path's loss curves of one config, and
+    scikit-learn against itself on inputs moved by one ulp (a chaotic fit moves too)."""
     out = []
-    Xulp = np.nextafter(X, np.inf)
     for k, (tr, te) in enumerate(folds):
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", ConvergenceWarning)
-            sk = MLPRegressor(random_state=0, max_iter=max_iter, **params).fit(X[tr], Y[tr])
-            sk_ulp = MLPRegressor(random_state=0, max_iter=max_iter, **params).fit(Xulp[tr], Y[tr])
+        sk = _sklearn_fold(X, Y, tr, te, params, max_iter, False)
+        sk_ulp = ulp_folds[k]
         fast_curve = [h["train_loss"] for h in fast_row["histories"][k]]
-        sk_curve = list(sk.loss_curve_)
+        sk_curve = sk["curve"]
         out.append({
-            "fold": k, "sklearn_score": float(sk.score(X[te], Y[te])),
+            "fold": k, "sklearn_score": sk["score"],
             "fast_score": float(fast_row[f"split{k}_test_score"]),
-            "sklearn_ulp_score": float(sk_ulp.score(Xulp[te], Y[te])),
-            "sklearn_n_iter": int(sk.n_iter_), "fast_n_iter": len(fast_curve),
-            "sklearn_ulp_n_iter": int(sk_ulp.n_iter_),
+            "sklearn_ulp_score": sk_ulp["score"],
+            "sklearn_n_iter": sk["n_iter"], "fast_n_iter": len(fast_curve),
+            "sklearn_ulp_n_iter": sk_ulp["n_iter"],
             "first_divergent_epoch": _first_divergence(fast_curve, sk_curve, rtol),
-            "ulp_first_divergent_epoch": _first_divergence(list(sk_ulp.loss_curve_), sk_curve, rtol),
+            "ulp_first_divergent_epoch": _first_divergence(sk_ulp["curve"], sk_curve, rtol),
             "rtol": rtol,
             "sklearn_curve": sk_curve, "fast_curve": fast_curve,
         })
@@ -152,6 +177,12 @@ def _grid(args, ds) -> dict[str, Any]:
         "dtype": args.dtype, "runner": {"backend": "local", "n_jobs": args.n_jobs}})
     X = ds.frame[["inclination_deg", "orientation_deg"]].to_numpy()
     Y = ds.frame[["theta1_rad", "theta2_rad", "theta3_rad"]].to_numpy()
+    # untimed warm-up: worker processes and their imports, paid by neither side (the
+    # scikit-learn side, run second, finds the same workers started)
+    from dataclasses import replace
+
+    run_grid(replace(cfg, grid=({"hidden_layer_sizes": ((5,), (6,)), "solver": ("adam",)},), refit=False,
+                     estimator={"random_state": 0, "max_iter": 1}), ds, progress=False, keep_curves=False)
     t0 = time.perf_counter()
     res = run_grid(cfg, ds, progress=False, keep_curves=True)
     fast_s = time.perf_counter() - t0
@@ -182,18 +213,28 @@ def _grid(args, ds) -> dict[str, Any]:
     fast_scores = res.table["mean_test_score"].to_numpy()
     diff = np.abs(fast_scores - sk_scores)
     names = [_label(p) for p in settings]
-    off = [i for i in np.argsort(-diff) if not diff[i] <= tol]     # NaN counts as off
+    off = [int(i) for i in np.argsort(-diff) if not diff[i] <= tol]     # NaN counts as off
     faithful = [i for i in range(len(settings)) if i not in off]
+    # A config off tolerance counts as chaotic only on its own evidence: scikit-learn
+    # refitted on inputs moved by one ulp parts from scikit-learn at least as far as
+    # the fast path does (mean CV score). The others are named as not explained.
+    folds = make_folds("kfold", 5, groups=ds.frame["pose_id"].to_numpy())
+    controls = _ulp_controls(X, Y, folds, settings, off, max_iter, args.n_jobs)
+    ulp_diff = {i: abs(float(np.mean([r["score"] for r in controls[i]])) - sk_scores[i]) for i in off}
+    chaotic = [i for i in off if ulp_diff[i] >= diff[i]]
     out.update(sklearn_wall_s=sk_s, sklearn_best_score=float(gs.best_score_),
                sklearn_best=_label(gs.best_params_), speedup=sk_s / fast_s,
                per_config=[{"config": names[i], "fast": float(fast_scores[i]),
-                            "sklearn": float(sk_scores[i]), "abs_diff": float(diff[i])}
+                            "sklearn": float(sk_scores[i]), "abs_diff": float(diff[i]),
+                            "sklearn_ulp_abs_diff": ulp_diff.get(i), "chaotic": i in chaotic}
                            for i in range(len(settings))],
                max_abs_diff_faithful=float(diff[faithful].max()) if faithful else None,
-               n_faithful=len(faithful), off_tolerance=[names[i] for i in off])
-    folds = make_folds("kfold", 5, groups=ds.frame["pose_id"].to_numpy())
+               n_faithful=len(faithful), off_tolerance=[names[i] for i in off],
+               chaotic=[names[i] for i in chaotic],
+               not_explained=[names[i] for i in off if i not in chaotic])
     rtol = 1e-9 if args.dtype == "float64" else 1e-5
-    out["divergence"] = {names[i]: _divergence(X, Y, folds, settings[i], res.table.loc[i], max_iter, rtol)
+    out["divergence"] = {names[i]: _divergence(X, Y, folds, settings[i], res.table.loc[i], max_iter,
+                                               controls[i], rtol)
                          for i in off[:args.trace]}
     return out
 
@@ -210,8 +251,15 @@ def _print_grid(g: dict[str, Any]) -> None:
     mx = g["max_abs_diff_faithful"]
     print(f"    {g['n_faithful']} of {g['n_configs']} configs within {g['tolerance']:g} R^2 of sklearn"
           + (f" (largest difference {mx:.3g})" if mx is not None else ""))
+    if g["off_tolerance"]:
+        print(f"    off tolerance: {len(g['off_tolerance'])}; chaotic on their own evidence (sklearn on "
+              f"inputs moved by one ulp parts from sklearn at least as far): {len(g['chaotic'])}; "
+              f"not explained: {len(g['not_explained'])}")
     for row in g["per_config"]:
-        flag = "" if row["abs_diff"] <= g["tolerance"] else "   <-- off"
+        flag = ""
+        if not row["abs_diff"] <= g["tolerance"]:
+            kind = "chaotic" if row["chaotic"] else "NOT explained"
+            flag = f"   <-- off, {kind}: sklearn(X + 1 ulp) |diff| {row['sklearn_ulp_abs_diff']:.2e}"
         print(f"      {row['config']:<75s} fast {row['fast']:+.8f} sklearn {row['sklearn']:+.8f} "
               f"|diff| {row['abs_diff']:.2e}{flag}")
     for name, dv in g.get("divergence", {}).items():

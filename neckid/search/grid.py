@@ -427,7 +427,11 @@ def _refit(config: GridConfig, result: GridResult, X: np.ndarray, Y: np.ndarray)
     if config.engine == "sklearn-mlp":
         r = _task_sklearn({"X": X, "Y": Y, "train": rows, "test": rows, "params": params})
     else:
+        from neckid.search.runners import _call
+
         job = FitJob(MLPSpec.from_params(params), rows, test_idx=rows)
-        r = _task_fast({"X": X, "Y": Y, "jobs": [job], "dtype": config.dtype})["results"][0]
+        # one network's small products gain nothing from a second thread, and its
+        # threads spin against each other on a loaded machine
+        r = _call(_task_fast, {"X": X, "Y": Y, "jobs": [job], "dtype": config.dtype}, 1)["results"][0]
     return {"params": _plain(params), "train_r2": r["r2"], "train_rmse_deg": r["rmse_deg"],
             "n_iter": r["n_iter"], "time_s": time.perf_counter() - t0}
