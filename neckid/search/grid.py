@@ -27,9 +27,11 @@ Engines:
     :func:`neckid.models.train` on variants of a :class:`~neckid.models.TrainConfig`
     (dotted grid keys such as ``model.family``): the family study of Section 5.4.2
     (Figures 5.10/5.11) and neckid's own searches; histories are kept for the plots.
-    Configs that differ only in their architecture at one depth train as one
+    Configs that differ only in their architecture at one depth can train as one
     stack per fold (:func:`neckid.models.trainer.train_stacked`; each network's
-    result is the one it gets alone, to rounding).
+    result is the one it gets alone, to rounding); which of them share a stack is
+    :func:`neckid.models.trainer.plan_stacks`'s choice (padding a narrow network to
+    a wide one can cost more than the shared kernel calls save).
 
 The config (its YAML schema and validation) is :mod:`neckid.search.config_grid`.
 """
