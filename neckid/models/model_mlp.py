@@ -202,16 +202,17 @@ _INPLACE = {"tanh": torch.Tensor.tanh_, "elu": _elu_, "logistic": torch.Tensor.s
 
 
 def _times_derivative_(delta: torch.Tensor, y: torch.Tensor, activation: str) -> None:
-    """``delta *= f'(x)`` in place, from the layer's output ``y = f(x)``."""
+    """``delta *= f'(x)`` in place, from the layer's output ``y = f(x)``: torch's own
+    derivative kernels (those autograd runs), one pass each."""
+    aten = torch.ops.aten
     if activation == "tanh":
-        delta.addcmul_(delta, y * y, value=-1.0)
+        aten.tanh_backward.grad_input(delta, y, grad_input=delta)
     elif activation == "logistic":
-        delta.mul_(y)
-        delta.addcmul_(delta, y, value=-1.0)
+        aten.sigmoid_backward.grad_input(delta, y, grad_input=delta)
     elif activation == "relu":
         delta.mul_(y > 0)
-    else:                                      # elu: 1 where y > 0, y + 1 elsewhere
-        delta.mul_(torch.clamp(y, max=0.0).add_(1.0))
+    else:                                      # elu, alpha 1, from its result: y + 1 where y <= 0
+        aten.elu_backward.grad_input(delta, 1.0, 1, 1, True, y, grad_input=delta)
 
 
 class StackedMLP(nn.Module):

@@ -377,11 +377,12 @@ def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: 
                         if i > 0:
                             delta = torch.bmm(delta, W[i].transpose(1, 2))
                             z = acts[i]
+                            # delta *= f'(x) from the output z, in place, in one pass
+                            # (torch's own derivative kernels, as autograd runs them)
                             if activation == "logistic":
-                                delta.mul_(z)
-                                delta.addcmul_(delta, z, value=-1.0)
+                                torch.ops.aten.sigmoid_backward.grad_input(delta, z, grad_input=delta)
                             elif activation == "tanh":
-                                delta.addcmul_(delta, z * z, value=-1.0)
+                                torch.ops.aten.tanh_backward.grad_input(delta, z, grad_input=delta)
                             elif activation == "relu":
                                 delta.mul_(z > 0)
                     GR[:, nw:].mul_(inv)
@@ -396,8 +397,8 @@ def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: 
                         VEL = moments[0]
                         gl = GR.mul_(lr_col)              # lr * grad (GR is rewritten next step)
                         VEL.mul_(mom).sub_(gl)
-                        if nesterov:
-                            P.add_(torch.mul(VEL, mom).sub_(gl))
+                        if nesterov:                      # p + (momentum * velocity - lr * grad)
+                            P.add_(VEL, alpha=mom).sub_(gl)
                         else:
                             P.add_(VEL)
                 t_samples += n
