@@ -291,9 +291,22 @@ class StackedMLP(nn.Module):
     def n_networks(self) -> int:
         return len(self.order)
 
-    def _views(self, t: torch.Tensor) -> tuple[list[torch.Tensor], list[torch.Tensor]]:
-        return ([t[:, o:o + a * b].view(-1, a, b) for o, a, b in self._w_at],
-                [t[:, o:o + b].view(-1, 1, b) for o, b in self._b_at])
+    def _views(self, t: torch.Tensor,
+               cached: bool = False) -> tuple[list[torch.Tensor], list[torch.Tensor]]:
+        if not cached:
+            return ([t[:, o:o + a * b].view(-1, a, b) for o, a, b in self._w_at],
+                    [t[:, o:o + b].view(-1, 1, b) for o, b in self._b_at])
+        # graph-free paths only: kept while the storage is the same (optimizers update
+        # it in place); building 2 x depth views costs a tenth of a depth-20 step
+        key = (t.data_ptr(), tuple(t.shape), t.dtype, t.device)
+        cache = self.__dict__.setdefault("_view_cache", {})
+        hit = cache.get(key)
+        if hit is None or hit[0] is not t:
+            if len(cache) > 4:
+                cache.clear()
+            hit = cache[key] = (t, [t[:, o:o + a * b].view(-1, a, b) for o, a, b in self._w_at],
+                                [t[:, o:o + b].view(-1, 1, b) for o, b in self._b_at])
+        return hit[1], hit[2]
 
     @property
     def weights(self) -> list[torch.Tensor]:
@@ -328,7 +341,7 @@ class StackedMLP(nn.Module):
         """The forward pass without a graph (in-place activations); every layer's
         output when ``keep``, else only the last."""
         G = self.n_networks
-        W, B = self._views(self.flat)
+        W, B = self._views(self.flat, cached=True)
         a = z.expand(G, *z.shape) if z.dim() == 2 else z
         outs = [a]
         last = len(W) - 1
@@ -351,7 +364,7 @@ class StackedMLP(nn.Module):
         autograd would compute it (the same products, in another order: equal to rounding).
         """
         with torch.no_grad():
-            W, _ = self._views(self.flat)
+            W, _ = self._views(self.flat, cached=True)
             acts = self._forward_(z, keep=True)
             n, k = t.shape[-2], t.shape[-1]
             delta = acts[-1].sub_(t)                           # (G, n, k), the error
@@ -360,7 +373,7 @@ class StackedMLP(nn.Module):
             grad = self.flat.grad
             if grad is None or grad.shape != self.flat.shape:
                 grad = self.flat.grad = torch.empty_like(self.flat)
-            GW, GB = self._views(grad)
+            GW, GB = self._views(grad, cached=True)
             torch.mul(self.flat[:, :self.n_weights], 2.0 * weight_decay / n, out=grad[:, :self.n_weights])
             for i in range(len(W) - 1, -1, -1):
                 GW[i].baddbmm_(acts[i].transpose(1, 2), delta)
