@@ -11,8 +11,8 @@
     moved by one ulp. Only a config whose control parts from scikit-learn at least
     as far as the fast path does is counted chaotic; the others are printed as not
     explained. The furthest off are traced fold by fold (both loss curves).
-(b) The 18-run family study (configs/grid/thesis-families.yaml) at 100 epochs: one
-    stack of networks per depth, against one run per config in the same process.
+(b) The 18-run family study (configs/grid/thesis-families.yaml) at 100 epochs: the
+    stacks plan_stacks picks per depth, against one run per config in the same process.
 (c) LearnedIK inference of a (50,50,50) logistic net: single-pose latency and batch
     throughput (float64, and float32 like the torch baseline) against scikit-learn
     ``predict`` and torch eager (float32), all in the same process.
@@ -279,7 +279,8 @@ def _print_grid(g: dict[str, Any]) -> None:
 
 
 def _family(args, ds) -> dict[str, Any]:
-    """(b): the family study, stacked (one stack per depth) against one run per config."""
+    """(b): the family study, stacked (the stacks :func:`neckid.models.trainer.plan_stacks`
+    picks per depth) against one run per config."""
     from dataclasses import replace
 
     from neckid.necks.presets import configs_dir
@@ -395,7 +396,7 @@ def run(args) -> dict[str, Any]:
     if want in ("all", "family"):
         f = _family(args, ds)
         figures["family"] = f
-        line = (f"(b) family study: {f['n_runs']} runs, one stack per depth, in {f['wall_s']:.1f} s "
+        line = (f"(b) family study: {f['n_runs']} runs, stacked (plan_stacks), in {f['wall_s']:.1f} s "
                 f"(best {f['best']}, val RMSE {f['best_val_rmse_deg']:.3f} deg)")
         if "baseline_wall_s" in f:
             line += (f"; one run per config {f['baseline_wall_s']:.1f} s (same process): x{f['speedup']:.2f}; "
