@@ -27,9 +27,11 @@ Engines:
     :func:`neckid.models.train` on variants of a :class:`~neckid.models.TrainConfig`
     (dotted grid keys such as ``model.family``): the family study of Section 5.4.2
     (Figures 5.10/5.11) and neckid's own searches; histories are kept for the plots.
-    Configs that differ only in their architecture at one depth train as one
+    Configs that differ only in their architecture at one depth can train as one
     stack per fold (:func:`neckid.models.trainer.train_stacked`; each network's
-    result is the one it gets alone, to rounding).
+    result is the one it gets alone, to rounding); which of them share a stack is
+    :func:`neckid.models.trainer.plan_stacks`'s choice (padding a narrow network to
+    a wide one can cost more than the shared kernel calls save).
 
 The config (its YAML schema and validation) is :mod:`neckid.search.config_grid`.
 """
@@ -166,6 +168,23 @@ def _task_train(payload: dict[str, Any]) -> dict[str, Any]:
                     "n_params": int(m.get("n_params", 0)), "history": res.history,
                     "stacked_with": len(results)})
     return {"results": out}
+
+
+def _batch_rows(config, n_train: int) -> int:
+    bs = config.trainer.batch_size
+    return n_train if bs == "full" else min(int(bs), n_train)
+
+
+def _stack_seconds(configs: list, n_train: int) -> float:
+    """Modelled training time of one stack on one fold (for packing tasks onto cores):
+    :func:`neckid.models.trainer.stack_cost` per step, times steps and epochs."""
+    from neckid.models.trainer import stack_cost
+
+    if len({len(c.model.hidden_sizes) for c in configs}) > 1:   # not a stack: each alone
+        return sum(_stack_seconds([c], n_train) for c in configs)
+    rows = _batch_rows(configs[0], n_train)
+    steps = math.ceil(n_train / rows) * configs[0].trainer.epochs
+    return 1e-6 * steps * stack_cost(configs, rows)
 
 
 def _canonical_spec(spec: MLPSpec) -> MLPSpec:
@@ -325,7 +344,7 @@ def run_grid(config: GridConfig, dataset, *, progress: bool | None = None,
         cfgs = [train_config_for(config, s, i) for i, s in enumerate(settings)]
         from neckid.models.config_train import train_config_from_dict
 
-        from neckid.models.trainer import stack_key
+        from neckid.models.trainer import plan_stacks, stack_key
 
         typed = [train_config_from_dict(c) for c in cfgs]  # validated before any training starts
         for tcfg in typed:
@@ -333,20 +352,26 @@ def run_grid(config: GridConfig, dataset, *, progress: bool | None = None,
                 raise ConfigError(f"ensemble.seeds: {list(tcfg.ensemble.seeds)}: a grid trains one network "
                                   "per setting; drop the ensemble section (neckid train --seeds trains one)")
         seeds = [int(c.get("trainer", {}).get("seed", 0)) for c in cfgs]
-        # configs of one stack key train together, one stack per fold
-        stacks: dict[Any, list[int]] = {}
+        # configs of one stack key may train together (one stack per fold); plan_stacks
+        # splits them where padding to the widest would cost more than sharing saves
+        by_key: dict[Any, list[int]] = {}
         for i, tcfg in enumerate(typed):
             key = stack_key(tcfg) if stack else None
-            stacks.setdefault(key if key is not None else ("alone", i), []).append(i)
+            by_key.setdefault(key if key is not None else ("alone", i), []).append(i)
+        n_tr = len(folds[0][0])
+        stacks: list[list[int]] = []
+        for members_i in by_key.values():
+            rows = _batch_rows(typed[members_i[0]], n_tr)
+            parts = plan_stacks([typed[i] for i in members_i], rows) if len(members_i) > 1 else [[0]]
+            stacks.extend([members_i[j] for j in part] for part in parts)
         payloads, where, costs = [], [], []
-        for members_i in stacks.values():
+        for members_i in stacks:
             for k, (tr, te) in enumerate(folds):
                 payloads.append({"frame": frame, "train": tr, "test": te,
                                  "configs": [cfgs[i] for i in members_i],
                                  "neck": getattr(dataset, "neck", None)})
                 where.append((members_i, k))
-                depth = max(len(typed[i].model.hidden_sizes) for i in members_i)
-                costs.append(float(depth * typed[members_i[0]].trainer.epochs * len(tr)))
+                costs.append(_stack_seconds([typed[i] for i in members_i], len(tr)))
         bar = tqdm(total=len(payloads), desc=f"grid {config.name}", disable=not show)
         results = run_tasks(_task_train, payloads, config.runner, costs=costs, progress=bar)
         bar.close()
@@ -409,7 +434,11 @@ def _refit(config: GridConfig, result: GridResult, X: np.ndarray, Y: np.ndarray)
     if config.engine == "sklearn-mlp":
         r = _task_sklearn({"X": X, "Y": Y, "train": rows, "test": rows, "params": params})
     else:
+        from neckid.search.runners import _call
+
         job = FitJob(MLPSpec.from_params(params), rows, test_idx=rows)
-        r = _task_fast({"X": X, "Y": Y, "jobs": [job], "dtype": config.dtype})["results"][0]
+        # one network's small products gain nothing from a second thread, and its
+        # threads spin against each other on a loaded machine
+        r = _call(_task_fast, {"X": X, "Y": Y, "jobs": [job], "dtype": config.dtype}, 1)["results"][0]
     return {"params": _plain(params), "train_r2": r["r2"], "train_rmse_deg": r["rmse_deg"],
             "n_iter": r["n_iter"], "time_s": time.perf_counter() - t0}
