@@ -42,8 +42,8 @@ def register(sub) -> None:
                    help="payloads to compare, kg, separated by commas (default: all six, 0,0.2,...,1)")
     p.add_argument("--band-deg", type=finite_float("--band-deg", 0.0, 15.0, lo_open=True), default=None,
                    help="settling band of the inclination, deg (default 1)")
-    p.add_argument("--twin-config", default="configs/twin/spring.yaml",
-                   help="twin config of the spring neck (default configs/twin/spring.yaml)")
+    p.add_argument("--twin-config", default=None, metavar="FILE.yaml",
+                   help="twin config of the spring neck (default: the shipped configs/twin/spring.yaml)")
     p.add_argument("--imu-filter-s", type=finite_float("--imu-filter-s", 0.0), default=None,
                    help="what-if: the twin IMU's filter time constant, s (default: the twin config's)")
     p.add_argument("--loop-config", default=None, metavar="FILE.yaml",
@@ -56,9 +56,12 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from neckid.cli.cmd_twin import load_twin_config_for
+    from neckid.necks.presets import configs_dir
     from neckid.outputs import check_output_folder, output_folder
     from neckid.report import settling as st
 
+    if args.twin_config is None:  # the shipped preset, wherever neckid runs from (package data in a wheel)
+        args.twin_config = str(configs_dir() / "twin" / "spring.yaml")
     sources = [("--data", args.data), ("--twin-config", args.twin_config), ("--loop-config", args.loop_config)]
     check_output_folder(args.out, command="neckid settling", force=args.force, sources=sources)
     if not Path(args.data).is_dir():
