@@ -52,7 +52,8 @@ def register(sub) -> None:
                     description=DESCRIPTION)
     add_output_args(p, help="report folder to write (never around --data-dir or --configs)")
     p.add_argument("--data-dir", default="data/humasoft", help="the HumaSoft data folder (data/humasoft)")
-    p.add_argument("--configs", default="configs/train", help="train configs folder (configs/train)")
+    p.add_argument("--configs", default=None, metavar="DIR",
+                   help="train configs folder (default: the shipped configs/train)")
     p.add_argument("--preset", choices=("readme",), default=None,
                    help="readme: every table of the README's real-data section (see above)")
     p.add_argument("--seeds", type=seed_int("--seeds"), nargs="+", default=[0, 1, 2], help="seeds (0 1 2)")
@@ -83,6 +84,10 @@ def run(args) -> int:
     from neckid.outputs import check_output_folder, output_folder
     from neckid.report import realdata_lopo as rl
 
+    if args.configs is None:  # the shipped train configs, wherever neckid runs from
+        from neckid.necks.presets import configs_dir
+
+        args.configs = str(configs_dir() / "train")
     sources = [("--data-dir", args.data_dir), ("--configs", args.configs)]
     check_output_folder(args.out, command="neckid evaluate-real", force=args.force, sources=sources)
     if not Path(args.data_dir).is_dir():

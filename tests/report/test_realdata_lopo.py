@@ -114,6 +114,17 @@ def test_cli_evaluate_real_small(tmp_path, capsys):
                  "--configs", str(CONFIGS)]) == 2
 
 
+def test_cli_evaluate_real_finds_the_shipped_configs_outside_a_clone(tmp_path, monkeypatch, capsys):
+    """Without --configs the candidates' configs are the shipped configs/train, whatever the cwd."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["evaluate-real", "--out", str(tmp_path / "p"), "--data-dir", str(DATA),
+                 "--models", "nope"]) == 2
+    err = capsys.readouterr().err
+    from neckid.necks.presets import configs_dir
+
+    assert str(configs_dir() / "train" / "nope.yaml") in err
+
+
 def test_per_kind_folds_train_and_test_one_kind_without_the_held_out_payload(spring):
     ds, _ = spring
     kinds = rl._kinds(ds)
