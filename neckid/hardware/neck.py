@@ -82,6 +82,12 @@ class HardwareFault(NeckidError):
         self.faults = list(faults)
         super().__init__("neck stopped on a fault: " + "; ".join(str(f) for f in self.faults))
 
+    def __reduce__(self):
+        # An exception is pickled as (type, args); args here is the message, which
+        # __init__ does not take. Rebuild from the faults, so a fault raised in a
+        # worker process (the demo's evaluation pool) arrives whole.
+        return (type(self), (self.faults,))
+
 
 class _ErrorFrames(can.Listener):
     """Counts the bus's error frames (canopen ignores them)."""

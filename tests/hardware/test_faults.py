@@ -96,3 +96,18 @@ def test_lost_heartbeat_alone_stops_the_neck(tmp_path):
         stops = [i for i, cw in controlwords(frames, node) if i > t_fault_index and cw == State402.CW_QUICK_STOP]
         assert stops and syncs_between(frames, t_fault_index, stops[0]) * PERIOD <= 0.1
         assert not [i for i, _ in targets(frames, node) if i > stops[0]]
+
+
+def test_hardware_fault_crosses_a_process_boundary_whole():
+    # A process pool sends an exception back pickled; rebuilt from its message alone,
+    # HardwareFault's constructor would get a string and the faults would be lost.
+    import pickle
+
+    from neckid.hardware.neck import Fault
+
+    faults = [Fault("emcy", 2, 0.25, "overcurrent 0x2310"), Fault("bus-error", None, 0.27, "bus off")]
+    exc = HardwareFault(faults)
+    back = pickle.loads(pickle.dumps(exc))  # noqa: S301 - our own object, made in this test
+    assert type(back) is HardwareFault
+    assert back.faults == faults
+    assert str(back) == str(exc)
