@@ -18,7 +18,7 @@ ki: 2.0
 lam: 0.9
 period_s: 0.1
 engage_after_s: 1.0        # the IMU's lag: the error during the move is mostly the sensor's
-correction_max_deg: 8.0
+correction_max_deg: null   # the workspace bounds the correction (neckid.control.outer_loop)
 settle_tolerance_deg: 0.2
 settle_hold_s: 0.5
 timeout_s: 10.0

@@ -17,9 +17,18 @@ Safety. The loop never sends a motor angle of its own: each corrected pose goes
 through the IK, so the IK's workspace and domain checks and
 :func:`neckid.necks.limits.validate_motor_angles` see every target, as in an
 open-loop run. A corrected pose the IK refuses is not sent; the previous one is
-held and the refusal counted. The correction is limited to
-``correction_max_deg`` per component, with the FOPI's conditional integration as
-anti-windup.
+held, the refusal counted and the step's integration undone (anti-windup).
+
+Limits. What bounds a correction is the IK's workspace, not a fixed angle: the
+pose commanded to the IK stays within the workspace's inclination
+(``geometry.workspace.inclination_max_deg``, a disc in tilt coordinates; thesis
+Section 3.1: 40 deg), which any IK refuses beyond. Each step the two FOPIs are
+limited to the part of that disc left by the other component's command, and
+their conditional integration is the anti-windup; a command that still lands
+outside (the components move together) is scaled back onto the disc. So a model
+whose open-loop error is large is corrected as far as the workspace allows; a
+fixed limit (``correction_max_deg``, None by default) below that error would
+leave the pose short of its target however long the loop runs.
 
 Sequence per target: the IK's own motor angles are sent first (feed-forward);
 the loop engages ``engage_after_s`` later (the IMU's filter lags by about 0.5 s,
@@ -74,6 +83,8 @@ class OuterLoopConfig:
     sample period (a whole number of the plant's steps: SYNC periods on the bus);
     ``enabled`` False runs the same sequence open loop (feed-forward only), which is
     how an evaluation without the outer loop measures the settled pose.
+    ``correction_max_deg`` bounds each tilt component of the correction on top of
+    the workspace (None: the workspace alone, see the module docstring).
     ``settle_method``, ``imu_time_constant_s`` and ``rest_velocity_rad_s`` select and
     parametrise the open-loop settle test (see the module docstring); at rest it reads
     the IMU every ``settle_sample_s`` (its 100 Hz; a plant that steps coarser, a
@@ -86,7 +97,7 @@ class OuterLoopConfig:
     crossover_rad_s: PosFloat = THESIS_OUTER_LOOP["crossover_rad_s"]
     period_s: PosFloat = 0.05
     engage_after_s: NonNegFloat = 1.0
-    correction_max_deg: PosFloat = 8.0
+    correction_max_deg: PosFloat | None = None
     settle_tolerance_deg: PosFloat = 0.2
     settle_hold_s: PosFloat = 0.5
     timeout_s: PosFloat = 10.0
@@ -199,6 +210,8 @@ class OuterLoop:
         n_max = int(math.ceil(cfg.timeout_s / cfg.period_s))
         n_engage = int(round(cfg.engage_after_s / cfg.period_s))
         ctrls = None
+        u_sent = np.zeros(2)
+        radius = _workspace_radius_deg(self.ik)
         cmd = (inc_t, ori_t)
         refused = 0
         times, meas, cmds, tilts = [], [], [], []
@@ -235,21 +248,27 @@ class OuterLoop:
             e = r - m
             if cfg.enabled and k >= n_engage:
                 if ctrls is None:  # bumpless: the first update returns zero correction
-                    lim = cfg.correction_max_deg
+                    lim = math.inf if cfg.correction_max_deg is None else cfg.correction_max_deg
                     ctrls = [FOPI(cfg.kp, cfg.ki, cfg.lam, cfg.period_s, u_min=-lim, u_max=lim,
                                   omega_rad_s=min(cfg.crossover_rad_s, 0.5 * math.pi / cfg.period_s))
                              for _ in range(2)]
                     for c, ek in zip(ctrls, e):
                         c.start(float(ek), 0.0)
-                u = np.array([c.update(float(ek)) for c, ek in zip(ctrls, e)])
+                u, held_before = _correct(ctrls, e, r, u_sent, radius, lim)
                 want = pose_from_tilt_deg(r + u)
                 try:
                     th = self._motor_angles(want[0], want[1], payload_kg)
                 except InputError:
-                    refused += 1  # outside the IK's workspace or the limits: hold the last pose
+                    # refused by the IK (its domain, the motor limits): hold the last pose, and
+                    # undo this step's integration so the refusal does not wind the loop up
+                    refused += 1
+                    for c, x in zip(ctrls, held_before):
+                        c.integrator.x = x
+                    u = u_sent
                 else:
                     plant.command(th)
                     cmd = want
+                u_sent = u
             times.append(float(plant.time_s))
             meas.append((m_inc, m_ori))
             cmds.append(cmd)
@@ -298,6 +317,42 @@ class OuterLoop:
                        commanded_deg=np.asarray(cmds), reached_inclination_deg=reached[0],
                        reached_orientation_deg=reached[1], settled=settled_at is not None,
                        settling_time_s=settling, refused_corrections=refused, outer_loop=cfg.enabled)
+
+
+def _workspace_radius_deg(ik) -> float:
+    """The largest inclination the IK takes (its geometry's workspace), deg; inf if it names none."""
+    ws = getattr(getattr(ik, "geometry", None), "workspace", None)
+    return float(getattr(ws, "inclination_max_deg", math.inf))
+
+
+def _correct(ctrls, e, r, u_last, radius: float, lim: float) -> tuple[np.ndarray, list[float]]:
+    """One FOPI step per tilt component, the commanded tilt r + u kept within the disc of ``radius``.
+
+    Component i may move within what the disc leaves at the other component's
+    latest command, |r_i + u_i| <= sqrt(radius^2 - c_j^2), and within ``lim``; the
+    FOPI's conditional integration holds its integral at that bound. A command
+    still outside the disc (both components moved outward at once) is scaled back
+    onto it.
+
+    Returns:
+        (u, held): the correction (2,), deg, and each integrator's state before the
+        step (to undo the step when the IK refuses the pose).
+    """
+    held = [c.integrator.x for c in ctrls]
+    u = np.array(u_last, float)
+    for i, (c, ei) in enumerate(zip(ctrls, e)):
+        other = r[1 - i] + u[1 - i]
+        h = math.sqrt(max(radius * radius - other * other, 0.0)) if math.isfinite(radius) else math.inf
+        lo, hi = max(-h - r[i], -lim), min(h - r[i], lim)
+        if lo > hi:  # the fixed limit and the workspace leave nothing: the workspace's nearest end
+            lo = hi = (h - r[i]) if h - r[i] < -lim else (-h - r[i])
+        c.u_min, c.u_max = lo, hi
+        u[i] = c.update(float(ei))
+    cmd = r + u
+    norm = float(np.hypot(*cmd))
+    if norm > radius:
+        u = cmd * (radius * (1.0 - 1e-12) / norm) - r  # just inside: the IK's bound is inclusive
+    return u, held
 
 
 def _read_tilt(plant) -> tuple[tuple[float, float], np.ndarray]:

@@ -134,7 +134,7 @@ CLOSED_LOOP_GLOB = "spring-closed-loop/frontier_test_*gr.csv"
 
 #: The group's loop as the recordings show it (module docstring): thesis gains, a
 #: 20 ms period, engaged from the first sample, run for the recorded 5 s segment.
-GROUP_LOOP = OuterLoopConfig(period_s=0.02, engage_after_s=0.0, timeout_s=5.0,
+GROUP_LOOP = OuterLoopConfig(period_s=0.02, engage_after_s=0.0, timeout_s=5.0, correction_max_deg=8.0,
                              settle_tolerance_deg=NEVER_SETTLE_DEG, settle_hold_s=0.5)
 
 

@@ -12,6 +12,7 @@ import pytest
 from neckid.control.outer_loop import (OuterLoop, OuterLoopConfig, pose_from_tilt_deg, tilt_from_pose_deg)
 from neckid.errors import InputError
 from neckid.kinematics.imu import quaternion_from_pose
+from neckid.necks.geometry import Workspace
 from neckid.necks.limits import Limits
 from neckid.units import DEG2RAD
 
@@ -34,10 +35,11 @@ class PoseIK:
 
 
 class DistortedNeck:
-    """Reached tilt = 0.85 x commanded + (0.7, -0.4) deg, through a 0.5 s IMU lag."""
+    """Reached tilt = gain x commanded + offset (0.85, (0.7, -0.4) deg), through a 0.5 s IMU lag."""
 
-    def __init__(self, dt=0.01, tau=0.5):
+    def __init__(self, dt=0.01, tau=0.5, gain=0.85, offset=(0.7, -0.4)):
         self.t, self.dt, self.a = 0.0, dt, math.exp(-dt / tau)
+        self.gain, self.offset = gain, np.asarray(offset, float)
         self.cmd = np.zeros(2)
         self.y = np.zeros(2)
 
@@ -50,7 +52,7 @@ class DistortedNeck:
 
     def advance(self, duration):
         for _ in range(int(round(duration / self.dt))):
-            self.y = self.a * self.y + (1 - self.a) * (0.85 * self.cmd + np.array([0.7, -0.4]))
+            self.y = self.a * self.y + (1 - self.a) * (self.gain * self.cmd + self.offset)
             self.t += self.dt
 
     def read_encoders(self):
@@ -117,3 +119,74 @@ def test_loop_config_from_yaml(tmp_path):
     (tmp_path / "typo.yaml").write_text("kpp: 1.0\n")
     with pytest.raises(ConfigError, match="kpp"):
         load_outer_loop_config(tmp_path / "typo.yaml")
+
+
+class WorkspaceIK(PoseIK):
+    """PoseIK on a neck whose workspace (like every NeckGeometry's) says where it refuses: 30 deg."""
+
+    geometry = SimpleNamespace(limits=Limits(), workspace=Workspace(inclination_max_deg=30.0))
+
+
+def _tilt_error(run, target):
+    got = tilt_from_pose_deg(run.reached_inclination_deg, run.reached_orientation_deg)
+    return float(np.hypot(*(got - tilt_from_pose_deg(*target))))
+
+
+def test_an_open_loop_error_beyond_a_fixed_limit_is_still_corrected():
+    # gain 0.6: a 16 deg target at 20 deg orientation reaches 9.6 deg open loop, and the
+    # pose that reaches it (26.7 deg) is 10.7 deg away, 10.0 deg of it in x: more than a fixed 8 deg per
+    # component allows, well inside the 30 deg workspace.
+    target, neck_gain = (16.0, 20.0), 0.6
+    open_run = OuterLoop(WorkspaceIK(), OuterLoopConfig(enabled=False)).move_to(
+        DistortedNeck(gain=neck_gain, offset=(0, 0)), *target)
+    assert _tilt_error(open_run, target) > 6.0
+    cfg = OuterLoopConfig(kp=1.0, ki=2.0, timeout_s=20.0)
+    assert cfg.correction_max_deg is None  # the workspace bounds the correction by default
+    closed = OuterLoop(WorkspaceIK(), cfg).move_to(DistortedNeck(gain=neck_gain, offset=(0, 0)), *target)
+    assert closed.settled and _tilt_error(closed, target) < cfg.settle_tolerance_deg
+    assert closed.refused_corrections == 0
+    assert np.max(closed.commanded_deg[:, 0]) == pytest.approx(target[0] / neck_gain, abs=1.0)
+    # a fixed limit below the needed correction leaves the pose short, however long it runs
+    fixed = OuterLoop(WorkspaceIK(), OuterLoopConfig(kp=1.0, ki=2.0, timeout_s=20.0, correction_max_deg=8.0)).move_to(
+        DistortedNeck(gain=neck_gain, offset=(0, 0)), *target)
+    assert not fixed.settled and _tilt_error(fixed, target) > 1.0
+
+
+def test_an_unreachable_target_holds_the_workspace_edge_without_refusals():
+    # gain 0.7: 25 deg needs 35.7 deg, beyond the 30 deg workspace. The loop commands the
+    # edge (the closest reachable pose, 21 deg), never a pose the IK refuses, and does
+    # not wind up: a reachable target afterwards settles as fast as from a fresh start.
+    ik, cfg = WorkspaceIK(), OuterLoopConfig(kp=1.0, ki=2.0, timeout_s=8.0)
+    neck = DistortedNeck(gain=0.7, offset=(0, 0))
+    far = OuterLoop(ik, cfg).move_to(neck, 25.0, 200.0)
+    assert not far.settled and far.refused_corrections == 0
+    assert np.max(far.commanded_deg[:, 0]) <= 30.0
+    assert far.commanded_deg[-1, 0] == pytest.approx(30.0, abs=1e-6)
+    assert far.reached_inclination_deg == pytest.approx(0.7 * 30.0, abs=0.2)
+    assert far.reached_orientation_deg == pytest.approx(200.0, abs=0.5)
+
+
+class StiffeningNeck(DistortedNeck):
+    """Gain 0.7 until ``t_switch`` s, then 1.0 (a payload taken off): the pose first needs a
+    command beyond the IK's 30 deg, then only the target itself."""
+
+    def __init__(self, t_switch=5.0):
+        super().__init__(gain=0.7, offset=(0, 0))
+        self.t_switch = t_switch
+
+    def advance(self, duration):
+        super().advance(duration)
+        if self.t >= self.t_switch:
+            self.gain = 1.0
+
+
+def test_a_refused_correction_is_not_integrated():
+    # PoseIK names no workspace: the loop finds its bound only by the IK's refusals. A
+    # refused step is not integrated, so while the target is out of reach the correction
+    # stays near the last pose sent (30 deg) instead of winding up to the 50 deg limit; once
+    # the neck can reach the target the loop settles from there within a few seconds.
+    cfg = OuterLoopConfig(kp=1.0, ki=2.0, timeout_s=12.0, correction_max_deg=50.0)
+    run = OuterLoop(PoseIK(), cfg).move_to(StiffeningNeck(), 25.0, 0.0)
+    assert run.refused_corrections > 0
+    assert np.max(run.commanded_deg[:, 0]) <= 30.0
+    assert run.settled and abs(run.reached_inclination_deg - 25.0) < cfg.settle_tolerance_deg
