@@ -17,18 +17,21 @@ Safety. The loop never sends a motor angle of its own: each corrected pose goes
 through the IK, so the IK's workspace and domain checks and
 :func:`neckid.necks.limits.validate_motor_angles` see every target, as in an
 open-loop run. A corrected pose the IK refuses is not sent; the previous one is
-held, the refusal counted and the step's integration undone (anti-windup).
+held and the refusal counted.
 
 Limits. What bounds a correction is the IK's workspace, not a fixed angle: the
 pose commanded to the IK stays within the workspace's inclination
 (``geometry.workspace.inclination_max_deg``, a disc in tilt coordinates; thesis
-Section 3.1: 40 deg), which any IK refuses beyond. Each step the two FOPIs are
-limited to the part of that disc left by the other component's command, and
-their conditional integration is the anti-windup; a command that still lands
-outside (the components move together) is scaled back onto the disc. So a model
+Section 3.1: 40 deg), beyond which any IK refuses. A correction that lands
+outside is scaled back onto the disc. Anti-windup is by tracking: whenever the
+correction sent differs from the FOPIs' output (scaled back, or refused and
+held), their integrals are set to give the one sent, so the loop winds up no
+error it cannot act on, while the error's component along the edge still moves
+the command along it (towards the closest pose the IK can reach). So a model
 whose open-loop error is large is corrected as far as the workspace allows; a
-fixed limit (``correction_max_deg``, None by default) below that error would
-leave the pose short of its target however long the loop runs.
+fixed limit (``correction_max_deg``, None by default; the FOPIs' own
+conditional integration) below that error leaves the pose short of its target
+however long the loop runs.
 
 Sequence per target: the IK's own motor angles are sent first (feed-forward);
 the loop engages ``engage_after_s`` later (the IMU's filter lags by about 0.5 s,
@@ -68,8 +71,15 @@ from neckid.kinematics.imu import pose_from_quaternion
 from neckid.necks.limits import validate_motor_angles
 from neckid.units import DEG2RAD, RAD2DEG
 
-__all__ = ["OuterLoopConfig", "load_outer_loop_config", "OuterLoop", "PoseRun", "THESIS_OUTER_LOOP", "tilt_from_pose_deg",
-           "pose_from_tilt_deg"]
+__all__ = [
+    "THESIS_OUTER_LOOP",
+    "OuterLoop",
+    "OuterLoopConfig",
+    "PoseRun",
+    "load_outer_loop_config",
+    "pose_from_tilt_deg",
+    "tilt_from_pose_deg",
+]
 
 #: The thesis's outer-loop FOPI (Section 6.4.1): crossover 20 rad/s, phase margin 45 deg.
 THESIS_OUTER_LOOP = {"kp": 2.99, "ki": 22.744, "lam": 0.9, "crossover_rad_s": 20.0}
@@ -206,9 +216,9 @@ class OuterLoop:
         r = tilt_from_pose_deg(inc_t, ori_t)
         plant.command(theta)
         t0 = float(plant.time_s)
-        n_hold = max(1, int(round(cfg.settle_hold_s / cfg.period_s)))
-        n_max = int(math.ceil(cfg.timeout_s / cfg.period_s))
-        n_engage = int(round(cfg.engage_after_s / cfg.period_s))
+        n_hold = max(1, round(cfg.settle_hold_s / cfg.period_s))
+        n_max = math.ceil(cfg.timeout_s / cfg.period_s)
+        n_engage = round(cfg.engage_after_s / cfg.period_s)
         ctrls = None
         u_sent = np.zeros(2)
         radius = _workspace_radius_deg(self.ik)
@@ -254,20 +264,19 @@ class OuterLoop:
                              for _ in range(2)]
                     for c, ek in zip(ctrls, e):
                         c.start(float(ek), 0.0)
-                u, held_before = _correct(ctrls, e, r, u_sent, radius, lim)
+                u, limited = _correct(ctrls, e, r, radius)
                 want = pose_from_tilt_deg(r + u)
                 try:
                     th = self._motor_angles(want[0], want[1], payload_kg)
                 except InputError:
-                    # refused by the IK (its domain, the motor limits): hold the last pose, and
-                    # undo this step's integration so the refusal does not wind the loop up
+                    # refused by the IK (its domain, the motor limits): hold the last pose
                     refused += 1
-                    for c, x in zip(ctrls, held_before):
-                        c.integrator.x = x
-                    u = u_sent
+                    u, limited = u_sent, True
                 else:
                     plant.command(th)
                     cmd = want
+                if limited:
+                    _track(ctrls, e, u)
                 u_sent = u
             times.append(float(plant.time_s))
             meas.append((m_inc, m_ori))
@@ -325,34 +334,35 @@ def _workspace_radius_deg(ik) -> float:
     return float(getattr(ws, "inclination_max_deg", math.inf))
 
 
-def _correct(ctrls, e, r, u_last, radius: float, lim: float) -> tuple[np.ndarray, list[float]]:
-    """One FOPI step per tilt component, the commanded tilt r + u kept within the disc of ``radius``.
-
-    Component i may move within what the disc leaves at the other component's
-    latest command, |r_i + u_i| <= sqrt(radius^2 - c_j^2), and within ``lim``; the
-    FOPI's conditional integration holds its integral at that bound. A command
-    still outside the disc (both components moved outward at once) is scaled back
-    onto it.
+def _correct(ctrls, e, r, radius: float) -> tuple[np.ndarray, bool]:
+    """One FOPI step per tilt component; the commanded tilt r + u scaled back onto the
+    workspace disc of ``radius`` when it lands outside.
 
     Returns:
-        (u, held): the correction (2,), deg, and each integrator's state before the
-        step (to undo the step when the IK refuses the pose).
+        (u, limited): the correction (2,), deg, and whether it was scaled back (then
+        :func:`_track` makes the integrators take it up).
     """
-    held = [c.integrator.x for c in ctrls]
-    u = np.array(u_last, float)
-    for i, (c, ei) in enumerate(zip(ctrls, e)):
-        other = r[1 - i] + u[1 - i]
-        h = math.sqrt(max(radius * radius - other * other, 0.0)) if math.isfinite(radius) else math.inf
-        lo, hi = max(-h - r[i], -lim), min(h - r[i], lim)
-        if lo > hi:  # the fixed limit and the workspace leave nothing: the workspace's nearest end
-            lo = hi = (h - r[i]) if h - r[i] < -lim else (-h - r[i])
-        c.u_min, c.u_max = lo, hi
-        u[i] = c.update(float(ei))
+    u = np.array([c.update(float(ei)) for c, ei in zip(ctrls, e)])
     cmd = r + u
     norm = float(np.hypot(*cmd))
-    if norm > radius:
-        u = cmd * (radius * (1.0 - 1e-12) / norm) - r  # just inside: the IK's bound is inclusive
-    return u, held
+    if norm <= radius:
+        return u, False
+    return cmd * (radius * (1.0 - 1e-12) / norm) - r, True  # just inside: the IK's bound is inclusive
+
+
+def _track(ctrls, e, u) -> None:
+    """Anti-windup by tracking: each FOPI's integral is set so that its output is the
+    correction actually sent, ``u`` (a limited or a refused one).
+
+    Only the part of a step that moved the command is kept, so the loop integrates no
+    error it cannot act on, yet a correction pressed against the workspace's edge still
+    slides along it (the component of the error along the edge moves the command),
+    where two per-component limits would lock it in place.
+    """
+    for c, ei, ui in zip(ctrls, e, u):
+        if c.ki > 0.0:
+            c.integrator.x = (float(ui) - c.kp * float(ei)) / c.ki
+        c.output = float(ui)
 
 
 def _read_tilt(plant) -> tuple[tuple[float, float], np.ndarray]:

@@ -9,7 +9,12 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from neckid.control.outer_loop import (OuterLoop, OuterLoopConfig, pose_from_tilt_deg, tilt_from_pose_deg)
+from neckid.control.outer_loop import (
+    OuterLoop,
+    OuterLoopConfig,
+    pose_from_tilt_deg,
+    tilt_from_pose_deg,
+)
 from neckid.errors import InputError
 from neckid.kinematics.imu import quaternion_from_pose
 from neckid.necks.geometry import Workspace
@@ -35,11 +40,14 @@ class PoseIK:
 
 
 class DistortedNeck:
-    """Reached tilt = gain x commanded + offset (0.85, (0.7, -0.4) deg), through a 0.5 s IMU lag."""
+    """Reached tilt = gain x (commanded turned by ``turn_deg``) + offset (0.85, 0, (0.7, -0.4) deg),
+    through a 0.5 s IMU lag."""
 
-    def __init__(self, dt=0.01, tau=0.5, gain=0.85, offset=(0.7, -0.4)):
+    def __init__(self, dt=0.01, tau=0.5, gain=0.85, offset=(0.7, -0.4), turn_deg=0.0):
         self.t, self.dt, self.a = 0.0, dt, math.exp(-dt / tau)
         self.gain, self.offset = gain, np.asarray(offset, float)
+        c, s = math.cos(turn_deg * DEG2RAD), math.sin(turn_deg * DEG2RAD)
+        self.turn = np.array([[c, -s], [s, c]])
         self.cmd = np.zeros(2)
         self.y = np.zeros(2)
 
@@ -51,8 +59,8 @@ class DistortedNeck:
         self.cmd = np.asarray(theta, float)[:2] / DEG2RAD
 
     def advance(self, duration):
-        for _ in range(int(round(duration / self.dt))):
-            self.y = self.a * self.y + (1 - self.a) * (self.gain * self.cmd + self.offset)
+        for _ in range(round(duration / self.dt)):
+            self.y = self.a * self.y + (1 - self.a) * (self.gain * self.turn @ self.cmd + self.offset)
             self.t += self.dt
 
     def read_encoders(self):
@@ -164,6 +172,23 @@ def test_an_unreachable_target_holds_the_workspace_edge_without_refusals():
     assert far.commanded_deg[-1, 0] == pytest.approx(30.0, abs=1e-6)
     assert far.reached_inclination_deg == pytest.approx(0.7 * 30.0, abs=0.2)
     assert far.reached_orientation_deg == pytest.approx(200.0, abs=0.5)
+
+
+def test_an_unreachable_target_slides_along_the_edge():
+    # The neck turns every pose by -20 deg and reaches 0.7 of it: 25 deg at 200 deg is out of
+    # reach. The command hits the 30 deg edge with the error pointing outward in both tilt
+    # components (a box limit per component would hold it there) and slides along the edge
+    # until the error is normal to it: the loop's rest point there, a pose closer to the target.
+    cfg = OuterLoopConfig(kp=1.0, ki=2.0, timeout_s=15.0)
+    far = OuterLoop(WorkspaceIK(), cfg).move_to(DistortedNeck(gain=0.7, offset=(0, 0), turn_deg=-20.0), 25.0, 200.0)
+    assert not far.settled and far.refused_corrections == 0
+    on_edge = np.flatnonzero(far.commanded_deg[:, 0] > 30.0 - 1e-6)
+    assert on_edge.size and far.commanded_deg[-1, 0] == pytest.approx(30.0, abs=1e-6)
+    first, last = far.commanded_deg[on_edge[0], 1], far.commanded_deg[-1, 1]
+    assert last > first + 2.0
+    error = tilt_from_pose_deg(25.0, 200.0) - tilt_from_pose_deg(*far.measured_deg[-1])
+    assert math.degrees(math.atan2(error[1], error[0])) % 360.0 == pytest.approx(last, abs=1.0)
+    assert abs(far.reached_orientation_deg - 200.0) < abs(far.measured_deg[on_edge[0], 1] - 200.0)
 
 
 class StiffeningNeck(DistortedNeck):
