@@ -39,7 +39,8 @@ def _run(args) -> int:
                      train_configs=None if args.train_config is None else tuple(args.train_config),
                      epochs=args.epochs, eval_poses=args.eval_poses,
                      payloads_kg=None if args.payload is None else tuple(args.payload),
-                     collect_orientation_step_deg=args.collect_orientation_step,
+                     **({} if args.collect_orientation_step is None
+                        else {"collect_orientation_step_deg": args.collect_orientation_step}),
                      loop_config=args.loop_config, bus_config=args.bus_config, workers=args.workers,
                      force=args.force)
     summary = run_demo(cfg, progress=not args.json)
@@ -69,8 +70,8 @@ def register(sub) -> None:
     p.add_argument("--payload", type=payload_list("--payload"), default=None, metavar="KG,KG,...",
                    help="evaluation payloads in kg (default 0,0.5,1; 0,1 with --quick)")
     p.add_argument("--collect-orientation-step", type=int_arg("--collect-orientation-step", 5, 120),
-                   default=20, metavar="DEG",
-                   help="orientation step of the collection grid, 5..120 deg (default 20; the thesis's 10)")
+                   default=None, metavar="DEG",
+                   help="orientation step of the collection grid, 5..120 deg (default 10, the thesis's)")
     p.add_argument("--loop-config", default="outer-loop-twin", metavar="NAME|FILE.yaml",
                    help="outer-loop gains and settle criterion: a configs/control/ name or a YAML file "
                         "(default outer-loop-twin)")

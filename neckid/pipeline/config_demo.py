@@ -36,8 +36,12 @@ class DemoConfig:
         epochs: overrides every train config's epochs (None: keep them).
         eval_poses: random evaluation poses (default 4; 1 with ``quick``).
         payloads_kg: the evaluation payloads (default 0, 0.5, 1 kg; 0, 1 with ``quick``).
-        collect_orientation_step_deg: the collection grid's orientation step (the
-            thesis's grid, Section 5.3, has 10 deg; the demo 20 deg by default).
+        collect_orientation_step_deg: the collection grid's orientation step:
+            10 deg, the thesis's grid (Section 5.3.1: 36 orientations at each of 7
+            inclinations). A coarser grid halves the data the thesis's scikit-learn
+            networks see per epoch, and they underfit: on 20 deg steps the simple MLP
+            of Table 5.1 reaches a validation RMSE of 44 deg (12 deg on the thesis's
+            grid) and the outer loop cannot bring it to two of the four poses.
         loop_config: the outer loop's gains and settle criterion: a name in
             ``configs/control`` or a YAML path.
         bus_config: the simulated drives' bus (SYNC period ...): a name in
@@ -56,7 +60,7 @@ class DemoConfig:
     epochs: PosInt | None = None
     eval_poses: PosInt | None = None
     payloads_kg: Annotated[tuple[NonNegFloat, ...], Field(min_length=1)] | None = None
-    collect_orientation_step_deg: Annotated[int, Field(strict=True, ge=5, le=120)] = 20
+    collect_orientation_step_deg: Annotated[int, Field(strict=True, ge=5, le=120)] = 10
     loop_config: Annotated[Str, Field(min_length=1)] = "outer-loop-twin"
     bus_config: Annotated[Str, Field(min_length=1)] = "virtual-bus"
     workers: Annotated[int, Field(strict=True, ge=1, le=64)] = 2

@@ -6,8 +6,8 @@ virtual bus (the host code of ``neckid deploy``):
 
 1. **kinematics**: every preset's analytical IK over the workspace and back
    through its DK (round-trip error), with a PNG of the motor angles;
-2. **collect**: the data-collection grid (Section 5.3; 7 inclinations x 18
-   orientations by default, the thesis has 36) commanded with the analytical IK
+2. **collect**: the data-collection grid (Section 5.3.1; 7 inclinations x 36
+   orientations by default, the thesis's) commanded with the analytical IK
    through the CAN stack and recorded as an MCAP log in ROS 2 types;
 3. **dataset**: the log read back, the IMU-settling transient dropped, a 70/30
    split grouped by commanded pose;

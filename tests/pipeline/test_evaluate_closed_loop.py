@@ -163,3 +163,34 @@ def _one_pose_yaml(tmp_path):
     p.write_text("description: one pose\nkind: poses\nposes_deg:\n  - [15, 45]\ndwell_s: 1.0\n"
                  "sample_rate_hz: 50\npayload_kg: 0.0\n")
     return p
+
+
+class StiffModelIK:
+    """The analytical IK of a neck model that bends 0.7 times as far as asked: every pose is
+    commanded at 0.7 of its inclination (a model far stiffer than the neck)."""
+
+    def __init__(self, ik):
+        self._ik = ik
+
+    def __getattr__(self, name):
+        return getattr(self._ik, name)
+
+    def motor_angles(self, inclination_deg, orientation_deg, payload_kg=None):
+        return self._ik.motor_angles(0.7 * np.asarray(inclination_deg, float), orientation_deg, payload_kg)
+
+
+def test_outer_loop_corrects_an_ik_that_misses_by_more_than_8_deg(models):
+    # 22 deg is reached at about 14 deg open loop: the pose that reaches it lies about 12 deg
+    # (in the tilt vector) beyond the target, inside the 40 deg workspace. The loop's
+    # correction is bounded by the workspace, not by a fixed angle, so it gets there.
+    g, iks = models
+    stiff = {"stiff": StiffModelIK(iks["analytical"])}
+    traj = _traj([[22.0, 100.0]])
+    open_poses, _ = evaluate_closed_loop(g, stiff, traj, payloads_kg=(0.0,), hardware_config=FAST_BUS)
+    assert open_poses["inclination_error_deg"].iloc[0] < -6.0
+    cfg = dataclasses.replace(TWIN_LOOP, timeout_s=20.0)
+    poses, _ = evaluate_closed_loop(g, stiff, traj, payloads_kg=(0.0,), outer_loop=True, hardware_config=FAST_BUS,
+                                    loop_config=cfg)
+    assert poses["settled"].all() and (poses["refused_corrections"] == 0).all()
+    assert abs(poses["inclination_error_deg"].iloc[0]) < 0.5
+    assert abs(poses["orientation_error_deg"].iloc[0]) < 2.0
