@@ -27,7 +27,8 @@ outside is scaled back onto the disc. Anti-windup is by tracking: whenever the
 correction sent differs from the FOPIs' output (scaled back, or refused and
 held), their integrals are set to give the one sent, so the loop winds up no
 error it cannot act on, while the error's component along the edge still moves
-the command along it (towards the closest pose the IK can reach). So a model
+the command along it, until the error is normal to the edge (the pose closest to
+the target when the neck reaches what it is commanded, up to a gain). So a model
 whose open-loop error is large is corrected as far as the workspace allows; a
 fixed limit (``correction_max_deg``, None by default; the FOPIs' own
 conditional integration) below that error leaves the pose short of its target

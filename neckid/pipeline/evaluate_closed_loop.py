@@ -21,8 +21,9 @@ from __future__ import annotations
 import contextlib
 import itertools
 import json
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
-from typing import Any, Iterator, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -30,7 +31,12 @@ import pandas as pd
 from neckid.control.outer_loop import OuterLoop, OuterLoopConfig
 from neckid.errors import InputError
 
-__all__ = ["virtual_can_neck", "evaluate_closed_loop", "summarise", "plot_closed_loop", "write_results",
+__all__ = [
+    "evaluate_closed_loop",
+    "plot_closed_loop",
+    "summarise",
+    "virtual_can_neck",
+    "write_results",
 ]
 
 _channels = itertools.count()
@@ -107,9 +113,13 @@ def evaluate_closed_loop(geometry, models: Mapping[str, Any], trajectory, *,
             for k, (inc, ori) in enumerate(zip(traj.inclination_deg, traj.orientation_deg)):
                 row = {"model": label, "payload_kg": payload, "outer_loop": cfg.enabled, "pose_id": k,
                        "target_inclination_deg": float(inc), "target_orientation_deg": float(ori) % 360.0}
+                t_before = float(neck.time_s)
                 try:
                     run = loop.move_to(neck, float(inc), float(ori), payload_arg)
-                except InputError as exc:  # the IK refused the target: nothing was sent
+                except InputError as exc:
+                    if float(neck.time_s) != t_before:
+                        raise  # raised during the run (the neck moved): a fault, not a refused target
+                    # the IK refused the target: nothing was sent
                     row.update(refused=True, reason=str(exc), reached_inclination_deg=np.nan,
                                reached_orientation_deg=np.nan, settled=False, settling_time_s=np.nan,
                                refused_corrections=0)
@@ -161,7 +171,7 @@ def summarise(poses: pd.DataFrame) -> list[dict[str, Any]]:
 
         out.append({
             "model": label, "payload_kg": float(payload), "outer_loop": bool(g["outer_loop"].iloc[0]),
-            "poses": int(len(g)), "poses_refused": int(g["refused"].sum()),
+            "poses": len(g), "poses_refused": int(g["refused"].sum()),
             "poses_settled": int(ok["settled"].sum()),
             "inclination_mean_abs_error_deg": stat(np.mean, np.abs(inc)),
             "inclination_max_abs_error_deg": stat(np.max, np.abs(inc)),

@@ -7,17 +7,18 @@ neither the twin's rod nor its IMU, so it must lose at 1 kg.
 """
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from neckid.control.outer_loop import OuterLoopConfig
 from neckid.hardware.config import HardwareConfig
 from neckid.ik import analytical_ik
 from neckid.necks import get_neck
 from neckid.outputs import MARKER_NAME, output_folder
 from neckid.pipeline.evaluate_closed_loop import evaluate_closed_loop, summarise, write_results
 from neckid.trajectories import Trajectory
-from neckid.control.outer_loop import OuterLoopConfig
 
 PAYLOAD = 1.0
 
@@ -83,7 +84,7 @@ def test_learned_ik_beats_analytical_at_1_kg(models, tmp_path):
         doc = write_results(poses, trace, summarise(poses), work, {"neck": g.name}, final=out)
     assert (out / MARKER_NAME).exists()
     for p in doc["files"]["plots"]:
-        assert open(p, "rb").read(8) == b"\x89PNG\r\n\x1a\n"
+        assert Path(p).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 # The thesis's outer-loop gains (crossover 20 rad/s) assume a faster sensor than the twin's
@@ -194,3 +195,26 @@ def test_outer_loop_corrects_an_ik_that_misses_by_more_than_8_deg(models):
     assert poses["settled"].all() and (poses["refused_corrections"] == 0).all()
     assert abs(poses["inclination_error_deg"].iloc[0]) < 0.5
     assert abs(poses["orientation_error_deg"].iloc[0]) < 2.0
+
+
+def test_an_input_error_during_a_run_is_a_fault_not_a_refused_target(monkeypatch):
+    # A refused target moves nothing (OuterLoop.move_to checks it first); an InputError once
+    # the neck has moved (here a stand-in for the twin refusing a motor past its limit) is a
+    # fault of the run and must not be reported as a refused pose.
+    from neckid.control import outer_loop
+    from neckid.errors import InputError
+
+    def move_then_fail(self, plant, *args, **kwargs):
+        plant.advance(0.1)
+        raise InputError("motor angle 1 = 8.05 rad: beyond the neck's position limit of +-8.0 rad")
+
+    g = get_neck("thesis-soft")
+    monkeypatch.setattr(outer_loop.OuterLoop, "move_to", move_then_fail)
+    with pytest.raises(InputError, match="position limit"):
+        evaluate_closed_loop(g, {"cc": analytical_ik(g)}, _traj([[10.0, 0.0]]), payloads_kg=(0.0,),
+                             hardware_config=FAST_BUS)
+    # a target the IK refuses is still a refused row
+    monkeypatch.undo()
+    poses, _ = evaluate_closed_loop(g, {"cc": analytical_ik(g)}, _traj([[10.0, 0.0], [45.0, 0.0]]),
+                                    payloads_kg=(0.0,), hardware_config=FAST_BUS)
+    assert poses["refused"].tolist() == [False, True]
