@@ -41,7 +41,8 @@ class DemoConfig:
             inclinations). A coarser grid halves the data the thesis's scikit-learn
             networks see per epoch, and they underfit: on 20 deg steps the simple MLP
             of Table 5.1 reaches a validation RMSE of 44 deg (12 deg on the thesis's
-            grid) and the outer loop cannot bring it to two of the four poses.
+            grid), and two of the demo's four targets lie out of its reach: commanded
+            anywhere in the workspace, the neck gets no closer than 9 and 14 deg.
         loop_config: the outer loop's gains and settle criterion: a name in
             ``configs/control`` or a YAML path.
         bus_config: the simulated drives' bus (SYNC period ...): a name in
