@@ -17,9 +17,22 @@ Safety. The loop never sends a motor angle of its own: each corrected pose goes
 through the IK, so the IK's workspace and domain checks and
 :func:`neckid.necks.limits.validate_motor_angles` see every target, as in an
 open-loop run. A corrected pose the IK refuses is not sent; the previous one is
-held and the refusal counted. The correction is limited to
-``correction_max_deg`` per component, with the FOPI's conditional integration as
-anti-windup.
+held and the refusal counted.
+
+Limits. What bounds a correction is the IK's workspace, not a fixed angle: the
+pose commanded to the IK stays within the workspace's inclination
+(``geometry.workspace.inclination_max_deg``, a disc in tilt coordinates; thesis
+Section 3.1: 40 deg), beyond which any IK refuses. A correction that lands
+outside is scaled back onto the disc. Anti-windup is by tracking: whenever the
+correction sent differs from the FOPIs' output (scaled back, or refused and
+held), their integrals are set to give the one sent, so the loop winds up no
+error it cannot act on, while the error's component along the edge still moves
+the command along it, until the error is normal to the edge (the pose closest to
+the target when the neck reaches what it is commanded, up to a gain). So a model
+whose open-loop error is large is corrected as far as the workspace allows; a
+fixed limit (``correction_max_deg``, None by default; the FOPIs' own
+conditional integration) below that error leaves the pose short of its target
+however long the loop runs.
 
 Sequence per target: the IK's own motor angles are sent first (feed-forward);
 the loop engages ``engage_after_s`` later (the IMU's filter lags by about 0.5 s,
@@ -59,8 +72,15 @@ from neckid.kinematics.imu import pose_from_quaternion
 from neckid.necks.limits import validate_motor_angles
 from neckid.units import DEG2RAD, RAD2DEG
 
-__all__ = ["OuterLoopConfig", "load_outer_loop_config", "OuterLoop", "PoseRun", "THESIS_OUTER_LOOP", "tilt_from_pose_deg",
-           "pose_from_tilt_deg"]
+__all__ = [
+    "THESIS_OUTER_LOOP",
+    "OuterLoop",
+    "OuterLoopConfig",
+    "PoseRun",
+    "load_outer_loop_config",
+    "pose_from_tilt_deg",
+    "tilt_from_pose_deg",
+]
 
 #: The thesis's outer-loop FOPI (Section 6.4.1): crossover 20 rad/s, phase margin 45 deg.
 THESIS_OUTER_LOOP = {"kp": 2.99, "ki": 22.744, "lam": 0.9, "crossover_rad_s": 20.0}
@@ -74,6 +94,8 @@ class OuterLoopConfig:
     sample period (a whole number of the plant's steps: SYNC periods on the bus);
     ``enabled`` False runs the same sequence open loop (feed-forward only), which is
     how an evaluation without the outer loop measures the settled pose.
+    ``correction_max_deg`` bounds each tilt component of the correction on top of
+    the workspace (None: the workspace alone, see the module docstring).
     ``settle_method``, ``imu_time_constant_s`` and ``rest_velocity_rad_s`` select and
     parametrise the open-loop settle test (see the module docstring); at rest it reads
     the IMU every ``settle_sample_s`` (its 100 Hz; a plant that steps coarser, a
@@ -86,7 +108,7 @@ class OuterLoopConfig:
     crossover_rad_s: PosFloat = THESIS_OUTER_LOOP["crossover_rad_s"]
     period_s: PosFloat = 0.05
     engage_after_s: NonNegFloat = 1.0
-    correction_max_deg: PosFloat = 8.0
+    correction_max_deg: PosFloat | None = None
     settle_tolerance_deg: PosFloat = 0.2
     settle_hold_s: PosFloat = 0.5
     timeout_s: PosFloat = 10.0
@@ -195,10 +217,12 @@ class OuterLoop:
         r = tilt_from_pose_deg(inc_t, ori_t)
         plant.command(theta)
         t0 = float(plant.time_s)
-        n_hold = max(1, int(round(cfg.settle_hold_s / cfg.period_s)))
-        n_max = int(math.ceil(cfg.timeout_s / cfg.period_s))
-        n_engage = int(round(cfg.engage_after_s / cfg.period_s))
+        n_hold = max(1, round(cfg.settle_hold_s / cfg.period_s))
+        n_max = math.ceil(cfg.timeout_s / cfg.period_s)
+        n_engage = round(cfg.engage_after_s / cfg.period_s)
         ctrls = None
+        u_sent = np.zeros(2)
+        radius = _workspace_radius_deg(self.ik)
         cmd = (inc_t, ori_t)
         refused = 0
         times, meas, cmds, tilts = [], [], [], []
@@ -235,21 +259,26 @@ class OuterLoop:
             e = r - m
             if cfg.enabled and k >= n_engage:
                 if ctrls is None:  # bumpless: the first update returns zero correction
-                    lim = cfg.correction_max_deg
+                    lim = math.inf if cfg.correction_max_deg is None else cfg.correction_max_deg
                     ctrls = [FOPI(cfg.kp, cfg.ki, cfg.lam, cfg.period_s, u_min=-lim, u_max=lim,
                                   omega_rad_s=min(cfg.crossover_rad_s, 0.5 * math.pi / cfg.period_s))
                              for _ in range(2)]
                     for c, ek in zip(ctrls, e):
                         c.start(float(ek), 0.0)
-                u = np.array([c.update(float(ek)) for c, ek in zip(ctrls, e)])
+                u, limited = _correct(ctrls, e, r, radius)
                 want = pose_from_tilt_deg(r + u)
                 try:
                     th = self._motor_angles(want[0], want[1], payload_kg)
                 except InputError:
-                    refused += 1  # outside the IK's workspace or the limits: hold the last pose
+                    # refused by the IK (its domain, the motor limits): hold the last pose
+                    refused += 1
+                    u, limited = u_sent, True
                 else:
                     plant.command(th)
                     cmd = want
+                if limited:
+                    _track(ctrls, e, u)
+                u_sent = u
             times.append(float(plant.time_s))
             meas.append((m_inc, m_ori))
             cmds.append(cmd)
@@ -298,6 +327,43 @@ class OuterLoop:
                        commanded_deg=np.asarray(cmds), reached_inclination_deg=reached[0],
                        reached_orientation_deg=reached[1], settled=settled_at is not None,
                        settling_time_s=settling, refused_corrections=refused, outer_loop=cfg.enabled)
+
+
+def _workspace_radius_deg(ik) -> float:
+    """The largest inclination the IK takes (its geometry's workspace), deg; inf if it names none."""
+    ws = getattr(getattr(ik, "geometry", None), "workspace", None)
+    return float(getattr(ws, "inclination_max_deg", math.inf))
+
+
+def _correct(ctrls, e, r, radius: float) -> tuple[np.ndarray, bool]:
+    """One FOPI step per tilt component; the commanded tilt r + u scaled back onto the
+    workspace disc of ``radius`` when it lands outside.
+
+    Returns:
+        (u, limited): the correction (2,), deg, and whether it was scaled back (then
+        :func:`_track` makes the integrators take it up).
+    """
+    u = np.array([c.update(float(ei)) for c, ei in zip(ctrls, e)])
+    cmd = r + u
+    norm = float(np.hypot(*cmd))
+    if norm <= radius:
+        return u, False
+    return cmd * (radius * (1.0 - 1e-12) / norm) - r, True  # just inside: the IK's bound is inclusive
+
+
+def _track(ctrls, e, u) -> None:
+    """Anti-windup by tracking: each FOPI's integral is set so that its output is the
+    correction actually sent, ``u`` (a limited or a refused one).
+
+    Only the part of a step that moved the command is kept, so the loop integrates no
+    error it cannot act on, yet a correction pressed against the workspace's edge still
+    slides along it (the component of the error along the edge moves the command),
+    where two per-component limits would lock it in place.
+    """
+    for c, ei, ui in zip(ctrls, e, u):
+        if c.ki > 0.0:
+            c.integrator.x = (float(ui) - c.kp * float(ei)) / c.ki
+        c.output = float(ui)
 
 
 def _read_tilt(plant) -> tuple[tuple[float, float], np.ndarray]:
