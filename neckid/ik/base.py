@@ -287,7 +287,7 @@ class InverseKinematics(abc.ABC):
         out = self._motor_angles(*poses)
         if out.ndim != 2 or out.shape[1] != 3:  # a bug of the model, not of the input
             raise RuntimeError(f"{self.model_kind}: motor angles of shape {out.shape}, not (n, 3)")
-        validate_motor_angles(out, self.geometry.limits)
+        validate_motor_angles(out, self.geometry.limits, copy=False)  # out is the model's own
         if np.ndim(inclination_deg) == 0 and np.ndim(orientation_deg) == 0 and np.ndim(payload_kg) == 0:
             return out[0]
         return out

@@ -52,6 +52,10 @@ _BLAS_SINGLE_THREAD_MNK = 983_040
 #: the L1/L2 caches. Measured on one thread: 192 to 384 rows take the same time
 #: (within 5 %), 128 rows 10 % more (per-call overhead).
 _CHUNK_MNK = _BLAS_SINGLE_THREAD_MNK * 2 // 3
+#: A thread's block buffers (every layer's activations for one block of rows) stay
+#: within half of a 2 MiB L2 cache: measured on one thread of a (50, 50, 50) net, 2 to
+#: 4 chunks of 256 rows per block take 5 % less time than 1, 8 chunks 5 % more.
+_BLOCK_BYTES = 1 << 20
 #: Fewest rows worth a thread of their own.
 _ROWS_PER_THREAD = 16384
 
@@ -194,14 +198,16 @@ class CompiledMLP:
         weights, biases: ``x @ W + b`` layout (fold scaling in first with :func:`fold_affine`).
         activation: a key of :data:`ACTIVATIONS`.
         batch_dtype: ``"float64"`` or ``"float32"`` (faster, about 1e-6 relative error).
-        chunk: rows per batch chunk (None: every layer product well below OpenBLAS's
-            threading threshold, see :data:`_CHUNK_MNK`).
+        chunk: columns per batch product (None: every layer product well below
+            OpenBLAS's threading threshold, see :data:`_CHUNK_MNK`).
+        block_chunks: chunks per block, the rows one numpy call of a layer covers
+            (None: the block's buffers fill :data:`_BLOCK_BYTES`).
         threads: threads for large batches (None: the CPUs this process may use).
 
     Both paths store every layer as ``W^T`` with the bias as an extra column
     (shape (n_out_k, n_in_k + 1)) and every activation buffer with a trailing
     row of ones, so that one BLAS product computes ``W^T h + b`` (no separate
-    bias pass). A batch runs feature-major: a chunk of m poses is the buffer
+    bias pass). A batch runs feature-major: a block of m poses is the buffer
     (n_k + 1, m), the activation runs on its contiguous first n_k rows.
 
     Single pose: write the features into :attr:`x_one` (``x_one[:n_in]``) and call
@@ -214,7 +220,7 @@ class CompiledMLP:
 
     def __init__(self, weights: Sequence[np.ndarray], biases: Sequence[np.ndarray],
                  activation: str, batch_dtype: str = "float64", chunk: int | None = None,
-                 threads: int | None = None) -> None:
+                 threads: int | None = None, block_chunks: int | None = None) -> None:
         check_activation(activation)
         if batch_dtype not in ("float64", "float32"):
             raise ConfigError(f"batch_dtype: expected float64 or float32, got {batch_dtype!r}")
@@ -246,7 +252,13 @@ class CompiledMLP:
         self._last = (wt[-1], prev)
         self._tmp = [np.zeros(w.shape[0]) for w in wt[:-1]]
         self.dtype = np.dtype(batch_dtype)
-        self._wt = [np.ascontiguousarray(w, dtype=self.dtype) for w in wt[:-1]]
+        # Fortran order: OpenBLAS's small-matrix kernel for W^T h with W^T stored
+        # transposed runs 5 - 10 % faster at these shapes (measured, float64 and float32)
+        self._wt = [np.asfortranarray(w, dtype=self.dtype) for w in wt[:-1]]
+        col_bytes = self.dtype.itemsize * (self.n_in + 1 + sum(
+            (w.shape[0] + 1) * (2 if self._kind == "elu" else 1) for w in wt[:-1]))
+        self.block_chunks = (int(block_chunks) if block_chunks is not None
+                             else max(1, _BLOCK_BYTES // (self.chunk * col_bytes)))
         # the output layer as (n_last + 1, n_out): chunk rows (m, n_last + 1) @ it = (m, n_out)
         self._wl = np.ascontiguousarray(wt[-1], dtype=self.dtype).T
 
@@ -297,70 +309,111 @@ class CompiledMLP:
         return res
 
     def forward_filled(self, n: int, fill: Callable[[int, int, np.ndarray], None]) -> np.ndarray:
-        """Outputs (n, n_out), float64, for features that ``fill`` writes chunk by chunk.
+        """Outputs (n, n_out), float64, for features that ``fill`` writes block by block.
 
         ``fill(s, e, xrows)`` writes the features of rows ``s:e`` into ``xrows``, of
         shape (n_in, e - s) and dtype ``batch_dtype`` (feature-major). It runs in the
         worker threads, so the features are made where they are used, in cache.
 
-        The rows are cut into chunks at fixed multiples of :attr:`chunk`; large
-        batches are shared by threads (numpy releases the GIL in matmul and ufuncs;
-        the calling thread is one of them) that take the next chunk as they finish
-        one, so that a thread the OS holds back on a busy machine does not hold the
-        others up. Each chunk is computed the same way whatever thread takes it:
-        the result does not depend on the number of threads.
+        The rows are cut into blocks of :attr:`block_chunks` products of :attr:`chunk`
+        columns, at fixed multiples of the block; large batches are shared by threads
+        (numpy releases the GIL in matmul and ufuncs; the calling thread is one of
+        them) that take the next block as they finish one, so that a thread the OS
+        holds back on a busy machine does not hold the others up. Each block is
+        computed the same way whatever thread takes it: the result does not depend on
+        the number of threads.
         """
         res = np.empty((n, self.n_out))
         if n:
-            n_chunks = -(-n // self.chunk)
-            workers = min(self.threads, max(1, n // _ROWS_PER_THREAD), n_chunks)
-            # next() on an itertools.count is atomic under the GIL: each chunk once
+            c = min(self.chunk, n)
+            rows = c * max(1, min(self.block_chunks, -(-n // c)))  # the block grid
+            n_blocks = -(-n // rows)
+            workers = min(self.threads, max(1, n // _ROWS_PER_THREAD), n_blocks)
+            # next() on an itertools.count is atomic under the GIL: each block once
             todo = itertools.count()
             if workers == 1:
-                self._work(fill, n, res, todo)
+                self._work(fill, n, c, rows, res, todo)
             else:
                 with ThreadPoolExecutor(workers - 1) as pool:
-                    futures = [pool.submit(self._work, fill, n, res, todo)
+                    futures = [pool.submit(self._work, fill, n, c, rows, res, todo)
                                for _ in range(workers - 1)]
-                    self._work(fill, n, res, todo)
+                    self._work(fill, n, c, rows, res, todo)
                     for f in futures:
                         f.result()
         return res
 
-    def _work(self, fill: Callable[[int, int, np.ndarray], None], n: int, res: np.ndarray,
-              todo: Iterator[int]) -> None:
-        """Chunks ``next(todo)`` of ``res`` until none is left, in buffers of this thread's own."""
+    def _work(self, fill: Callable[[int, int, np.ndarray], None], n: int, c: int, rows: int,
+              res: np.ndarray, todo: Iterator[int]) -> None:
+        """Blocks ``next(todo)`` of ``res`` until none is left, in buffers of this thread's own.
+
+        A block of ``rows`` = q ``c``-column products runs layer by layer: one
+        ``matmul`` per layer, over a (q, k, c) view of the block's buffers (numpy loops
+        over the q products inside, without the GIL, and each stays below OpenBLAS's
+        threading threshold), or over the whole block where even that product stays
+        below it (the first and last layers of a narrow input and output); then one
+        ufunc over the block. Eight calls into numpy per block of a three-layer net,
+        where a call per chunk and layer spent more of a core on Python than on
+        arithmetic at 256 columns. A partial last block runs chunk by chunk.
+        """
         dt = self.dtype
-        c = min(self.chunk, n)  # the chunk grid: multiples of self.chunk (one chunk if n is less)
-        n_in = self.n_in
-        xbuf = np.ones((n_in + 1, c), dtype=dt)
-        bufs = [np.ones((w.shape[0] + 1, c), dtype=dt) for w in self._wt]
-        tmps = [np.empty((w.shape[0], c), dtype=dt) if self._kind == "elu" else None
-                for w in self._wt]
+        n_in, q = self.n_in, rows // c
+        xbuf = np.ones((n_in + 1, rows), dtype=dt)
+        bufs = [np.ones((w.shape[0] + 1, rows), dtype=dt) for w in self._wt]
+        elu = self._kind == "elu"
+        tmps = [np.empty((w.shape[0], rows), dtype=dt) if elu else None for w in self._wt]
         wl = self._wl
-        # float32 outputs go through a chunk buffer into the float64 result
-        obuf = None if dt == np.float64 else np.empty((c, self.n_out), dtype=dt)
+        # float32 outputs go through a block buffer into the float64 result
+        obuf = None if dt == np.float64 else np.empty((rows, self.n_out), dtype=dt)
+
+        def by_chunk(a: np.ndarray) -> np.ndarray:  # (k, rows) as (q, k, c): a view
+            return a.reshape(a.shape[0], q, c).transpose(1, 0, 2)
+
+        plan = []
+        h = xbuf
+        for w, buf, t in zip(self._wt, bufs, tmps):
+            z = buf[:-1]
+            whole = w.shape[0] * w.shape[1] * rows <= _CHUNK_MNK
+            plan.append((w, h if whole else by_chunk(h), z if whole else by_chunk(z), z, t))
+            h = buf
+        last_whole = h.shape[0] * self.n_out * rows <= _CHUNK_MNK
+        h_last = h.T if last_whole else h.reshape(h.shape[0], q, c).transpose(1, 2, 0)
         tanh = self._kind == "tanh"
         matmul = np.matmul
         for i in todo:
-            s = i * c
+            s = i * rows
             if s >= n:
                 return
-            m = min(c, n - s)
-            h = xbuf if m == c else xbuf[:, :m]
-            fill(s, s + m, h[:n_in])
-            for w, buf, t in zip(self._wt, bufs, tmps):
-                hn = buf if m == c else buf[:, :m]
-                z = hn[:-1]
-                matmul(w, h, out=z)
+            m = min(rows, n - s)
+            if m < rows:
+                self._partial(fill, s, m, c, xbuf, bufs, tmps, res)
+                continue
+            fill(s, s + m, xbuf[:n_in])
+            for w, hin, zout, z, t in plan:
+                matmul(w, hin, out=zout)
                 if tanh:
                     np.tanh(z, out=z)
                 else:
-                    self._hidden(z, None if t is None else t[:, :m])
-                h = hn
-            if obuf is None:
-                matmul(h.T, wl, out=res[s:s + m])
-            else:
-                o = obuf[:m]
-                matmul(h.T, wl, out=o)
+                    self._hidden(z, t)
+            o = res[s:s + m] if obuf is None else obuf
+            matmul(h_last, wl, out=o if last_whole else o.reshape(q, c, self.n_out))
+            if obuf is not None:
                 res[s:s + m] = o
+
+    def _partial(self, fill, s: int, m: int, c: int, xbuf: np.ndarray, bufs: list[np.ndarray],
+                 tmps: list, res: np.ndarray) -> None:
+        """Rows ``s:s + m`` of a last block shorter than the grid's, ``c`` columns at a time."""
+        dt = self.dtype
+        for a in range(0, m, c):
+            e = min(a + c, m)
+            h = xbuf[:, a:e]
+            fill(s + a, s + e, h[:self.n_in])
+            for w, buf, t in zip(self._wt, bufs, tmps):
+                hn = buf[:, a:e]
+                z = hn[:-1]
+                np.matmul(w, h, out=z)
+                self._hidden(z, None if t is None else t[:, a:e])
+                h = hn
+            if dt == np.float64:
+                np.matmul(h.T, self._wl, out=res[s + a:s + e])
+            else:
+                res[s + a:s + e] = np.matmul(h.T, self._wl)

@@ -33,11 +33,20 @@ class Limits:
     motor_velocity_max_rad_s: PosFloat = 20.0
 
 
-def validate_motor_angles(theta_rad: ArrayLike, limits: Limits) -> np.ndarray:
+def validate_motor_angles(theta_rad: ArrayLike, limits: Limits, *, copy: bool = True) -> np.ndarray:
     """Motor angles as an (n, 3) float array, finite and within the neck's limits.
 
     This is the one check every motor target passes before it can be sent
     (IK output, twin command, CAN set-point).
+
+    Args:
+        theta_rad: (3,) or (n, 3), rad.
+        limits: the neck's limits.
+        copy: True (default): the result is an array of its own, which later changes
+            to ``theta_rad`` do not reach (a set-point a driver keeps). False: a
+            float64 ndarray is checked and returned as it is, for a caller that owns
+            it (the IK's fresh batch output: a copy of a 1e6-pose batch costs more
+            than the check, most of it in page faults of the new memory).
 
     Raises:
         InputError: naming the motor (1..3), the command index, the value and the
@@ -45,7 +54,7 @@ def validate_motor_angles(theta_rad: ArrayLike, limits: Limits) -> np.ndarray:
             ``limits.motor_position_max_rad``.
     """
     try:
-        th = np.array(theta_rad, dtype=float)
+        th = np.array(theta_rad, dtype=float, copy=True if copy else None)
     except (TypeError, ValueError):
         raise InputError(f"motor angles: expected numbers, got {theta_rad!r}") from None
     if th.ndim == 1:
