@@ -31,14 +31,14 @@ from __future__ import annotations
 import itertools
 import os
 import threading
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from typing import Callable, Iterator, Sequence
 
 import numpy as np
 
 from neckid.errors import ConfigError
 
-__all__ = ["ACTIVATIONS", "mlp_forward", "check_activation", "fold_affine", "CompiledMLP"]
+__all__ = ["ACTIVATIONS", "CompiledMLP", "check_activation", "fold_affine", "mlp_forward"]
 
 #: The largest m * n * k of a product that OpenBLAS (0.3.31, the one numpy wheels
 #: bundle) still runs on the calling thread; measured: a (50, 51) @ (51, c) product,

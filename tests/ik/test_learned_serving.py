@@ -13,6 +13,7 @@ from neckid.ik.encoding import ENCODINGS, encode_pose, encoded_names
 from neckid.ik.learned import LearnedIK
 from neckid.ik.mlp import mlp_forward
 from neckid.necks import get_neck
+from neckid.necks.limits import validate_motor_angles
 
 THESIS = get_neck("thesis-soft")
 
@@ -79,6 +80,40 @@ def test_thread_count_and_chunk_do_not_change_results():
     ik2._net.chunk = 100  # another chunk grid: equal to rounding
     np.testing.assert_allclose(ik2.motor_angles(inc, ori, pay), ik1.motor_angles(inc, ori, pay),
                                rtol=0, atol=1e-13)
+    for q in (1, 7):  # another block grid (chunks per numpy call), a partial last block
+        ik2._net.block_chunks = q
+        np.testing.assert_allclose(ik2.motor_angles(inc, ori, pay), ik1.motor_angles(inc, ori, pay),
+                                   rtol=0, atol=1e-13)
+
+
+def test_motor_limit_still_checks_the_uncopied_batch():
+    """The batch output is checked in place (copy=False), so the check must still refuse it;
+    the default check hands back an array of its own."""
+    ik, parts = _learned("tilt", False)
+    limits = THESIS.limits
+    out = ik.motor_angles(*_poses(300)[:2])
+    assert validate_motor_angles(out, limits, copy=False) is out
+    kept = validate_motor_angles(out, limits)
+    assert not np.shares_memory(kept, out)
+    np.testing.assert_array_equal(validate_motor_angles(out.tolist(), limits, copy=False), out)
+    bad = out.copy()
+    bad[123, 2] = np.nan
+    for copy in (True, False):
+        with pytest.raises(InputError, match=r"motor angle 3 = nan \(command 123\)"):
+            validate_motor_angles(bad, limits, copy=copy)
+    # the same net shifted so that motor 2 passes the position limit for half the poses
+    ws, bs, sc, arch = parts
+    inc, ori, _ = _poses(40000)
+    shift = limits.motor_position_max_rad - np.median(_oracle(parts, inc, ori, None)[:, 1])
+    sc = dict(sc, y_mean=sc["y_mean"] + np.array([0.0, shift, 0.0]))
+    over = LearnedIK(arch, ws, bs, sc, THESIS, "0" * 64)
+    th = _oracle((ws, bs, sc, arch), inc, ori, None)
+    assert 0 < (th[:, 1] > limits.motor_position_max_rad).sum() < len(th)
+    with pytest.raises(InputError, match="motor angle 2 .* position limit"):
+        over.motor_angles(inc, ori)
+    k = int(np.argmax(th[:, 1]))
+    with pytest.raises(InputError, match="motor angle 2 .* position limit"):
+        over.motor_angles(float(inc[k]), float(ori[k]))
 
 
 def test_a_returned_pose_is_the_callers():
