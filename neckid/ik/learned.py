@@ -83,7 +83,9 @@ class LearnedIK(InverseKinematics):
         ws, bs = fold_affine(weights, biases, **scaling,
                              input_gain=feature_gains_rad(inputs, self._encoding))
         self._net = CompiledMLP(ws, bs, architecture["activation"], batch_dtype=batch_dtype)
-        self._x = self._net.x_one
+        # the single pose's input buffer, written through a memoryview (a third of the
+        # time of an ndarray item assignment)
+        self._x = memoryview(self._net.x_one)
         self._n_in = self._net.n_in
         self._batch_dtype = np.dtype(batch_dtype)
 
@@ -112,7 +114,8 @@ class LearnedIK(InverseKinematics):
                           payload_kg: float) -> np.ndarray:
         x = self._x
         enc = self._encoding
-        lock = self._net.one_lock
+        net = self._net
+        lock = net.one_lock
         # one pose at a time through the shared buffers (acquire/release costs half of `with`)
         lock.acquire()
         try:
@@ -131,7 +134,7 @@ class LearnedIK(InverseKinematics):
                 j = 2
             if self.payload_aware:
                 x[j] = payload_kg
-            return self._net.forward_one()  # a new array: base returns it as it is
+            return net.forward_one()  # a new array: base returns it as it is
         finally:
             lock.release()
 

@@ -191,6 +191,37 @@ def _tanh_form(ws: list[np.ndarray], bs: list[np.ndarray]):
     return ws, bs
 
 
+def _unrolled_tanh_one(plan: list, last: tuple) -> Callable[[], np.ndarray]:
+    """:meth:`CompiledMLP.forward_one` of a tanh net of two or three hidden layers, unrolled.
+
+    The same calls on the same buffers, without the loop and attribute look-ups:
+    measured 0.2 us less of the 3 us a (50, 50, 50) net takes.
+    """
+    dot, tanh = _DOT, np.tanh
+    wl, il = last
+    if len(plan) == 2:
+        (w0, i0, h0), (w1, i1, h1) = plan
+
+        def two() -> np.ndarray:
+            dot(w0, i0, h0)
+            tanh(h0, h0)
+            dot(w1, i1, h1)
+            tanh(h1, h1)
+            return dot(wl, il)
+        return two
+    (w0, i0, h0), (w1, i1, h1), (w2, i2, h2) = plan
+
+    def three() -> np.ndarray:
+        dot(w0, i0, h0)
+        tanh(h0, h0)
+        dot(w1, i1, h1)
+        tanh(h1, h1)
+        dot(w2, i2, h2)
+        tanh(h2, h2)
+        return dot(wl, il)
+    return three
+
+
 class CompiledMLP:
     """:func:`mlp_forward` with fixed weights, arranged for latency and throughput.
 
@@ -250,6 +281,8 @@ class CompiledMLP:
             prev = h
         self._plan = plan
         self._last = (wt[-1], prev)
+        if self._kind == "tanh" and len(plan) in (2, 3):
+            self.forward_one = _unrolled_tanh_one(plan, self._last)  # type: ignore[method-assign]
         self._tmp = [np.zeros(w.shape[0]) for w in wt[:-1]]
         self.dtype = np.dtype(batch_dtype)
         # Fortran order: OpenBLAS's small-matrix kernel for W^T h with W^T stored
