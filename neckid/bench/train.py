@@ -16,8 +16,9 @@
 (c) LearnedIK inference of a (50,50,50) logistic net: single-pose latency and batch
     throughput (float64, and float32 like the torch baseline) against scikit-learn
     ``predict`` and torch eager (float32), all in the same process; best of several
-    rounds, with the CPU time of each batch (what a loaded machine cannot hide) and
-    the time of the net's bare arithmetic (its products and tanh) as a ceiling.
+    rounds, with the CPU time of each batch (what a loaded machine cannot hide), the
+    time of the net's bare arithmetic (its products and tanh) as a ceiling, and one
+    thread's time per op of the served path.
 
 examples:
   neckid bench train --quick
@@ -334,35 +335,69 @@ def _timeit(fn, n: int, rounds: int = 5) -> tuple[float, float]:
     return wall, cpu
 
 
-def _net_floor_s(n: int, chunk: int, rng) -> dict[str, float]:
-    """One thread's time for the arithmetic of n poses through a (50, 50, 50) net alone.
+def _net_ops_s(ik, inc_rad: np.ndarray, ori_rad: np.ndarray) -> dict[str, float]:
+    """One thread's time per op of the served batch path, for ``len(inc_rad)`` poses.
 
-    The two 50 x 50 products (with the bias as a 51st column) and the three tanh of
-    50 values per pose, on chunk-sized buffers as :class:`neckid.ik.mlp.CompiledMLP`
-    runs them, with nothing else: what no numpy serving code can go below.
+    Each op of :class:`neckid.ik.mlp.CompiledMLP`'s batch loop alone, repeated on
+    block-sized buffers with the net's own weights and layout (feature-major blocks
+    of ``block_chunks`` products of ``chunk`` columns): the features
+    (:func:`neckid.ik.encoding.fill_pose_features_rad`), the first layer (one product
+    over the block, as for a net of few inputs), the hidden-to-hidden products (one
+    batched ``matmul`` per block), the tanh (one per hidden layer) and the output
+    layer. ``products_s + tanh_s`` is the net's bare arithmetic, what no numpy serving
+    code can go below.
     """
-    w = rng.normal(size=(50, 51))
-    h = np.ones((51, chunk))
-    h[:50] = rng.uniform(-1, 1, (50, chunk))
-    z = np.empty((50, chunk))
-    reps = max(1, n // chunk)
+    from neckid.ik.encoding import fill_pose_features_rad
 
-    def gemm():
+    net = ik._net
+    n = len(inc_rad)
+    c, q = net.chunk, net.block_chunks
+    rows = c * q
+    reps = max(1, n // rows)
+    x = np.ones((net.n_in + 1, rows), dtype=net.dtype)
+    bufs = [np.ones((w.shape[0] + 1, rows), dtype=net.dtype) for w in net._wt]
+    out = np.empty((rows, net.n_out), dtype=net.dtype)
+
+    def by_chunk(a):
+        return a.reshape(a.shape[0], q, c).transpose(1, 0, 2)
+
+    def features():
+        for i in range(reps):
+            s = (i * rows) % max(1, n - rows)
+            fill_pose_features_rad(x[:-1], inc_rad[s:s + rows], ori_rad[s:s + rows], None,
+                                   ik._encoding, ik.payload_aware)
+
+    def first():
         for _ in range(reps):
-            np.matmul(w, h, out=z)
+            np.matmul(net._wt[0], x, out=bufs[0][:-1])
+
+    hidden = [(w, by_chunk(h), by_chunk(z[:-1])) for w, h, z in zip(net._wt[1:], bufs, bufs[1:])]
+
+    def products():
+        for _ in range(reps):
+            for w, h, z in hidden:
+                np.matmul(w, h, out=z)
 
     def tanh():
         for _ in range(reps):
-            np.tanh(h[:50], out=z)
+            for b in bufs:
+                np.tanh(b[:-1], out=b[:-1])
 
-    t0 = time.thread_time()
-    gemm()
-    g = time.thread_time() - t0
-    t0 = time.thread_time()
-    tanh()
-    t = time.thread_time() - t0
-    scale = n / (reps * chunk)
-    return {"gemm_50x50_s": 2 * g * scale, "tanh_50_s": 3 * t * scale}
+    def last():
+        for _ in range(reps):
+            np.matmul(bufs[-1].T, net._wl, out=out)
+
+    times = {}
+    for name, fn in (("features_s", features), ("first_layer_s", first), ("products_s", products),
+                     ("tanh_s", tanh), ("last_layer_s", last)):
+        fn()
+        best = np.inf
+        for _ in range(3):  # the best of three: the least disturbed by other processes
+            t0 = time.thread_time()
+            fn()
+            best = min(best, time.thread_time() - t0)
+        times[name] = best * n / (reps * rows)
+    return times
 
 
 def _inference(args) -> dict[str, Any]:
@@ -374,11 +409,13 @@ def _inference(args) -> dict[str, Any]:
 
     from neckid.datasets.generator import generate_dataset
     from neckid.ik import ConstantCurvatureIK
+    from neckid.ik.base import validate_poses
     from neckid.ik.learned import LearnedIK
     from neckid.models.config_train import train_config_from_dict
     from neckid.models.folder import export_model
     from neckid.models.trainer import train
     from neckid.necks import get_neck
+    from neckid.necks.limits import validate_motor_angles
 
     geometry = get_neck("thesis-soft")
     ds = generate_dataset(ConstantCurvatureIK(geometry), "thesis-grid", samples_per_pose=2, seed=0)
@@ -419,15 +456,31 @@ def _inference(args) -> dict[str, Any]:
             "sklearn_predict_s": _timeit(lambda: sk.predict(X), 2, 2),
             "torch_eager_s": _timeit(lambda: net(tb), rounds, rounds),
         }
-    floor = _net_floor_s(n_batch, ik._net.chunk, rng)
-    floor_s = sum(floor.values())
+    # where the time goes, on one thread: the served net's ops one by one, the whole
+    # served net, and the checks of poses and motor angles around it
+    poses = validate_poses(inc, ori, None, ik.workspace, ik.payload_max_kg)
+    ops = _net_ops_s(ik, poses.inclination_rad, poses.orientation_rad)
+    threads = ik._net.threads
+    ik._net.threads = 1
+    try:
+        net_one = _timeit(lambda: ik._motor_angles(*poses), 3, 3)
+    finally:
+        ik._net.threads = threads
+    out = ik.motor_angles(inc, ori)
+    checks = {"poses_s": _timeit(lambda: validate_poses(inc, ori, None, ik.workspace,
+                                                        ik.payload_max_kg), 3, 3)[1],
+              "motor_angles_s": _timeit(lambda: validate_motor_angles(out, geometry.limits, copy=False),
+                                        3, 3)[1]}
+    floor_s = ops["products_s"] + ops["tanh_s"]
     wall = {k: v[0] for k, v in batch.items()}
-    return {"n_batch": n_batch, "threads": ik._net.threads, "torch_threads": torch.get_num_threads(),
+    return {"n_batch": n_batch, "threads": threads, "torch_threads": torch.get_num_threads(),
             "single_us": {k: v[0] * 1e6 for k, v in single.items()},
             "batch_poses_per_s": {k: n_batch / v for k, v in wall.items()},
             "batch_cpu_s": {k: v[1] for k, v in batch.items()},
-            "net_floor_one_thread_s": floor,
-            "net_floor_poses_per_s": n_batch * ik._net.threads / floor_s,
+            "net_ops_one_thread_s": ops,
+            "net_one_thread_s": {"wall": net_one[0], "cpu": net_one[1]},
+            "checks_one_thread_s": checks,
+            "net_floor_poses_per_s": n_batch * threads / floor_s,
             "single_speedup_vs_sklearn": single["sklearn_predict_s"][0] / single["learned_ik_s"][0],
             "single_speedup_vs_torch": single["torch_eager_s"][0] / single["learned_ik_s"][0],
             "batch_speedup_vs_sklearn": wall["sklearn_predict_s"] / wall["learned_ik_s"],
@@ -466,10 +519,21 @@ def run(args) -> dict[str, Any]:
               f"{b['torch_eager_s'] / 1e6:.2f} M/s (x{i['batch_speedup_vs_torch']:.1f}); LearnedIK float32 "
               f"{b['learned_ik_float32_s'] / 1e6:.2f} M/s (x{i['batch_float32_speedup_vs_torch']:.1f} torch eager, "
               f"both float32)")
-        c, fl = i["batch_cpu_s"], i["net_floor_one_thread_s"]
+        c, op = i["batch_cpu_s"], i["net_ops_one_thread_s"]
         print(f"    CPU s per batch (all threads; {i['threads']} ours, {i['torch_threads']} torch's): LearnedIK "
               f"{c['learned_ik_s']:.3f}, float32 {c['learned_ik_float32_s']:.3f}, torch eager "
               f"{c['torch_eager_s']:.3f}; the net's arithmetic alone on one thread: two 50x50 products "
-              f"{fl['gemm_50x50_s']:.3f} s + three tanh {fl['tanh_50_s']:.3f} s, a ceiling of "
+              f"{op['products_s']:.3f} s + three tanh {op['tanh_s']:.3f} s, a ceiling of "
               f"{i['net_floor_poses_per_s'] / 1e6:.2f} M poses/s on {i['threads']} threads")
+        ns = 1e9 / i["n_batch"]
+        parts = sum(op.values())
+        one, ck = i["net_one_thread_s"], i["checks_one_thread_s"]
+        print(f"    one thread, ns per pose: features {op['features_s'] * ns:.0f} + first layer "
+              f"{op['first_layer_s'] * ns:.0f} + products {op['products_s'] * ns:.0f} + tanh "
+              f"{op['tanh_s'] * ns:.0f} + output layer {op['last_layer_s'] * ns:.0f} = {parts * ns:.0f}; "
+              f"the served net {one['cpu'] * ns:.0f} CPU ({one['wall'] * ns:.0f} wall; loops and calls "
+              f"{(one['cpu'] - parts) * ns:.0f}); pose checks {ck['poses_s'] * ns:.0f}, motor-angle "
+              f"check {ck['motor_angles_s'] * ns:.0f}; {i['threads']} threads: "
+              f"{1e9 / b['learned_ik_s']:.0f} wall (x{one['wall'] * b['learned_ik_s'] / i['n_batch']:.2f} "
+              f"of one thread's wall)")
     return figures

@@ -15,15 +15,16 @@ One implementation serves every numpy-side prediction: :class:`neckid.ik.learned
   and last layers; a logistic net is rewritten as a tanh net (one SIMD ufunc per
   layer, no overflow); the bias is an extra weight column against a constant one
   (one BLAS product per layer, no bias pass); a batch runs feature-major in
-  cache-sized chunks, in preallocated buffers, on threads that share the chunks;
-  a single pose is one ``np.dot`` and one ufunc per layer. All exact up to
-  rounding (about 1e-15 relative).
+  cache-sized blocks of chunks (one numpy call per layer and block), in
+  preallocated buffers, on threads that share the blocks; a single pose is one
+  ``np.dot`` and one ufunc per layer. All exact up to rounding (about 1e-15
+  relative).
 
 What is left is the arithmetic itself: per pose of a (50, 50, 50) net, two
-50 x 51 products and 150 float64 tanh, about 0.2 us each on one core of the
-2-core Xeon this was measured on (``neckid bench train --part inference`` prints
-both); the rest of a validated batch call (validation, features, first and last
-layer, the chunk loop, output check) adds about a quarter.
+50 x 51 products and 150 float64 tanh, about 0.16 and 0.19 us on one core of
+the 2-core Xeon this was measured on; the features, the first and last layers
+and the calls add about a fifth (``neckid bench train --part inference``
+prints each op).
 """
 
 from __future__ import annotations
