@@ -348,14 +348,16 @@ def _net_ops_s(ik, inc_rad: np.ndarray, ori_rad: np.ndarray) -> dict[str, float]
     code can go below.
     """
     from neckid.ik.encoding import fill_pose_features_rad
+    from neckid.ik.mlp import _block_buffer  # the net's own (padded) block buffers
 
     net = ik._net
     n = len(inc_rad)
     c, q = net.chunk, net.block_chunks
     rows = c * q
     reps = max(1, n // rows)
-    x = np.ones((net.n_in + 1, rows), dtype=net.dtype)
-    bufs = [np.ones((w.shape[0] + 1, rows), dtype=net.dtype) for w in net._wt]
+    x = _block_buffer(net.n_in + 1, rows, net.dtype, 1.0)[:, :rows]
+    full = [_block_buffer(w.shape[0] + 1, rows, net.dtype, 1.0) for w in net._wt]
+    bufs = [b[:, :rows] for b in full]
     out = np.empty((rows, net.n_out), dtype=net.dtype)
 
     def by_chunk(a):
@@ -380,7 +382,7 @@ def _net_ops_s(ik, inc_rad: np.ndarray, ori_rad: np.ndarray) -> dict[str, float]
 
     def tanh():
         for _ in range(reps):
-            for b in bufs:
+            for b in full:
                 np.tanh(b[:-1], out=b[:-1])
 
     def last():

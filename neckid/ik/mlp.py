@@ -223,6 +223,19 @@ def _unrolled_tanh_one(plan: list, last: tuple) -> Callable[[], np.ndarray]:
     return three
 
 
+def _block_buffer(k: int, rows: int, dtype: np.dtype, fill: float) -> np.ndarray:
+    """A (k, >= rows) buffer whose rows lie an odd number of 64-byte lines apart.
+
+    A product reads its input's k rows together; rows a multiple of 128 bytes apart
+    (768 float64 = 6144 bytes) fall on part of the L1 cache's 64 sets and evict
+    each other. Measured: a 50 x 51 by 51 x 768 product (three 256-column ones)
+    takes 17 % less time on rows 776 apart than 768.
+    """
+    lines = -(-rows * dtype.itemsize // 64)
+    lines += 1 - lines % 2
+    return np.full((k, lines * 64 // dtype.itemsize), fill, dtype=dtype)
+
+
 class CompiledMLP:
     """:func:`mlp_forward` with fixed weights, arranged for latency and throughput.
 
@@ -391,26 +404,34 @@ class CompiledMLP:
         """
         dt = self.dtype
         n_in, q = self.n_in, rows // c
-        xbuf = np.ones((n_in + 1, rows), dtype=dt)
-        bufs = [np.ones((w.shape[0] + 1, rows), dtype=dt) for w in self._wt]
+        # padded buffers: the products use their first `rows` columns, the activations
+        # run on whole contiguous rows, padding included (a ufunc over a strided view
+        # costs 40 % more than over a contiguous one; the padding stays finite)
+        xbuf = _block_buffer(n_in + 1, rows, dt, 1.0)[:, :rows]
+        full = [_block_buffer(w.shape[0] + 1, rows, dt, 1.0) for w in self._wt]
+        bufs = [b[:, :rows] for b in full]
         elu = self._kind == "elu"
-        tmps = [np.empty((w.shape[0], rows), dtype=dt) if elu else None for w in self._wt]
+        tfull = [_block_buffer(w.shape[0], rows, dt, 0.0) if elu else None for w in self._wt]
+        tmps = [None if t is None else t[:, :rows] for t in tfull]
         wl = self._wl
         # float32 outputs go through a block buffer into the float64 result
         obuf = None if dt == np.float64 else np.empty((rows, self.n_out), dtype=dt)
 
-        def by_chunk(a: np.ndarray) -> np.ndarray:  # (k, rows) as (q, k, c): a view
-            return a.reshape(a.shape[0], q, c).transpose(1, 0, 2)
+        def by_chunk(a: np.ndarray, axes=(1, 0, 2)) -> np.ndarray:  # (k, rows) as (q, k, c)
+            v = a.reshape(a.shape[0], q, c).transpose(axes)
+            if not np.shares_memory(v, a):  # matmul writes into it: never a copy
+                raise RuntimeError("CompiledMLP: a block view is not a view")
+            return v
 
         plan = []
         h = xbuf
-        for w, buf, t in zip(self._wt, bufs, tmps):
+        for w, buf, bf, t in zip(self._wt, bufs, full, tfull):
             z = buf[:-1]
             whole = w.shape[0] * w.shape[1] * rows <= _CHUNK_MNK
-            plan.append((w, h if whole else by_chunk(h), z if whole else by_chunk(z), z, t))
+            plan.append((w, h if whole else by_chunk(h), z if whole else by_chunk(z), bf[:-1], t))
             h = buf
         last_whole = h.shape[0] * self.n_out * rows <= _CHUNK_MNK
-        h_last = h.T if last_whole else h.reshape(h.shape[0], q, c).transpose(1, 2, 0)
+        h_last = h.T if last_whole else by_chunk(h, (1, 2, 0))
         tanh = self._kind == "tanh"
         matmul = np.matmul
         for i in todo:
