@@ -92,7 +92,7 @@ class LearnedIK(InverseKinematics):
     # -- loading -------------------------------------------------------------------------------
     @classmethod
     def from_folder(cls, mf, geometry: NeckGeometry | None = None,
-                    batch_dtype: str = "float64") -> "LearnedIK":
+                    batch_dtype: str = "float64") -> LearnedIK:
         """From a verified ``mlp`` folder (:func:`neckid.ik.folder.read_model_folder`)."""
         rec = mf.record
         arch = rec.architecture
