@@ -54,8 +54,10 @@ _BLAS_SINGLE_THREAD_MNK = 983_040
 #: (within 5 %), 128 rows 10 % more (per-call overhead).
 _CHUNK_MNK = _BLAS_SINGLE_THREAD_MNK * 2 // 3
 #: A thread's block buffers (every layer's activations for one block of rows) stay
-#: within half of a 2 MiB L2 cache: measured on one thread of a (50, 50, 50) net, 2 to
-#: 4 chunks of 256 rows per block take 5 % less time than 1, 8 chunks 5 % more.
+#: within half of a 2 MiB L2 cache. Measured on one thread of a (50, 50, 50) net: 2
+#: to 6 chunks of 256 rows per block take the same time (within 2 %), 1 chunk 3 %
+#: more; blocks mainly cut the calls into numpy, each of which takes the GIL, by
+#: three for the threads that share a batch.
 _BLOCK_BYTES = 1 << 20
 #: Fewest rows worth a thread of their own.
 _ROWS_PER_THREAD = 16384
@@ -252,15 +254,16 @@ class CompiledMLP:
     Both paths store every layer as ``W^T`` with the bias as an extra column
     (shape (n_out_k, n_in_k + 1)) and every activation buffer with a trailing
     row of ones, so that one BLAS product computes ``W^T h + b`` (no separate
-    bias pass). A batch runs feature-major: a block of m poses is the buffer
-    (n_k + 1, m), the activation runs on its contiguous first n_k rows.
+    bias pass). A batch runs feature-major: a block of m poses is the first m
+    columns of a buffer (n_k + 1, >= m), the activation runs on its first n_k
+    rows (contiguous, padding included).
 
     Single pose: write the features into :attr:`x_one` (``x_one[:n_in]``) and call
     :meth:`forward_one`, both while holding :attr:`one_lock` (the buffers are shared,
     and numpy releases the GIL inside ``np.dot``: two threads would mix their poses).
     Batch (buffers of each call's own, thread-safe): :meth:`forward` on an (n, n_in) array, or
     :meth:`forward_filled` with a function that writes the features of each
-    chunk straight into the network's input buffer.
+    block straight into the network's input buffer.
     """
 
     def __init__(self, weights: Sequence[np.ndarray], biases: Sequence[np.ndarray],
