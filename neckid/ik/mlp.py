@@ -21,7 +21,7 @@ One implementation serves every numpy-side prediction: :class:`neckid.ik.learned
   relative).
 
 What is left is the arithmetic itself: per pose of a (50, 50, 50) net, two
-50 x 51 products and 150 float64 tanh, about 0.16 and 0.19 us on one core of
+50 x 51 products and 150 float64 tanh, about 0.15 and 0.2 us on one core of
 the 2-core Xeon this was measured on; the features, the first and last layers
 and the calls add about a fifth (``neckid bench train --part inference``
 prints each op).
