@@ -15,15 +15,16 @@ One implementation serves every numpy-side prediction: :class:`neckid.ik.learned
   and last layers; a logistic net is rewritten as a tanh net (one SIMD ufunc per
   layer, no overflow); the bias is an extra weight column against a constant one
   (one BLAS product per layer, no bias pass); a batch runs feature-major in
-  cache-sized chunks, in preallocated buffers, on threads that share the chunks;
-  a single pose is one ``np.dot`` and one ufunc per layer. All exact up to
-  rounding (about 1e-15 relative).
+  cache-sized blocks of chunks (one numpy call per layer and block), in
+  preallocated buffers, on threads that share the blocks; a single pose is one
+  ``np.dot`` and one ufunc per layer. All exact up to rounding (about 1e-15
+  relative).
 
 What is left is the arithmetic itself: per pose of a (50, 50, 50) net, two
-50 x 51 products and 150 float64 tanh, about 0.2 us each on one core of the
-2-core Xeon this was measured on (``neckid bench train --part inference`` prints
-both); the rest of a validated batch call (validation, features, first and last
-layer, the chunk loop, output check) adds about a quarter.
+50 x 51 products and 150 float64 tanh, about 0.15 and 0.2 us on one core of
+the 2-core Xeon this was measured on; the features, the first and last layers
+and the calls add about a fifth (``neckid bench train --part inference``
+prints each op).
 """
 
 from __future__ import annotations
@@ -31,14 +32,14 @@ from __future__ import annotations
 import itertools
 import os
 import threading
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from typing import Callable, Iterator, Sequence
 
 import numpy as np
 
 from neckid.errors import ConfigError
 
-__all__ = ["ACTIVATIONS", "mlp_forward", "check_activation", "fold_affine", "CompiledMLP"]
+__all__ = ["ACTIVATIONS", "CompiledMLP", "check_activation", "fold_affine", "mlp_forward"]
 
 #: The largest m * n * k of a product that OpenBLAS (0.3.31, the one numpy wheels
 #: bundle) still runs on the calling thread; measured: a (50, 51) @ (51, c) product,
@@ -52,6 +53,12 @@ _BLAS_SINGLE_THREAD_MNK = 983_040
 #: the L1/L2 caches. Measured on one thread: 192 to 384 rows take the same time
 #: (within 5 %), 128 rows 10 % more (per-call overhead).
 _CHUNK_MNK = _BLAS_SINGLE_THREAD_MNK * 2 // 3
+#: A thread's block buffers (every layer's activations for one block of rows) stay
+#: within half of a 2 MiB L2 cache. Measured on one thread of a (50, 50, 50) net: 2
+#: to 6 chunks of 256 rows per block take the same time (within 2 %), 1 chunk 3 %
+#: more; blocks mainly cut the calls into numpy, each of which takes the GIL, by
+#: three for the threads that share a batch.
+_BLOCK_BYTES = 1 << 20
 #: Fewest rows worth a thread of their own.
 _ROWS_PER_THREAD = 16384
 
@@ -187,6 +194,50 @@ def _tanh_form(ws: list[np.ndarray], bs: list[np.ndarray]):
     return ws, bs
 
 
+def _unrolled_tanh_one(plan: list, last: tuple) -> Callable[[], np.ndarray]:
+    """:meth:`CompiledMLP.forward_one` of a tanh net of two or three hidden layers, unrolled.
+
+    The same calls on the same buffers, without the loop and attribute look-ups:
+    measured 0.2 us less of the 3 us a (50, 50, 50) net takes.
+    """
+    dot, tanh = _DOT, np.tanh
+    wl, il = last
+    if len(plan) == 2:
+        (w0, i0, h0), (w1, i1, h1) = plan
+
+        def two() -> np.ndarray:
+            dot(w0, i0, h0)
+            tanh(h0, h0)
+            dot(w1, i1, h1)
+            tanh(h1, h1)
+            return dot(wl, il)
+        return two
+    (w0, i0, h0), (w1, i1, h1), (w2, i2, h2) = plan
+
+    def three() -> np.ndarray:
+        dot(w0, i0, h0)
+        tanh(h0, h0)
+        dot(w1, i1, h1)
+        tanh(h1, h1)
+        dot(w2, i2, h2)
+        tanh(h2, h2)
+        return dot(wl, il)
+    return three
+
+
+def _block_buffer(k: int, rows: int, dtype: np.dtype, fill: float) -> np.ndarray:
+    """A (k, >= rows) buffer whose rows lie an odd number of 64-byte lines apart.
+
+    A product reads its input's k rows together; rows a multiple of 128 bytes apart
+    (768 float64 = 6144 bytes) fall on part of the L1 cache's 64 sets and evict
+    each other. Measured: a 50 x 51 by 51 x 768 product (three 256-column ones)
+    takes 17 % less time on rows 776 apart than 768.
+    """
+    lines = -(-rows * dtype.itemsize // 64)
+    lines += 1 - lines % 2
+    return np.full((k, lines * 64 // dtype.itemsize), fill, dtype=dtype)
+
+
 class CompiledMLP:
     """:func:`mlp_forward` with fixed weights, arranged for latency and throughput.
 
@@ -194,27 +245,30 @@ class CompiledMLP:
         weights, biases: ``x @ W + b`` layout (fold scaling in first with :func:`fold_affine`).
         activation: a key of :data:`ACTIVATIONS`.
         batch_dtype: ``"float64"`` or ``"float32"`` (faster, about 1e-6 relative error).
-        chunk: rows per batch chunk (None: every layer product well below OpenBLAS's
-            threading threshold, see :data:`_CHUNK_MNK`).
+        chunk: columns per batch product (None: every layer product well below
+            OpenBLAS's threading threshold, see :data:`_CHUNK_MNK`).
+        block_chunks: chunks per block, the rows one numpy call of a layer covers
+            (None: the block's buffers fill :data:`_BLOCK_BYTES`).
         threads: threads for large batches (None: the CPUs this process may use).
 
     Both paths store every layer as ``W^T`` with the bias as an extra column
     (shape (n_out_k, n_in_k + 1)) and every activation buffer with a trailing
     row of ones, so that one BLAS product computes ``W^T h + b`` (no separate
-    bias pass). A batch runs feature-major: a chunk of m poses is the buffer
-    (n_k + 1, m), the activation runs on its contiguous first n_k rows.
+    bias pass). A batch runs feature-major: a block of m poses is the first m
+    columns of a buffer (n_k + 1, >= m), the activation runs on its first n_k
+    rows (contiguous, padding included).
 
     Single pose: write the features into :attr:`x_one` (``x_one[:n_in]``) and call
     :meth:`forward_one`, both while holding :attr:`one_lock` (the buffers are shared,
     and numpy releases the GIL inside ``np.dot``: two threads would mix their poses).
     Batch (buffers of each call's own, thread-safe): :meth:`forward` on an (n, n_in) array, or
     :meth:`forward_filled` with a function that writes the features of each
-    chunk straight into the network's input buffer.
+    block straight into the network's input buffer.
     """
 
     def __init__(self, weights: Sequence[np.ndarray], biases: Sequence[np.ndarray],
                  activation: str, batch_dtype: str = "float64", chunk: int | None = None,
-                 threads: int | None = None) -> None:
+                 threads: int | None = None, block_chunks: int | None = None) -> None:
         check_activation(activation)
         if batch_dtype not in ("float64", "float32"):
             raise ConfigError(f"batch_dtype: expected float64 or float32, got {batch_dtype!r}")
@@ -244,9 +298,17 @@ class CompiledMLP:
             prev = h
         self._plan = plan
         self._last = (wt[-1], prev)
+        if self._kind == "tanh" and len(plan) in (2, 3):
+            self.forward_one = _unrolled_tanh_one(plan, self._last)  # type: ignore[method-assign]
         self._tmp = [np.zeros(w.shape[0]) for w in wt[:-1]]
         self.dtype = np.dtype(batch_dtype)
-        self._wt = [np.ascontiguousarray(w, dtype=self.dtype) for w in wt[:-1]]
+        # Fortran order: OpenBLAS's small-matrix kernel for W^T h with W^T stored
+        # transposed runs 5 - 10 % faster at these shapes (measured, float64 and float32)
+        self._wt = [np.asfortranarray(w, dtype=self.dtype) for w in wt[:-1]]
+        col_bytes = self.dtype.itemsize * (self.n_in + 1 + sum(
+            (w.shape[0] + 1) * (2 if self._kind == "elu" else 1) for w in wt[:-1]))
+        self.block_chunks = (int(block_chunks) if block_chunks is not None
+                             else max(1, _BLOCK_BYTES // (self.chunk * col_bytes)))
         # the output layer as (n_last + 1, n_out): chunk rows (m, n_last + 1) @ it = (m, n_out)
         self._wl = np.ascontiguousarray(wt[-1], dtype=self.dtype).T
 
@@ -297,70 +359,119 @@ class CompiledMLP:
         return res
 
     def forward_filled(self, n: int, fill: Callable[[int, int, np.ndarray], None]) -> np.ndarray:
-        """Outputs (n, n_out), float64, for features that ``fill`` writes chunk by chunk.
+        """Outputs (n, n_out), float64, for features that ``fill`` writes block by block.
 
         ``fill(s, e, xrows)`` writes the features of rows ``s:e`` into ``xrows``, of
         shape (n_in, e - s) and dtype ``batch_dtype`` (feature-major). It runs in the
         worker threads, so the features are made where they are used, in cache.
 
-        The rows are cut into chunks at fixed multiples of :attr:`chunk`; large
-        batches are shared by threads (numpy releases the GIL in matmul and ufuncs;
-        the calling thread is one of them) that take the next chunk as they finish
-        one, so that a thread the OS holds back on a busy machine does not hold the
-        others up. Each chunk is computed the same way whatever thread takes it:
-        the result does not depend on the number of threads.
+        The rows are cut into blocks of :attr:`block_chunks` products of :attr:`chunk`
+        columns, at fixed multiples of the block; large batches are shared by threads
+        (numpy releases the GIL in matmul and ufuncs; the calling thread is one of
+        them) that take the next block as they finish one, so that a thread the OS
+        holds back on a busy machine does not hold the others up. Each block is
+        computed the same way whatever thread takes it: the result does not depend on
+        the number of threads.
         """
         res = np.empty((n, self.n_out))
         if n:
-            n_chunks = -(-n // self.chunk)
-            workers = min(self.threads, max(1, n // _ROWS_PER_THREAD), n_chunks)
-            # next() on an itertools.count is atomic under the GIL: each chunk once
+            c = min(self.chunk, n)
+            rows = c * max(1, min(self.block_chunks, -(-n // c)))  # the block grid
+            n_blocks = -(-n // rows)
+            workers = min(self.threads, max(1, n // _ROWS_PER_THREAD), n_blocks)
+            # next() on an itertools.count is atomic under the GIL: each block once
             todo = itertools.count()
             if workers == 1:
-                self._work(fill, n, res, todo)
+                self._work(fill, n, c, rows, res, todo)
             else:
                 with ThreadPoolExecutor(workers - 1) as pool:
-                    futures = [pool.submit(self._work, fill, n, res, todo)
+                    futures = [pool.submit(self._work, fill, n, c, rows, res, todo)
                                for _ in range(workers - 1)]
-                    self._work(fill, n, res, todo)
+                    self._work(fill, n, c, rows, res, todo)
                     for f in futures:
                         f.result()
         return res
 
-    def _work(self, fill: Callable[[int, int, np.ndarray], None], n: int, res: np.ndarray,
-              todo: Iterator[int]) -> None:
-        """Chunks ``next(todo)`` of ``res`` until none is left, in buffers of this thread's own."""
+    def _work(self, fill: Callable[[int, int, np.ndarray], None], n: int, c: int, rows: int,
+              res: np.ndarray, todo: Iterator[int]) -> None:
+        """Blocks ``next(todo)`` of ``res`` until none is left, in buffers of this thread's own.
+
+        A block of ``rows`` = q ``c``-column products runs layer by layer: one
+        ``matmul`` per layer, over a (q, k, c) view of the block's buffers (numpy loops
+        over the q products inside, without the GIL, and each stays below OpenBLAS's
+        threading threshold), or over the whole block where even that product stays
+        below it (the first and last layers of a narrow input and output); then one
+        ufunc over the block. Eight calls into numpy per block of a three-layer net,
+        where a call per chunk and layer spent more of a core on Python than on
+        arithmetic at 256 columns. A partial last block runs chunk by chunk.
+        """
         dt = self.dtype
-        c = min(self.chunk, n)  # the chunk grid: multiples of self.chunk (one chunk if n is less)
-        n_in = self.n_in
-        xbuf = np.ones((n_in + 1, c), dtype=dt)
-        bufs = [np.ones((w.shape[0] + 1, c), dtype=dt) for w in self._wt]
-        tmps = [np.empty((w.shape[0], c), dtype=dt) if self._kind == "elu" else None
-                for w in self._wt]
+        n_in, q = self.n_in, rows // c
+        # padded buffers: the products use their first `rows` columns, the activations
+        # run on whole contiguous rows, padding included (a ufunc over a strided view
+        # costs 40 % more than over a contiguous one; the padding stays finite)
+        xbuf = _block_buffer(n_in + 1, rows, dt, 1.0)[:, :rows]
+        full = [_block_buffer(w.shape[0] + 1, rows, dt, 1.0) for w in self._wt]
+        bufs = [b[:, :rows] for b in full]
+        elu = self._kind == "elu"
+        tfull = [_block_buffer(w.shape[0], rows, dt, 0.0) if elu else None for w in self._wt]
+        tmps = [None if t is None else t[:, :rows] for t in tfull]
         wl = self._wl
-        # float32 outputs go through a chunk buffer into the float64 result
-        obuf = None if dt == np.float64 else np.empty((c, self.n_out), dtype=dt)
+        # float32 outputs go through a block buffer into the float64 result
+        obuf = None if dt == np.float64 else np.empty((rows, self.n_out), dtype=dt)
+
+        def by_chunk(a: np.ndarray, axes=(1, 0, 2)) -> np.ndarray:  # (k, rows) as (q, k, c)
+            v = a.reshape(a.shape[0], q, c).transpose(axes)
+            if not np.shares_memory(v, a):  # matmul writes into it: never a copy
+                raise RuntimeError("CompiledMLP: a block view is not a view")
+            return v
+
+        plan = []
+        h = xbuf
+        for w, buf, bf, t in zip(self._wt, bufs, full, tfull):
+            z = buf[:-1]
+            whole = w.shape[0] * w.shape[1] * rows <= _CHUNK_MNK
+            plan.append((w, h if whole else by_chunk(h), z if whole else by_chunk(z), bf[:-1], t))
+            h = buf
+        last_whole = h.shape[0] * self.n_out * rows <= _CHUNK_MNK
+        h_last = h.T if last_whole else by_chunk(h, (1, 2, 0))
         tanh = self._kind == "tanh"
         matmul = np.matmul
         for i in todo:
-            s = i * c
+            s = i * rows
             if s >= n:
                 return
-            m = min(c, n - s)
-            h = xbuf if m == c else xbuf[:, :m]
-            fill(s, s + m, h[:n_in])
-            for w, buf, t in zip(self._wt, bufs, tmps):
-                hn = buf if m == c else buf[:, :m]
-                z = hn[:-1]
-                matmul(w, h, out=z)
+            m = min(rows, n - s)
+            if m < rows:
+                self._partial(fill, s, m, c, xbuf, bufs, tmps, res)
+                continue
+            fill(s, s + m, xbuf[:n_in])
+            for w, hin, zout, z, t in plan:
+                matmul(w, hin, out=zout)
                 if tanh:
                     np.tanh(z, out=z)
                 else:
-                    self._hidden(z, None if t is None else t[:, :m])
-                h = hn
-            if obuf is None:
-                matmul(h.T, wl, out=res[s:s + m])
-            else:
-                o = obuf[:m]
-                matmul(h.T, wl, out=o)
+                    self._hidden(z, t)
+            o = res[s:s + m] if obuf is None else obuf
+            matmul(h_last, wl, out=o if last_whole else o.reshape(q, c, self.n_out))
+            if obuf is not None:
                 res[s:s + m] = o
+
+    def _partial(self, fill, s: int, m: int, c: int, xbuf: np.ndarray, bufs: list[np.ndarray],
+                 tmps: list, res: np.ndarray) -> None:
+        """Rows ``s:s + m`` of a last block shorter than the grid's, ``c`` columns at a time."""
+        dt = self.dtype
+        for a in range(0, m, c):
+            e = min(a + c, m)
+            h = xbuf[:, a:e]
+            fill(s + a, s + e, h[:self.n_in])
+            for w, buf, t in zip(self._wt, bufs, tmps):
+                hn = buf[:, a:e]
+                z = hn[:-1]
+                np.matmul(w, h, out=z)
+                self._hidden(z, None if t is None else t[:, a:e])
+                h = hn
+            if dt == np.float64:
+                np.matmul(h.T, self._wl, out=res[s + a:s + e])
+            else:
+                res[s + a:s + e] = np.matmul(h.T, self._wl)
