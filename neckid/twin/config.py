@@ -5,7 +5,8 @@ every key is documented there. Sections: ``rod`` (discretisation and stiffness
 corrections), ``cables`` (stretch, limits, friction), ``loads`` (gravity, platform
 and payload masses), ``imperfections`` (manufacturing offsets), ``drive`` (the
 identified motor model of thesis Section 6.1), ``imu`` (filter lag, noise,
-bias, mounting offset), ``solver`` and ``simulation``.
+bias, mounting offset), ``solver``, ``simulation`` and ``dynamics`` (the
+head's rocking, opt-in: :mod:`neckid.twin.dynamics`).
 
 Units are SI; the few angles in degrees have names ending in ``_deg``.
 """
@@ -21,6 +22,7 @@ from typing import Annotated, Any, Literal, Mapping
 from pydantic import Field
 
 from neckid.configio import (
+    Bool,
     Float,
     NonNegFloat,
     PosFloat,
@@ -42,6 +44,7 @@ __all__ = [
     "ImuConfig",
     "SolverConfig",
     "SimulationConfig",
+    "DynamicsConfig",
     "TwinConfig",
     "twin_config_from_dict",
     "load_twin_config",
@@ -194,10 +197,28 @@ class SimulationConfig:
     chunk_s: PosFloat = 0.5
 
 
+@schema
+class DynamicsConfig:
+    """The head's rocking (:mod:`neckid.twin.dynamics`), off by default.
+
+    ``enabled``: false keeps the quasi-static twin exactly. ``damping_ratio``
+    zeta of the rocking; ``pivot_depth_m`` the depth of its pivot below the
+    platform centre (None: half the neck's length, the constant-curvature
+    kinematics); ``probe_moment_n_m`` the moment of the stiffness probe;
+    ``update_deg`` how far a command's equilibrium moves before K is probed again.
+    """
+
+    enabled: Bool = False
+    damping_ratio: Annotated[Float, Field(gt=0.0, le=2.0)] = 0.05
+    pivot_depth_m: Annotated[Float, Field(ge=0.0)] | None = None
+    probe_moment_n_m: PosFloat = 0.005
+    update_deg: PosFloat = 1.0
+
+
 _SECTIONS = {
     "rod": RodConfig, "cables": CableConfig, "loads": LoadConfig,
     "imperfections": ImperfectionConfig, "drive": DriveConfig, "imu": ImuConfig,
-    "solver": SolverConfig, "simulation": SimulationConfig,
+    "solver": SolverConfig, "simulation": SimulationConfig, "dynamics": DynamicsConfig,
 }
 
 
@@ -217,6 +238,7 @@ class TwinConfig:
     imu: ImuConfig = field(default_factory=ImuConfig)
     solver: SolverConfig = field(default_factory=SolverConfig)
     simulation: SimulationConfig = field(default_factory=SimulationConfig)
+    dynamics: DynamicsConfig = field(default_factory=DynamicsConfig)
     neck: Str = ""
 
     def to_dict(self) -> dict[str, Any]:

@@ -52,7 +52,8 @@ class VirtualNeck:
     def settle(self, motor_angles_rad: ArrayLike, payload_kg: ArrayLike = 0.0, *,
                warm_start: SettleResult | tuple[np.ndarray, np.ndarray] | None = None,
                keep_shape: bool = False, check_tension: bool = True,
-               free_length_offsets_m: np.ndarray | None = None) -> SettleResult:
+               free_length_offsets_m: np.ndarray | None = None,
+               tip_moment_n_m: np.ndarray | None = None) -> SettleResult:
         """Settled pose for motor angles (3,) or (n, 3), rad, and payloads (scalar or (n,)), kg.
 
         Raises:
@@ -70,7 +71,7 @@ class VirtualNeck:
             ws = ((warm_start.base_force_n, warm_start.base_moment_n_m)
                   if isinstance(warm_start, SettleResult) else warm_start)
         return settle(self.geometry, self.config, self.built, self.rod, theta_rad, pay,
-                      free_length_offsets_m, ws, keep_shape, check_tension)
+                      free_length_offsets_m, ws, keep_shape, check_tension, tip_moment_n_m)
 
     def simulator(self, payload_kg: float = 0.0, dt_s: float | None = None):
         """A time-stepped simulation of this neck, seeded from the neck's seed."""

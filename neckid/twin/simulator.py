@@ -27,6 +27,13 @@ per cable between the winch and the cable, theta_eff follows theta once the
 difference exceeds half the band (in cable length), so a cable reached from
 winding in ends a little longer than the same angle reached by paying out.
 
+Head dynamics (opt-in, ``dynamics.enabled``; :mod:`neckid.twin.dynamics`): the
+equilibrium directions the IMU samples pass first through the head's rocking, a
+second-order lag whose natural frequency sqrt(K / I) is probed from the statics
+at each command's target (:meth:`_update_head`); the samples drawn ahead and
+rolled back carry its state. Off, the code path and the numbers are the
+quasi-static twin's.
+
 Seeds: the IMU noise comes from ``numpy.random.default_rng([seed, 1])``, the
 manufacturing offsets from ``[seed, 0]`` (see :class:`~neckid.twin.neck.VirtualNeck`).
 """
@@ -43,9 +50,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from neckid.errors import InputError
-from neckid.twin.drive import DriveAxis
-from neckid.twin.imu import ImuModel, ImuSample
 from neckid.necks.limits import validate_motor_angles
+from neckid.twin.drive import DriveAxis
+from neckid.twin.dynamics import HeadDynamics, head_inertia, natural_frequency_rad_s, tilt_stiffness
+from neckid.twin.imu import ImuModel, ImuSample
 from neckid.twin.statics import SettleResult, validate_payload
 
 __all__ = ["NeckSimulator"]
@@ -93,6 +101,13 @@ class NeckSimulator:
         self._state = self._solve(np.zeros((1, 3)), np.zeros((1, 3)), None, check=True)
         self._solved_eff = self._theta_eff.copy()
         self._imu_ahead: dict | None = None  # IMU samples drawn ahead at rest, see _emit_imu_until
+        # The head's rocking (None: the quasi-static twin); _head_at is the (tilt vector,
+        # payload) its stiffness was probed at.
+        self._head = None
+        self._head_at: tuple | None = None
+        if cfg.dynamics.enabled:
+            self._head = HeadDynamics(cfg.dynamics, 1.0 / cfg.imu.rate_hz)
+            self._update_head(np.zeros(3), self._state, self._payload)
         self._emit_imu_until(0)
         self._pending: list[ImuSample] = []
         self._move = None
@@ -207,6 +222,8 @@ class NeckSimulator:
                 f"motor target {j + 1} = {float(th[0, j])!r} rad: holding it needs {torque[j]:.3f} N m, "
                 f"above the drive's torque limit of {tmax:.3f} N m"
             )
+        if self._head is not None:
+            self._update_head(th[0], res, self._payload)
         for axis, target in zip(self.axes, th[0]):
             axis.set_target(float(target))
         # Warm starts along the move: interpolate the base wrench between here and there.
@@ -221,6 +238,24 @@ class NeckSimulator:
         off = self.neck.built.winch_radii_m * (th[0] - self._theta_eff)
         self._state = self._solve(th, off[None, :], self._state, check=True, payload=p)
         self._payload = p
+        if self._head is not None:
+            self._update_head(th[0], self._state, p)
+
+    def _update_head(self, theta_rad: np.ndarray, target: SettleResult, payload: float) -> None:
+        """Probe the stiffness at a move's target equilibrium (motor angles (3,)) and set the
+        head's natural frequency, when the target's tilt vector moved more than
+        ``dynamics.update_deg`` from where it was probed or the payload changed."""
+        a = float(target.inclination_rad[-1])
+        b = float(np.nan_to_num(target.orientation_rad[-1]))
+        tilt = np.array([a * math.cos(b), a * math.sin(b)])
+        if self._head_at is not None:
+            t0, p0 = self._head_at
+            if p0 == payload and np.hypot(*(tilt - t0)) <= self.config.dynamics.update_deg * math.pi / 180.0:
+                return
+        k = tilt_stiffness(self.neck, theta_rad, payload, target)
+        self._head_at = (tilt, payload)
+        self._drop_imu_ahead()  # samples drawn ahead used the old frequency
+        self._head.set_omega(natural_frequency_rad_s(k, head_inertia(self.neck, payload)))
 
     # -- time -------------------------------------------------------------------------
     def advance(self, duration_s: float) -> None:
@@ -435,7 +470,14 @@ class NeckSimulator:
         all_dirs = self.imu.sensed_direction(rotations)
         prev = self.imu.sensed_direction((before or self._state).rotation)[-1]
         dirs = np.where((idx >= 0)[:, None], all_dirs[np.maximum(idx, 0)], prev)
-        self._keep_imu(self.imu.sample(times, np.ascontiguousarray(dirs)), k_end)
+        self._keep_imu(self._imu_sample(times, np.ascontiguousarray(dirs)), k_end)
+
+    def _imu_sample(self, times: np.ndarray, directions: np.ndarray) -> list[ImuSample]:
+        """The IMU's samples of the equilibrium directions (n, 3), through the head's rocking
+        when the dynamics are on."""
+        if self._head is not None:
+            directions = np.ascontiguousarray(self._head.filter(directions))
+        return self.imu.sample(times, directions)
 
     def _keep_imu(self, samples: list[ImuSample], k_end: int) -> None:
         if hasattr(self, "_pending"):
@@ -460,8 +502,9 @@ class NeckSimulator:
         if ah is None:
             n = max(k_end - self._imu_k + 1, _IMU_AHEAD)
             ah = {"k0": self._imu_k, "dir": d, "rng": copy.deepcopy(self.imu.rng.bit_generator.state),
-                  "y": None if self.imu.y is None else self.imu.y.copy(), "last": self.imu.last}
-            ah["samples"] = self.imu.sample(np.arange(self._imu_k, self._imu_k + n) * period,
+                  "y": None if self.imu.y is None else self.imu.y.copy(), "last": self.imu.last,
+                  "head": None if self._head is None else self._head.snapshot()}
+            ah["samples"] = self._imu_sample(np.arange(self._imu_k, self._imu_k + n) * period,
                                             np.ascontiguousarray(np.broadcast_to(d, (n, 3))))
             self._imu_ahead = ah
         out = ah["samples"][self._imu_k - ah["k0"]:k_end - ah["k0"] + 1]
@@ -476,10 +519,12 @@ class NeckSimulator:
             return
         self.imu.rng.bit_generator.state = ah["rng"]
         self.imu.y, self.imu.last = ah["y"], ah["last"]
+        if ah["head"] is not None:
+            self._head.restore(ah["head"])
         used = self._imu_k - ah["k0"]
         if used > 0:
             period = 1.0 / self.imu_rate_hz
-            self.imu.sample(np.arange(ah["k0"], self._imu_k) * period,
+            self._imu_sample(np.arange(ah["k0"], self._imu_k) * period,
                             np.ascontiguousarray(np.broadcast_to(ah["dir"], (used, 3))))
 
     # -- sensors ----------------------------------------------------------------------

@@ -132,7 +132,8 @@ def validate_payload(payload_kg: ArrayLike, n: int, max_kg: float) -> np.ndarray
 def settle(geometry: NeckGeometry, config: TwinConfig, built: AsBuilt, params: RodParams,
            theta_rad: np.ndarray, payload: np.ndarray, free_length_offsets: np.ndarray | None = None,
            warm_start: tuple[np.ndarray, np.ndarray] | None = None,
-           keep_shape: bool = False, check_tension: bool = True) -> SettleResult:
+           keep_shape: bool = False, check_tension: bool = True,
+           tip_moment_n_m: np.ndarray | None = None) -> SettleResult:
     """Solve the statics for validated motor angles (n, 3) and payloads (n,).
 
     Args:
@@ -142,6 +143,9 @@ def settle(geometry: NeckGeometry, config: TwinConfig, built: AsBuilt, params: R
             constant-curvature pose of the commanded angles.
         check_tension: raise :class:`InputError` when a settled tension exceeds
             ``cables.max_tension_n``.
+        tip_moment_n_m: (n, 3) an extra external moment on the platform, base
+            frame, N m (the probe of :func:`neckid.twin.dynamics.tilt_stiffness`);
+            None for none.
     """
     n = theta_rad.shape[0]
     free = built.zero_free_lengths_m[None, :] - theta_rad * built.winch_radii_m[None, :]
@@ -163,7 +167,10 @@ def settle(geometry: NeckGeometry, config: TwinConfig, built: AsBuilt, params: R
 
     def tip_load(p: np.ndarray, R: np.ndarray, idx: np.ndarray):
         cs = cable_state(p, R, A, B, free[idx], k)
-        return platform_wrench(p, R, cs, g, mp, cp, payload[idx], cl)
+        F, M = platform_wrench(p, R, cs, g, mp, cp, payload[idx], cl)
+        if tip_moment_n_m is not None:
+            M = M + tip_moment_n_m[idx]
+        return F, M
 
     if warm_start is None:
         cc = forward_from_motor_angles(theta_rad, _nominal(geometry))
