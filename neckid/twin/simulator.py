@@ -54,11 +54,14 @@ from neckid.necks.limits import validate_motor_angles
 from neckid.twin.drive import DriveAxis
 from neckid.twin.dynamics import HeadDynamics, head_inertia, natural_frequency_rad_s, tilt_stiffness
 from neckid.twin.imu import ImuModel, ImuSample
-from neckid.twin.statics import SettleResult, validate_payload
+from neckid.twin.statics import SettleResult, check_tensions, validate_payload
 
 __all__ = ["NeckSimulator"]
 
 _IMU_AHEAD = 50  # IMU samples drawn ahead while the pose holds (0.5 s at 100 Hz)
+#: The largest motor step of the statics' continuation along a move, rad (see
+#: NeckSimulator._target_statics): small against the 1 to 2 rad of a big move.
+_CONTINUATION_STEP_RAD = 0.1
 
 
 class _Warm(NamedTuple):
@@ -210,9 +213,7 @@ class NeckSimulator:
             raise InputError(f"motor targets: expected 3 numbers, got shape {np.shape(motor_targets_rad)}")
         self._flush()  # the move starts from the state solved up to now
         self._solved_ahead.clear()
-        # Cold start (from the CC guess): the current state can be far from the
-        # target, and a Newton started there may settle on a spurious equilibrium.
-        res = self._solve(th, np.zeros((1, 3)), None, check=True)
+        res = self._target_statics(th)
         dc = self.config.drive
         torque = res.tensions_n[0] * self.neck.built.winch_radii_m
         tmax = dc.torque_constant_n_m_a * dc.current_limit_a
@@ -228,6 +229,36 @@ class NeckSimulator:
             axis.set_target(float(target))
         # Warm starts along the move: interpolate the base wrench between here and there.
         self._move = (self.true_motor_angles(), th[0].copy(), self._state, res)
+
+    def _target_statics(self, th: np.ndarray) -> SettleResult:
+        """The equilibrium a move to motor angles ``th`` (1, 3) ends in, its tensions checked.
+
+        Solved cold (from the CC guess: the current state can be far from the target,
+        and a Newton started there may settle on a spurious equilibrium) and warm from
+        the current state. Where the two differ, one of them is another branch of the
+        statics (a heavy head near the fold: at 1 kg the CC guess for (0.572, -0.706,
+        1.911) rad converges to a neck folded over to 138 deg hanging from cable 2 at
+        64 N, the current state to 17.2 deg with the cables slack), and the one the
+        neck reaches is decided by following the motors' path: the statics continued
+        from the current angles to the target in steps of at most
+        :data:`_CONTINUATION_STEP_RAD`, each warm-started from the last. Where they
+        agree the cold solution is kept, so nothing else moves.
+
+        Raises:
+            InputError: a settled tension past ``cables.max_tension_n``.
+        """
+        zero = np.zeros((1, 3))
+        res = self._solve(th, zero, None, check=False)
+        alt = self._solve(th, zero, self._state, check=False)
+        if not (np.allclose(res.position_m, alt.position_m, rtol=0.0, atol=1e-6)
+                and np.allclose(res.rotation, alt.rotation, rtol=0.0, atol=1e-6)):
+            start = self.true_motor_angles()
+            n = max(1, int(math.ceil(float(np.abs(th[0] - start).max()) / _CONTINUATION_STEP_RAD)))
+            res = self._state
+            for f in np.linspace(0.0, 1.0, n + 1)[1:]:
+                res = self._solve((start + f * (th[0] - start))[None, :], zero, res, check=False)
+        check_tensions(th, res.tensions_n, self.config.cables.max_tension_n)
+        return res
 
     def set_payload(self, kg: float) -> None:
         """Change the payload (kg) now; the neck re-settles at once (quasi-static)."""

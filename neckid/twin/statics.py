@@ -35,7 +35,7 @@ from neckid.twin.imperfections import AsBuilt
 from neckid.twin.loads import cable_state, platform_wrench
 from neckid.twin.rod import RodParams, solve_rod
 
-__all__ = ["SettleResult", "rod_params", "platform_mass_kg", "settle", "validate_payload"]
+__all__ = ["SettleResult", "check_tensions", "platform_mass_kg", "rod_params", "settle", "validate_payload"]
 
 _STEEL_DENSITY = 7850.0  # kg/m^3, ASTM A228 music wire
 
@@ -194,18 +194,26 @@ def settle(geometry: NeckGeometry, config: TwinConfig, built: AsBuilt, params: R
     # Twist: the platform's x axis against the twist-free R(alpha, beta) x axis.
     twist_rad = _twist(R, alpha_rad, np.nan_to_num(beta_rad))
     if check_tension:
-        over = cs.tensions_n > config.cables.max_tension_n
-        if over.any():
-            i, j = np.argwhere(over)[0]
-            raise InputError(
-                f"motor angles {theta_rad[i].tolist()} rad (command {i}): cable {j + 1} would be "
-                f"stretched to {cs.tensions_n[i, j]:.1f} N, past its limit of "
-                f"{config.cables.max_tension_n} N"
-            )
+        check_tensions(theta_rad, cs.tensions_n, config.cables.max_tension_n)
     shape = sol.shape.positions_m if keep_shape else None
     return SettleResult(alpha_rad, beta_rad, twist_rad, p, R, cs.tensions_n, cs.lengths_m, free, shape,
                         sol.base_force_n, sol.base_moment_n_m, sol.residual, sol.converged,
                         sol.iterations)
+
+
+def check_tensions(theta_rad: np.ndarray, tensions_n: np.ndarray, max_tension_n: float) -> None:
+    """Refuse settled tensions (n, 3) past ``max_tension_n`` (``cables.max_tension_n``).
+
+    Raises:
+        InputError: naming the command, the cable, its tension and the limit.
+    """
+    over = tensions_n > max_tension_n
+    if over.any():
+        i, j = np.argwhere(over)[0]
+        raise InputError(
+            f"motor angles {theta_rad[i].tolist()} rad (command {i}): cable {j + 1} would be "
+            f"stretched to {tensions_n[i, j]:.1f} N, past its limit of {max_tension_n} N"
+        )
 
 
 def _retry(params, tip_load, g, theta_rad, geometry, config, sol, keep_shape):

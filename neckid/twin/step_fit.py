@@ -17,8 +17,10 @@ and decay), not the statics' final value, which :func:`neckid.twin.calibrate.fit
 fits on held poses. ``scipy.optimize.least_squares`` works on the log of the
 parameters (:data:`DYNAMICS_KEYS`): the damping ratio and pivot depth of the
 head's rocking (:mod:`neckid.twin.dynamics`), the IMU filter's time constant
-and the drives' profile velocity and acceleration. Its start for the pivot
-depth comes from the ringing frequencies (:func:`pivot_from_frequencies`).
+and the drives' profile velocity and acceleration, in stages
+(:func:`fit_step_dynamics`); the pivot depth comes in closed form from the
+ringing frequencies (:func:`pivot_from_frequencies`), the damping ratio from the
+ringing's envelope decay (:func:`damping_from_decay`).
 
 Run without a script (prints the fit, RMS before/after, per file)::
 
@@ -40,7 +42,7 @@ from neckid.errors import ConfigError, InputError
 from neckid.twin.config import TwinConfig
 from neckid.units import DEG2RAD, RAD2DEG
 
-__all__ = ["DYNAMICS_KEYS", "StepRecord", "fit_step_dynamics", "pivot_from_frequencies", "read_step_records",
+__all__ = ["DYNAMICS_KEYS", "StepRecord", "damping_from_decay", "fit_step_dynamics", "pivot_from_frequencies", "read_step_records",
            "ringing_frequency_hz", "simulate_step", "step_residuals"]
 
 #: Fit parameter name -> (config section, key, lower bound, upper bound): the bounds keep
@@ -166,6 +168,29 @@ def pivot_from_frequencies(config: TwinConfig, records: Sequence[StepRecord], *,
     return {"rows": rows, "pivot_depth_m": float(np.median(depths))}
 
 
+def damping_from_decay(time_s: np.ndarray, value: np.ndarray, frequency_hz: float, start_s: float = 0.4,
+                       end_s: float = 2.3) -> float:
+    """The damping ratio of a ringing from the decay of its envelope (log decrement).
+
+    The signal is band-passed around the ringing (0.6 to 1.4 times ``frequency_hz``,
+    2nd-order Butterworth, forward and backward), its envelope is the magnitude of
+    the analytic signal, and a line through log(envelope) between the two times
+    gives the decay rate sigma = zeta w_n; zeta = sigma / (2 pi f) (light damping:
+    w_n = 2 pi f to 0.1 % at zeta 0.05).
+    """
+    from scipy.signal import butter, hilbert, sosfiltfilt
+
+    t, y = np.asarray(time_s, float), np.asarray(value, float)
+    fs = 1.0 / float(np.median(np.diff(t)))
+    if not 0.0 < 1.4 * frequency_hz < 0.5 * fs:
+        raise InputError(f"damping from decay: frequency {frequency_hz:g} Hz: must be below {0.5 * fs / 1.4:g} Hz")
+    z = sosfiltfilt(butter(2, [0.6 * frequency_hz, 1.4 * frequency_hz], btype="band", fs=fs, output="sos"), y)
+    env = np.abs(hilbert(z))
+    k = (t > start_s) & (t < end_s)
+    slope = np.polyfit(t[k], np.log(env[k]), 1)[0]
+    return float(-slope / (2.0 * math.pi * frequency_hz))
+
+
 def _normalised(t: np.ndarray, y: np.ndarray) -> np.ndarray:
     final = float(np.mean(y[t >= t[-1] - 1.0]))
     span = final - float(y[0])
@@ -175,21 +200,27 @@ def _normalised(t: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def step_residuals(config: TwinConfig, records: Sequence[StepRecord], *, window_s: float = 2.0,
-                   geometry="spring") -> tuple[np.ndarray, list[dict[str, float]]]:
+                   geometry="spring", parts: Sequence[str] = ("imu", "encoder")
+                   ) -> tuple[np.ndarray, list[dict[str, float]]]:
     """Normalised twin-minus-recorded IMU inclination and encoder 1 over the first ``window_s``
-    of each record (module docstring); also the RMS of each part per record."""
-    parts, per = [], []
+    of each record (module docstring); ``parts`` picks which enter the residual vector.
+    Also, per record, the RMS of each part (``imu_rms_deg``: the IMU's in degrees, times the
+    recorded step)."""
+    res, per = [], []
     for r in records:
         inc, enc = simulate_step(config, r, geometry=geometry)
         w = r.time_s - r.time_s[0] <= window_s
-        e_imu = (_normalised(r.time_s, inc) - _normalised(r.time_s, r.inclination_deg))[w]
-        e_enc = (_normalised(r.time_s, enc[:, 0]) - _normalised(r.time_s, r.encoders_rad[:, 0]))[w]
-        parts += [e_imu, e_enc]
-        per.append({"file": r.name, "payload_kg": r.payload_kg,
-                    "imu_rms": float(np.sqrt(np.mean(e_imu**2))), "encoder_rms": float(np.sqrt(np.mean(e_enc**2))),
-                    "imu_rms_deg": float(np.sqrt(np.mean(e_imu**2))) * abs(
-                        float(np.mean(r.inclination_deg[-100:])) - float(r.inclination_deg[0]))})
-    return np.concatenate(parts), per
+        e = {"imu": (_normalised(r.time_s, inc) - _normalised(r.time_s, r.inclination_deg))[w],
+             "encoder": (_normalised(r.time_s, enc[:, 0]) - _normalised(r.time_s, r.encoders_rad[:, 0]))[w]}
+        res += [e[p] for p in parts]
+        span = abs(float(np.mean(r.inclination_deg[-100:])) - float(r.inclination_deg[0]))
+        per.append({"file": r.name, "payload_kg": r.payload_kg, "imu_rms": _rms(e["imu"]),
+                    "encoder_rms": _rms(e["encoder"]), "imu_rms_deg": _rms(e["imu"]) * span})
+    return np.concatenate(res), per
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(x))))
 
 
 def _configure(base: TwinConfig, names: Sequence[str], values: Sequence[float]) -> TwinConfig:
@@ -200,45 +231,85 @@ def _configure(base: TwinConfig, names: Sequence[str], values: Sequence[float]) 
     return base.replace(**changes)
 
 
-def fit_step_dynamics(records: Sequence[StepRecord], config: TwinConfig, *,
-                      names: Sequence[str] = tuple(DYNAMICS_KEYS), start: dict[str, float] | None = None,
-                      window_s: float = 2.0, max_nfev: int = 40, geometry="spring") -> dict[str, Any]:
-    """Least squares of :func:`step_residuals` over the parameters ``names`` (log scale,
-    within the bounds of :data:`DYNAMICS_KEYS`).
-
-    ``start``: initial values (missing ones: ``config``'s, the pivot depth from
-    :func:`pivot_from_frequencies` when the config leaves it at None). Returns the
-    fitted parameters, the config, the RMS (normalised units) before and after and the
-    per-record RMS after.
-    """
-    bad = [n for n in names if n not in DYNAMICS_KEYS]
-    if bad:
-        raise InputError(f"step fit: unknown parameter {bad[0]!r} (known: {', '.join(DYNAMICS_KEYS)})")
+def _least_squares(records, base: TwinConfig, names: Sequence[str], start: dict[str, float], parts,
+                   window_s: float, max_nfev: int, geometry) -> dict[str, float]:
     from scipy.optimize import least_squares
 
-    base = config.replace(dynamics={"enabled": True})
     x0 = []
     for n in names:
         sec, key, lo, hi = DYNAMICS_KEYS[n]
-        v = (start or {}).get(n, getattr(getattr(base, sec), key))
-        if v is None and n == "pivot_depth_m":
-            v = pivot_from_frequencies(base, records, geometry=geometry)["pivot_depth_m"]
+        v = start.get(n, getattr(getattr(base, sec), key))
         x0.append(min(max(float(v), lo * 1.0001), hi / 1.0001))
-    x0 = np.log(np.array(x0))
     lower = np.log([DYNAMICS_KEYS[n][2] for n in names])
     upper = np.log([DYNAMICS_KEYS[n][3] for n in names])
 
     def fun(x):
-        return step_residuals(_configure(base, names, np.exp(x)), records, window_s=window_s, geometry=geometry)[0]
+        return step_residuals(_configure(base, names, np.exp(x)), records, window_s=window_s,
+                              geometry=geometry, parts=parts)[0]
 
-    r0 = fun(x0)
-    sol = least_squares(fun, x0, bounds=(lower, upper), diff_step=0.05, max_nfev=max_nfev)
-    values = np.exp(sol.x)
-    cfg = _configure(base, names, values)
+    sol = least_squares(fun, np.log(x0), bounds=(lower, upper), diff_step=0.05, max_nfev=max_nfev)
+    return dict(zip(names, map(float, np.exp(sol.x))))
+
+
+def fit_step_dynamics(records: Sequence[StepRecord], config: TwinConfig, *,
+                      start: dict[str, float] | None = None, fit_drive: bool = True, min_payload_kg: float = 0.4,
+                      window_s: float = 2.0, max_nfev: int = 12, geometry="spring") -> dict[str, Any]:
+    """Fit the dynamics on step records in stages, each on what it alone moves.
+
+    1. the drives (``fit_drive``): profile velocity and acceleration by least squares
+       on the normalised encoder 1 (the encoders do not see the head's rocking);
+    2. the pivot depth in closed form from the ringing frequencies
+       (:func:`pivot_from_frequencies`), unless ``start`` gives it;
+    3. the damping ratio from the envelope decay of the recorded ringing
+       (:func:`damping_from_decay`, median over the records of at least
+       ``min_payload_kg``), unless ``start`` gives it;
+    4. the IMU filter's time constant by least squares on the normalised IMU
+       inclination, frequency and damping held. (A least squares over those as
+       well does not find them: a ringing out of phase costs more than none, so it
+       settles on a heavily damped head: zeta 0.36 on the spring files.)
+
+    The least squares work on the log of the parameters within the bounds of
+    :data:`DYNAMICS_KEYS`, started from ``start`` or ``config``'s values. Returns the
+    parameters, the fitted config, the normalised RMS (IMU and encoder parts) of
+    ``config`` as given and after, the per-record RMS after, and the per-record
+    frequencies and damping ratios.
+    """
+    start = dict(start or {})
+    bad = [n for n in start if n not in DYNAMICS_KEYS]
+    if bad:
+        raise InputError(f"step fit: unknown parameter {bad[0]!r} (known: {', '.join(DYNAMICS_KEYS)})")
+    r0, _ = step_residuals(config, records, window_s=window_s, geometry=geometry)
+    base = config.replace(dynamics={"enabled": True})
+    params: dict[str, float] = {}
+    if fit_drive:
+        params.update(_least_squares(records, base, ("profile_velocity_rad_s", "profile_acceleration_rad_s2"),
+                                     start, ("encoder",), window_s, max_nfev, geometry))
+    pivot = start.get("pivot_depth_m")
+    freq = None
+    if pivot is None:
+        freq = pivot_from_frequencies(_configure(base, list(params), list(params.values())), records,
+                                      geometry=geometry, min_payload_kg=min_payload_kg)
+        pivot = freq["pivot_depth_m"]
+    params["pivot_depth_m"] = float(pivot)
+    zetas = []
+    for r in records:
+        if r.payload_kg >= min_payload_kg:
+            f = ringing_frequency_hz(r.time_s, r.inclination_deg)
+            zetas.append({"file": r.name, "frequency_hz": f,
+                          "damping_ratio": damping_from_decay(r.time_s, r.inclination_deg, f)})
+    zeta = start.get("damping_ratio")
+    if zeta is None:
+        if not zetas:
+            raise InputError(f"step fit: no record of at least {min_payload_kg:g} kg to time the ringing on")
+        zeta = float(np.median([z["damping_ratio"] for z in zetas]))
+    params["damping_ratio"] = float(zeta)
+    base = _configure(base, list(params), list(params.values()))
+    params.update(_least_squares(records, base, ("imu_time_constant_s",), start, ("imu",),
+                                 window_s, max_nfev, geometry))
+    cfg = _configure(base, list(params), list(params.values()))
     res, per = step_residuals(cfg, records, window_s=window_s, geometry=geometry)
-    return {"params": dict(zip(names, map(float, values))), "start": dict(zip(names, map(float, np.exp(x0)))),
-            "config": cfg, "rms_before": float(np.sqrt(np.mean(r0**2))), "rms_after": float(np.sqrt(np.mean(res**2))),
-            "per_record": per, "nfev": int(sol.nfev)}
+    return {"params": params, "config": cfg, "rms_before": _rms(r0), "rms_after": _rms(res),
+            "per_record": per, "frequencies": None if freq is None else freq["rows"], "decays": zetas}
 
 
 def _main(argv: Sequence[str]) -> int:
@@ -249,17 +320,19 @@ def _main(argv: Sequence[str]) -> int:
         return 0
     records = read_step_records(argv)
     base = load_twin_config("spring")
-    piv = pivot_from_frequencies(base.replace(dynamics={"enabled": True, "pivot_depth_m": None}), records)
-    for row in piv["rows"]:
+    _, before = step_residuals(base, records)
+    out = fit_step_dynamics(records, base.replace(dynamics={"pivot_depth_m": None}))
+    for row in out["frequencies"] or []:
         print(f"{row['file']}: ringing {row['frequency_hz']:.2f} Hz, K {row['stiffness_n_m_rad']:.3f} N m/rad, "
               f"pivot {row['pivot_depth_m']:.4f} m")
-    out = fit_step_dynamics(records, base, start={"pivot_depth_m": piv["pivot_depth_m"]})
-    print("start:", {k: round(v, 5) for k, v in out["start"].items()})
+    for row in out["decays"]:
+        print(f"{row['file']}: ringing {row['frequency_hz']:.2f} Hz, damping ratio {row['damping_ratio']:.4f}")
     print("fitted:", {k: round(v, 5) for k, v in out["params"].items()})
-    print(f"normalised RMS before {out['rms_before']:.4f}, after {out['rms_after']:.4f} ({out['nfev']} evaluations)")
-    for row in out["per_record"]:
-        print(f"  {row['file']}: IMU {row['imu_rms']:.3f} ({row['imu_rms_deg']:.2f} deg), "
-              f"encoder {row['encoder_rms']:.3f}")
+    print(f"normalised RMS before {out['rms_before']:.4f}, after {out['rms_after']:.4f}")
+    for b, row in zip(before, out["per_record"]):
+        print(f"  {row['file']}: IMU {b['imu_rms']:.3f} -> {row['imu_rms']:.3f} "
+              f"({b['imu_rms_deg']:.2f} -> {row['imu_rms_deg']:.2f} deg), "
+              f"encoder {b['encoder_rms']:.3f} -> {row['encoder_rms']:.3f}")
     return 0
 
 

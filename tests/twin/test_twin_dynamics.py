@@ -119,14 +119,41 @@ def test_reading_often_or_rarely_gives_the_same_rocking():
 
 
 def test_the_step_fit_recovers_the_parameters_a_twin_step_was_made_with():
-    truth = {"damping_ratio": 0.06, "pivot_depth_m": 0.03}
-    cfg = _config(**truth)
-    t = np.round(np.arange(0.0, 1.5, 0.01), 9)
-    rec = StepRecord("twin", 0.6, t, STEP_RAD, np.zeros((t.size, 3)), np.zeros(t.size))
-    inc, enc = simulate_step(cfg, rec)
-    rec = StepRecord("twin", 0.6, t, STEP_RAD, enc, inc)
-    out = fit_step_dynamics([rec], cfg, names=("damping_ratio", "pivot_depth_m"),
-                            start={"damping_ratio": 0.1, "pivot_depth_m": 0.025}, window_s=0.8, max_nfev=8)
+    # Twin steps made with known rocking and IMU lag; the fit starts elsewhere, finds the
+    # pivot from the ringing frequencies (closed form) and the rest by least squares.
+    truth = {"damping_ratio": 0.04, "pivot_depth_m": 0.03, "imu_time_constant_s": 0.03}
+    cfg = _config(damping_ratio=truth["damping_ratio"], pivot_depth_m=truth["pivot_depth_m"]).replace(
+        imu={"filter_time_constant_s": truth["imu_time_constant_s"]})
+    t = np.round(np.arange(0.0, 2.5, 0.01), 9)
+    records = []
+    for m in (0.4, 0.8):
+        rec = StepRecord("twin", m, t, STEP_RAD, np.zeros((t.size, 3)), np.zeros(t.size))
+        inc, enc = simulate_step(cfg, rec)
+        records.append(StepRecord(f"twin {m}", m, t, STEP_RAD, enc, inc))
+    wrong = cfg.replace(dynamics={"damping_ratio": 0.1, "pivot_depth_m": None},
+                        imu={"filter_time_constant_s": 0.1})
+    out = fit_step_dynamics(records, wrong, fit_drive=False, window_s=1.0, max_nfev=8)
     assert out["rms_after"] < 0.1 * out["rms_before"]
-    for name, value in truth.items():
-        assert out["params"][name] == pytest.approx(value, rel=0.05), name
+    assert out["params"]["pivot_depth_m"] == pytest.approx(truth["pivot_depth_m"], rel=0.1)
+    for name in ("damping_ratio", "imu_time_constant_s"):
+        assert out["params"][name] == pytest.approx(truth[name], rel=0.15), name
+
+
+def test_a_move_ends_on_the_branch_its_path_reaches_not_a_spurious_fold():
+    # At 1 kg the CC guess for these angles converges to a neck folded over to 138 deg,
+    # hanging from cable 2 at 64 N (a true equilibrium of the model, residual 1e-13), so
+    # the move was refused; the statics continued along the motors' path from rest
+    # reach 17.2 deg with the cables slack. The quasi-static twin, dynamics off.
+    theta = np.array([0.571531414630931, -0.7056706183361391, 1.911426619281903])
+    neck = VirtualNeck("spring", load_twin_config("spring"), seed=0)
+    folded = neck.settle(theta, 1.0, check_tension=False)
+    assert folded.inclination_rad[0] * RAD2DEG > 120.0 and folded.tensions_n[0].max() > 60.0
+    path = None
+    for f in np.linspace(0.0, 1.0, 21):
+        path = neck.settle(f * theta, 1.0, check_tension=False, warm_start=path)
+    sim = neck.simulator(payload_kg=1.0)
+    sim.command(theta)  # refused before: "cable 2 would be stretched to 64.1 N"
+    sim.advance(0.3)    # the move (1.9 rad at 10 rad/s) is over
+    # The simulator's neck has the cable-path play (0.2 mm): within 0.1 deg of the path.
+    assert sim.true_pose()[0] * RAD2DEG == pytest.approx(float(path.inclination_rad[0]) * RAD2DEG, abs=0.1)
+    assert 15.0 < sim.true_pose()[0] * RAD2DEG < 20.0
