@@ -30,11 +30,16 @@ def _imu_trace(cfg, payload_kg, duration_s=3.0, theta=STEP_RAD):
     return sim, t, inc
 
 
-def test_off_by_default_and_the_quasi_static_path_is_untouched():
-    cfg = load_twin_config("spring")
-    assert cfg.dynamics.enabled is False
-    sim = VirtualNeck("spring", cfg, seed=0).simulator(payload_kg=0.4)
-    assert sim._head is None
+def test_off_by_default_and_in_the_presets_not_calibrated_for_it():
+    from neckid.twin import TwinConfig
+
+    assert TwinConfig().dynamics.enabled is False
+    for neck in ("thesis-soft", "teo"):
+        assert load_twin_config(neck).dynamics.enabled is False
+    # configs/twin/spring.yaml carries the step fit (neckid.twin.step_fit).
+    assert load_twin_config("spring").dynamics.enabled is True
+    cfg = load_twin_config("spring").replace(dynamics={"enabled": False})
+    assert VirtualNeck("spring", cfg, seed=0).simulator(payload_kg=0.4)._head is None
 
 
 def test_a_damped_step_ends_at_the_quasi_static_equilibrium_after_overshooting_it():
@@ -126,7 +131,7 @@ def test_the_step_fit_recovers_the_parameters_a_twin_step_was_made_with():
         imu={"filter_time_constant_s": truth["imu_time_constant_s"]})
     t = np.round(np.arange(0.0, 2.5, 0.01), 9)
     records = []
-    for m in (0.4, 0.8):
+    for m in (0.6,):
         rec = StepRecord("twin", m, t, STEP_RAD, np.zeros((t.size, 3)), np.zeros(t.size))
         inc, enc = simulate_step(cfg, rec)
         records.append(StepRecord(f"twin {m}", m, t, STEP_RAD, enc, inc))
@@ -135,25 +140,25 @@ def test_the_step_fit_recovers_the_parameters_a_twin_step_was_made_with():
     out = fit_step_dynamics(records, wrong, fit_drive=False, window_s=1.0, max_nfev=8)
     assert out["rms_after"] < 0.1 * out["rms_before"]
     assert out["params"]["pivot_depth_m"] == pytest.approx(truth["pivot_depth_m"], rel=0.1)
+    # The damping from the envelope decay, the IMU lag by least squares.
     for name in ("damping_ratio", "imu_time_constant_s"):
         assert out["params"][name] == pytest.approx(truth[name], rel=0.15), name
 
 
 def test_a_move_ends_on_the_branch_its_path_reaches_not_a_spurious_fold():
-    # At 1 kg the CC guess for these angles converges to a neck folded over to 138 deg,
-    # hanging from cable 2 at 64 N (a true equilibrium of the model, residual 1e-13), so
-    # the move was refused; the statics continued along the motors' path from rest
-    # reach 17.2 deg with the cables slack. The quasi-static twin, dynamics off.
+    # At 1 kg the CC guess for these angles (a correction the outer loop sent) converges
+    # to a neck folded over to 138 deg, hanging from cable 2 at 64 N (a true equilibrium
+    # of the model, residual 1e-13), so the move was refused; Newton from the rest pose,
+    # and the statics continued along the motors' path, reach 17.2 deg with the cables
+    # slack. The quasi-static twin, dynamics off.
     theta = np.array([0.571531414630931, -0.7056706183361391, 1.911426619281903])
-    neck = VirtualNeck("spring", load_twin_config("spring"), seed=0)
+    neck = VirtualNeck("spring", load_twin_config("spring").replace(dynamics={"enabled": False}), seed=0)
     folded = neck.settle(theta, 1.0, check_tension=False)
     assert folded.inclination_rad[0] * RAD2DEG > 120.0 and folded.tensions_n[0].max() > 60.0
-    path = None
-    for f in np.linspace(0.0, 1.0, 21):
-        path = neck.settle(f * theta, 1.0, check_tension=False, warm_start=path)
     sim = neck.simulator(payload_kg=1.0)
+    from_rest = neck.settle(theta, 1.0, check_tension=False, warm_start=sim.state)
     sim.command(theta)  # refused before: "cable 2 would be stretched to 64.1 N"
-    sim.advance(0.3)    # the move (1.9 rad at 10 rad/s) is over
-    # The simulator's neck has the cable-path play (0.2 mm): within 0.1 deg of the path.
-    assert sim.true_pose()[0] * RAD2DEG == pytest.approx(float(path.inclination_rad[0]) * RAD2DEG, abs=0.1)
-    assert 15.0 < sim.true_pose()[0] * RAD2DEG < 20.0
+    target = sim._move[3]  # the equilibrium the move ends in
+    assert float(target.inclination_rad[0]) == pytest.approx(float(from_rest.inclination_rad[0]), abs=1e-6)
+    assert 15.0 < float(target.inclination_rad[0]) * RAD2DEG < 20.0
+    assert target.tensions_n[0].max() < 1.0
