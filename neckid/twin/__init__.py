@@ -2,8 +2,9 @@
 
 Modules: ``rod`` (Cosserat rod statics), ``loads`` (cables, gravity),
 ``imperfections`` (as-built offsets), ``statics`` (the batched forward map),
-``drive`` (one motor axis, :class:`DriveAxis`), ``imu``, ``simulator`` (time stepping), ``calibrate`` (fit to
-data/humasoft), ``config`` (YAML in configs/twin/).
+``drive`` (one motor axis, :class:`DriveAxis`), ``imu``, ``simulator`` (time stepping), ``dynamics``
+(the head's rocking, opt-in), ``calibrate`` (fit to data/humasoft), ``step_fit`` (the dynamics
+fitted on open-loop steps), ``config`` (YAML in configs/twin/).
 """
 
 from neckid.twin.config import TwinConfig, load_twin_config, twin_config_from_dict
