@@ -44,40 +44,57 @@ The twin side (:func:`twin_segments`) starts every segment from a fresh
 simulator at rest in the straight pose, as each recorded segment starts near
 zero inclination, commands the target through the group's analytical IK
 (:func:`neckid.ik.analytical.analytical_ik`, which the outer loop corrects) and
-records the IMU for the segment's 5 s; the loop's own settle test is switched
+records the IMU for the segment's 5 s (with configs/twin/spring.yaml the
+twin's head rocks, :mod:`neckid.twin.dynamics`); the loop's own settle test is switched
 off (a tolerance of :data:`NEVER_SETTLE_DEG`) so that every run lasts the full
 segment, as a recorded one does.
 
-Findings (``neckid settling``, band 1 deg, configs/twin/spring.yaml, seed 0; the
-figures are in the command's settling.md):
+Validation only: nothing of the twin is fitted on the closed-loop files. The
+spring twin's statics come from held poses (:mod:`neckid.twin.calibrate`), its head
+dynamics, IMU lag and drive profile from the open-loop steps of
+data/humasoft/three-necks-step (:mod:`neckid.twin.step_fit`, configs/twin/spring.yaml).
+
+Findings (band 1 deg, seed 0; the figures of ``neckid settling`` and of
+:func:`twin_segments` per payload):
 
 * recorded: every step settles in 0.7 to 2.5 s, except 1 kg at orientation 0
-  (limit cycle, never) and 1 kg at 90 deg (3.4 s); 6 to 21 % overshoot from
-  0.4 kg on, so the loop is underdamped there (Section 6.4.1 calls it overdamped);
-* twin, 0 to 0.8 kg (the 13 segments it finished): 0.8 to 2.0 s, never an
-  overshoot, and nearly the same trace at every payload (the quasi-static twin
-  shows no payload effect on the loop). Within 30 % of the recorded time in 5
-  of the 18 segments (ratios 0.35 to 1.52 where both settled): the recorded
-  times scatter 0.7 to 2.5 s over the three orientations of one payload, the
-  twin's do not. Per payload (median over the settled orientations) 2 of 6
-  within 30 % (0.58, 0.46, 0.70, 0.61, 1.25 at 0 to 0.8 kg, none at 1 kg); with
-  a 0.5 deg band 4 of 6 (0.90, 0.79, 0.87, 0.86 at 0 to 0.6 kg; 0.8 kg 1.44 on
-  one segment), per segment 4 of 18;
-* twin, 0.8 kg (two of three) and 1 kg (all three): the segment ends early, the
-  twin refusing a command of the loop (a cable past ``cables.max_tension_n``,
-  or at 1 kg and 90 deg a drive that ran off to -23 rad inside the simulation):
-  at 1 kg the twin's spring sags to 22.4 deg with all three cables slack for IK
-  commands of 15 and 20 deg, and a command it refused, (0.57, -0.71, 1.91) rad,
-  solves to a 138 deg equilibrium with cable 2 at 64 N, which the group's forward
-  kinematics puts at 18.9 deg: the twin's statics at these payloads, not the
-  loop, end those runs;
+  (a limit cycle of about +-1 deg at 2.5 Hz: never settles, counted as "not
+  settled" on the recorded side, not dropped) and 1 kg at 90 deg (3.4 s); 6 to
+  21 % overshoot from 0.4 kg on. The recorded closed loop shows no trace of the
+  head's 7 to 11 Hz ringing that the open-loop steps show (standard deviation
+  0.1 to 0.4 deg after 2 s below 1 kg);
+* the quasi-static twin (spring.yaml before the step fit: no dynamics, IMU 0.5 s,
+  drive 10 rad/s): 0.8 to 2.0 s, never an overshoot, nearly the same trace at
+  every payload; within 30 % in 5 of 18 segments, refusing loop commands at 0.8
+  and 1 kg;
+* the calibrated twin (head rocking at 11.0 / 8.5 / 7.7 Hz for 0.4 / 0.6 / 0.8 kg,
+  damping 0.014, IMU 0.10 s, drive 34.5 rad/s) under the same loop is unstable from
+  0.4 kg on: the thesis gains (kp = 2.99 deg of commanded pose per deg of error,
+  ki = 22.7, lambda 0.9, every 20 ms) drive the lightly damped head into a growing
+  oscillation: 0.4 kg at orientation 0 overshoots by 33 % within 1 s (recorded 16 %),
+  0.6 kg by 920 % (ending at 90 deg, +-38 deg), 0.8 kg by 282 % (+-11 deg in the last
+  second); none of these settles (ratio n/s), so within 30 %: none of them. At 1 kg
+  orientation 0 (the recorded limit cycle) the twin refuses the loop's first
+  correction at 0.04 s, (0.595, -1.044, 2.405) rad: its statics, continued along the
+  motors' path, fold over with cable 2 at 64.6 N past the 30 N limit;
+* so the acceptance (every segment within 30 %) does not hold, for two named
+  reasons. (1) The loop: with the head's resonance that the open-loop steps show,
+  the project's loop at the thesis gains has no stability margin, while the
+  group's real loop is stable and slow (its motors move at 3 to 5 rad/s in the
+  closed-loop files against 34.5 rad/s in the step files): the group's effective
+  gain or output rate limit, which the files do not record, is not the thesis
+  gains as :class:`~neckid.control.outer_loop.OuterLoop` applies them. (2) The
+  statics at 1 kg: the twin's spring holds the head at 22.4 deg with all three
+  cables slack for IK commands of 15 to 25 deg (tilt stiffness 0.04 N m/rad near
+  the fold), where the recorded 1 kg step rings at 6.35 Hz, i.e. K = I w^2 = 4.5
+  N m/rad: the recorded neck stays on a taut cable, the twin's does not (the
+  held-pose fit under-predicts the 1 kg open-loop poses by 5 to 9 deg). The
+  138 deg branch that a cold Newton solve found for one 1 kg correction was a
+  solver artefact and is fixed (:meth:`NeckSimulator.command` follows the path
+  where a cold and a warm solve disagree);
 * IMU lag: :func:`imu_lag_fit` finds the recorded IMU 0.15 s behind the encoders
-  (RMS 0.79 deg; 1.91 deg with the twin's 0.5 s); with 0.15 s the twin's loop at
-  0.4 kg oscillates by about +-4 deg and never settles, so the twin's loop is
-  less damped than the real one once its IMU is as fast as the recorded one: the
-  preset's lag hides a second difference (drive speed: the recorded motors move
-  at 3 to 5 rad/s, the twin's profile velocity is 10 rad/s; or the group's
-  controller output scaling, which the files do not record).
+  (RMS 0.79 deg; 1.91 deg with 0.5 s); the step fit's 0.10 s IMU plus the head's
+  rocking are consistent with it.
 """
 
 from __future__ import annotations

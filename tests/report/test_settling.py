@@ -163,11 +163,21 @@ def test_a_refused_twin_command_ends_the_segment_but_keeps_its_trace(monkeypatch
     assert math.isnan(row["inclination_settling_s"]) and math.isnan(row["orientation_settling_s"])
 
 
+def _quasi_static_spring():
+    """configs/twin/spring.yaml as it was before the step fit: no head dynamics, the
+    mocap IMU lag (0.5 s) and the built-in drive profile (10 rad/s, 60 rad/s^2)."""
+    from neckid.twin import load_twin_config
+
+    return load_twin_config("spring").replace(dynamics={"enabled": False}, imu={"filter_time_constant_s": 0.5},
+                                              drive={"profile_velocity_rad_s": 10.0,
+                                                     "profile_acceleration_rad_s2": 60.0})
+
+
 @pytest.mark.slow
-def test_twin_step_settles_like_the_recording_at_0_4_kg():
+def test_quasi_static_twin_step_settles_like_the_recording_at_0_4_kg():
     # One segment of the group's set-up (50 Hz loop, engaged at once), 3 s of it: the
-    # twin's settling time against the recorded 0.4 kg step at orientation 0.
-    (seg,) = st.twin_segments(0.4, targets_deg=((15.0, 0.0),), segment_s=3.0)
+    # quasi-static twin's settling time against the recorded 0.4 kg step at orientation 0.
+    (seg,) = st.twin_segments(0.4, targets_deg=((15.0, 0.0),), segment_s=3.0, twin_config=_quasi_static_spring())
     twin = st.segment_settling(seg)
     rec = st.recorded_settling(DATA, payloads_kg=[0.4]).iloc[0]
     assert seg.note == "" and seg.time_s[0] == pytest.approx(st.GROUP_LOOP.period_s)
@@ -175,3 +185,16 @@ def test_twin_step_settles_like_the_recording_at_0_4_kg():
     assert abs(ratio - 1.0) <= st.RATIO_TOLERANCE, (twin["inclination_settling_s"], rec["inclination_settling_s"])
     # What does not hold: the recording overshoots by 16 %, the twin does not overshoot.
     assert rec["overshoot_pct"] > 10.0 and twin["overshoot_pct"] < 1.0
+
+
+@pytest.mark.slow
+def test_the_rocking_twin_under_the_group_loop_overshoots_far_more_than_the_recording():
+    # configs/twin/spring.yaml (head dynamics, IMU and drives fitted on the open-loop
+    # steps): under the thesis gains at 50 Hz the loop excites the lightly damped head
+    # (11 Hz at 0.4 kg, damping 0.014): in its first half second it overshoots by about
+    # twice the recorded 16 % (33 % in 1 s; the oscillation then grows, settling.py).
+    (seg,) = st.twin_segments(0.4, targets_deg=((15.0, 0.0),), segment_s=0.5)
+    twin = st.segment_settling(seg)
+    rec = st.recorded_settling(DATA, payloads_kg=[0.4]).iloc[0]
+    assert seg.note == ""
+    assert twin["overshoot_pct"] > 1.5 * rec["overshoot_pct"], (twin["overshoot_pct"], rec["overshoot_pct"])
