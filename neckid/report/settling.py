@@ -67,16 +67,22 @@ Findings (band 1 deg, seed 0; the figures of ``neckid settling`` and of
   drive 10 rad/s): 0.8 to 2.0 s, never an overshoot, nearly the same trace at
   every payload; within 30 % in 5 of 18 segments, refusing loop commands at 0.8
   and 1 kg;
-* the calibrated twin (head rocking at 11.0 / 8.5 / 7.7 Hz for 0.4 / 0.6 / 0.8 kg,
-  damping 0.014, IMU 0.10 s, drive 34.5 rad/s) under the same loop is unstable from
-  0.4 kg on: the thesis gains (kp = 2.99 deg of commanded pose per deg of error,
-  ki = 22.7, lambda 0.9, every 20 ms) drive the lightly damped head into a growing
-  oscillation: 0.4 kg at orientation 0 overshoots by 33 % within 1 s (recorded 16 %),
-  0.6 kg by 920 % (ending at 90 deg, +-38 deg), 0.8 kg by 282 % (+-11 deg in the last
-  second); none of these settles (ratio n/s), so within 30 %: none of them. At 1 kg
-  orientation 0 (the recorded limit cycle) the twin refuses the loop's first
-  correction at 0.04 s, (0.595, -1.044, 2.405) rad: its statics, continued along the
-  motors' path, fold over with cable 2 at 64.6 N past the 30 N limit;
+* the calibrated twin (configs/twin/spring.yaml: head rocking at 11.0 / 8.5 / 7.7 Hz
+  for 0.4 / 0.6 / 0.8 kg, damping 0.014, IMU 0.10 s, drive 34.5 rad/s) under the same
+  loop: 0 kg settles in 0.54 / 0.52 / 0.46 s at orientation 0 / 45 / 90 (recorded
+  0.94 / 1.58 / 1.66 s: ratios 0.57 / 0.33 / 0.28, no overshoot); 0.2 kg overshoots
+  by 20 and 27 % and never settles at 0 and 45 deg, settles in 0.46 s at 90 deg
+  (recorded 1.92 s); from 0.4 kg on the thesis gains (kp = 2.99 deg of commanded
+  pose per deg of error, ki = 22.7, lambda 0.9, every 20 ms) drive the lightly
+  damped head into a growing oscillation: 0.4 kg overshoots by 245 / 134 / 203 %
+  (recorded 16 / 6 / 15 %), 0.6 and 0.8 kg at orientation 0 by 920 % (ending near
+  90 deg, +-38 deg) and 282 % (+-11 deg in the last second); none of these settles.
+  At 1 kg orientation 0 (the recorded limit cycle, counted as not settled on the
+  recorded side) the twin refuses the loop's first correction at 0.04 s,
+  (0.595, -1.044, 2.405) rad: its statics, continued along the motors' path, fold
+  over with cable 2 at 64.6 N, past the 30 N limit. Within 30 %: 0 of the 12
+  segments run (0 to 0.4 kg, and orientation 0 at 0.6 to 1 kg; the other six take
+  tens of minutes each on the unstable oscillation and were not run to the end);
 * so the acceptance (every segment within 30 %) does not hold, for two named
   reasons. (1) The loop: with the head's resonance that the open-loop steps show,
   the project's loop at the thesis gains has no stability margin, while the
