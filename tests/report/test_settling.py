@@ -188,12 +188,12 @@ def test_quasi_static_twin_step_settles_like_the_recording_at_0_4_kg():
 
 
 @pytest.mark.slow
-def test_the_rocking_twin_under_the_group_loop_overshoots_far_more_than_the_recording():
+def test_the_rocking_twin_under_the_group_loop_overshoots_more_than_the_recording():
     # configs/twin/spring.yaml (head dynamics, IMU and drives fitted on the open-loop
     # steps): under the thesis gains at 50 Hz the loop excites the lightly damped head
-    # (11 Hz at 0.4 kg, damping 0.014): in its first half second it overshoots by about
-    # twice the recorded 16 % (33 % in 1 s; the oscillation then grows, settling.py).
-    (seg,) = st.twin_segments(0.4, targets_deg=((15.0, 0.0),), segment_s=0.5)
+    # (11 Hz at 0.4 kg, damping 0.014): in its first second it overshoots by about
+    # twice the recorded 16 % (33 %; over 5 s the oscillation grows to 245 %, settling.py).
+    (seg,) = st.twin_segments(0.4, targets_deg=((15.0, 0.0),), segment_s=1.0)
     twin = st.segment_settling(seg)
     rec = st.recorded_settling(DATA, payloads_kg=[0.4]).iloc[0]
     assert seg.note == ""
