@@ -43,7 +43,9 @@ def register(sub) -> None:
     p.add_argument("--band-deg", type=finite_float("--band-deg", 0.0, 15.0, lo_open=True), default=None,
                    help="settling band of the inclination, deg (default 1)")
     p.add_argument("--twin-config", default=None, metavar="FILE.yaml",
-                   help="twin config of the spring neck (default: the shipped configs/twin/spring.yaml)")
+                   help="twin config of the spring neck (default: the shipped configs/twin/spring.yaml, "
+                        "quasi-static; configs/twin/spring-rocking.yaml adds the head's rocking fitted "
+                        "on the open-loop steps, and runs far longer where that twin oscillates)")
     p.add_argument("--imu-filter-s", type=finite_float("--imu-filter-s", 0.0), default=None,
                    help="what-if: the twin IMU's filter time constant, s (default: the twin config's)")
     p.add_argument("--loop-config", default=None, metavar="FILE.yaml",

@@ -44,15 +44,16 @@ The twin side (:func:`twin_segments`) starts every segment from a fresh
 simulator at rest in the straight pose, as each recorded segment starts near
 zero inclination, commands the target through the group's analytical IK
 (:func:`neckid.ik.analytical.analytical_ik`, which the outer loop corrects) and
-records the IMU for the segment's 5 s (with configs/twin/spring.yaml the
-twin's head rocks, :mod:`neckid.twin.dynamics`); the loop's own settle test is switched
+records the IMU for the segment's 5 s (with configs/twin/spring-rocking.yaml
+the twin's head rocks, :mod:`neckid.twin.dynamics`; the default, configs/twin/spring.yaml,
+is quasi-static); the loop's own settle test is switched
 off (a tolerance of :data:`NEVER_SETTLE_DEG`) so that every run lasts the full
 segment, as a recorded one does.
 
 Validation only: nothing of the twin is fitted on the closed-loop files. The
 spring twin's statics come from held poses (:mod:`neckid.twin.calibrate`), its head
 dynamics, IMU lag and drive profile from the open-loop steps of
-data/humasoft/three-necks-step (:mod:`neckid.twin.step_fit`, configs/twin/spring.yaml).
+data/humasoft/three-necks-step (:mod:`neckid.twin.step_fit`, configs/twin/spring-rocking.yaml).
 
 Findings (band 1 deg, seed 0; the figures of ``neckid settling`` and of
 :func:`twin_segments` per payload):
@@ -63,11 +64,11 @@ Findings (band 1 deg, seed 0; the figures of ``neckid settling`` and of
   21 % overshoot from 0.4 kg on. The recorded closed loop shows no trace of the
   head's 7 to 11 Hz ringing that the open-loop steps show (standard deviation
   0.1 to 0.4 deg after 2 s below 1 kg);
-* the quasi-static twin (spring.yaml before the step fit: no dynamics, IMU 0.5 s,
-  drive 10 rad/s): 0.8 to 2.0 s, never an overshoot, nearly the same trace at
+* the quasi-static twin (configs/twin/spring.yaml, the default: no dynamics, IMU
+  0.5 s, drive 10 rad/s): 0.8 to 2.0 s, never an overshoot, nearly the same trace at
   every payload; within 30 % in 5 of 18 segments, refusing loop commands at 0.8
-  and 1 kg;
-* the calibrated twin (configs/twin/spring.yaml: head rocking at 11.0 / 8.5 / 7.7 Hz
+  and 1 kg (before the fold fix below; the stop's note gives the figures after it);
+* the calibrated twin (configs/twin/spring-rocking.yaml: head rocking at 11.0 / 8.5 / 7.7 Hz
   for 0.4 / 0.6 / 0.8 kg, damping 0.014, IMU 0.10 s, drive 34.5 rad/s) under the same
   loop: 0 kg settles in 0.54 / 0.52 / 0.46 s at orientation 0 / 45 / 90 (recorded
   0.94 / 1.58 / 1.66 s: ratios 0.57 / 0.33 / 0.28, no overshoot); 0.2 kg overshoots

@@ -164,13 +164,23 @@ def test_a_refused_twin_command_ends_the_segment_but_keeps_its_trace(monkeypatch
 
 
 def _quasi_static_spring():
-    """configs/twin/spring.yaml as it was before the step fit: no head dynamics, the
-    mocap IMU lag (0.5 s) and the built-in drive profile (10 rad/s, 60 rad/s^2)."""
+    """configs/twin/spring.yaml, the default: no head dynamics, the mocap IMU lag (0.5 s)
+    and the built-in drive profile (10 rad/s, 60 rad/s^2); stated, so the test does not
+    move if the preset does."""
     from neckid.twin import load_twin_config
 
     return load_twin_config("spring").replace(dynamics={"enabled": False}, imu={"filter_time_constant_s": 0.5},
                                               drive={"profile_velocity_rad_s": 10.0,
                                                      "profile_acceleration_rad_s2": 60.0})
+
+
+def _rocking_spring():
+    """configs/twin/spring-rocking.yaml: the head dynamics, IMU and drives fitted on the
+    open-loop steps (neckid.twin.step_fit)."""
+    from neckid.necks.presets import configs_dir
+    from neckid.twin import load_twin_config
+
+    return load_twin_config(configs_dir() / "twin" / "spring-rocking.yaml", neck="spring")
 
 
 @pytest.mark.slow
@@ -189,11 +199,11 @@ def test_quasi_static_twin_step_settles_like_the_recording_at_0_4_kg():
 
 @pytest.mark.slow
 def test_the_rocking_twin_under_the_group_loop_overshoots_more_than_the_recording():
-    # configs/twin/spring.yaml (head dynamics, IMU and drives fitted on the open-loop
-    # steps): under the thesis gains at 50 Hz the loop excites the lightly damped head
+    # configs/twin/spring-rocking.yaml (head dynamics, IMU and drives fitted on the
+    # open-loop steps): under the thesis gains at 50 Hz the loop excites the lightly damped head
     # (11 Hz at 0.4 kg, damping 0.014): in its first second it overshoots by about
     # twice the recorded 16 % (33 %; over 5 s the oscillation grows to 245 %, settling.py).
-    (seg,) = st.twin_segments(0.4, targets_deg=((15.0, 0.0),), segment_s=1.0)
+    (seg,) = st.twin_segments(0.4, targets_deg=((15.0, 0.0),), segment_s=1.0, twin_config=_rocking_spring())
     twin = st.segment_settling(seg)
     rec = st.recorded_settling(DATA, payloads_kg=[0.4]).iloc[0]
     assert seg.note == ""

@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from neckid.necks.presets import configs_dir
 from neckid.twin import VirtualNeck, load_twin_config
 from neckid.twin.dynamics import head_inertia, tilt_stiffness
 from neckid.twin.step_fit import StepRecord, fit_step_dynamics, ringing_frequency_hz, simulate_step
@@ -36,8 +37,10 @@ def test_off_by_default_and_in_the_presets_not_calibrated_for_it():
     assert TwinConfig().dynamics.enabled is False
     for neck in ("thesis-soft", "teo"):
         assert load_twin_config(neck).dynamics.enabled is False
-    # configs/twin/spring.yaml carries the step fit (neckid.twin.step_fit).
-    assert load_twin_config("spring").dynamics.enabled is True
+    # configs/twin/spring.yaml stays quasi-static; spring-rocking.yaml beside it carries the
+    # step fit (neckid.twin.step_fit).
+    assert load_twin_config("spring").dynamics.enabled is False
+    assert load_twin_config(configs_dir() / "twin" / "spring-rocking.yaml", neck="spring").dynamics.enabled is True
     cfg = load_twin_config("spring").replace(dynamics={"enabled": False})
     assert VirtualNeck("spring", cfg, seed=0).simulator(payload_kg=0.4)._head is None
 
