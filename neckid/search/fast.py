@@ -286,8 +286,8 @@ def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: 
     P = torch.tensor(init, dtype=dtype)           # parameters (G, size)
     GR = torch.zeros_like(P)                       # gradients, same layout
     nw = layout.n_weights
-    Xt = torch.tensor(X, dtype=dtype)
-    Yt = torch.tensor(Y, dtype=dtype)
+    Xn = torch.tensor(X, dtype=dtype).numpy()      # rounded as torch rounds
+    Yn = torch.tensor(Y, dtype=dtype).numpy()
     train_idx = np.stack([np.asarray(j.train_idx, dtype=np.int64) for j in jobs])  # (G, n)
     sample_idx = np.tile(np.arange(n, dtype=np.int64), (G, 1))
 
@@ -348,31 +348,38 @@ def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: 
                         perm = np.arange(n)
                         states[g].shuffle(perm)
                         sample_idx[g] = sample_idx[g][perm]
-                order = torch.from_numpy(
-                    np.take_along_axis(train_idx[alive], sample_idx[alive], axis=1))
+                order = np.take_along_axis(train_idx[alive], sample_idx[alive], axis=1)
+                # the epoch's rows in each network's order, gathered once (a gather per
+                # batch costs more than the small networks' arithmetic; numpy's take is
+                # the fastest gather of short rows)
                 Ga = len(alive)
-                ssq = torch.zeros(Ga, dtype=torch.float64)
-                l2acc = torch.zeros(Ga, dtype=torch.float64)
-                for s, e in batches:
+                XE = torch.from_numpy(np.take(Xn, order, axis=0))   # (Ga, n, n_in)
+                YE = torch.from_numpy(np.take(Yn, order, axis=0))   # (Ga, n, n_out)
+                # per-batch sums of squares, summed in float64 once per epoch
+                ssq = torch.empty(len(batches), Ga, dtype=dtype)
+                l2acc = torch.empty(len(batches), Ga, dtype=dtype)
+                for b, (s, e) in enumerate(batches):
                     nb = e - s
-                    idx = order[:, s:e]
-                    a = Xt[idx]                       # (Ga, nb, n_in)
+                    a = XE[:, s:e]                    # (Ga, nb, n_in)
                     acts = [a]
                     for i in range(L):
-                        a = torch.baddbmm(B[i], a, W[i])
+                        # bmm then the bias: torch's baddbmm with a broadcast bias takes a
+                        # per-network loop on CPU, several times slower for small layers
+                        a = torch.bmm(a, W[i]).add_(B[i])
                         if i != L - 1 and act_ is not None:
                             act_(a)
                         acts.append(a)
-                    delta = a.sub_(Yt[idx]).view(Ga, -1)  # the output is not needed any more
-                    ssq += torch.linalg.vecdot(delta, delta)
+                    delta = a.sub_(YE[:, s:e]).view(Ga, -1)  # the output is not needed any more
+                    torch.linalg.vecdot(delta, delta, out=ssq[b])
                     Pw = P[:, :nw]
-                    l2acc += torch.linalg.vecdot(Pw, Pw)
+                    torch.linalg.vecdot(Pw, Pw, out=l2acc[b])
                     delta = delta.view(Ga, nb, n_out)
                     # gradients (a^T delta + alpha W) / nb and mean(delta), into GR
                     torch.mul(Pw, decay[nb], out=GR[:, :nw])
                     inv = 1.0 / nb
                     for i in range(L - 1, -1, -1):
-                        GW[i].baddbmm_(acts[i].transpose(1, 2), delta, alpha=inv)
+                        # (an in-place baddbmm_ into the strided view loops per network)
+                        GW[i].add_(torch.bmm(acts[i].transpose(1, 2), delta), alpha=inv)
                         torch.sum(delta, dim=1, keepdim=True, out=GB[i])
                         if i > 0:
                             delta = torch.bmm(delta, W[i].transpose(1, 2))
@@ -402,7 +409,9 @@ def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: 
                         else:
                             P.add_(VEL)
                 t_samples += n
-                loss = ((0.5 / n_out) * ssq + 0.5 * torch.from_numpy(alpha[alive]) * l2acc).numpy() / n
+                ssq_e = ssq.double().sum(0)
+                l2_e = l2acc.double().sum(0)
+                loss = ((0.5 / n_out) * ssq_e + 0.5 * torch.from_numpy(alpha[alive]) * l2_e).numpy() / n
                 stop_rows = []
                 lr_changed = False
                 for r, g in enumerate(alive):
