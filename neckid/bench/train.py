@@ -8,9 +8,13 @@
     cores; wall time, and every configuration's mean CV score (R^2) on both sides.
     Configurations further off than the tolerance (1e-6 in float64, 0.01 in
     float32) are named, each with its own control: scikit-learn refitted on inputs
-    moved by one ulp. Only a config whose control parts from scikit-learn at least
-    as far as the fast path does is counted chaotic; the others are printed as not
-    explained. The furthest off are traced fold by fold (both loss curves).
+    moved by one ulp (up, and down where up stays within the tolerance). A config
+    whose control parts from scikit-learn's own score by more than the tolerance is
+    counted chaotic (no implementation that rounds differently can be held to it);
+    the others are printed as not explained. Fold by fold, the chaotic configs' fast
+    fits are compared with the controls (each should be the further from
+    scikit-learn about half the time), and the furthest off are traced (both loss
+    curves).
 (b) The 18-run family study (configs/grid/thesis-families.yaml) at 100 epochs: the
     stacks plan_stacks picks per depth, against one run per config in the same process.
 (c) LearnedIK inference of a (50,50,50) logistic net: single-pose latency and batch
@@ -112,13 +116,14 @@ def _first_divergence(a: list[float], b: list[float], rtol: float = 1e-9) -> int
     return None if len(a) == len(b) else n + 1
 
 
-def _sklearn_fold(X, Y, tr, te, params: dict[str, Any], max_iter: int, ulp: bool) -> dict[str, Any]:
-    """One scikit-learn fit of a fold, on the inputs as they are or moved by one ulp
-    (``np.nextafter`` towards +inf): its test score, epochs and loss curve."""
+def _sklearn_fold(X, Y, tr, te, params: dict[str, Any], max_iter: int, ulp: float) -> dict[str, Any]:
+    """One scikit-learn fit of a fold, on the inputs as they are (``ulp`` 0) or moved by
+    one ulp (``np.nextafter`` towards ``ulp``: +inf or -inf): its test score, epochs and
+    loss curve."""
     from sklearn.exceptions import ConvergenceWarning
     from sklearn.neural_network import MLPRegressor
 
-    Xin = np.nextafter(X, np.inf) if ulp else X
+    Xin = np.nextafter(X, ulp) if ulp else X
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
         sk = MLPRegressor(random_state=0, max_iter=max_iter, **params).fit(Xin[tr], Y[tr])
@@ -127,14 +132,15 @@ def _sklearn_fold(X, Y, tr, te, params: dict[str, Any], max_iter: int, ulp: bool
 
 
 def _ulp_controls(X, Y, folds, settings: list[dict[str, Any]], which: list[int], max_iter: int,
-                  n_jobs: int) -> dict[int, list[dict[str, Any]]]:
+                  n_jobs: int, towards: float = np.inf) -> dict[int, list[dict[str, Any]]]:
     """scikit-learn's fit of every fold of the configs ``which`` on inputs moved by one
-    ulp: the evidence a config is chaotic (its own fit moves as far as the fast path's)."""
+    ulp (towards ``towards``): the evidence a config is chaotic (scikit-learn's own score
+    moves further than the tolerance when the inputs move by one ulp)."""
     from joblib import Parallel, delayed
 
     tasks = [(i, k) for i in which for k in range(len(folds))]
     res = Parallel(n_jobs=n_jobs)(delayed(_sklearn_fold)(X, Y, folds[k][0], folds[k][1], settings[i],
-                                                         max_iter, True) for i, k in tasks)
+                                                         max_iter, towards) for i, k in tasks)
     out: dict[int, list[dict[str, Any]]] = {i: [] for i in which}
     for (i, _), r in zip(tasks, res):
         out[i].append(r)
@@ -147,7 +153,7 @@ def _divergence(X, Y, folds, params: dict[str, Any], fast_row, max_iter: int, ul
     scikit-learn against itself on inputs moved by one ulp (a chaotic fit moves too)."""
     out = []
     for k, (tr, te) in enumerate(folds):
-        sk = _sklearn_fold(X, Y, tr, te, params, max_iter, False)
+        sk = _sklearn_fold(X, Y, tr, te, params, max_iter, 0.0)
         sk_ulp = ulp_folds[k]
         fast_curve = [h["train_loss"] for h in fast_row["histories"][k]]
         sk_curve = sk["curve"]
@@ -218,17 +224,36 @@ def _grid(args, ds) -> dict[str, Any]:
     off = [int(i) for i in np.argsort(-diff) if not diff[i] <= tol]     # NaN counts as off
     faithful = [i for i in range(len(settings)) if i not in off]
     # A config off tolerance counts as chaotic only on its own evidence: scikit-learn
-    # refitted on inputs moved by one ulp parts from scikit-learn at least as far as
-    # the fast path does (mean CV score). The others are named as not explained.
+    # refitted on inputs moved by one ulp (up, and down where up stays within the
+    # tolerance) parts from its own score by more than the tolerance, so no
+    # implementation that rounds differently can be held to it. The others are named
+    # as not explained.
     folds = make_folds("kfold", 5, groups=ds.frame["pose_id"].to_numpy())
     controls = _ulp_controls(X, Y, folds, settings, off, max_iter, args.n_jobs)
     ulp_diff = {i: abs(float(np.mean([r["score"] for r in controls[i]])) - sk_scores[i]) for i in off}
-    chaotic = [i for i in off if ulp_diff[i] >= diff[i]]
+    calm = [i for i in off if not ulp_diff[i] > tol]
+    down = _ulp_controls(X, Y, folds, settings, calm, max_iter, args.n_jobs, -np.inf) if calm else {}
+    ulp_down_diff = {i: abs(float(np.mean([r["score"] for r in down[i]])) - sk_scores[i]) for i in calm}
+    spread = {i: max(ulp_diff[i], ulp_down_diff.get(i, 0.0)) for i in off}
+    chaotic = [i for i in off if spread[i] > tol]
+    # fold by fold, the fast fit and sklearn's one-ulp refit are two more draws of a
+    # chaotic fit: each is the further from sklearn about half the time
+    pairs = [(abs(float(res.table.loc[i, f"split{k}_test_score"]) - gs.cv_results_[f"split{k}_test_score"][i]),
+              abs(controls[i][k]["score"] - gs.cv_results_[f"split{k}_test_score"][i]))
+             for i in chaotic for k in range(len(folds))]
+    further = sum(a > b for a, b in pairs)
+    if pairs:
+        from scipy.stats import binomtest
+
+        out["chaotic_folds"] = {"pairs": len(pairs), "fast_further": int(further),
+                                "binomial_p": float(binomtest(further, len(pairs), 0.5).pvalue)}
     out.update(sklearn_wall_s=sk_s, sklearn_best_score=float(gs.best_score_),
                sklearn_best=_label(gs.best_params_), speedup=sk_s / fast_s,
                per_config=[{"config": names[i], "fast": float(fast_scores[i]),
                             "sklearn": float(sk_scores[i]), "abs_diff": float(diff[i]),
-                            "sklearn_ulp_abs_diff": ulp_diff.get(i), "chaotic": i in chaotic}
+                            "sklearn_ulp_abs_diff": ulp_diff.get(i),
+                            "sklearn_ulp_down_abs_diff": ulp_down_diff.get(i), "chaotic": i in chaotic,
+                            "within_ulp_spread": (diff[i] <= spread[i]) if i in spread else None}
                            for i in range(len(settings))],
                max_abs_diff_faithful=float(diff[faithful].max()) if faithful else None,
                n_faithful=len(faithful), off_tolerance=[names[i] for i in off],
@@ -254,14 +279,21 @@ def _print_grid(g: dict[str, Any]) -> None:
     print(f"    {g['n_faithful']} of {g['n_configs']} configs within {g['tolerance']:g} R^2 of sklearn"
           + (f" (largest difference {mx:.3g})" if mx is not None else ""))
     if g["off_tolerance"]:
-        print(f"    off tolerance: {len(g['off_tolerance'])}; chaotic on their own evidence (sklearn on "
-              f"inputs moved by one ulp parts from sklearn at least as far): {len(g['chaotic'])}; "
-              f"not explained: {len(g['not_explained'])}")
+        print(f"    off tolerance: {len(g['off_tolerance'])}; chaotic on their own evidence (sklearn "
+              f"refitted on inputs moved by one ulp parts from its own score by more than "
+              f"{g['tolerance']:g}): {len(g['chaotic'])}; not explained: {len(g['not_explained'])}")
+    cf = g.get("chaotic_folds")
+    if cf:
+        print(f"    chaotic configs fold by fold: the fast path is further from sklearn than sklearn(X + 1 ulp) "
+              f"is in {cf['fast_further']} of {cf['pairs']} (config, fold) pairs (two-sided binomial p "
+              f"{cf['binomial_p']:.2f}; about half if both are draws of the same chaotic spread)")
     for row in g["per_config"]:
         flag = ""
         if not row["abs_diff"] <= g["tolerance"]:
             kind = "chaotic" if row["chaotic"] else "NOT explained"
-            flag = f"   <-- off, {kind}: sklearn(X + 1 ulp) |diff| {row['sklearn_ulp_abs_diff']:.2e}"
+            down = row.get("sklearn_ulp_down_abs_diff")
+            flag = (f"   <-- off, {kind}: sklearn(X + 1 ulp) |diff| {row['sklearn_ulp_abs_diff']:.2e}"
+                    + (f", sklearn(X - 1 ulp) |diff| {down:.2e}" if down is not None else ""))
         print(f"      {row['config']:<75s} fast {row['fast']:+.8f} sklearn {row['sklearn']:+.8f} "
               f"|diff| {row['abs_diff']:.2e}{flag}")
     for name, dv in g.get("divergence", {}).items():

@@ -228,9 +228,37 @@ class _Stack:
         return [t[:, o:o + b].view(-1, 1, b) for o, b in self._b_at]
 
 
+def _constant_twins(jobs: Sequence[FitJob]) -> dict[int, int]:
+    """``{j: a}``: sgd job ``j`` with ``learning_rate="constant"`` whose fit is a prefix of
+    job ``a``'s, the same spec and rows with ``learning_rate="adaptive"``.
+
+    In ``MLPRegressor`` the two schedules keep the same rate and take the same steps
+    until the stopping rule first fires (``n_iter_no_change`` epochs without a ``tol``
+    improvement): there ``constant`` stops and ``adaptive`` divides its rate by 5 and
+    goes on (``SGDOptimizer.trigger_stopping``). So the constant fit is the adaptive
+    fit's state at the end of that epoch (or at ``max_iter`` if the rule never fires),
+    operation for operation: it is read from the adaptive network, not trained twice.
+    """
+    adaptive: dict[tuple, int] = {}
+    for a, job in enumerate(jobs):
+        if job.spec.solver == "sgd" and job.spec.learning_rate == "adaptive":
+            adaptive.setdefault((job.spec, np.asarray(job.train_idx).tobytes()), a)
+    twins = {}
+    for j, job in enumerate(jobs):
+        if job.spec.solver == "sgd" and job.spec.learning_rate == "constant":
+            a = adaptive.get((replace(job.spec, learning_rate="adaptive"), np.asarray(job.train_idx).tobytes()))
+            if a is not None:
+                twins[j] = a
+    return twins
+
+
 def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: Any = None,
                 progress: Any = None) -> list[FittedMLP]:
     """Train jobs that share :func:`group_key` as one stack of networks.
+
+    An sgd job with ``learning_rate="constant"`` whose ``"adaptive"`` twin (same spec
+    otherwise, same rows) is among the jobs is not trained: its fit is the twin's
+    state when the stopping rule first fires (:func:`_constant_twins`).
 
     Networks that stop (the ``tol``/``n_iter_no_change`` rule) leave the stack, so
     the work done is the sum of the epochs each network runs, as in scikit-learn.
@@ -253,12 +281,30 @@ def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: 
     """
     import time
 
-    import torch
-
     t0 = time.perf_counter()
-    dtype = torch.float32 if dtype is None else dtype
     if not jobs:
         return []
+    twins = _constant_twins(jobs)
+    trained = [j for j in range(len(jobs)) if j not in twins]
+    at = {j: i for i, j in enumerate(trained)}
+    fitted, first = _fit_stack(X, Y, [jobs[j] for j in trained], dtype, progress,
+                               {at[a] for a in twins.values()})
+    per = (time.perf_counter() - t0) / len(jobs)
+    out = []
+    for j, job in enumerate(jobs):
+        f = first[at[twins[j]]] if j in twins else fitted[at[j]]
+        out.append(replace(f, spec=job.spec, fit_time_s=per))
+    return out
+
+
+def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any, progress: Any,
+               snap: set[int]) -> tuple[list[FittedMLP], dict[int, FittedMLP]]:
+    """:func:`fit_batched` without the twins: the fitted jobs, and for the jobs ``snap``
+    their state at the end of the epoch where the stopping rule first fired (or at
+    their last epoch)."""
+    import torch
+
+    dtype = torch.float32 if dtype is None else dtype
     n_train = len(jobs[0].train_idx)
     key = group_key(jobs[0].spec, n_train)
     for j in jobs:
@@ -334,11 +380,16 @@ def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: 
     lr_col = column(lr)
     settle()
 
+    first: dict[int, FittedMLP] = {}
+
+    def params(r: int) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        return ([W[i][r].double().numpy().copy() for i in range(L)],
+                [B[i][r, 0].double().numpy().copy() for i in range(L)])
+
     def harvest(rows: np.ndarray) -> None:
         for r in rows:
             g = alive[r]
-            result_W[g] = [W[i][r].double().numpy().copy() for i in range(L)]
-            result_B[g] = [B[i][r, 0].double().numpy().copy() for i in range(L)]
+            result_W[g], result_B[g] = params(r)
 
     try:
         with torch.no_grad():
@@ -427,6 +478,8 @@ def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: 
                         lr[g] = lr_init[g] / (t_samples + 1) ** jobs[g].spec.power_t
                         lr_changed = True
                     if no_improve[g] > patience[g]:
+                        if g in snap and g not in first:   # where a constant twin stops
+                            first[g] = FittedMLP(jobs[g].spec, *params(r), list(curves[g]), int(n_iter[g]))
                         if solver == "sgd" and schedule[g] == "adaptive" and lr[g] > 1e-6:
                             lr[g] /= 5.0
                             no_improve[g] = 0
@@ -453,10 +506,11 @@ def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: 
             harvest(np.arange(len(alive)))
     finally:
         torch.set_flush_denormal(False) if flush else None
-    elapsed = time.perf_counter() - t0
-    return [FittedMLP(spec=job.spec, coefs=result_W[g], intercepts=result_B[g],  # type: ignore[arg-type]
-                      loss_curve=curves[g], n_iter=int(n_iter[g]), fit_time_s=elapsed / G)
-            for g, job in enumerate(jobs)]
+    fitted = [FittedMLP(spec=job.spec, coefs=result_W[g], intercepts=result_B[g],  # type: ignore[arg-type]
+                        loss_curve=curves[g], n_iter=int(n_iter[g])) for g, job in enumerate(jobs)]
+    for g in snap - set(first):   # the rule never fired: the constant twin ran every epoch too
+        first[g] = fitted[g]
+    return fitted, first
 
 
 def fit_many(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: Any = None,

@@ -79,3 +79,27 @@ def test_bad_spec_is_refused():
         MLPSpec(solver="lbfgs")
     with pytest.raises(ValueError, match="not supported"):
         MLPSpec.from_params({"early_stopping": True})
+
+
+def test_constant_sgd_is_read_from_its_adaptive_twin(data):
+    """A constant-rate sgd fit is the adaptive fit up to the epoch where the stopping
+    rule first fires: read from the twin, it equals the fit trained alone, bit for bit,
+    and equals scikit-learn's."""
+    X, Y = data
+    tr = np.arange(240)
+    base = dict(hidden_layer_sizes=(6,), activation="logistic", solver="sgd", alpha=1e-4, max_iter=80,
+                tol=1e-3, n_iter_no_change=3, random_state=2)
+    const, adapt = (MLPSpec(learning_rate=lr, **base) for lr in ("constant", "adaptive"))
+    other = MLPSpec(learning_rate="constant", **{**base, "random_state": 5})   # no twin: trained
+    both = fit_batched(X, Y, [FitJob(adapt, tr), FitJob(const, tr), FitJob(other, tr)], dtype=torch.float64)
+    alone = fit_batched(X, Y, [FitJob(const, tr)], dtype=torch.float64)[0]
+    assert both[1].spec == const and both[1].n_iter == alone.n_iter < both[0].n_iter
+    assert both[1].loss_curve == alone.loss_curve == both[0].loss_curve[:alone.n_iter]
+    for a, b in zip(both[1].coefs + both[1].intercepts, alone.coefs + alone.intercepts):
+        np.testing.assert_array_equal(a, b)
+    assert both[2].n_iter == fit_batched(X, Y, [FitJob(other, tr)], dtype=torch.float64)[0].n_iter
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        sk = MLPRegressor(learning_rate="constant", **base).fit(X[tr], Y[tr])
+    assert both[1].n_iter == sk.n_iter_
+    np.testing.assert_allclose(both[1].coefs[0], sk.coefs_[0], atol=1e-10)
