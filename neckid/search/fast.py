@@ -74,9 +74,10 @@ if TYPE_CHECKING:
 from neckid.ik.mlp import mlp_forward
 
 __all__ = [
-    "MLPSpec",
-    "FittedMLP",
     "FitJob",
+    "FittedMLP",
+    "MLPSpec",
+    "constant_twins",
     "fit_batched",
     "fit_many",
     "group_key",
@@ -228,7 +229,7 @@ class _Stack:
         return [t[:, o:o + b].view(-1, 1, b) for o, b in self._b_at]
 
 
-def _constant_twins(jobs: Sequence[FitJob]) -> dict[int, int]:
+def constant_twins(jobs: Sequence[FitJob]) -> dict[int, int]:
     """``{j: a}``: sgd job ``j`` with ``learning_rate="constant"`` whose fit is a prefix of
     job ``a``'s, the same spec and rows with ``learning_rate="adaptive"``.
 
@@ -258,7 +259,7 @@ def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: 
 
     An sgd job with ``learning_rate="constant"`` whose ``"adaptive"`` twin (same spec
     otherwise, same rows) is among the jobs is not trained: its fit is the twin's
-    state when the stopping rule first fires (:func:`_constant_twins`).
+    state when the stopping rule first fires (:func:`constant_twins`).
 
     Networks that stop (the ``tol``/``n_iter_no_change`` rule) leave the stack, so
     the work done is the sum of the epochs each network runs, as in scikit-learn.
@@ -284,7 +285,7 @@ def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: 
     t0 = time.perf_counter()
     if not jobs:
         return []
-    twins = _constant_twins(jobs)
+    twins = constant_twins(jobs)
     trained = [j for j in range(len(jobs)) if j not in twins]
     at = {j: i for i, j in enumerate(trained)}
     fitted, first = _fit_stack(X, Y, [jobs[j] for j in trained], dtype, progress,

@@ -16,7 +16,9 @@ Engines:
     architecture and solver trained as one batched stack
     (:mod:`neckid.search.fast`); identical specs are trained once (with Adam,
     scikit-learn ignores ``learning_rate``, so ``adaptive`` and ``constant`` are the
-    same fit: computed once, reported for both). In float64 it reproduces
+    same fit: computed once, reported for both; with sgd, the ``constant`` fit is
+    the ``adaptive`` fit up to the epoch where the stopping rule first fires, so it
+    is read from it, :func:`neckid.search.fast.constant_twins`). In float64 it reproduces
     ``sklearn-mlp`` to rounding, configuration by configuration, except fits
     that are chaotic: on the full Table 5.3 grid the SGD fits on raw degrees
     amplify rounding about x100 an epoch, so the two implementations (and
@@ -60,7 +62,7 @@ from neckid.search.config_grid import (
     train_config_for,
 )
 from neckid.units import RAD2DEG
-from neckid.search.fast import FitJob, MLPSpec, fit_batched, group_key, r2_uniform
+from neckid.search.fast import FitJob, MLPSpec, constant_twins, fit_batched, group_key, r2_uniform
 from neckid.search.folds import fold_note, make_folds
 from neckid.search.runners import run_tasks
 
@@ -330,8 +332,10 @@ def run_grid(config: GridConfig, dataset, *, progress: bool | None = None,
             for key, idxs in groups.items():
                 units = [X.shape[1], *key[0], Y.shape[1]]
                 n_par = sum(a * b + b for a, b in zip(units[:-1], units[1:]))
-                payloads.append({"X": X, "Y": Y, "jobs": [jobs[j] for j in idxs], "dtype": config.dtype})
-                costs.append(len(idxs) * (n_par + 2000) * key[3] * key[5])
+                stack = [jobs[j] for j in idxs]
+                payloads.append({"X": X, "Y": Y, "jobs": stack, "dtype": config.dtype})
+                # the networks trained: a constant-rate sgd twin is read from its adaptive one
+                costs.append((len(idxs) - len(constant_twins(stack))) * (n_par + 2000) * key[3] * key[5])
                 members.append(idxs)
             bar = tqdm(total=len(payloads), desc=f"grid {config.name} (batched)", disable=not show)
             results = run_tasks(_task_fast, payloads, config.runner, costs=costs, progress=bar)
