@@ -30,7 +30,8 @@ What is reproduced from ``MLPRegressor`` (read from scikit-learn's
   (scikit-learn's Adam optimizer ignores the schedule): so it is here.
 * Stopping: the epoch's mean training loss must improve by ``tol`` (1e-4) within
   ``n_iter_no_change`` (10) epochs, at most ``max_iter`` (200) epochs. A stopped
-  network's parameters are frozen while the rest of its stack keeps training.
+  network leaves its stack while the rest keeps training. An sgd ``constant`` fit
+  is the ``adaptive`` fit until that rule first fires (:func:`constant_twins`).
 * Scores: R^2 averaged uniformly over the outputs (``MLPRegressor.score``).
 
 Chaotic fits: on the full Table 5.3 grid (28,800 raw-degree samples, 116 batches
@@ -44,6 +45,11 @@ scikit-learn's own fit on inputs moved by one ulp (``np.nextafter``) gives
 repeat numpy's floating-point operations in numpy's order can reproduce such a
 fit; ``neckid bench train`` names every configuration that parts and prints both
 loss curves and the one-ulp control. The Adam fits are not chaotic and agree.
+Float64 is no cure: in ((100,), sgd, adaptive, alpha 1e-4) the float64 curves part
+from scikit-learn's at epochs 8 - 10 (relative 1e-9) on every fold, float32's at
+epoch 1, and the fold-0 R^2 is -1.69 in scikit-learn, -0.74 here in float64 and
+-3.77 in float32 (mean CV R^2 +0.039, +0.252, -0.345): three draws of one chaotic
+spread, so the float32 search keeps every configuration in float32.
 
 Why this loop is not :mod:`neckid.models.trainer`'s (``torch.optim`` and
 ``torch.optim.lr_scheduler``): it must repeat scikit-learn's arithmetic, which

@@ -87,8 +87,8 @@ def test_constant_sgd_is_read_from_its_adaptive_twin(data):
     and equals scikit-learn's."""
     X, Y = data
     tr = np.arange(240)
-    base = dict(hidden_layer_sizes=(6,), activation="logistic", solver="sgd", alpha=1e-4, max_iter=80,
-                tol=1e-3, n_iter_no_change=3, random_state=2)
+    base = {"hidden_layer_sizes": (6,), "activation": "logistic", "solver": "sgd", "alpha": 1e-4,
+            "max_iter": 80, "tol": 1e-3, "n_iter_no_change": 3, "random_state": 2}
     const, adapt = (MLPSpec(learning_rate=lr, **base) for lr in ("constant", "adaptive"))
     other = MLPSpec(learning_rate="constant", **{**base, "random_state": 5})   # no twin: trained
     both = fit_batched(X, Y, [FitJob(adapt, tr), FitJob(const, tr), FitJob(other, tr)], dtype=torch.float64)
