@@ -253,7 +253,7 @@ def _grid(args, ds) -> dict[str, Any]:
                             "sklearn": float(sk_scores[i]), "abs_diff": float(diff[i]),
                             "sklearn_ulp_abs_diff": ulp_diff.get(i),
                             "sklearn_ulp_down_abs_diff": ulp_down_diff.get(i), "chaotic": i in chaotic,
-                            "within_ulp_spread": (diff[i] <= spread[i]) if i in spread else None}
+                            "within_ulp_spread": bool(diff[i] <= spread[i]) if i in spread else None}
                            for i in range(len(settings))],
                max_abs_diff_faithful=float(diff[faithful].max()) if faithful else None,
                n_faithful=len(faithful), off_tolerance=[names[i] for i in off],
