@@ -30,7 +30,8 @@ What is reproduced from ``MLPRegressor`` (read from scikit-learn's
   (scikit-learn's Adam optimizer ignores the schedule): so it is here.
 * Stopping: the epoch's mean training loss must improve by ``tol`` (1e-4) within
   ``n_iter_no_change`` (10) epochs, at most ``max_iter`` (200) epochs. A stopped
-  network's parameters are frozen while the rest of its stack keeps training.
+  network leaves its stack while the rest keeps training. An sgd ``constant`` fit
+  is the ``adaptive`` fit until that rule first fires (:func:`constant_twins`).
 * Scores: R^2 averaged uniformly over the outputs (``MLPRegressor.score``).
 
 Chaotic fits: on the full Table 5.3 grid (28,800 raw-degree samples, 116 batches
@@ -44,6 +45,11 @@ scikit-learn's own fit on inputs moved by one ulp (``np.nextafter``) gives
 repeat numpy's floating-point operations in numpy's order can reproduce such a
 fit; ``neckid bench train`` names every configuration that parts and prints both
 loss curves and the one-ulp control. The Adam fits are not chaotic and agree.
+Float64 is no cure: in ((100,), sgd, adaptive, alpha 1e-4) the float64 curves part
+from scikit-learn's at epochs 8 - 10 (relative 1e-9) on every fold, float32's at
+epoch 1, and the fold-0 R^2 is -1.69 in scikit-learn, -0.74 here in float64 and
+-3.77 in float32 (mean CV R^2 +0.039, +0.252, -0.345): three draws of one chaotic
+spread, so the float32 search keeps every configuration in float32.
 
 Why this loop is not :mod:`neckid.models.trainer`'s (``torch.optim`` and
 ``torch.optim.lr_scheduler``): it must repeat scikit-learn's arithmetic, which
@@ -74,9 +80,10 @@ if TYPE_CHECKING:
 from neckid.ik.mlp import mlp_forward
 
 __all__ = [
-    "MLPSpec",
-    "FittedMLP",
     "FitJob",
+    "FittedMLP",
+    "MLPSpec",
+    "constant_twins",
     "fit_batched",
     "fit_many",
     "group_key",
@@ -228,9 +235,37 @@ class _Stack:
         return [t[:, o:o + b].view(-1, 1, b) for o, b in self._b_at]
 
 
+def constant_twins(jobs: Sequence[FitJob]) -> dict[int, int]:
+    """``{j: a}``: sgd job ``j`` with ``learning_rate="constant"`` whose fit is a prefix of
+    job ``a``'s, the same spec and rows with ``learning_rate="adaptive"``.
+
+    In ``MLPRegressor`` the two schedules keep the same rate and take the same steps
+    until the stopping rule first fires (``n_iter_no_change`` epochs without a ``tol``
+    improvement): there ``constant`` stops and ``adaptive`` divides its rate by 5 and
+    goes on (``SGDOptimizer.trigger_stopping``). So the constant fit is the adaptive
+    fit's state at the end of that epoch (or at ``max_iter`` if the rule never fires),
+    operation for operation: it is read from the adaptive network, not trained twice.
+    """
+    adaptive: dict[tuple, int] = {}
+    for a, job in enumerate(jobs):
+        if job.spec.solver == "sgd" and job.spec.learning_rate == "adaptive":
+            adaptive.setdefault((job.spec, np.asarray(job.train_idx).tobytes()), a)
+    twins = {}
+    for j, job in enumerate(jobs):
+        if job.spec.solver == "sgd" and job.spec.learning_rate == "constant":
+            a = adaptive.get((replace(job.spec, learning_rate="adaptive"), np.asarray(job.train_idx).tobytes()))
+            if a is not None:
+                twins[j] = a
+    return twins
+
+
 def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: Any = None,
                 progress: Any = None) -> list[FittedMLP]:
     """Train jobs that share :func:`group_key` as one stack of networks.
+
+    An sgd job with ``learning_rate="constant"`` whose ``"adaptive"`` twin (same spec
+    otherwise, same rows) is among the jobs is not trained: its fit is the twin's
+    state when the stopping rule first fires (:func:`constant_twins`).
 
     Networks that stop (the ``tol``/``n_iter_no_change`` rule) leave the stack, so
     the work done is the sum of the epochs each network runs, as in scikit-learn.
@@ -253,12 +288,30 @@ def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: 
     """
     import time
 
-    import torch
-
     t0 = time.perf_counter()
-    dtype = torch.float32 if dtype is None else dtype
     if not jobs:
         return []
+    twins = constant_twins(jobs)
+    trained = [j for j in range(len(jobs)) if j not in twins]
+    at = {j: i for i, j in enumerate(trained)}
+    fitted, first = _fit_stack(X, Y, [jobs[j] for j in trained], dtype, progress,
+                               {at[a] for a in twins.values()})
+    per = (time.perf_counter() - t0) / len(jobs)
+    out = []
+    for j, job in enumerate(jobs):
+        f = first[at[twins[j]]] if j in twins else fitted[at[j]]
+        out.append(replace(f, spec=job.spec, fit_time_s=per))
+    return out
+
+
+def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any, progress: Any,
+               snap: set[int]) -> tuple[list[FittedMLP], dict[int, FittedMLP]]:
+    """:func:`fit_batched` without the twins: the fitted jobs, and for the jobs ``snap``
+    their state at the end of the epoch where the stopping rule first fired (or at
+    their last epoch)."""
+    import torch
+
+    dtype = torch.float32 if dtype is None else dtype
     n_train = len(jobs[0].train_idx)
     key = group_key(jobs[0].spec, n_train)
     for j in jobs:
@@ -286,8 +339,8 @@ def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: 
     P = torch.tensor(init, dtype=dtype)           # parameters (G, size)
     GR = torch.zeros_like(P)                       # gradients, same layout
     nw = layout.n_weights
-    Xt = torch.tensor(X, dtype=dtype)
-    Yt = torch.tensor(Y, dtype=dtype)
+    Xn = torch.tensor(X, dtype=dtype).numpy()      # rounded as torch rounds
+    Yn = torch.tensor(Y, dtype=dtype).numpy()
     train_idx = np.stack([np.asarray(j.train_idx, dtype=np.int64) for j in jobs])  # (G, n)
     sample_idx = np.tile(np.arange(n, dtype=np.int64), (G, 1))
 
@@ -334,11 +387,16 @@ def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: 
     lr_col = column(lr)
     settle()
 
+    first: dict[int, FittedMLP] = {}
+
+    def params(r: int) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        return ([W[i][r].double().numpy().copy() for i in range(L)],
+                [B[i][r, 0].double().numpy().copy() for i in range(L)])
+
     def harvest(rows: np.ndarray) -> None:
         for r in rows:
             g = alive[r]
-            result_W[g] = [W[i][r].double().numpy().copy() for i in range(L)]
-            result_B[g] = [B[i][r, 0].double().numpy().copy() for i in range(L)]
+            result_W[g], result_B[g] = params(r)
 
     try:
         with torch.no_grad():
@@ -348,31 +406,38 @@ def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: 
                         perm = np.arange(n)
                         states[g].shuffle(perm)
                         sample_idx[g] = sample_idx[g][perm]
-                order = torch.from_numpy(
-                    np.take_along_axis(train_idx[alive], sample_idx[alive], axis=1))
+                order = np.take_along_axis(train_idx[alive], sample_idx[alive], axis=1)
+                # the epoch's rows in each network's order, gathered once (a gather per
+                # batch costs more than the small networks' arithmetic; numpy's take is
+                # the fastest gather of short rows)
                 Ga = len(alive)
-                ssq = torch.zeros(Ga, dtype=torch.float64)
-                l2acc = torch.zeros(Ga, dtype=torch.float64)
-                for s, e in batches:
+                XE = torch.from_numpy(np.take(Xn, order, axis=0))   # (Ga, n, n_in)
+                YE = torch.from_numpy(np.take(Yn, order, axis=0))   # (Ga, n, n_out)
+                # per-batch sums of squares, summed in float64 once per epoch
+                ssq = torch.empty(len(batches), Ga, dtype=dtype)
+                l2acc = torch.empty(len(batches), Ga, dtype=dtype)
+                for b, (s, e) in enumerate(batches):
                     nb = e - s
-                    idx = order[:, s:e]
-                    a = Xt[idx]                       # (Ga, nb, n_in)
+                    a = XE[:, s:e]                    # (Ga, nb, n_in)
                     acts = [a]
                     for i in range(L):
-                        a = torch.baddbmm(B[i], a, W[i])
+                        # bmm then the bias: torch's baddbmm with a broadcast bias takes a
+                        # per-network loop on CPU, several times slower for small layers
+                        a = torch.bmm(a, W[i]).add_(B[i])
                         if i != L - 1 and act_ is not None:
                             act_(a)
                         acts.append(a)
-                    delta = a.sub_(Yt[idx]).view(Ga, -1)  # the output is not needed any more
-                    ssq += torch.linalg.vecdot(delta, delta)
+                    delta = a.sub_(YE[:, s:e]).view(Ga, -1)  # the output is not needed any more
+                    torch.linalg.vecdot(delta, delta, out=ssq[b])
                     Pw = P[:, :nw]
-                    l2acc += torch.linalg.vecdot(Pw, Pw)
+                    torch.linalg.vecdot(Pw, Pw, out=l2acc[b])
                     delta = delta.view(Ga, nb, n_out)
                     # gradients (a^T delta + alpha W) / nb and mean(delta), into GR
                     torch.mul(Pw, decay[nb], out=GR[:, :nw])
                     inv = 1.0 / nb
                     for i in range(L - 1, -1, -1):
-                        GW[i].baddbmm_(acts[i].transpose(1, 2), delta, alpha=inv)
+                        # (an in-place baddbmm_ into the strided view loops per network)
+                        GW[i].add_(torch.bmm(acts[i].transpose(1, 2), delta), alpha=inv)
                         torch.sum(delta, dim=1, keepdim=True, out=GB[i])
                         if i > 0:
                             delta = torch.bmm(delta, W[i].transpose(1, 2))
@@ -402,7 +467,9 @@ def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: 
                         else:
                             P.add_(VEL)
                 t_samples += n
-                loss = ((0.5 / n_out) * ssq + 0.5 * torch.from_numpy(alpha[alive]) * l2acc).numpy() / n
+                ssq_e = ssq.double().sum(0)
+                l2_e = l2acc.double().sum(0)
+                loss = ((0.5 / n_out) * ssq_e + 0.5 * torch.from_numpy(alpha[alive]) * l2_e).numpy() / n
                 stop_rows = []
                 lr_changed = False
                 for r, g in enumerate(alive):
@@ -418,6 +485,8 @@ def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: 
                         lr[g] = lr_init[g] / (t_samples + 1) ** jobs[g].spec.power_t
                         lr_changed = True
                     if no_improve[g] > patience[g]:
+                        if g in snap and g not in first:   # where a constant twin stops
+                            first[g] = FittedMLP(jobs[g].spec, *params(r), list(curves[g]), int(n_iter[g]))
                         if solver == "sgd" and schedule[g] == "adaptive" and lr[g] > 1e-6:
                             lr[g] /= 5.0
                             no_improve[g] = 0
@@ -444,10 +513,11 @@ def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: 
             harvest(np.arange(len(alive)))
     finally:
         torch.set_flush_denormal(False) if flush else None
-    elapsed = time.perf_counter() - t0
-    return [FittedMLP(spec=job.spec, coefs=result_W[g], intercepts=result_B[g],  # type: ignore[arg-type]
-                      loss_curve=curves[g], n_iter=int(n_iter[g]), fit_time_s=elapsed / G)
-            for g, job in enumerate(jobs)]
+    fitted = [FittedMLP(spec=job.spec, coefs=result_W[g], intercepts=result_B[g],  # type: ignore[arg-type]
+                        loss_curve=curves[g], n_iter=int(n_iter[g])) for g, job in enumerate(jobs)]
+    for g in snap - set(first):   # the rule never fired: the constant twin ran every epoch too
+        first[g] = fitted[g]
+    return fitted, first
 
 
 def fit_many(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: Any = None,
