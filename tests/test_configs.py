@@ -33,8 +33,13 @@ ROOT = Path(__file__).resolve().parents[1]
 # The loader of each config folder (the kind is the folder name).
 LOADERS = {
     "necks": "from neckid.necks import load_geometry as load",
+    # configs/twin/<neck>.yaml must name its neck; a variant, <neck>-<what>.yaml (e.g.
+    # spring-rocking.yaml), must name the neck its stem starts with.
     "twin": "from neckid.twin import load_twin_config as _l\n"
-            "load = lambda p: _l(p, neck=Path(p).stem)",
+            "from neckid.necks.presets import configs_dir as _c\n"
+            "_necks = sorted((q.stem for q in (_c() / 'necks').glob('*.yaml')), key=len, reverse=True)\n"
+            "_neck = lambda s: s if s in _necks else next((n for n in _necks if s.startswith(n + '-')), s)\n"
+            "load = lambda p: _l(p, neck=_neck(Path(p).stem))",
     "trajectories": "from neckid.trajectories import load_trajectory as load",
     "train": "from neckid.models.config_train import load_train_config as load",
     "grid": "from neckid.search.config_grid import load_grid_config as load",
