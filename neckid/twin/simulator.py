@@ -242,13 +242,21 @@ class NeckSimulator:
         neck reaches is decided by following the motors' path: the statics continued
         from the current angles to the target in steps of at most
         :data:`_CONTINUATION_STEP_RAD`, each warm-started from the last. Where they
-        agree the cold solution is kept, so nothing else moves.
+        agree the cold solution is kept, so nothing else moves. The warm solve is
+        only tried when the cold solution is suspect (a tension past the limit, or an
+        inclination past the neck's workspace, as the folded branch is): a cold
+        solution within both is kept as it stands, as before the continuation existed;
+        the second solve on every command made the evaluation about 1.5x slower.
 
         Raises:
             InputError: a settled tension past ``cables.max_tension_n``.
         """
         zero = np.zeros((1, 3))
         res = self._solve(th, zero, None, check=False)
+        max_inc_rad = self.neck.geometry.workspace.inclination_max_deg * math.pi / 180.0
+        if (float(res.tensions_n.max()) <= self.config.cables.max_tension_n
+                and float(res.inclination_rad[-1]) <= max_inc_rad):
+            return res
         alt = self._solve(th, zero, self._state, check=False)
         if not (np.allclose(res.position_m, alt.position_m, rtol=0.0, atol=1e-6)
                 and np.allclose(res.rotation, alt.rotation, rtol=0.0, atol=1e-6)):
