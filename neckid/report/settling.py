@@ -67,11 +67,16 @@ Findings (band 1 deg, seed 0; the figures of ``neckid settling`` and of
 * the quasi-static twin (configs/twin/spring.yaml, the default: no dynamics, IMU
   0.5 s, drive 10 rad/s): 0.8 to 2.0 s, never an overshoot, nearly the same trace at
   every payload. With the fold fix below: within 30 % in 7 of 18 segments
-  (orientation 6 of 18; per-payload medians 2 of 6, ratios 0.40 to 0.71): the twin
+  (orientation 6 of 18; per-payload medians 2 of 6, ratios 0.46 to 0.71 at 0 to
+  0.8 kg): the twin
   settles in 0.78 to 1.48 s at every payload where the recording takes 0.70 to 3.40 s,
-  so its ratios scatter 0.35 to 1.28 with the recorded times; at 1 kg it settles at
-  orientation 0 (0.92 s, where the recording limit-cycles) and refuses a correction at
-  45 and 90 deg (a cable past 30 N). Before the fix: 5 of 18, refusing at 0.8 and 1 kg;
+  so its ratios scatter 0.35 to 1.28 with the recorded times; at 1 kg it refuses a
+  correction in all three segments (a cable past 30 N). Near that fold the branch
+  depends on the solve: with both a cold and a warm solve on every command it settled
+  at orientation 0 in 0.92 s (the recording limit-cycles there, so neither counts);
+  with the warm solve only where the cold one is suspect (the simulator's rule) it is
+  refused there too; the counts above are the same for both. Before the fix: 5 of
+  18, refusing at 0.8 and 1 kg;
 * the calibrated twin (configs/twin/spring-rocking.yaml: head rocking at 11.0 / 8.5 / 7.7 Hz
   for 0.4 / 0.6 / 0.8 kg, damping 0.014, IMU 0.10 s, drive 34.5 rad/s) under the same
   loop: 0 kg settles in 0.54 / 0.52 / 0.46 s at orientation 0 / 45 / 90 (recorded
