@@ -318,10 +318,18 @@ def _main(argv: Sequence[str]) -> int:
     if not argv or argv[0] in ("-h", "--help"):
         print(__doc__)
         return 0
-    records = read_step_records(argv)
+    from neckid.errors import NeckidError
+
+    try:
+        records = read_step_records(argv)
+    except NeckidError as exc:  # one line, exit 2, as the neckid CLI does
+        print(f"neckid: error: {exc}", file=sys.stderr)
+        return 2
+    # The quasi-static spring twin (configs/twin/spring.yaml) is the fit's start; its
+    # result is configs/twin/spring-rocking.yaml.
     base = load_twin_config("spring")
     _, before = step_residuals(base, records)
-    out = fit_step_dynamics(records, base.replace(dynamics={"pivot_depth_m": None}))
+    out = fit_step_dynamics(records, base.replace(dynamics={"enabled": True, "pivot_depth_m": None}))
     for row in out["frequencies"] or []:
         print(f"{row['file']}: ringing {row['frequency_hz']:.2f} Hz, K {row['stiffness_n_m_rad']:.3f} N m/rad, "
               f"pivot {row['pivot_depth_m']:.4f} m")
