@@ -16,7 +16,8 @@ from numpy.typing import ArrayLike
 
 from neckid.errors import InputError
 
-__all__ = ["DEG2RAD", "MAX_ANGLE_DEG", "RAD2DEG", "STANDARD_GRAVITY", "TWO_PI", "wrap_deg"]
+__all__ = ["DEG2RAD", "MAX_ANGLE_DEG", "RAD2DEG", "STANDARD_GRAVITY", "TWO_PI", "wrap_deg",
+           "wrap_deg_scalar"]
 
 #: Radians per degree (pi / 180): ``angle_rad = angle_deg * DEG2RAD``.
 DEG2RAD = math.pi / 180.0
@@ -33,6 +34,11 @@ TWO_PI = 2.0 * math.pi
 MAX_ANGLE_DEG = 2.0**32
 
 
+def _index(a: np.ndarray, i: int) -> str:
+    """Where a bad value sits, for a message: nothing for a single number."""
+    return "" if a.ndim == 0 else f" (index {i})"
+
+
 def wrap_deg(angle_deg: ArrayLike, name: str = "orientation_deg") -> np.ndarray:
     """Angles wrapped exactly into [0, 360) degrees.
 
@@ -42,7 +48,8 @@ def wrap_deg(angle_deg: ArrayLike, name: str = "orientation_deg") -> np.ndarray:
 
     Raises:
         InputError: a non-finite value, or |angle| above :data:`MAX_ANGLE_DEG`
-            (the first offending value and its index are named).
+            (the first offending value is named, and its index unless the input is
+            a single number).
     """
     a = np.asarray(angle_deg, dtype=float)
     if a.size:
@@ -56,13 +63,37 @@ def wrap_deg(angle_deg: ArrayLike, name: str = "orientation_deg") -> np.ndarray:
     bad = ~np.isfinite(flat)
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
-        raise InputError(f"{name}={float(flat[i])} (index {i}): must be a finite number")
+        raise InputError(f"{name}={float(flat[i])}{_index(a, i)}: must be a finite number")
     big = np.abs(flat) > MAX_ANGLE_DEG
     if big.any():
         i = int(np.flatnonzero(big)[0])
         raise InputError(
-            f"{name}={float(flat[i]):g} (index {i}): magnitude above {MAX_ANGLE_DEG:.0f} deg, "
+            f"{name}={float(flat[i]):g}{_index(a, i)}: magnitude above {MAX_ANGLE_DEG:.0f} deg, "
             "too large to keep 1e-6 deg precision")
     w = np.fmod(a, 360.0)
     w = np.where(w < 0.0, w + 360.0, w)
     return np.where(w >= 360.0, 0.0, w) + 0.0  # + 0.0 turns -0.0 into 0.0
+
+
+def wrap_deg_scalar(angle_deg: float, name: str = "orientation_deg") -> float:
+    """:func:`wrap_deg` of one Python float, as a float: the same value bit for bit.
+
+    The single-pose path of the IK (:func:`neckid.ik.base.validate_pose`) wraps
+    here without an array: ``math.fmod`` is the same exact IEEE remainder as
+    ``np.fmod``, followed by the same two corrections. A value :func:`wrap_deg`
+    refuses goes to it, so the error and its message are its own.
+
+    Raises:
+        InputError: as :func:`wrap_deg` (a non-finite value, |angle| above
+            :data:`MAX_ANGLE_DEG`).
+    """
+    if 0.0 <= angle_deg < 360.0:  # NaN fails here and below
+        return angle_deg + 0.0
+    if not -MAX_ANGLE_DEG <= angle_deg <= MAX_ANGLE_DEG:
+        return float(wrap_deg(angle_deg, name))  # raises, with its message
+    w = math.fmod(angle_deg, 360.0)
+    if w < 0.0:
+        w += 360.0
+    if w >= 360.0:  # a tiny negative remainder rounds to 360
+        w = 0.0
+    return w + 0.0

@@ -33,19 +33,24 @@ from neckid.errors import InputError, OutOfDomainWarning
 from neckid.ik.domain import TrainingDomain
 from neckid.necks.geometry import NeckGeometry, Workspace
 from neckid.necks.limits import validate_motor_angles
-from neckid.units import DEG2RAD, RAD2DEG, wrap_deg
+from neckid.units import DEG2RAD, MAX_ANGLE_DEG, RAD2DEG, wrap_deg, wrap_deg_scalar
 
 __all__ = [
     "INPUT_NAMES",
     "OUTPUT_NAMES",
-    "IKDescription",
-    "Poses",
     "ForwardPose",
-    "forward_pose_deg",
-    "validate_poses",
-    "validate_pose",
+    "IKDescription",
     "InverseKinematics",
+    "Poses",
+    "forward_pose_deg",
+    "validate_pose",
+    "validate_poses",
 ]
+
+#: The types :meth:`InverseKinematics.motor_angles` serves on its single-pose path
+#: (bool and numpy's float64 are among them, as subclasses).
+_NUMBER = (float, int)
+_INF = math.inf
 
 #: Names and units of the interface's inputs (payload is optional).
 INPUT_NAMES = ("inclination_deg", "orientation_deg", "payload_kg")
@@ -115,13 +120,18 @@ def _as_1d(name: str, value: ArrayLike) -> np.ndarray:
         raise InputError(f"{name}: expected numbers, got {value!r}") from None
     if arr.ndim > 1:
         raise InputError(f"{name}: expected a scalar or a 1-D array, got shape {arr.shape}")
-    return arr.reshape(-1)
+    return arr
+
+
+def _at(arr: np.ndarray, i: int) -> str:
+    """Where a bad value sits, for a message: its index, nothing for a single number."""
+    return "" if arr.ndim == 0 else f" (index {i})"
 
 
 def _check_finite(name: str, arr: np.ndarray) -> None:
     if not np.isfinite(arr).all():
         i = int(np.flatnonzero(~np.isfinite(arr))[0])
-        raise InputError(f"{name}={float(arr[i])!r} (index {i}): must be a finite number")
+        raise InputError(f"{name}={float(arr.flat[i])!r}{_at(arr, i)}: must be a finite number")
 
 
 def validate_poses(
@@ -137,14 +147,15 @@ def validate_poses(
     (which refuses magnitudes above 2**32 deg) before it becomes rad.
 
     Raises:
-        InputError: naming the first bad value, its index and the limit: NaN or
-            inf anywhere, inclination outside the workspace, negative payload or
-            one above ``payload_max_kg``, or arrays of different lengths.
+        InputError: naming the first bad value, its index (for arrays) and the
+            limit: NaN or inf anywhere, inclination outside the workspace, negative
+            payload or one above ``payload_max_kg``, or arrays of different lengths.
     """
-    inc = _as_1d("inclination_deg", inclination_deg)
-    ori = _as_1d("orientation_deg", orientation_deg)
-    _check_finite("inclination_deg", inc)
-    _check_finite("orientation_deg", ori)
+    inc0 = _as_1d("inclination_deg", inclination_deg)
+    ori0 = _as_1d("orientation_deg", orientation_deg)
+    _check_finite("inclination_deg", inc0)
+    _check_finite("orientation_deg", ori0)
+    inc, ori = inc0.reshape(-1), ori0.reshape(-1)
     n = max(inc.size, ori.size)
     if inc.size not in (1, n) or ori.size not in (1, n):
         raise InputError(
@@ -154,31 +165,29 @@ def validate_poses(
     if inc.size:
         i_min, i_max = int(np.argmin(inc)), int(np.argmax(inc))
         if inc[i_min] < lo:
-            raise InputError(
-                f"inclination_deg={float(inc[i_min])!r} (index {i_min}): below the workspace minimum {lo} deg"
-            )
+            raise InputError(f"inclination_deg={float(inc[i_min])!r}{_at(inc0, i_min)}: below the "
+                             f"workspace minimum {lo} deg")
         if inc[i_max] > hi:
-            raise InputError(
-                f"inclination_deg={float(inc[i_max])!r} (index {i_max}): above the workspace maximum {hi} deg"
-            )
+            raise InputError(f"inclination_deg={float(inc[i_max])!r}{_at(inc0, i_max)}: above the "
+                             f"workspace maximum {hi} deg")
     if payload_kg is None:
         pay = np.zeros(n)
     else:
-        pay = _as_1d("payload_kg", payload_kg)
-        _check_finite("payload_kg", pay)
+        pay0 = _as_1d("payload_kg", payload_kg)
+        _check_finite("payload_kg", pay0)
+        pay = pay0.reshape(-1)
         if pay.size not in (1, n):
             raise InputError(f"payload_kg has {pay.size} values, the poses {n}: must match")
         if pay.size and pay.min() < 0.0:
             i = int(np.argmin(pay))
-            raise InputError(f"payload_kg={float(pay[i])!r} (index {i}): must be >= 0")
+            raise InputError(f"payload_kg={float(pay[i])!r}{_at(pay0, i)}: must be >= 0")
         if pay.size and pay.max() > payload_max_kg:
             i = int(np.argmax(pay))
-            raise InputError(
-                f"payload_kg={float(pay[i])!r} (index {i}): above the neck's maximum {payload_max_kg} kg"
-            )
+            raise InputError(f"payload_kg={float(pay[i])!r}{_at(pay0, i)}: above the neck's maximum "
+                             f"{payload_max_kg} kg")
         pay = np.broadcast_to(pay, (n,))
     inc_rad = np.broadcast_to(inc * DEG2RAD, (n,))
-    ori_rad = np.broadcast_to(wrap_deg(ori, "orientation_deg") * DEG2RAD, (n,))
+    ori_rad = np.broadcast_to(wrap_deg(ori0, "orientation_deg").reshape(-1) * DEG2RAD, (n,))
     return Poses(inc_rad, ori_rad, pay)
 
 
@@ -189,30 +198,31 @@ def validate_pose(
     workspace: Workspace,
     payload_max_kg: float = math.inf,
 ) -> tuple[float, float, float]:
-    """The one-pose fast path of :func:`validate_poses`: returns SI floats."""
-    if not math.isfinite(inclination_deg):
-        raise InputError(f"inclination_deg={inclination_deg!r}: must be a finite number")
-    if not math.isfinite(orientation_deg):
-        raise InputError(f"orientation_deg={orientation_deg!r}: must be a finite number")
-    if inclination_deg < workspace.inclination_min_deg:
-        raise InputError(
-            f"inclination_deg={inclination_deg!r}: below the workspace minimum "
-            f"{workspace.inclination_min_deg} deg"
-        )
-    if inclination_deg > workspace.inclination_max_deg:
-        raise InputError(
-            f"inclination_deg={inclination_deg!r}: above the workspace maximum "
-            f"{workspace.inclination_max_deg} deg"
-        )
-    if payload_kg is None:
-        payload_kg = 0.0
-    elif not math.isfinite(payload_kg) or payload_kg < 0.0:
-        raise InputError(f"payload_kg={payload_kg!r}: must be a finite number >= 0")
-    elif payload_kg > payload_max_kg:
-        raise InputError(f"payload_kg={payload_kg!r}: above the neck's maximum {payload_max_kg} kg")
-    if not 0.0 <= orientation_deg < 360.0:  # the common case needs no wrap
-        orientation_deg = float(wrap_deg(orientation_deg, "orientation_deg"))
-    return inclination_deg * DEG2RAD, orientation_deg * DEG2RAD, float(payload_kg)
+    """:func:`validate_poses` of one pose of plain numbers, as three SI floats.
+
+    The same checks and, bit for bit, the same numbers (an IEEE product and the
+    exact wrap of :func:`neckid.units.wrap_deg_scalar` give in floats what the
+    arrays give), without the arrays: the single-pose latency of
+    :meth:`InverseKinematics.motor_angles`. A pose that the float comparisons do
+    not accept at once goes through :func:`validate_poses`, which refuses it with
+    its own message (or, should it accept, returns the same numbers), so both
+    paths refuse the same poses with the same words.
+    """
+    try:
+        a, b = float(inclination_deg), float(orientation_deg)
+        p = 0.0 if payload_kg is None else float(payload_kg)
+    except (TypeError, ValueError, OverflowError):
+        a = b = p = math.nan  # not numbers: validate_poses says why
+    # NaN fails every comparison, inf the bounds; the payload bound may be inf
+    if (workspace.inclination_min_deg <= a <= workspace.inclination_max_deg
+            and -MAX_ANGLE_DEG <= b <= MAX_ANGLE_DEG and 0.0 <= p <= payload_max_kg
+            and p < _INF):
+        if not 0.0 <= b < 360.0:
+            b = wrap_deg_scalar(b)
+        return a * DEG2RAD, (b + 0.0) * DEG2RAD, p  # + 0.0 turns -0.0 into 0.0, as wrap_deg
+    poses = validate_poses(inclination_deg, orientation_deg, payload_kg, workspace, payload_max_kg)
+    return (float(poses.inclination_rad[0]), float(poses.orientation_rad[0]),
+            float(poses.payload_kg[0]))
 
 
 class InverseKinematics(abc.ABC):
@@ -267,21 +277,32 @@ class InverseKinematics(abc.ABC):
             InputError: for any pose outside the workspace, NaN, inf, a bad
                 payload, or motor angles beyond the neck's position limit.
         """
-        scalar = (isinstance(inclination_deg, (int, float))
-                  and isinstance(orientation_deg, (int, float))
-                  and (payload_kg is None or isinstance(payload_kg, (int, float))))
-        if scalar:
-            a, b, p = validate_pose(float(inclination_deg), float(orientation_deg),
-                                    None if payload_kg is None else float(payload_kg),
-                                    self.workspace, self.payload_max_kg)
-            th = self._motor_angles_one(a, b, p)
-            if type(th) is not np.ndarray:
-                th = np.array(th, dtype=float)
-            t1, t2, t3 = th.tolist()
-            lim = self._position_max_rad
-            if not (-lim <= t1 <= lim and -lim <= t2 <= lim and -lim <= t3 <= lim):  # NaN fails too
-                validate_motor_angles(th, self.geometry.limits)
-            return th
+        ws = self.workspace
+        if (type(inclination_deg) is float and type(orientation_deg) is float and payload_kg is None
+                and ws.inclination_min_deg <= inclination_deg <= ws.inclination_max_deg
+                and 0.0 <= orientation_deg < 360.0):
+            # validate_pose's common case written out (a call less: 0.1 us of the 3 us a
+            # learned model's pose takes): floats in range, no wrap, no payload
+            th = self._motor_angles_one(inclination_deg * DEG2RAD,
+                                        (orientation_deg + 0.0) * DEG2RAD, 0.0)
+        elif (isinstance(inclination_deg, _NUMBER) and isinstance(orientation_deg, _NUMBER)
+              and (payload_kg is None or isinstance(payload_kg, _NUMBER))):
+            th = self._motor_angles_one(*validate_pose(inclination_deg, orientation_deg, payload_kg,
+                                                       ws, self.payload_max_kg))
+        else:
+            return self._motor_angles_batch(inclination_deg, orientation_deg, payload_kg)
+        # one pose: the motor-limit check of validate_motor_angles in floats
+        if type(th) is not np.ndarray:
+            th = np.array(th, dtype=float)
+        t1, t2, t3 = th.tolist()
+        lim = self._position_max_rad
+        if not (-lim <= t1 <= lim and -lim <= t2 <= lim and -lim <= t3 <= lim):  # NaN fails too
+            validate_motor_angles(th, self.geometry.limits)  # raises, naming the motor
+        return th
+
+    def _motor_angles_batch(self, inclination_deg: ArrayLike, orientation_deg: ArrayLike,
+                            payload_kg: ArrayLike | None) -> np.ndarray:
+        """:meth:`motor_angles` for arrays (and numbers of other types): validated, checked."""
         poses = validate_poses(inclination_deg, orientation_deg, payload_kg,
                                self.workspace, self.payload_max_kg)
         out = self._motor_angles(*poses)

@@ -83,11 +83,11 @@ class LearnedIK(InverseKinematics):
         ws, bs = fold_affine(weights, biases, **scaling,
                              input_gain=feature_gains_rad(inputs, self._encoding))
         self._net = CompiledMLP(ws, bs, architecture["activation"], batch_dtype=batch_dtype)
-        # the single pose's input buffer, written through a memoryview (a third of the
-        # time of an ndarray item assignment)
-        self._x = memoryview(self._net.x_one)
         self._n_in = self._net.n_in
         self._batch_dtype = np.dtype(batch_dtype)
+        # InverseKinematics.motor_angles calls it for one pose (an instance attribute:
+        # no bound method is made per call)
+        self._motor_angles_one = self._single_pose()
 
     # -- loading -------------------------------------------------------------------------------
     @classmethod
@@ -110,33 +110,31 @@ class LearnedIK(InverseKinematics):
                    dom, batch_dtype=batch_dtype, path=mf.path, info=info)
 
     # -- the single-pose path ------------------------------------------------------------------
-    def _motor_angles_one(self, inclination_rad: float, orientation_rad: float,
-                          payload_kg: float) -> np.ndarray:
-        x = self._x
-        enc = self._encoding
-        net = self._net
-        lock = net.one_lock
-        # one pose at a time through the shared buffers (acquire/release costs half of `with`)
-        lock.acquire()
-        try:
-            if enc == "tilt":
-                x[0] = inclination_rad * math.cos(orientation_rad)
-                x[1] = inclination_rad * math.sin(orientation_rad)
-                j = 2
-            elif enc == "sincos":
-                x[0] = inclination_rad
-                x[1] = math.sin(orientation_rad)
-                x[2] = math.cos(orientation_rad)
-                j = 3
-            else:  # raw: orientation arrives wrapped into [0, 2 pi)
-                x[0] = inclination_rad
-                x[1] = orientation_rad
-                j = 2
-            if self.payload_aware:
-                x[j] = payload_kg
-            return net.forward_one()  # a new array: base returns it as it is
-        finally:
-            lock.release()
+    def _single_pose(self):
+        """:meth:`_motor_angles_one` for this folder's encoding and inputs.
+
+        The features of :func:`neckid.ik.encoding.fill_pose_features_rad` computed in
+        floats (``math.sin``/``math.cos`` are the C library's functions, as numpy's
+        float64 ufuncs are on the platforms tested: the single-pose test compares
+        the features with the batch path's bit for bit) and handed to
+        :meth:`~neckid.ik.mlp.CompiledMLP.forward_one_of`, which writes them into the
+        net's input buffer and runs it under the net's lock. Raw features are the
+        pose itself: the net's function is the model's (it ignores a payload past
+        its inputs), one call per pose.
+        """
+        forward = self._net.forward_one_of
+        enc, with_payload = self._encoding, self.payload_aware
+        cos, sin = math.cos, math.sin
+        if enc == "raw":  # the orientation arrives wrapped into [0, 2 pi)
+            return forward
+        if enc == "sincos":
+            if with_payload:
+                return lambda a, b, p: forward(a, sin(b), cos(b), p)
+            return lambda a, b, p: forward(a, sin(b), cos(b))
+        # tilt: the same two products as fill_pose_features_rad, in its order
+        if with_payload:
+            return lambda a, b, p: forward(cos(b) * a, sin(b) * a, p)
+        return lambda a, b, p: forward(cos(b) * a, sin(b) * a)
 
     # -- the batch path ------------------------------------------------------------------------
     def _motor_angles(self, inclination_rad: np.ndarray, orientation_rad: np.ndarray,

@@ -194,14 +194,20 @@ def _tanh_form(ws: list[np.ndarray], bs: list[np.ndarray]):
     return ws, bs
 
 
-def _unrolled_tanh_one(plan: list, last: tuple) -> Callable[[], np.ndarray]:
-    """:meth:`CompiledMLP.forward_one` of a tanh net of two or three hidden layers, unrolled.
+def _unrolled_tanh_one(plan: list, last: tuple, x_one: np.ndarray, lock) -> tuple[Callable, Callable]:
+    """:meth:`CompiledMLP.forward_one` and :meth:`CompiledMLP.forward_one_of` of a tanh net
+    of two or three hidden layers, unrolled.
 
-    The same calls on the same buffers, without the loop and attribute look-ups:
-    measured 0.2 us less of the 3 us a (50, 50, 50) net takes.
+    The same calls on the same buffers, without the loop and attribute look-ups
+    (measured 0.2 us less of the 3 us a (50, 50, 50) net takes); ``forward_one_of``
+    writes its features and runs the layers in one call under the lock (a call and
+    the features' own function less for the single pose: 0.1 us).
     """
     dot, tanh = _DOT, np.tanh
     wl, il = last
+    n = x_one.shape[0] - 1
+    x = memoryview(x_one)  # an item write through it costs a third of an ndarray's
+    acquire, release = lock.acquire, lock.release  # half the cost of `with lock`
     if len(plan) == 2:
         (w0, i0, h0), (w1, i1, h1) = plan
 
@@ -211,7 +217,25 @@ def _unrolled_tanh_one(plan: list, last: tuple) -> Callable[[], np.ndarray]:
             dot(w1, i1, h1)
             tanh(h1, h1)
             return dot(wl, il)
-        return two
+
+        def two_of(x0: float, x1: float = 0.0, x2: float = 0.0, x3: float = 0.0) -> np.ndarray:
+            acquire()
+            try:
+                x[0] = x0
+                if n > 1:
+                    x[1] = x1
+                    if n > 2:
+                        x[2] = x2
+                        if n > 3:
+                            x[3] = x3
+                dot(w0, i0, h0)
+                tanh(h0, h0)
+                dot(w1, i1, h1)
+                tanh(h1, h1)
+                return dot(wl, il)
+            finally:
+                release()
+        return two, two_of
     (w0, i0, h0), (w1, i1, h1), (w2, i2, h2) = plan
 
     def three() -> np.ndarray:
@@ -222,7 +246,27 @@ def _unrolled_tanh_one(plan: list, last: tuple) -> Callable[[], np.ndarray]:
         dot(w2, i2, h2)
         tanh(h2, h2)
         return dot(wl, il)
-    return three
+
+    def three_of(x0: float, x1: float = 0.0, x2: float = 0.0, x3: float = 0.0) -> np.ndarray:
+        acquire()
+        try:
+            x[0] = x0
+            if n > 1:
+                x[1] = x1
+                if n > 2:
+                    x[2] = x2
+                    if n > 3:
+                        x[3] = x3
+            dot(w0, i0, h0)
+            tanh(h0, h0)
+            dot(w1, i1, h1)
+            tanh(h1, h1)
+            dot(w2, i2, h2)
+            tanh(h2, h2)
+            return dot(wl, il)
+        finally:
+            release()
+    return three, three_of
 
 
 def _block_buffer(k: int, rows: int, dtype: np.dtype, fill: float) -> np.ndarray:
@@ -298,8 +342,9 @@ class CompiledMLP:
             prev = h
         self._plan = plan
         self._last = (wt[-1], prev)
-        if self._kind == "tanh" and len(plan) in (2, 3):
-            self.forward_one = _unrolled_tanh_one(plan, self._last)  # type: ignore[method-assign]
+        if self._kind == "tanh" and len(plan) in (2, 3) and self.n_in <= 4:
+            self.forward_one, self.forward_one_of = _unrolled_tanh_one(  # type: ignore[method-assign]
+                plan, self._last, self.x_one, self.one_lock)
         self._tmp = [np.zeros(w.shape[0]) for w in wt[:-1]]
         self.dtype = np.dtype(batch_dtype)
         # Fortran order: OpenBLAS's small-matrix kernel for W^T h with W^T stored
@@ -344,6 +389,18 @@ class CompiledMLP:
                 hidden(h, t)
         w, inp = self._last
         return dot(w, inp)
+
+    def forward_one_of(self, *features: float) -> np.ndarray:
+        """The outputs for one sample's features, given as numbers: a new float64 array (n_out,).
+
+        Thread-safe (it takes :attr:`one_lock`); features past :attr:`n_in` are
+        ignored, missing ones are 0. The same arithmetic as :meth:`forward_one`.
+        """
+        with self.one_lock:
+            k = min(len(features), self.n_in)
+            self.x_one[:self.n_in] = 0.0
+            self.x_one[:k] = features[:k]
+            return self.forward_one()
 
     def forward(self, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """Features (n, n_in) to outputs (n, n_out), float64 (computed in ``batch_dtype``)."""
