@@ -19,7 +19,10 @@
     stacks plan_stacks picks per depth, against one run per config in the same process.
 (c) LearnedIK inference of a (50,50,50) logistic net: single-pose latency and batch
     throughput (float64, and float32 like the torch baseline) against scikit-learn
-    ``predict`` and torch eager (float32), all in the same process; best of several
+    ``predict`` and torch eager (float32), all in the same process. A single pose is
+    the full public call (``ik.motor_angles(20.0, 90.0)``, validation included) in
+    timeit's loop: the best of 200 rounds of about 1 ms is the figure (the median and
+    the thread's CPU time are printed beside it); batches are the best of several
     rounds, with the CPU time of each batch (what a loaded machine cannot hide), the
     time of the net's bare arithmetic (its products and tanh) as a ceiling, and one
     thread's time per op of the served path.
@@ -35,6 +38,7 @@ examples:
 from __future__ import annotations
 
 import time
+import timeit
 import warnings
 from typing import Any
 
@@ -367,6 +371,26 @@ def _timeit(fn, n: int, rounds: int = 5) -> tuple[float, float]:
     return wall, cpu
 
 
+def _latency(stmt: str, names: dict[str, Any], calls: int, rounds: int) -> dict[str, float]:
+    """Seconds per run of ``stmt``: the best and the median of ``rounds`` rounds of ``calls``.
+
+    ``stmt`` runs in :mod:`timeit`'s own loop (no function call of ours around it, so
+    what is timed is the statement itself: the full public call). The best round is
+    the figure to compare (the one least disturbed by other processes, as
+    :mod:`timeit` advises); the median shows how disturbed the machine was, and the
+    best CPU time of this thread what a quiet machine's wall time would be.
+    """
+    timer = timeit.Timer(stmt, globals=names)
+    timer.timeit(calls)  # warm up: caches, branch predictors, lazily built state
+    walls, cpus = [], []
+    for _ in range(rounds):
+        c0 = time.thread_time()
+        walls.append(timer.timeit(calls) / calls)
+        cpus.append((time.thread_time() - c0) / calls)
+    return {"best": min(walls), "median": float(np.median(walls)), "cpu_best": min(cpus),
+            "rounds": rounds, "calls": calls}
+
+
 def _net_ops_s(ik, inc_rad: np.ndarray, ori_rad: np.ndarray) -> dict[str, float]:
     """One thread's time per op of the served batch path, for ``len(inc_rad)`` poses.
 
@@ -472,18 +496,19 @@ def _inference(args) -> dict[str, Any]:
     net = torch.nn.Sequential(torch.nn.Linear(2, 50), torch.nn.Sigmoid(), torch.nn.Linear(50, 50),
                               torch.nn.Sigmoid(), torch.nn.Linear(50, 50), torch.nn.Sigmoid(),
                               torch.nn.Linear(50, 3)).eval()
-    reps = 2000 if args.quick else 20000
     x1 = X[:1]
     t1 = torch.tensor(x1, dtype=torch.float32)
     tb = torch.tensor(X, dtype=torch.float32)
     rounds = 3 if args.quick else 5
-    # rounds of a few ms: short enough that some run between two preemptions
-    single = {
-        "learned_ik_s": _timeit(lambda: ik.motor_angles(20.0, 90.0), reps, reps // 400),
-        "sklearn_predict_s": _timeit(lambda: sk.predict(x1), max(reps // 10, 100), reps // 400),
-    }
+    # single pose: rounds of about 1 ms (short enough that many run between two
+    # preemptions of a shared machine), many of them; the best round is the figure
+    n_rounds = 20 if args.quick else 200
+    names = {"ik": ik, "sk": sk, "net": net, "x1": x1, "t1": t1}
     with torch.inference_mode():
-        single["torch_eager_s"] = _timeit(lambda: net(t1), max(reps // 4, 100), reps // 400)
+        lat = {"learned_ik_s": _latency("ik.motor_angles(20.0, 90.0)", names, 300, n_rounds),
+               "sklearn_predict_s": _latency("sk.predict(x1)", names, 10, n_rounds),
+               "torch_eager_s": _latency("net(t1)", names, 40, n_rounds)}
+        single = {k: (v["best"], v["cpu_best"]) for k, v in lat.items()}
         batch = {
             "learned_ik_s": _timeit(lambda: ik.motor_angles(inc, ori), rounds, rounds),
             "learned_ik_float32_s": _timeit(lambda: ik32.motor_angles(inc, ori), rounds, rounds),
@@ -509,6 +534,9 @@ def _inference(args) -> dict[str, Any]:
     wall = {k: v[0] for k, v in batch.items()}
     return {"n_batch": n_batch, "threads": threads, "torch_threads": torch.get_num_threads(),
             "single_us": {k: v[0] * 1e6 for k, v in single.items()},
+            "single_median_us": {k: v["median"] * 1e6 for k, v in lat.items()},
+            "single_cpu_us": {k: v["cpu_best"] * 1e6 for k, v in lat.items()},
+            "single_rounds": {k: [v["rounds"], v["calls"]] for k, v in lat.items()},
             "batch_poses_per_s": {k: n_batch / v for k, v in wall.items()},
             "batch_cpu_s": {k: v[1] for k, v in batch.items()},
             "net_ops_one_thread_s": ops,
@@ -545,9 +573,12 @@ def run(args) -> dict[str, Any]:
         i = _inference(args)
         figures["inference"] = i
         s, b = i["single_us"], i["batch_poses_per_s"]
-        print(f"(c) single pose: LearnedIK {s['learned_ik_s']:.2f} us, sklearn {s['sklearn_predict_s']:.1f} us "
+        sm, sc, nr = i["single_median_us"], i["single_cpu_us"], i["single_rounds"]["learned_ik_s"][0]
+        print(f"(c) single pose, best of {nr} rounds (median; this thread's best CPU time): LearnedIK "
+              f"{s['learned_ik_s']:.2f} us ({sm['learned_ik_s']:.2f}; {sc['learned_ik_s']:.2f}), sklearn "
+              f"{s['sklearn_predict_s']:.1f} us ({sm['sklearn_predict_s']:.1f}) "
               f"(x{i['single_speedup_vs_sklearn']:.1f}), torch eager {s['torch_eager_s']:.1f} us "
-              f"(x{i['single_speedup_vs_torch']:.1f})")
+              f"({sm['torch_eager_s']:.1f}) (x{i['single_speedup_vs_torch']:.1f})")
         print(f"    batch of {i['n_batch']}: LearnedIK {b['learned_ik_s'] / 1e6:.2f} M poses/s, sklearn "
               f"{b['sklearn_predict_s'] / 1e6:.2f} M/s (x{i['batch_speedup_vs_sklearn']:.1f}), torch eager "
               f"{b['torch_eager_s'] / 1e6:.2f} M/s (x{i['batch_speedup_vs_torch']:.1f}); LearnedIK float32 "

@@ -51,6 +51,7 @@ __all__ = [
 #: (bool and numpy's float64 are among them, as subclasses).
 _NUMBER = (float, int)
 _INF = math.inf
+_NDARRAY = np.ndarray  # a global load less per pose than np.ndarray
 
 #: Names and units of the interface's inputs (payload is optional).
 INPUT_NAMES = ("inclination_deg", "orientation_deg", "payload_kg")
@@ -292,7 +293,7 @@ class InverseKinematics(abc.ABC):
         else:
             return self._motor_angles_batch(inclination_deg, orientation_deg, payload_kg)
         # one pose: the motor-limit check of validate_motor_angles in floats
-        if type(th) is not np.ndarray:
+        if type(th) is not _NDARRAY:
             th = np.array(th, dtype=float)
         t1, t2, t3 = th.tolist()
         lim = self._position_max_rad

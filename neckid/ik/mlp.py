@@ -200,8 +200,8 @@ def _unrolled_tanh_one(plan: list, last: tuple, x_one: np.ndarray, lock) -> tupl
 
     The same calls on the same buffers, without the loop and attribute look-ups
     (measured 0.2 us less of the 3 us a (50, 50, 50) net takes); ``forward_one_of``
-    writes its features and runs the layers in one call under the lock (a call and
-    the features' own function less for the single pose: 0.1 us).
+    writes its features (two to four) and runs the layers in one call under the lock
+    (a call and the features' own function less for the single pose: 0.1 us).
     """
     dot, tanh = _DOT, np.tanh
     wl, il = last
@@ -218,16 +218,16 @@ def _unrolled_tanh_one(plan: list, last: tuple, x_one: np.ndarray, lock) -> tupl
             tanh(h1, h1)
             return dot(wl, il)
 
-        def two_of(x0: float, x1: float = 0.0, x2: float = 0.0, x3: float = 0.0) -> np.ndarray:
+        def two_of(x0: float, x1: float, x2: float | None = None,
+                   x3: float | None = None, *_: float) -> np.ndarray:
             acquire()
             try:
                 x[0] = x0
-                if n > 1:
-                    x[1] = x1
-                    if n > 2:
-                        x[2] = x2
-                        if n > 3:
-                            x[3] = x3
+                x[1] = x1
+                if n > 2:
+                    x[2] = x2
+                    if n > 3:
+                        x[3] = x3
                 dot(w0, i0, h0)
                 tanh(h0, h0)
                 dot(w1, i1, h1)
@@ -247,16 +247,16 @@ def _unrolled_tanh_one(plan: list, last: tuple, x_one: np.ndarray, lock) -> tupl
         tanh(h2, h2)
         return dot(wl, il)
 
-    def three_of(x0: float, x1: float = 0.0, x2: float = 0.0, x3: float = 0.0) -> np.ndarray:
+    def three_of(x0: float, x1: float, x2: float | None = None,
+                 x3: float | None = None, *_: float) -> np.ndarray:
         acquire()
         try:
             x[0] = x0
-            if n > 1:
-                x[1] = x1
-                if n > 2:
-                    x[2] = x2
-                    if n > 3:
-                        x[3] = x3
+            x[1] = x1
+            if n > 2:
+                x[2] = x2
+                if n > 3:
+                    x[3] = x3
             dot(w0, i0, h0)
             tanh(h0, h0)
             dot(w1, i1, h1)
@@ -342,7 +342,7 @@ class CompiledMLP:
             prev = h
         self._plan = plan
         self._last = (wt[-1], prev)
-        if self._kind == "tanh" and len(plan) in (2, 3) and self.n_in <= 4:
+        if self._kind == "tanh" and len(plan) in (2, 3) and 2 <= self.n_in <= 4:
             self.forward_one, self.forward_one_of = _unrolled_tanh_one(  # type: ignore[method-assign]
                 plan, self._last, self.x_one, self.one_lock)
         self._tmp = [np.zeros(w.shape[0]) for w in wt[:-1]]
@@ -393,13 +393,15 @@ class CompiledMLP:
     def forward_one_of(self, *features: float) -> np.ndarray:
         """The outputs for one sample's features, given as numbers: a new float64 array (n_out,).
 
-        Thread-safe (it takes :attr:`one_lock`); features past :attr:`n_in` are
-        ignored, missing ones are 0. The same arithmetic as :meth:`forward_one`.
+        Thread-safe (it takes :attr:`one_lock`). At least :attr:`n_in` features; those
+        past it are ignored (a payload that a net without one is given). The same
+        arithmetic as :meth:`forward_one`. A net of two to four inputs runs it unrolled
+        (a missing feature is a TypeError there too: None is no float to the buffer).
         """
+        if len(features) < self.n_in:
+            raise TypeError(f"forward_one_of: {self.n_in} features expected, got {len(features)}")
         with self.one_lock:
-            k = min(len(features), self.n_in)
-            self.x_one[:self.n_in] = 0.0
-            self.x_one[:k] = features[:k]
+            self.x_one[:self.n_in] = features[:self.n_in]
             return self.forward_one()
 
     def forward(self, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:

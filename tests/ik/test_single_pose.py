@@ -20,6 +20,7 @@ from neckid.ik import ConstantCurvatureIK
 from neckid.ik.base import validate_pose, validate_poses
 from neckid.ik.encoding import ENCODINGS, encoded_names, pose_features_rad
 from neckid.ik.learned import LearnedIK
+from neckid.ik.mlp import CompiledMLP, mlp_forward
 from neckid.necks import get_neck
 from neckid.units import MAX_ANGLE_DEG
 
@@ -165,3 +166,27 @@ def test_numbers_of_other_types_give_the_same_angles():
                  (12.0, -60.0, 1.0), (12.0, 300.0 + 360.0 * 7, True)]:
         np.testing.assert_array_equal(ik.motor_angles(*args), want, err_msg=str(args))
     np.testing.assert_array_equal(ik.motor_angles(12.0, 300.0), ik.motor_angles(12.0, 300.0, 0.0))
+
+
+@pytest.mark.parametrize(("activation", "hidden"), [("logistic", [20, 20, 20]), ("tanh", [20, 20]),
+                                                    ("elu", [20, 20]), ("logistic", [20])])
+@pytest.mark.parametrize("n_in", [2, 3, 4, 5])
+def test_forward_one_of_is_forward_one(activation, hidden, n_in):
+    """The features as numbers (unrolled for tanh-form nets of 2 to 4 inputs and two or
+    three layers, the loop otherwise) give forward_one's outputs bit for bit."""
+    rng = np.random.default_rng(n_in)
+    sizes = [n_in, *hidden, 3]
+    ws = [rng.normal(0, 1.0, (a, b)) for a, b in itertools.pairwise(sizes)]
+    bs = [rng.normal(0, 0.5, b) for b in sizes[1:]]
+    net = CompiledMLP(ws, bs, activation)
+    x = rng.normal(0, 2, (20, n_in))
+    for row in x:
+        got = net.forward_one_of(*row.tolist(), 7.0)  # one past n_in: ignored
+        net.x_one[:n_in] = row
+        want = net.forward_one()
+        assert got.tobytes() == want.tobytes()
+        assert not np.shares_memory(got, want)
+    np.testing.assert_allclose(np.array([net.forward_one_of(*r) for r in x.tolist()]),
+                               mlp_forward(x, ws, bs, activation), rtol=0, atol=1e-12)
+    with pytest.raises(TypeError):
+        net.forward_one_of(*x[0, :-1].tolist())
