@@ -334,14 +334,17 @@ class CompiledMLP:
         self.x_one = np.zeros(self.n_in + 1)
         self.x_one[-1] = 1.0
         self.one_lock = threading.Lock()
+        # the single pose's weights in Fortran order: np.dot(W^T, h) then runs OpenBLAS's
+        # gemv "N" kernel, measured 40 - 50 ns less per pose of a (50, 50, 50) net than
+        # the "T" kernel of C order (the summation order differs: a last-ulp change)
         plan = []
         prev = self.x_one
         for w in wt[:-1]:
             h = np.ones(w.shape[0] + 1)
-            plan.append((w, prev, h[:-1]))
+            plan.append((np.asfortranarray(w), prev, h[:-1]))
             prev = h
         self._plan = plan
-        self._last = (wt[-1], prev)
+        self._last = (np.asfortranarray(wt[-1]), prev)
         if self._kind == "tanh" and len(plan) in (2, 3) and 2 <= self.n_in <= 4:
             self.forward_one, self.forward_one_of = _unrolled_tanh_one(  # type: ignore[method-assign]
                 plan, self._last, self.x_one, self.one_lock)
