@@ -371,24 +371,30 @@ def _timeit(fn, n: int, rounds: int = 5) -> tuple[float, float]:
     return wall, cpu
 
 
-def _latency(stmt: str, names: dict[str, Any], calls: int, rounds: int) -> dict[str, float]:
-    """Seconds per run of ``stmt``: the best and the median of ``rounds`` rounds of ``calls``.
+def _latencies(stmts: dict[str, tuple[str, int]], names: dict[str, Any],
+               rounds: int) -> dict[str, dict[str, float]]:
+    """Seconds per run of each statement: the best and the median of ``rounds`` rounds.
 
-    ``stmt`` runs in :mod:`timeit`'s own loop (no function call of ours around it, so
-    what is timed is the statement itself: the full public call). The best round is
-    the figure to compare (the one least disturbed by other processes, as
-    :mod:`timeit` advises); the median shows how disturbed the machine was, and the
+    ``stmts`` maps a name to a statement and its runs per round. Each statement runs in
+    :mod:`timeit`'s own loop (no function call of ours around it: what is timed is the
+    statement itself, the full public call), and the rounds of all statements take
+    turns, so that a disturbed stretch of a shared machine falls on each alike. The
+    best round is the figure to compare (the one least disturbed by other processes,
+    as :mod:`timeit` advises); the median shows how disturbed the machine was, and the
     best CPU time of this thread what a quiet machine's wall time would be.
     """
-    timer = timeit.Timer(stmt, globals=names)
-    timer.timeit(calls)  # warm up: caches, branch predictors, lazily built state
-    walls, cpus = [], []
+    timers = {k: (timeit.Timer(stmt, globals=names), calls) for k, (stmt, calls) in stmts.items()}
+    for timer, calls in timers.values():
+        timer.timeit(calls)  # warm up: caches, branch predictors, lazily built state
+    walls: dict[str, list[float]] = {k: [] for k in timers}
+    cpus: dict[str, list[float]] = {k: [] for k in timers}
     for _ in range(rounds):
-        c0 = time.thread_time()
-        walls.append(timer.timeit(calls) / calls)
-        cpus.append((time.thread_time() - c0) / calls)
-    return {"best": min(walls), "median": float(np.median(walls)), "cpu_best": min(cpus),
-            "rounds": rounds, "calls": calls}
+        for k, (timer, calls) in timers.items():
+            c0 = time.thread_time()
+            walls[k].append(timer.timeit(calls) / calls)
+            cpus[k].append((time.thread_time() - c0) / calls)
+    return {k: {"best": min(walls[k]), "median": float(np.median(walls[k])), "cpu_best": min(cpus[k]),
+                "rounds": rounds, "calls": timers[k][1]} for k in timers}
 
 
 def _net_ops_s(ik, inc_rad: np.ndarray, ori_rad: np.ndarray) -> dict[str, float]:
@@ -474,6 +480,7 @@ def _inference(args) -> dict[str, Any]:
     from neckid.models.trainer import train
     from neckid.necks import get_neck
     from neckid.necks.limits import validate_motor_angles
+    from neckid.units import DEG2RAD
 
     geometry = get_neck("thesis-soft")
     ds = generate_dataset(ConstantCurvatureIK(geometry), "thesis-grid", samples_per_pose=2, seed=0)
@@ -504,10 +511,19 @@ def _inference(args) -> dict[str, Any]:
     # preemptions of a shared machine), many of them; the best round is the figure
     n_rounds = 20 if args.quick else 200
     names = {"ik": ik, "sk": sk, "net": net, "x1": x1, "t1": t1}
+    # and where a LearnedIK pose's time goes: the net's forward alone (its numpy calls on
+    # the preallocated buffers), with the features and the lock (the model's own part),
+    # and the rest of the public call (pose validation, motor-limit check, the call)
+    a, b = 20.0 * DEG2RAD, 90.0 * DEG2RAD
     with torch.inference_mode():
-        lat = {"learned_ik_s": _latency("ik.motor_angles(20.0, 90.0)", names, 300, n_rounds),
-               "sklearn_predict_s": _latency("sk.predict(x1)", names, 10, n_rounds),
-               "torch_eager_s": _latency("net(t1)", names, 40, n_rounds)}
+        lat = _latencies({"learned_ik_s": ("ik.motor_angles(20.0, 90.0)", 300),
+                          "sklearn_predict_s": ("sk.predict(x1)", 10),
+                          "torch_eager_s": ("net(t1)", 40),
+                          "net_forward_s": ("ik._net.forward_one()", 300),
+                          "model_one_s": (f"ik._motor_angles_one({a!r}, {b!r}, 0.0)", 300)},
+                         names, n_rounds)
+        single_parts = {k: lat.pop(k)["best"] for k in ("net_forward_s", "model_one_s")}
+        single_parts["validation_and_checks_s"] = lat["learned_ik_s"]["best"] - single_parts["model_one_s"]
         single = {k: (v["best"], v["cpu_best"]) for k, v in lat.items()}
         batch = {
             "learned_ik_s": _timeit(lambda: ik.motor_angles(inc, ori), rounds, rounds),
@@ -537,6 +553,7 @@ def _inference(args) -> dict[str, Any]:
             "single_median_us": {k: v["median"] * 1e6 for k, v in lat.items()},
             "single_cpu_us": {k: v["cpu_best"] * 1e6 for k, v in lat.items()},
             "single_rounds": {k: [v["rounds"], v["calls"]] for k, v in lat.items()},
+            "single_parts_us": {k: v * 1e6 for k, v in single_parts.items()},
             "batch_poses_per_s": {k: n_batch / v for k, v in wall.items()},
             "batch_cpu_s": {k: v[1] for k, v in batch.items()},
             "net_ops_one_thread_s": ops,
@@ -579,6 +596,10 @@ def run(args) -> dict[str, Any]:
               f"{s['sklearn_predict_s']:.1f} us ({sm['sklearn_predict_s']:.1f}) "
               f"(x{i['single_speedup_vs_sklearn']:.1f}), torch eager {s['torch_eager_s']:.1f} us "
               f"({sm['torch_eager_s']:.1f}) (x{i['single_speedup_vs_torch']:.1f})")
+        sp = i["single_parts_us"]
+        print(f"    a LearnedIK pose: the net's forward {sp['net_forward_s']:.2f} us (seven numpy calls), "
+              f"+ features and lock {sp['model_one_s'] - sp['net_forward_s']:.2f} us, + pose validation, "
+              f"motor-limit check and the call {sp['validation_and_checks_s']:.2f} us")
         print(f"    batch of {i['n_batch']}: LearnedIK {b['learned_ik_s'] / 1e6:.2f} M poses/s, sklearn "
               f"{b['sklearn_predict_s'] / 1e6:.2f} M/s (x{i['batch_speedup_vs_sklearn']:.1f}), torch eager "
               f"{b['torch_eager_s'] / 1e6:.2f} M/s (x{i['batch_speedup_vs_torch']:.1f}); LearnedIK float32 "
