@@ -86,8 +86,9 @@ class LearnedIK(InverseKinematics):
         self._n_in = self._net.n_in
         self._batch_dtype = np.dtype(batch_dtype)
         # InverseKinematics.motor_angles calls it for one pose (an instance attribute:
-        # no bound method is made per call)
-        self._motor_angles_one = self._single_pose()
+        # no bound method is made per call), unless a subclass brings its own
+        if type(self)._motor_angles_one is InverseKinematics._motor_angles_one:
+            self._motor_angles_one = self._single_pose()
 
     # -- loading -------------------------------------------------------------------------------
     @classmethod

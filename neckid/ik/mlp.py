@@ -302,9 +302,11 @@ class CompiledMLP:
     columns of a buffer (n_k + 1, >= m), the activation runs on its first n_k
     rows (contiguous, padding included).
 
-    Single pose: write the features into :attr:`x_one` (``x_one[:n_in]``) and call
-    :meth:`forward_one`, both while holding :attr:`one_lock` (the buffers are shared,
-    and numpy releases the GIL inside ``np.dot``: two threads would mix their poses).
+    Single pose: :meth:`forward_one_of` with the features as numbers (it takes
+    :attr:`one_lock` itself), or write them into :attr:`x_one` (``x_one[:n_in]``) and
+    call :meth:`forward_one`, both while holding :attr:`one_lock` (the buffers are
+    shared, and numpy releases the GIL inside ``np.dot``: two threads would mix their
+    poses).
     Batch (buffers of each call's own, thread-safe): :meth:`forward` on an (n, n_in) array, or
     :meth:`forward_filled` with a function that writes the features of each
     block straight into the network's input buffer.
