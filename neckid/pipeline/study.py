@@ -12,10 +12,16 @@ The pieces ``neckid demo`` joins (:mod:`neckid.pipeline.demo`):
   (model, payload, loop) in a pool of worker processes. Each run builds its own
   seeded virtual neck, so the numbers are those of one process whatever the
   number of workers;
+- :func:`reach`: for every target, the closest pose the virtual neck's IMU reads
+  when any pose of the workspace is commanded through a model: a target farther
+  than :data:`REACH_TOLERANCE_DEG` from every such pose is outside the model's
+  image, where no outer loop can take the neck (it only chooses which pose to
+  ask the model for);
 - :func:`comparison_rows`, :func:`comparison_markdown`, :func:`plot_comparison`:
   the comparison table (model x payload x loop: mean and max inclination error
   in deg and in % of the target, orientation error, settling time, refused
-  poses) as Markdown and as a PNG (the form of Figure 6.26).
+  poses, targets out of the model's reach) as Markdown and as a PNG (the form
+  of Figure 6.26).
 """
 
 from __future__ import annotations
@@ -33,18 +39,24 @@ import pandas as pd
 __all__ = [
     "ANALYTICAL",
     "LOOPS",
+    "REACH_TOLERANCE_DEG",
     "collect_through_can",
     "comparison_markdown",
     "comparison_rows",
     "evaluate_study",
     "loop_config_dict",
     "plot_comparison",
+    "reach",
 ]
 
 #: The label of the analytical constant-curvature IK in the study's tables.
 ANALYTICAL = "analytical CC"
 #: The two evaluations of every model: (label, outer loop closed).
 LOOPS = (("open loop", False), ("outer loop", True))
+#: A target is outside a model's reach when every pose the neck reaches through
+#: the model is farther from it than this (deg, angle between the platform
+#: normals): the bound the demo's outer loop is asked to settle within.
+REACH_TOLERANCE_DEG = 0.5
 
 
 def collect_through_can(geometry, trajectory, log_path: Path, *, seed: int, hardware_config=None,
@@ -162,6 +174,149 @@ def evaluate_study(neck: str, models: Mapping[str, str | None], trajectory, *, p
         traces = [results[i][1] for i in idx if len(results[i][1])]
         out[loop] = (poses, pd.concat(traces, ignore_index=True) if traces else pd.DataFrame())
     return out
+
+
+class _ImagePoints:
+    """The settled, noise-free IMU pose of a quasi-static virtual neck commanded through a model.
+
+    :meth:`__call__` maps commanded poses (deg) to the pose the IMU settles to
+    (inclination, orientation, rad; NaN where the model refuses the command, the
+    neck would refuse it as a cable past its tension limit, or the statics do not
+    converge). The IMU is the neck's own error model
+    (:class:`neckid.twin.imu.ImuModel`: mounting, gain and bias) with its noise and
+    filter lag taken out.
+    """
+
+    def __init__(self, geometry, ik, payload_kg: float, seed: int, twin_config) -> None:
+        from neckid.twin import VirtualNeck
+        from neckid.twin.imu import ImuModel
+
+        self.neck = VirtualNeck(geometry, config=twin_config, seed=seed)
+        self.ik, self.payload_kg = ik, float(payload_kg)
+        cfg = self.neck.config.replace(imu={"noise_std_deg": 0.0, "filter_time_constant_s": 0.0})
+        self.imu = ImuModel(cfg.imu, np.random.default_rng(0))
+        self.max_tension_n = self.neck.config.cables.max_tension_n
+
+    def commands(self, inclination_deg: np.ndarray, orientation_deg: np.ndarray) -> np.ndarray:
+        """The model's motor angles (n, 3); NaN rows where it refuses a pose (motor
+        angles past the neck's limit): such a command never reaches the neck."""
+        import warnings
+
+        from neckid.errors import InputError, OutOfDomainWarning
+
+        with warnings.catch_warnings():
+            # the search covers the whole workspace, as the outer loop may
+            warnings.simplefilter("ignore", OutOfDomainWarning)
+            try:
+                return np.atleast_2d(self.ik.motor_angles(inclination_deg, orientation_deg, self.payload_kg))
+            except InputError:
+                out = np.full((len(inclination_deg), 3), np.nan)
+                for i, (a, b) in enumerate(zip(inclination_deg, orientation_deg)):
+                    try:
+                        out[i] = self.ik.motor_angles(float(a), float(b), self.payload_kg)
+                    except InputError:
+                        pass
+                return out
+
+    def __call__(self, inclination_deg: np.ndarray, orientation_deg: np.ndarray) -> np.ndarray:
+        theta = self.commands(inclination_deg, orientation_deg)
+        out = np.full((len(theta), 2), np.nan)
+        ok = np.isfinite(theta).all(axis=1)
+        if not ok.any():
+            return out
+        res = self.neck.settle(theta[ok], self.payload_kg, check_tension=False)
+        good = res.converged & (res.tensions_n.max(axis=1) <= self.max_tension_n)
+        if good.any():
+            samples = self.imu.sample(np.zeros(int(good.sum())), self.imu.sensed_direction(res.rotation[good]))
+            idx = np.flatnonzero(ok)[good]
+            out[idx] = [(s.inclination_rad, s.orientation_rad) for s in samples]
+        return out
+
+
+def reach(geometry, ik, inclination_deg, orientation_deg, payload_kg: float = 0.0, *, seed: int = 0,
+          twin_config=None, inclination_step_deg: float = 2.0, orientation_step_deg: float = 4.0,
+          refinements: int = 8) -> pd.DataFrame:
+    """How close the virtual neck's IMU pose gets to each target when ``ik`` commands it.
+
+    Every pose the outer loop can ask the model for (Figure 6.11: it corrects the
+    commanded pose, the model turns it into motor angles) lies in the model's
+    workspace, so the poses the neck can reach through the model are the image of
+    that workspace: model, then the neck's quasi-static equilibrium
+    (:meth:`neckid.twin.VirtualNeck.settle`, the neck of the evaluation with the
+    same ``seed`` and ``twin_config``), then its settled IMU reading. The image
+    is sampled on a grid of commanded poses (``inclination_step_deg`` over the
+    workspace, ``orientation_step_deg`` around); around each target's best command
+    a 5 x 5 grid of half the spacing is searched ``refinements`` times, every
+    target in one batch of statics.
+
+    Args:
+        geometry: the neck (a :class:`neckid.necks.NeckGeometry`).
+        ik: an :class:`neckid.ik.base.InverseKinematics` (a loaded model folder).
+        inclination_deg, orientation_deg: the targets (n,), deg, IMU pose.
+        payload_kg: the payload on the neck and given to the model.
+
+    Returns:
+        One row per target: ``target_inclination_deg``, ``target_orientation_deg``,
+        ``payload_kg``, ``reach_error_deg`` (angle between the target's platform
+        normal and the closest reached one, deg; inf if no command reaches the
+        neck), ``reached_inclination_deg``, ``reached_orientation_deg``,
+        ``command_inclination_deg``, ``command_orientation_deg`` (the commanded
+        pose that gets closest) and ``in_reach`` (``reach_error_deg <=
+        REACH_TOLERANCE_DEG``).
+    """
+    from neckid.errors import InputError
+    from neckid.kinematics.rotation import platform_normal
+    from neckid.units import DEG2RAD, RAD2DEG, wrap_deg
+
+    tgt_a = np.atleast_1d(np.asarray(inclination_deg, float))
+    tgt_b = wrap_deg(np.atleast_1d(np.asarray(orientation_deg, float)), "orientation_deg")
+    if tgt_a.shape != tgt_b.shape or tgt_a.ndim != 1:
+        raise InputError(f"reach: {tgt_a.size} inclinations and {tgt_b.size} orientations: expected one of each per target")
+    if not (inclination_step_deg > 0 and orientation_step_deg > 0):
+        raise InputError(f"reach: steps {inclination_step_deg:g} and {orientation_step_deg:g} deg must be > 0")
+    image = _ImagePoints(geometry, ik, payload_kg, seed, twin_config)
+    lo, hi = ik.workspace.inclination_min_deg, ik.workspace.inclination_max_deg
+    targets_n = platform_normal(tgt_a * DEG2RAD, tgt_b * DEG2RAD)  # (n, 3)
+
+    def errors_deg(poses: np.ndarray, normals: np.ndarray) -> np.ndarray:
+        n = platform_normal(poses[..., 0], np.nan_to_num(poses[..., 1]))
+        cos = np.clip(np.sum(n * normals, axis=-1), -1.0, 1.0)
+        return np.where(np.isfinite(poses[..., 0]), np.degrees(np.arccos(cos)), np.inf)
+
+    n_a = max(2, math.ceil((hi - lo) / inclination_step_deg) + 1)
+    ga, gb = np.meshgrid(np.linspace(lo, hi, n_a), np.arange(0.0, 360.0, orientation_step_deg), indexing="ij")
+    cmd = np.column_stack([ga.ravel(), gb.ravel()])
+    poses = image(cmd[:, 0], cmd[:, 1])
+    err = errors_deg(poses[None, :, :], targets_n[:, None, :])  # (targets, candidates)
+    k = np.argmin(err, axis=1)
+    best_err, best_cmd, best_pose = err[np.arange(len(k)), k], cmd[k], poses[k]
+    # Zoom in around every target's best command, all targets in one batch.
+    steps = np.array([(hi - lo) / (n_a - 1), orientation_step_deg])
+    offsets = np.stack(np.meshgrid(np.arange(-2, 3), np.arange(-2, 3), indexing="ij"), -1).reshape(-1, 2)
+    live = np.isfinite(best_err)
+    for _ in range(refinements):
+        steps = steps / 2.0
+        if not live.any():
+            break
+        local = best_cmd[live][:, None, :] + offsets[None, :, :] * steps  # (m, 25, 2)
+        local[..., 0] = np.clip(local[..., 0], lo, hi)
+        local[..., 1] %= 360.0
+        flat = local.reshape(-1, 2)
+        p = image(flat[:, 0], flat[:, 1]).reshape(local.shape)
+        e = errors_deg(p, targets_n[live][:, None, :])
+        j = np.argmin(e, axis=1)
+        rows = np.arange(len(j))
+        better = e[rows, j] < best_err[live]
+        idx = np.flatnonzero(live)[better]
+        best_err[idx] = e[rows, j][better]
+        best_cmd[idx] = local[rows, j][better]
+        best_pose[idx] = p[rows, j][better]
+    return pd.DataFrame({
+        "target_inclination_deg": tgt_a, "target_orientation_deg": tgt_b,
+        "payload_kg": float(payload_kg), "reach_error_deg": best_err,
+        "reached_inclination_deg": best_pose[:, 0] * RAD2DEG, "reached_orientation_deg": best_pose[:, 1] * RAD2DEG,
+        "command_inclination_deg": best_cmd[:, 0], "command_orientation_deg": best_cmd[:, 1],
+        "in_reach": best_err <= REACH_TOLERANCE_DEG})
 
 
 def comparison_rows(summaries: Mapping[str, list[dict[str, Any]]]) -> list[dict[str, Any]]:
