@@ -19,7 +19,11 @@ virtual bus (the host code of ``neckid deploy``):
    CAN stack by every exported model and by the analytical IK, at 0, 0.5 and
    1 kg, open loop and with the outer IMU loop (Figure 6.11), the settled pose
    measured by the IMU and compared with the target (Section 6.6, Figures 6.18
-   to 6.26): the comparison table in ``report.md`` and ``comparison.png``.
+   to 6.26): the comparison table in ``report.md`` and ``comparison.png``;
+6. **reach**: every target the outer loop did not settle on is searched for
+   over the model's whole image (:func:`neckid.pipeline.study.reach`); one
+   outside it is counted as "out of reach" in the table and listed in the
+   report (``evaluation/reach.csv``).
 
 ``quick`` shrinks every step (a 3 x 8 grid, one model, one pose at 0 and 1 kg)
 for tests; see :class:`neckid.pipeline.config_demo.DemoConfig`.
@@ -161,11 +165,13 @@ def _run_steps(config: DemoConfig, geometry, train_cfgs: dict[str, Path], loop, 
     from neckid.pipeline.evaluate_closed_loop import summarise, write_results
     from neckid.pipeline.study import (
         ANALYTICAL,
+        REACH_TOLERANCE_DEG,
         collect_through_can,
         comparison_rows,
         evaluate_study,
         loop_config_dict,
         plot_comparison,
+        reach_outcomes,
     )
 
     loop_path, loop_cfg = loop
@@ -257,7 +263,16 @@ def _run_steps(config: DemoConfig, geometry, train_cfgs: dict[str, Path], loop, 
                            for k, v in model_dirs.items()}}
         doc = write_results(poses, trace, summaries[loop_label], out / sub, meta, final=final / sub)
         summary["evaluation"][loop_label] = {"folder": str(final / sub), "files": doc["files"]}
-    rows = comparison_rows(summaries)
+    # 6. reach: a target the outer loop could not settle on is searched for in the model's
+    # whole image (the workspace through the model and the neck): outside it, no loop helps.
+    outer = results["outer loop"][0]
+    reach_table = step("reach", lambda: reach_outcomes(geometry.name, model_dirs, outer, seed=config.seed))
+    reach_table.to_csv(out / "evaluation" / "reach.csv", index=False)
+    off = reach_table[~reach_table["in_reach"]]
+    summary["reach"] = {"file": str(final / "evaluation" / "reach.csv"), "tolerance_deg": REACH_TOLERANCE_DEG,
+                        "searched": int(reach_table["searched"].sum()),
+                        "out_of_reach": off.drop(columns=["searched", "in_reach"]).to_dict(orient="records")}
+    rows = comparison_rows(summaries, reach_table, {loop: p for loop, (p, _) in results.items()})
     summary["comparison"] = rows
     plot_comparison(rows, out / "comparison.png",
                     f"{geometry.name}: {evaluation.n_poses} random pose{'s' * (evaluation.n_poses != 1)} through the CAN stack, "
@@ -277,6 +292,26 @@ def _name_final_paths(run_json: Path, work: Path, final: Path) -> None:
         if isinstance(data.get(key), str) and Path(data[key]).is_relative_to(work):
             data[key] = str(final / Path(data[key]).relative_to(work))
     run_json.write_text(json.dumps(data, indent=2, sort_keys=True) + "\n")
+
+
+def _reach_lines(reach: dict[str, Any] | None) -> list[str]:
+    """The report's paragraph on the targets outside a model's reach (``reach.csv``)."""
+    if not reach:
+        return []
+    tol = reach["tolerance_deg"]
+    lines = [(f"Reach: a target the outer loop did not settle within {tol:g} deg of (angle between the "
+              "platform normals) is searched for over every pose the model can be asked for in its "
+              "workspace, through the virtual neck's statics and its settled IMU reading "
+              f"(`{reach['file']}`: {reach['searched']} searched). "
+              + ("Every target is within reach of every model." if not reach["out_of_reach"] else
+                 "Outside the model's reach, where no outer loop can take the neck:")), ""]
+    for r in reach["out_of_reach"]:
+        lines.append(f"- `{r['model']}` at {r['payload_kg']:g} kg: target {r['target_inclination_deg']:.1f} deg "
+                     f"at {r['target_orientation_deg']:.0f} deg; the closest the neck gets is "
+                     f"{r['reach_error_deg']:.2f} deg from it (commanding {r['command_inclination_deg']:.1f} deg "
+                     f"at {r['command_orientation_deg']:.0f} deg); the outer loop settled "
+                     f"{r['loop_error_deg']:.2f} deg from it.")
+    return [*lines, ""] if reach["out_of_reach"] else lines
 
 
 def _report(s: dict[str, Any]) -> str:
@@ -310,8 +345,9 @@ def _report(s: dict[str, Any]) -> str:
          f"{lc['settle_tolerance_deg']:g} deg for {lc['settle_hold_s']:g} s before {lc['timeout_s']:g} s."),
         "",
         comparison_markdown(s["comparison"]),
+        *_reach_lines(s.get("reach")),
         ("Plots: `comparison.png`, `kinematics.png`, `evaluation/open-loop/*.png`, "
-         "`evaluation/outer-loop/*.png`, each model's `loss.png`."),
+         "`evaluation/outer-loop/*.png`, each model's `loss.png`; reach: `evaluation/reach.csv`."),
         "",
         (f"Run time {s['wall_time_s']:.0f} s ({s['cpu_time_s']:.0f} s of CPU): "
          + ", ".join(f"{k} {v:.0f} s" for k, v in s["timings_s"].items()) + "."),

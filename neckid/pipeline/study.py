@@ -47,6 +47,7 @@ __all__ = [
     "loop_config_dict",
     "plot_comparison",
     "reach",
+    "reach_outcomes",
 ]
 
 #: The label of the analytical constant-curvature IK in the study's tables.
@@ -82,10 +83,14 @@ def collect_through_can(geometry, trajectory, log_path: Path, *, seed: int, hard
                           progress=progress)
 
 
-def _load_ik(geometry, model_dir: str | None):
+def _load_ik(geometry, model):
+    """None: the analytical IK; an IK object as it is; else an exported model folder."""
     from neckid.ik import analytical_ik, load_model
+    from neckid.ik.base import InverseKinematics
 
-    return analytical_ik(geometry) if model_dir is None else load_model(model_dir, geometry=geometry)
+    if model is None:
+        return analytical_ik(geometry)
+    return model if isinstance(model, InverseKinematics) else load_model(model, geometry=geometry)
 
 
 def _run_job(neck: str, label: str, model_dir: str | None, trajectory, payload_kg: float, outer_loop: bool,
@@ -319,13 +324,86 @@ def reach(geometry, ik, inclination_deg, orientation_deg, payload_kg: float = 0.
         "in_reach": best_err <= REACH_TOLERANCE_DEG})
 
 
-def comparison_rows(summaries: Mapping[str, list[dict[str, Any]]]) -> list[dict[str, Any]]:
+def reach_outcomes(neck: str, models: Mapping[str, Any], poses: pd.DataFrame, *, seed: int = 0,
+                   twin_config=None) -> pd.DataFrame:
+    """Which targets of an outer-loop evaluation lie outside each model's reach.
+
+    A target the outer loop settled within :data:`REACH_TOLERANCE_DEG` (angle
+    between the platform normals) is in reach, the run being the witness; for
+    every other one (refused, or settled farther) :func:`reach` searches the
+    model's whole image.
+
+    Args:
+        neck: the neck preset.
+        models: label -> exported model folder, or None for the analytical IK (as
+            :func:`evaluate_study`), or an IK object.
+        poses: the outer loop's poses (one row per model, payload and pose, as
+            :func:`evaluate_study` returns them).
+
+    Returns:
+        One row per row of ``poses``: ``model``, ``payload_kg``, ``pose_id``,
+        ``target_inclination_deg``, ``target_orientation_deg``, ``loop_error_deg``
+        (the settled pose's distance from the target, deg; NaN if refused),
+        ``searched`` (whether :func:`reach` ran), ``reach_error_deg`` (its result,
+        NaN where the run is the witness), ``command_inclination_deg``,
+        ``command_orientation_deg`` (the commanded pose that gets closest, NaN
+        where not searched) and ``in_reach``.
+    """
+    from neckid.kinematics.rotation import platform_normal
+    from neckid.necks import get_neck
+    from neckid.units import DEG2RAD
+
+    geometry = get_neck(neck)
+    out = poses[["model", "payload_kg", "pose_id", "target_inclination_deg", "target_orientation_deg"]].copy()
+    reached = platform_normal(poses["reached_inclination_deg"].to_numpy(float) * DEG2RAD,
+                              np.nan_to_num(poses["reached_orientation_deg"].to_numpy(float)) * DEG2RAD)
+    target = platform_normal(poses["target_inclination_deg"].to_numpy(float) * DEG2RAD,
+                             poses["target_orientation_deg"].to_numpy(float) * DEG2RAD)
+    loop_err = np.degrees(np.arccos(np.clip(np.sum(reached * target, axis=1), -1.0, 1.0)))
+    loop_err[~np.isfinite(poses["reached_inclination_deg"].to_numpy(float))] = np.nan
+    out["loop_error_deg"] = loop_err
+    search = ~(loop_err <= REACH_TOLERANCE_DEG)  # NaN (refused) is searched too
+    out["searched"] = search
+    for col in ("reach_error_deg", "command_inclination_deg", "command_orientation_deg"):
+        out[col] = np.nan
+    out["in_reach"] = ~search
+    for (label, payload), idx in out[search].groupby(["model", "payload_kg"], sort=False).groups.items():
+        ik = _load_ik(geometry, models[label])
+        r = reach(geometry, ik, out.loc[idx, "target_inclination_deg"].to_numpy(),
+                  out.loc[idx, "target_orientation_deg"].to_numpy(), float(payload), seed=seed,
+                  twin_config=twin_config)
+        for col in ("reach_error_deg", "command_inclination_deg", "command_orientation_deg", "in_reach"):
+            out.loc[idx, col] = r[col].to_numpy()
+    out["in_reach"] = out["in_reach"].astype(bool)
+    return out
+
+
+def comparison_rows(summaries: Mapping[str, list[dict[str, Any]]], reach_table: pd.DataFrame | None = None,
+                    loop_poses: Mapping[str, pd.DataFrame] | None = None) -> list[dict[str, Any]]:
     """One row per model, payload and loop from each loop's
-    :func:`neckid.pipeline.evaluate_closed_loop.summarise`, ordered model, payload, loop."""
+    :func:`neckid.pipeline.evaluate_closed_loop.summarise`, ordered model, payload, loop.
+
+    With ``reach_table`` (:func:`reach_outcomes`) and ``loop_poses`` (loop label ->
+    that loop's poses), every row also counts ``poses_out_of_reach`` (targets the
+    model cannot take the neck to, whatever the loop) and gives
+    ``inclination_mean_abs_error_in_reach_deg``, the mean over the other targets;
+    without them both are None.
+    """
     rows = []
     for loop, summary in summaries.items():
         for s in summary:
-            rows.append({"loop": loop, **s})
+            row = {"loop": loop, **s, "poses_out_of_reach": None, "inclination_mean_abs_error_in_reach_deg": None}
+            if reach_table is not None and loop_poses is not None:
+                r = reach_table[(reach_table["model"] == s["model"]) & (reach_table["payload_kg"] == s["payload_kg"])]
+                out_ids = set(r.loc[~r["in_reach"], "pose_id"].tolist())
+                p = loop_poses[loop]
+                p = p[(p["model"] == s["model"]) & (p["payload_kg"] == s["payload_kg"]) & ~p["refused"]]
+                keep = ~p["pose_id"].isin(out_ids)
+                err = np.abs(p.loc[keep, "inclination_error_deg"].to_numpy(float))
+                err = err[np.isfinite(err)]
+                row["poses_out_of_reach"] = len(out_ids)
+                row["inclination_mean_abs_error_in_reach_deg"] = float(err.mean()) if err.size else float("nan")
+            rows.append(row)
     models = list(dict.fromkeys(r["model"] for r in rows))
     order = {loop: k for k, loop in enumerate(summaries)}
     rows.sort(key=lambda r: (models.index(r["model"]), r["payload_kg"], order[r["loop"]]))
@@ -337,17 +415,32 @@ def _f(v: float, spec: str) -> str:
 
 
 def comparison_markdown(rows: Sequence[Mapping[str, Any]]) -> str:
-    """The comparison table in Markdown (one row per model, payload and loop)."""
-    lines = [("| model | payload (kg) | loop | mean / max inclination error (deg) | mean / max (% of target) "
-              "| orientation error (deg) | settling (s) | settled | refused |"),
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    """The comparison table in Markdown (one row per model, payload and loop).
+
+    Where the rows carry reach outcomes (:func:`comparison_rows`), two more
+    columns: the targets out of the model's reach and the mean inclination error
+    over the others."""
+    with_reach = any(r.get("poses_out_of_reach") is not None for r in rows)
+    head = ("| model | payload (kg) | loop | mean / max inclination error (deg) | mean / max (% of target) "
+            "| orientation error (deg) | settling (s) | settled | refused |")
+    rule = "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+    if with_reach:
+        head += " out of reach | mean in reach (deg) |"
+        rule += " --- | --- |"
+    lines = [head, rule]
     for r in rows:
-        lines.append(
+        line = (
             f"| {r['model']} | {r['payload_kg']:g} | {r['loop']} | "
             f"{_f(r['inclination_mean_abs_error_deg'], '.2f')} / {_f(r['inclination_max_abs_error_deg'], '.2f')} | "
             f"{_f(r['inclination_mean_abs_error_pct'], '.1f')} / {_f(r['inclination_max_abs_error_pct'], '.1f')} | "
             f"{_f(r['orientation_mean_abs_error_deg'], '.2f')} | {_f(r['settling_time_mean_s'], '.2f')} | "
             f"{r['poses_settled']}/{r['poses'] - r['poses_refused']} | {r['poses_refused']}/{r['poses']} |")
+        if with_reach:
+            n_out = r.get("poses_out_of_reach")
+            count = "n/a" if n_out is None else f"{n_out}/{r['poses']}"
+            line += (f" {count} | "
+                     f"{_f(r.get('inclination_mean_abs_error_in_reach_deg'), '.2f')} |")
+        lines.append(line)
     return "\n".join(lines) + "\n"
 
 
