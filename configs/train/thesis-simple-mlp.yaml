@@ -15,11 +15,14 @@
 # min-max to [0, 1], the range Section 5.2 names for the logistic, collapses to
 # the mean, 107 deg), so the units are not the cause. The thesis's own data
 # treatment (all 100 samples per pose, 70/30 of the rows so that every pose is in
-# training: 17,643 rows, twice the steps per epoch) gives 9.0 to 11.5 deg (the
-# validation rows then share poses with training), stopping at tol after 133 to
-# 150 epochs. Either way the network cannot represent the map at the rim of the
-# workspace nor across the raw orientation's seam at 0 = 360 deg: commanded
-# anywhere in the workspace, the neck misses 80 of the 252 grid targets by more
+# training: 17,643 rows, twice the steps per epoch) gives 9.0 to 11.8 deg over
+# seeds 0-9 (the validation rows then share poses with training), stopping at tol
+# after 127 to 162 epochs. Either way the network cannot represent the map at the
+# rim of the workspace nor across the raw orientation's seam at 0 = 360 deg. The
+# demo's target at 32.4 deg / 298 deg stays out of reach unloaded for every seed:
+# the closest the neck gets through the network is 8.0 to 11.2 deg away on the
+# demo's data, 0.58 to 7.4 deg with the thesis's treatment (1 kg: 5.8 to 10.2 and
+# 0.0 to 5.2 deg). Over the 252 grid targets the seed-0 network misses 80 by more
 # than 0.5 deg unloaded (66 at 1 kg; up to 10.8 deg at 35 deg). The demo counts
 # such targets as out of the model's reach (neckid/pipeline/study.py: reach).
 name: thesis-simple-mlp
