@@ -42,6 +42,7 @@ def test_demo_writes_every_artifact(demo):
     names = ["summary.json", "report.md", "comparison.png", "kinematics.png", "collect.mcap",
              "dataset/samples.parquet", "dataset/manifest.json", "train/loss.png", "train/model/config.json"]
     names += [f"evaluation/{loop.replace(' ', '-')}/{f}" for loop, _ in LOOPS for f in LOOP_FILES]
+    names += ["evaluation/reach.csv"]
     for name in names:
         assert (out / name).is_file(), name
     on_disk = json.loads((out / "summary.json").read_text())
@@ -61,6 +62,13 @@ def test_report_holds_every_model_payload_loop_row(demo):
     for r in rows:  # every cell is a number (or a count), none missing
         assert re.fullmatch(r"[\d.]+ / [\d.]+", r[3]) and re.fullmatch(r"[\d.]+ / [\d.]+", r[4]), r
         assert re.fullmatch(r"\d+/\d+", r[8]), r
+        assert re.fullmatch(r"\d+/\d+", r[9]) and re.fullmatch(r"[\d.]+", r[10]), r
+    # reach: one row per model x payload x pose of the outer loop; a target the loop
+    # settled on is in reach without a search, and every model here settles on all
+    reach = pd.read_csv(out / "evaluation" / "reach.csv")
+    assert len(reach) == len(models) * len(payloads) * s["evaluation"]["trajectory"]["n_poses"]
+    assert reach["in_reach"].all() and s["reach"]["out_of_reach"] == []
+    assert (reach["searched"] == ~(reach["loop_error_deg"] <= s["reach"]["tolerance_deg"])).all()
     # each loop's poses.csv holds every model x payload x pose
     n = s["evaluation"]["trajectory"]["n_poses"]
     for loop, closed in LOOPS:
