@@ -137,3 +137,19 @@ def test_reach_outcomes_search_only_what_the_loop_missed_and_count_it(neck):
     assert "| 1/2 | 0.10 |" in md
     # without reach outcomes the table keeps its columns
     assert "out of reach" not in comparison_markdown(comparison_rows({"outer loop": summarise(poses)}))
+
+
+def test_the_report_lists_every_target_out_of_reach():
+    from neckid.pipeline.demo import _reach_lines
+
+    off = {"model": "m", "payload_kg": 0.5, "pose_id": 2, "target_inclination_deg": 32.36,
+           "target_orientation_deg": 297.97, "loop_error_deg": 9.28, "reach_error_deg": 7.17,
+           "command_inclination_deg": 30.6, "command_orientation_deg": 299.4}
+    lines = _reach_lines({"file": "reach.csv", "tolerance_deg": 0.5, "searched": 3, "out_of_reach": [off]})
+    text = "\n".join(lines)
+    assert "3 searched" in text and "Outside the model's reach" in text
+    assert "`m` at 0.5 kg: target 32.4 deg at 298 deg; the closest the neck gets is 7.17 deg" in text
+    assert "settled 9.28 deg" in text
+    none = "\n".join(_reach_lines({"file": "reach.csv", "tolerance_deg": 0.5, "searched": 0, "out_of_reach": []}))
+    assert "Every target is within reach of every model." in none
+    assert _reach_lines(None) == []
