@@ -309,7 +309,7 @@ def _reach_lines(reach: dict[str, Any] | None) -> list[str]:
         lines.append(f"- `{r['model']}` at {r['payload_kg']:g} kg: target {r['target_inclination_deg']:.1f} deg "
                      f"at {r['target_orientation_deg']:.0f} deg; the closest the neck gets is "
                      f"{r['reach_error_deg']:.2f} deg from it (commanding {r['command_inclination_deg']:.1f} deg "
-                     f"at {r['command_orientation_deg']:.0f} deg); the outer loop settled "
+                     f"at {r['command_orientation_deg']:.0f} deg); the outer loop ended "
                      f"{r['loop_error_deg']:.2f} deg from it.")
     return [*lines, ""] if reach["out_of_reach"] else lines
 

@@ -149,7 +149,7 @@ def test_the_report_lists_every_target_out_of_reach():
     text = "\n".join(lines)
     assert "3 searched" in text and "Outside the model's reach" in text
     assert "`m` at 0.5 kg: target 32.4 deg at 298 deg; the closest the neck gets is 7.17 deg" in text
-    assert "settled 9.28 deg" in text
+    assert "the outer loop ended 9.28 deg" in text
     none = "\n".join(_reach_lines({"file": "reach.csv", "tolerance_deg": 0.5, "searched": 0, "out_of_reach": []}))
     assert "Every target is within reach of every model." in none
     assert _reach_lines(None) == []
