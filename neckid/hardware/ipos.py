@@ -33,7 +33,7 @@ from canopen.emcy import EmcyError
 from neckid.hardware.config import HardwareConfig
 from neckid.hardware.protocol import (
     COB_HEARTBEAT, COB_RPDO1, COB_RPDO2, COB_TPDO1, COB_TPDO2, EDS_PATH, MODE_OF,
-    OBJ, State402, state_of,
+    OBJ, State402, pdo_fields, pdo_value, state_of,
 )
 from neckid.hardware.units import counts_per_rad, rad_to_counts
 from neckid.necks.limits import Limits
@@ -74,6 +74,7 @@ class IposDrive:
         self.velocity_counts_s = 0
         self.current_permille = 0
         self.received = {1: 0, 2: 0}
+        self._tpdo_fields: dict[int, dict] = {1: {}, 2: {}}  # see _map_pdos
         self.node.emcy.add_callback(self._emcy)
         network.subscribe(COB_HEARTBEAT + node_id, self._heartbeat)
 
@@ -90,16 +91,18 @@ class IposDrive:
             self._on_event("heartbeat", self, data[0])
 
     def _tpdo1(self, pdo_map) -> None:
+        at = self._tpdo_fields[1]
         with self._lock:
-            self.statusword = int(pdo_map["Statusword"].raw)
-            self.position_counts = int(pdo_map["Position actual value"].raw)
+            self.statusword = int(pdo_value(pdo_map, at, "Statusword"))
+            self.position_counts = int(pdo_value(pdo_map, at, "Position actual value"))
             self.received[1] += 1
         self._on_event("tpdo", self, 1)
 
     def _tpdo2(self, pdo_map) -> None:
+        at = self._tpdo_fields[2]
         with self._lock:
-            self.velocity_counts_s = int(pdo_map["Velocity actual value"].raw)
-            self.current_permille = int(pdo_map["Current actual value"].raw)
+            self.velocity_counts_s = int(pdo_value(pdo_map, at, "Velocity actual value"))
+            self.current_permille = int(pdo_value(pdo_map, at, "Current actual value"))
             self.received[2] += 1
         self._on_event("tpdo", self, 2)
 
@@ -166,6 +169,9 @@ class IposDrive:
             pdo_map.trans_type = _SYNCHRONOUS
             pdo_map.enabled = True
             pdo_map.save()
+        # The TPDOs are decoded by the byte layout just mapped (as canopen decodes
+        # them, without its objects per read: two TPDOs per drive every SYNC period).
+        self._tpdo_fields = {no: pdo_fields(self.node.tpdo[no]) for no in (1, 2)}
         self.node.tpdo[1].add_callback(self._tpdo1)
         self.node.tpdo[2].add_callback(self._tpdo2)
 

@@ -23,6 +23,7 @@ __all__ = [
     "EMCY_OVER_CURRENT", "EMCY_FOLLOWING_ERROR", "EMCY_SOFT_LIMIT_POSITIVE",
     "EMCY_SOFT_LIMIT_NEGATIVE", "EMCY_TEXT", "SDO_ABORT_CANNOT_TRANSFER",
     "ERR_REG_GENERIC", "ERR_REG_CURRENT", "ERR_REG_PROFILE", "state_of", "MODE_OF",
+    "pdo_fields", "pdo_value",
 ]
 
 #: The minimal EDS of the iPOS drive, shipped with the package (master and slaves load it).
@@ -88,3 +89,28 @@ def state_of(statusword: int) -> str:
         if statusword & mask == value:
             return name
     return "UNKNOWN"
+
+
+def pdo_fields(pdo_map) -> dict:
+    """Where the variables of a canopen ``PdoMap`` sit in its data: name -> (byte
+    offset, :class:`struct.Struct`) of every variable mapped at a whole byte with a
+    fixed-size type (the layout canopen's ``PdoMap`` gives them, CiA 301 Section
+    7.4.7.2; its ``od.STRUCT_TYPES`` codec). A variable at a bit offset, or of
+    another length, is left out: :func:`pdo_value` reads it through canopen."""
+    out = {}
+    for var in pdo_map.map:
+        byte, bit = divmod(var.offset, 8)
+        fmt = var.od.STRUCT_TYPES.get(var.od.data_type)
+        if not bit and not var.length % 8 and fmt is not None and fmt.size * 8 == var.length:
+            out[var.name] = (byte, fmt)
+    return out
+
+
+def pdo_value(pdo_map, fields: dict, name: str) -> int:
+    """The value of ``name`` in the PDO's last data, by :mod:`struct` where
+    :func:`pdo_fields` placed it (the value canopen's ``pdo_map[name].raw`` decodes,
+    without its object per read), else through canopen."""
+    at = fields.get(name)
+    if at is None:
+        return int(pdo_map[name].raw)
+    return at[1].unpack_from(pdo_map.data, at[0])[0]

@@ -44,7 +44,7 @@ from neckid.hardware.protocol import (
     COB_HEARTBEAT, COB_SYNC, CW_FAULT_RESET, CW_NEW_SET_POINT, EDS_PATH, EMCY_FOLLOWING_ERROR,
     EMCY_OVER_CURRENT, EMCY_SOFT_LIMIT_NEGATIVE, EMCY_SOFT_LIMIT_POSITIVE, ERR_REG_CURRENT,
     ERR_REG_GENERIC, ERR_REG_PROFILE, OBJ, SDO_ABORT_CANNOT_TRANSFER, SW_REMOTE, SW_SET_POINT_ACK,
-    SW_TARGET_REACHED, OperationMode, State402,
+    SW_TARGET_REACHED, OperationMode, State402, pdo_fields, pdo_value,
 )
 from neckid.hardware.units import counts_per_rad
 
@@ -206,7 +206,7 @@ class SimulatedIpos:
         # an SDO read gets them from here, the TPDOs are packed from them.
         self._live = {OBJ["statusword"]: 0, OBJ["position_actual"]: 1, OBJ["velocity_actual"]: 2,
                       OBJ["current_actual"]: 3}
-        self._rx: dict[tuple[int, str], tuple] = {}
+        self._rx: dict[int, dict] = {}
         self._tx: dict[int, tuple] = {}
         # Heartbeats are produced in simulated time by step(): keep canopen's slave
         # from starting its wall-clock timer when 0x1017 is written or the state changes.
@@ -269,34 +269,20 @@ class SimulatedIpos:
     def _layouts(self) -> None:
         """Where the mapped objects sit in the PDOs the host mapped (read at NMT start):
         the drive then packs and unpacks its PDOs with :mod:`struct` (the byte layout
-        canopen's PdoMap gives them), not object by object through canopen's maps."""
-        def place(var):
-            byte, bit = divmod(var.offset, 8)
-            fmt = var.od.STRUCT_TYPES.get(var.od.data_type)
-            if bit or var.length % 8 or fmt is None or fmt.size * 8 != var.length:
-                return None
-            return byte, fmt
-
-        self._rx = {}
-        for no in (1, 2):
-            for var in self.node.rpdo[no].map:
-                at = place(var)
-                if at is not None:
-                    self._rx[(no, var.name)] = (self.node.rpdo[no], *at)
+        canopen's PdoMap gives them, :func:`neckid.hardware.protocol.pdo_fields`), not
+        object by object through canopen's maps."""
+        self._rx = {no: pdo_fields(self.node.rpdo[no]) for no in (1, 2)}
         self._tx = {}
         for no in (1, 2):
             pdo_map = self.node.tpdo[no]
-            fields = [(place(v), self._live.get(v.od.index)) for v in pdo_map.map]
-            if fields and all(at is not None and k is not None for at, k in fields):
-                self._tx[no] = (pdo_map, [(at[0], at[1], k) for at, k in fields])
+            at = pdo_fields(pdo_map)
+            fields = [(at.get(v.name), self._live.get(v.od.index)) for v in pdo_map.map]
+            if fields and all(a is not None and k is not None for a, k in fields):
+                self._tx[no] = (pdo_map, [(a[0], a[1], k) for a, k in fields])
 
     def _rpdo(self, no: int, name: str) -> int:
         """The value of ``name`` in the last RPDO ``no`` received."""
-        at = self._rx.get((no, name))
-        if at is None:
-            return int(self.node.rpdo[no][name].raw)
-        pdo_map, byte, fmt = at
-        return fmt.unpack_from(pdo_map.data, byte)[0]
+        return pdo_value(self.node.rpdo[no], self._rx.get(no, {}), name)
 
     def pack_tpdo(self, no: int, values: tuple) -> bytes:
         """The data of TPDO ``no`` with the actual values (statusword, position, velocity,
