@@ -204,10 +204,17 @@ class LockstepBus(VirtualBus):
         frame first, so a reply sent by a lock-step listener never precedes it there."""
         self._check_if_open()
         stamp = msg.timestamp if self.preserve_timestamps else time.time()
-        targets = [q for q in self.channel if q is not self.queue or self.receive_own_messages]
-        targets.sort(key=lambda q: isinstance(q, _Inbox))
-        for q in targets:
-            q.put(_clone(msg, stamp, self.channel_id, q is not self.queue), True, timeout)
+        own = self.queue
+        inboxes = []
+        for q in self.channel:
+            if q is own and not self.receive_own_messages:
+                continue
+            if isinstance(q, _Inbox):
+                inboxes.append(q)  # after the ordinary receivers (a stable order)
+            else:
+                q.put(_clone(msg, stamp, self.channel_id, q is not own), True, timeout)
+        for q in inboxes:
+            q.put(_clone(msg, stamp, self.channel_id, q is not own), True, timeout)
 
     def shutdown(self) -> None:
         self._stop.set()

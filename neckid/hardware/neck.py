@@ -392,7 +392,7 @@ class CanNeck:
 
     def _sync(self) -> None:
         """Send the SYNC and wait for the three drives' TPDOs (lock-step)."""
-        before = {d.node_id: dict(d.received) for d in self.drives}
+        before = [(d, d.received[1], d.received[2]) for d in self.drives]  # TPDO counts so far
         if self.clock == "wall":
             now = time.perf_counter()
             if self._next_sync is None or now - self._next_sync > self.config.sync_period_s:
@@ -416,16 +416,16 @@ class CanNeck:
         deadline = time.perf_counter() + wait
         with self._cond:
             while True:
-                waiting = [d for d in self.drives
+                waiting = [d for d, n1, n2 in before
                            if d.node_id not in self._not_waiting
-                           and not all(d.received[k] > before[d.node_id][k] for k in (1, 2))]
+                           and not (d.received[1] > n1 and d.received[2] > n2)]
                 left = deadline - time.perf_counter()
                 if not waiting or left <= 0:
                     break
                 self._cond.wait(left)
         self.network.check()  # an exception in a network-thread callback surfaces here
-        for d in self.drives:
-            got = all(d.received[k] > before[d.node_id][k] for k in (1, 2))
+        for d, n1, n2 in before:
+            got = d.received[1] > n1 and d.received[2] > n2
             self._missed[d.node_id] = 0 if got else self._missed[d.node_id] + 1
             if not got:
                 self._not_waiting.add(d.node_id)

@@ -106,7 +106,7 @@ class TwinAxes:
         pos, vel, cur = simulator.read_encoders()
         self._targets = np.array(pos, float)
         self._dirty = False
-        self._read = (np.array(pos, float), np.array(vel, float), np.array(cur, float))
+        self._take(pos, vel, cur)
         self.axes = tuple(_TwinAxis(self, i) for i in range(3))
 
     def _set(self, i: int, rad: float) -> None:
@@ -123,12 +123,15 @@ class TwinAxes:
     def advance(self, duration_s: float) -> None:
         self.commit()
         self.sim.advance(duration_s)
-        pos, vel, cur = self.sim.read_encoders()
-        self._read = (np.array(pos, float), np.array(vel, float), np.array(cur, float))
+        self._take(*self.sim.read_encoders())
+
+    def _take(self, pos, vel, cur) -> None:
+        # As Python floats (the same numbers): the drives read them a dozen times per SYNC.
+        self._read = tuple([float(x) for x in np.asarray(a, float)] for a in (pos, vel, cur))
 
     def hold(self) -> None:
         """All axes hold where they are (their target becomes their position)."""
-        self._targets = self._read[0].copy()
+        self._targets = np.array(self._read[0], float)
         self._dirty = True
 
 
@@ -143,7 +146,7 @@ class _TwinAxis:
         self._g.sim.axes[self.index].set_profile(velocity_rad_s, acceleration_rad_s2)
 
     def reset(self) -> None:
-        self._g._set(self.index, float(self._g._read[0][self.index]))
+        self._g._set(self.index, self._g._read[0][self.index])
 
     @property
     def target_rad(self) -> float:
@@ -151,15 +154,15 @@ class _TwinAxis:
 
     @property
     def position_rad(self) -> float:
-        return float(self._g._read[0][self.index])
+        return self._g._read[0][self.index]
 
     @property
     def velocity_rad_s(self) -> float:
-        return float(self._g._read[1][self.index])
+        return self._g._read[1][self.index]
 
     @property
     def current_a(self) -> float:
-        return float(self._g._read[2][self.index])
+        return self._g._read[2][self.index]
 
     @property
     def encoder_counts(self) -> int:
@@ -421,8 +424,9 @@ class SimulatedIpos:
         if nmt != "OPERATIONAL":
             return
         values = self.actual_values()
+        send = self.node.network.send_message
         for no in (2, 1):
-            self.node.network.send_message(self.node.tpdo[no].cob_id, self.pack_tpdo(no, values))
+            send(self.node.tpdo[no].cob_id, self.pack_tpdo(no, values))
 
 
 class VirtualRig:

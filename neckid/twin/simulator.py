@@ -104,6 +104,7 @@ class NeckSimulator:
         self._state = self._solve(np.zeros((1, 3)), np.zeros((1, 3)), None, check=True)
         self._solved_eff = self._theta_eff.copy()
         self._imu_ahead: dict | None = None  # IMU samples drawn ahead at rest, see _emit_imu_until
+        self._held_dir: tuple | None = None  # (state, its sensed direction), see _emit_held
         # The head's rocking (None: the quasi-static twin); _head_at is the (tilt vector,
         # payload) its stiffness was probed at.
         self._head = None
@@ -114,6 +115,7 @@ class NeckSimulator:
         self._emit_imu_until(0)
         self._pending: list[ImuSample] = []
         self._move = None
+        self._lead = None  # (index, start angle, travel) of the motor that moves most, see _set_move
         # Statics instants recorded but not yet solved (see the module docstring): each
         # (angles (k, 3), play offsets (k, 3), warm start or None for "the latest state",
         # steps (k,)); _emitted is the step up to which the IMU has sampled.
@@ -159,14 +161,11 @@ class NeckSimulator:
         """Warm start for the statics at angles (n, 3): the base wrench interpolated
         between the solutions at the start and at the target of the current move
         (None: the latest solved state, known only once the statics before are solved)."""
-        if self._move is None:
+        if self._lead is None:
             return None
         th0, th1, s0, s1 = self._move
-        d = th1 - th0
-        j = int(np.argmax(np.abs(d)))
-        if abs(d[j]) < 1e-9:
-            return None
-        f = np.clip((theta_rad[:, j] - th0[j]) / d[j], 0.0, 1.0)[:, None]
+        j, th0_j, d_j = self._lead
+        f = np.clip((theta_rad[:, j] - th0_j) / d_j, 0.0, 1.0)[:, None]
         force = (1 - f) * s0.base_force_n[-1] + f * s1.base_force_n[-1]
         moment = (1 - f) * s0.base_moment_n_m[-1] + f * s1.base_moment_n_m[-1]
         return _Warm(force, moment)
@@ -176,13 +175,11 @@ class NeckSimulator:
         tensions at its start and at its target interpolated by the progress of the
         motor that moves most (the statics are nearly linear along a move); the last
         solved tensions otherwise."""
-        if self._move is not None:
-            th0, th1, s0, s1 = self._move
-            d = th1 - th0
-            j = int(np.argmax(np.abs(d)))
-            if abs(d[j]) >= 1e-9:
-                f = min(max((self.axes[j].theta - th0[j]) / d[j], 0.0), 1.0)
-                return (1.0 - f) * s0.tensions_n[-1] + f * s1.tensions_n[-1]
+        if self._lead is not None:
+            j, th0_j, d_j = self._lead
+            s0, s1 = self._move[2], self._move[3]
+            f = min(max((self.axes[j].theta - th0_j) / d_j, 0.0), 1.0)
+            return (1.0 - f) * s0.tensions_n[-1] + f * s1.tensions_n[-1]
         self._flush()
         return self._state.tensions_n[-1]
 
@@ -193,7 +190,8 @@ class NeckSimulator:
         h = self._half_play
         r = self.neck.built.winch_radii_m
         for k in range(theta_rad.shape[0]):
-            eff = np.clip(eff, theta_rad[k] - h, theta_rad[k] + h)
+            # np.clip's value, without its dispatch (a few microseconds, every SYNC period)
+            eff = np.minimum(np.maximum(eff, theta_rad[k] - h), theta_rad[k] + h)
             out[k] = r * (theta_rad[k] - eff)
         self._theta_eff = eff
         return out
@@ -228,7 +226,16 @@ class NeckSimulator:
         for axis, target in zip(self.axes, th[0]):
             axis.set_target(float(target))
         # Warm starts along the move: interpolate the base wrench between here and there.
-        self._move = (self.true_motor_angles(), th[0].copy(), self._state, res)
+        self._set_move((self.true_motor_angles(), th[0].copy(), self._state, res))
+
+    def _set_move(self, move: tuple) -> None:
+        """The current move (start angles, target angles, start and target statics) and
+        its lead motor, the one that moves most (None when no motor moves), which
+        :meth:`_load` and :meth:`_warm` interpolate along; found once per move."""
+        self._move = move
+        d = move[1] - move[0]
+        j = int(np.argmax(np.abs(d)))
+        self._lead = (j, move[0][j], d[j]) if abs(d[j]) >= 1e-9 else None
 
     def _target_statics(self, th: np.ndarray) -> SettleResult:
         """The equilibrium a move to motor angles ``th`` (1, 3) ends in, its tensions checked.
@@ -341,8 +348,9 @@ class NeckSimulator:
                                   end + 1, sample_every)))
             if self._idle():
                 self._hold(self._load())
-                pos, vel, cur = self.read_encoders()
-                readings.extend((k, pos, vel, cur) for k in samples)
+                if samples:
+                    pos, vel, cur = self.read_encoders()
+                    readings.extend((k, pos, vel, cur) for k in samples)
                 self._step = end
             else:
                 every = self._statics_every
@@ -533,7 +541,10 @@ class NeckSimulator:
         (``_IMU_AHEAD`` samples), handed out as time reaches them, and rolled back
         (:meth:`_drop_imu_ahead`) when the pose changes: the same samples either way.
         """
-        d = self.imu.sensed_direction(self._state.rotation)[-1]
+        held = self._held_dir
+        if held is None or held[0] is not self._state:  # the same state: the same direction
+            held = self._held_dir = (self._state, self.imu.sensed_direction(self._state.rotation)[-1])
+        d = held[1]
         ah = self._imu_ahead
         if ah is not None and not (np.array_equal(ah["dir"], d) and k_end < ah["k0"] + len(ah["samples"])):
             self._drop_imu_ahead()
