@@ -138,3 +138,46 @@ def test_an_unattached_lockstep_bus_is_an_ordinary_virtual_bus():
     finally:
         a.shutdown()
         plain.shutdown()
+
+
+@pytest.mark.parametrize("names", [("Statusword", "Position actual value"),
+                                   ("Velocity actual value", "Current actual value"),
+                                   ("Controlword", "Target position")])
+def test_pdo_value_decodes_as_canopen_decodes(names):
+    """The struct layout both ends use (pdo_fields / pdo_value) gives canopen's own
+    decoding of the same bytes, for random data, signed and unsigned fields alike."""
+    import canopen
+
+    from neckid.hardware.protocol import EDS_PATH, pdo_fields, pdo_value
+
+    node = canopen.RemoteNode(5, EDS_PATH)
+    pdo_map = node.tpdo[1]
+    pdo_map.clear()
+    for name in names:
+        pdo_map.add_variable(name)
+    fields = pdo_fields(pdo_map)
+    assert set(fields) == set(names)  # whole bytes, fixed sizes: every field by struct
+    rng = np.random.default_rng(3)
+    n = len(pdo_map.data)
+    for data in [bytes(n), b"\xff" * n, *(rng.integers(0, 256, n, dtype=np.uint8).tobytes() for _ in range(200))]:
+        pdo_map.data = bytearray(data)
+        for name in names:
+            assert pdo_value(pdo_map, fields, name) == int(pdo_map[name].raw)
+
+
+def test_pdo_value_falls_back_to_canopen_off_the_byte_grid():
+    """A field at a bit offset has no struct layout: pdo_value reads it through canopen."""
+    import canopen
+
+    from neckid.hardware.protocol import EDS_PATH, pdo_fields, pdo_value
+
+    node = canopen.RemoteNode(5, EDS_PATH)
+    pdo_map = node.tpdo[1]
+    pdo_map.clear()
+    pdo_map.add_variable("Statusword", length=4)  # a 4-bit field (CiA 301 allows any bit length)
+    pdo_map.add_variable("Position actual value")  # at bit 4: off the byte grid
+    fields = pdo_fields(pdo_map)
+    assert fields == {}
+    pdo_map.data = bytearray(b"\x5a\x12\x34\x56\x78")
+    for name in ("Statusword", "Position actual value"):
+        assert pdo_value(pdo_map, fields, name) == int(pdo_map[name].raw)
