@@ -209,7 +209,7 @@ class SimulatedIpos:
         # an SDO read gets them from here, the TPDOs are packed from them.
         self._live = {OBJ["statusword"]: 0, OBJ["position_actual"]: 1, OBJ["velocity_actual"]: 2,
                       OBJ["current_actual"]: 3}
-        self._rx: dict[int, dict] = {}
+        self._rx: dict[int, tuple] = {}
         self._tx: dict[int, tuple] = {}
         # Heartbeats are produced in simulated time by step(): keep canopen's slave
         # from starting its wall-clock timer when 0x1017 is written or the state changes.
@@ -274,7 +274,7 @@ class SimulatedIpos:
         the drive then packs and unpacks its PDOs with :mod:`struct` (the byte layout
         canopen's PdoMap gives them, :func:`neckid.hardware.protocol.pdo_fields`), not
         object by object through canopen's maps."""
-        self._rx = {no: pdo_fields(self.node.rpdo[no]) for no in (1, 2)}
+        self._rx = {no: (self.node.rpdo[no], pdo_fields(self.node.rpdo[no])) for no in (1, 2)}
         self._tx = {}
         for no in (1, 2):
             pdo_map = self.node.tpdo[no]
@@ -285,18 +285,21 @@ class SimulatedIpos:
 
     def _rpdo(self, no: int, name: str) -> int:
         """The value of ``name`` in the last RPDO ``no`` received."""
-        return pdo_value(self.node.rpdo[no], self._rx.get(no, {}), name)
+        at = self._rx.get(no)
+        if at is None:  # not mapped yet (before NMT start): canopen's map
+            return int(self.node.rpdo[no][name].raw)
+        return pdo_value(at[0], at[1], name)
 
     def pack_tpdo(self, no: int, values: tuple) -> bytes:
         """The data of TPDO ``no`` with the actual values (statusword, position, velocity,
         current), laid out as the host mapped it."""
         layout = self._tx.get(no)
-        pdo_map = self.node.tpdo[no]
         if layout is None:  # a mapping without a fixed byte layout: canopen packs it
+            pdo_map = self.node.tpdo[no]
             for var in pdo_map.map:
                 var.raw = values[self._live[var.od.index]]
             return bytes(pdo_map.data)
-        data = bytearray(len(pdo_map.data))
+        data = bytearray(len(layout[0].data))
         for byte, fmt, k in layout[1]:
             fmt.pack_into(data, byte, values[k])
         return bytes(data)
