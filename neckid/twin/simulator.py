@@ -163,7 +163,7 @@ class NeckSimulator:
         (None: the latest solved state, known only once the statics before are solved)."""
         if self._lead is None:
             return None
-        th0, th1, s0, s1 = self._move
+        s0, s1 = self._move[2], self._move[3]
         j, th0_j, d_j = self._lead
         f = np.clip((theta_rad[:, j] - th0_j) / d_j, 0.0, 1.0)[:, None]
         force = (1 - f) * s0.base_force_n[-1] + f * s1.base_force_n[-1]
@@ -459,11 +459,10 @@ class NeckSimulator:
         if (self._move is None or first in self._solved_ahead
                 or any(a._controller is not None for a in self.axes)):
             return []
-        th0, th1, s0, s1 = self._move
-        d = th1 - th0
-        j = int(np.argmax(np.abs(d)))
-        if abs(d[j]) < 1e-9:
+        if self._lead is None:
             return []
+        s0, s1 = self._move[2], self._move[3]
+        j, th0_j, d_j = self._lead
         axes = [copy.copy(a) for a in self.axes]
         for c, a in zip(axes, self.axes):
             c._hist = deque(a._hist, maxlen=a._hist.maxlen)
@@ -474,7 +473,7 @@ class NeckSimulator:
             if all(a.target_reached for a in axes):
                 tail -= 1
             else:
-                f = min(max((axes[j].theta - th0[j]) / d[j], 0.0), 1.0)
+                f = min(max((axes[j].theta - th0_j) / d_j, 0.0), 1.0)
                 load = (1.0 - f) * s0.tensions_n[-1] + f * s1.tensions_n[-1]
                 for i, axis in enumerate(axes):
                     axis.run_steps(every, float(load[i]) * self._winch_r[i])
