@@ -44,7 +44,7 @@ from neckid.hardware.protocol import (
     COB_HEARTBEAT, COB_SYNC, CW_FAULT_RESET, CW_NEW_SET_POINT, EDS_PATH, EMCY_FOLLOWING_ERROR,
     EMCY_OVER_CURRENT, EMCY_SOFT_LIMIT_NEGATIVE, EMCY_SOFT_LIMIT_POSITIVE, ERR_REG_CURRENT,
     ERR_REG_GENERIC, ERR_REG_PROFILE, OBJ, SDO_ABORT_CANNOT_TRANSFER, SW_REMOTE, SW_SET_POINT_ACK,
-    SW_TARGET_REACHED, OperationMode, State402,
+    SW_TARGET_REACHED, OperationMode, State402, pdo_fields, pdo_value,
 )
 from neckid.hardware.units import counts_per_rad
 
@@ -106,7 +106,7 @@ class TwinAxes:
         pos, vel, cur = simulator.read_encoders()
         self._targets = np.array(pos, float)
         self._dirty = False
-        self._read = (np.array(pos, float), np.array(vel, float), np.array(cur, float))
+        self._take(pos, vel, cur)
         self.axes = tuple(_TwinAxis(self, i) for i in range(3))
 
     def _set(self, i: int, rad: float) -> None:
@@ -123,12 +123,15 @@ class TwinAxes:
     def advance(self, duration_s: float) -> None:
         self.commit()
         self.sim.advance(duration_s)
-        pos, vel, cur = self.sim.read_encoders()
-        self._read = (np.array(pos, float), np.array(vel, float), np.array(cur, float))
+        self._take(*self.sim.read_encoders())
+
+    def _take(self, pos, vel, cur) -> None:
+        # As Python floats (the same numbers): the drives read them a dozen times per SYNC.
+        self._read = tuple([float(x) for x in np.asarray(a, float)] for a in (pos, vel, cur))
 
     def hold(self) -> None:
         """All axes hold where they are (their target becomes their position)."""
-        self._targets = self._read[0].copy()
+        self._targets = np.array(self._read[0], float)
         self._dirty = True
 
 
@@ -143,7 +146,7 @@ class _TwinAxis:
         self._g.sim.axes[self.index].set_profile(velocity_rad_s, acceleration_rad_s2)
 
     def reset(self) -> None:
-        self._g._set(self.index, float(self._g._read[0][self.index]))
+        self._g._set(self.index, self._g._read[0][self.index])
 
     @property
     def target_rad(self) -> float:
@@ -151,15 +154,15 @@ class _TwinAxis:
 
     @property
     def position_rad(self) -> float:
-        return float(self._g._read[0][self.index])
+        return self._g._read[0][self.index]
 
     @property
     def velocity_rad_s(self) -> float:
-        return float(self._g._read[1][self.index])
+        return self._g._read[1][self.index]
 
     @property
     def current_a(self) -> float:
-        return float(self._g._read[2][self.index])
+        return self._g._read[2][self.index]
 
     @property
     def encoder_counts(self) -> int:
@@ -206,7 +209,7 @@ class SimulatedIpos:
         # an SDO read gets them from here, the TPDOs are packed from them.
         self._live = {OBJ["statusword"]: 0, OBJ["position_actual"]: 1, OBJ["velocity_actual"]: 2,
                       OBJ["current_actual"]: 3}
-        self._rx: dict[tuple[int, str], tuple] = {}
+        self._rx: dict[int, tuple] = {}
         self._tx: dict[int, tuple] = {}
         # Heartbeats are produced in simulated time by step(): keep canopen's slave
         # from starting its wall-clock timer when 0x1017 is written or the state changes.
@@ -269,45 +272,34 @@ class SimulatedIpos:
     def _layouts(self) -> None:
         """Where the mapped objects sit in the PDOs the host mapped (read at NMT start):
         the drive then packs and unpacks its PDOs with :mod:`struct` (the byte layout
-        canopen's PdoMap gives them), not object by object through canopen's maps."""
-        def place(var):
-            byte, bit = divmod(var.offset, 8)
-            fmt = var.od.STRUCT_TYPES.get(var.od.data_type)
-            if bit or var.length % 8 or fmt is None or fmt.size * 8 != var.length:
-                return None
-            return byte, fmt
-
-        self._rx = {}
-        for no in (1, 2):
-            for var in self.node.rpdo[no].map:
-                at = place(var)
-                if at is not None:
-                    self._rx[(no, var.name)] = (self.node.rpdo[no], *at)
+        canopen's PdoMap gives them, :func:`neckid.hardware.protocol.pdo_fields`), not
+        object by object through canopen's maps."""
+        self._rx = {no: (self.node.rpdo[no], pdo_fields(self.node.rpdo[no])) for no in (1, 2)}
         self._tx = {}
         for no in (1, 2):
             pdo_map = self.node.tpdo[no]
-            fields = [(place(v), self._live.get(v.od.index)) for v in pdo_map.map]
-            if fields and all(at is not None and k is not None for at, k in fields):
-                self._tx[no] = (pdo_map, [(at[0], at[1], k) for at, k in fields])
+            at = pdo_fields(pdo_map)
+            fields = [(at.get(v.name), self._live.get(v.od.index)) for v in pdo_map.map]
+            if fields and all(a is not None and k is not None for a, k in fields):
+                self._tx[no] = (pdo_map, [(a[0], a[1], k) for a, k in fields])
 
     def _rpdo(self, no: int, name: str) -> int:
         """The value of ``name`` in the last RPDO ``no`` received."""
-        at = self._rx.get((no, name))
-        if at is None:
+        at = self._rx.get(no)
+        if at is None:  # not mapped yet (before NMT start): canopen's map
             return int(self.node.rpdo[no][name].raw)
-        pdo_map, byte, fmt = at
-        return fmt.unpack_from(pdo_map.data, byte)[0]
+        return pdo_value(at[0], at[1], name)
 
     def pack_tpdo(self, no: int, values: tuple) -> bytes:
         """The data of TPDO ``no`` with the actual values (statusword, position, velocity,
         current), laid out as the host mapped it."""
         layout = self._tx.get(no)
-        pdo_map = self.node.tpdo[no]
         if layout is None:  # a mapping without a fixed byte layout: canopen packs it
+            pdo_map = self.node.tpdo[no]
             for var in pdo_map.map:
                 var.raw = values[self._live[var.od.index]]
             return bytes(pdo_map.data)
-        data = bytearray(len(pdo_map.data))
+        data = bytearray(len(layout[0].data))
         for byte, fmt, k in layout[1]:
             fmt.pack_into(data, byte, values[k])
         return bytes(data)
@@ -435,8 +427,9 @@ class SimulatedIpos:
         if nmt != "OPERATIONAL":
             return
         values = self.actual_values()
+        send = self.node.network.send_message
         for no in (2, 1):
-            self.node.network.send_message(self.node.tpdo[no].cob_id, self.pack_tpdo(no, values))
+            send(self.node.tpdo[no].cob_id, self.pack_tpdo(no, values))
 
 
 class VirtualRig:
