@@ -131,12 +131,21 @@ def so3_exp_and_v(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     x, y, z = phi[:, 0], phi[:, 1], phi[:, 2]
     t2 = x * x + y * y + z * z
     small = t2 < _SERIES_BELOW**2
-    t2s = np.where(small, 1.0, t2)
-    t = np.sqrt(t2s)
-    st, ct = np.sin(t), np.cos(t)
-    a = np.where(small, 1.0 - t2 / 6.0, st / t)
-    b = np.where(small, 0.5 - t2 / 24.0, (1.0 - ct) / t2s)
-    c = np.where(small, 1.0 / 6.0 - t2 / 120.0, (t - st) / (t2s * t))
+    if small.any():
+        t2s = np.where(small, 1.0, t2)
+        t = np.sqrt(t2s)
+        st, ct = np.sin(t), np.cos(t)
+        a = np.where(small, 1.0 - t2 / 6.0, st / t)
+        b = np.where(small, 0.5 - t2 / 24.0, (1.0 - ct) / t2s)
+        c = np.where(small, 1.0 / 6.0 - t2 / 120.0, (t - st) / (t2s * t))
+    else:
+        # the same values as the masked branch when no rotation is small (the usual
+        # case), without its three np.where and their series temporaries
+        t = np.sqrt(t2)
+        st, ct = np.sin(t), np.cos(t)
+        a = st / t
+        b = (1.0 - ct) / t2
+        c = (t - st) / (t2 * t)
     E = np.empty(phi.shape[:1] + (3, 3))
     bxy, bxz, byz = b * x * y, b * x * z, b * y * z
     E[:, 0, 0] = 1.0 - b * (y * y + z * z)

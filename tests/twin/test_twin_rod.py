@@ -173,3 +173,12 @@ def test_the_spring_rod_takes_its_rigidities_from_the_one_spring_model():
     assert TABLE_3_2.torsion_nm2 == pytest.approx(TABLE_3_2.gamma0_n * 0.015**2 / 2, rel=1e-3)
     # alpha0 = K L0 (the axial rigidity of a coil spring is its rate times its length).
     assert c.alpha0_n == pytest.approx(c.rate_n_per_m * c.free_length_m, rel=1e-12)
+
+
+def test_so3_exp_without_small_rotations_equals_the_masked_branch_bit_for_bit():
+    # a batch with no small rotation takes the unmasked branch; one small rotation
+    # appended sends the whole batch through the masked one: the same values
+    phi = np.random.default_rng(3).normal(size=(40, 3)) * 0.2
+    E, ve = so3_exp_and_v(phi)
+    E2, ve2 = so3_exp_and_v(np.vstack([phi, [[0.0, 0.0, 1e-6]]]))
+    assert np.array_equal(E, E2[:-1]) and np.array_equal(ve, ve2[:-1])
