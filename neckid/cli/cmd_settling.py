@@ -22,6 +22,14 @@ evidence for the loop's set-up: neckid/report/settling.py. Writes settling.csv,
 settling.md (the table), settling.json (with the recorded IMU's lag behind the encoders,
 a first-order fit) and settling.png (recorded vs twin traces).
 
+The loop (--loop): "identified" (default) runs the group's law as the recorded controller
+signals show it (neckid/report/loop_id.py: u = C(z) e on the inclination error, a PI with one
+more pole, every 20 ms, the target orientation, through the CC IK; the law in
+configs/control/spring-group-loop.yaml, written by --identify-loop); "thesis" runs neckid's
+outer loop with the thesis gains (kp 2.99, ki 22.744, lambda 0.9) as OuterLoop applies them.
+A twin segment under the identified law whose inclination error grows past its first value by
+5 deg is stopped and reported as "not settled (diverged at t)".
+
 The twin run takes minutes per payload (a 50 Hz loop, three 5 s segments each).
 
 examples:
@@ -29,7 +37,9 @@ examples:
   neckid settling --data data/humasoft --out reports/settling-quick --payloads 0,1 --json
   neckid settling --data data/humasoft --out reports/settling-band05 --band-deg 0.5
   neckid settling --data data/humasoft --out reports/settling-imu015 --imu-filter-s 0.15
-  neckid settling --data data/humasoft --out reports/settling-thesis --loop-config loop.yaml
+  neckid settling --data data/humasoft --out reports/settling-thesis --loop thesis
+  neckid settling --data data/humasoft --out reports/settling-rocking --twin-config configs/twin/spring-rocking.yaml
+  neckid settling --data data/humasoft --identify-loop configs/control/spring-group-loop.yaml --force
 """
 
 
@@ -37,7 +47,7 @@ def register(sub) -> None:
     p = add_command(sub, "settling", help="closed-loop settling: recorded spring neck vs the twin",
                     description=DESCRIPTION)
     p.add_argument("--data", default="data/humasoft", help="the HumaSoft data folder (default data/humasoft)")
-    add_output_args(p, help="report folder to write (never around --data)")
+    add_output_args(p, required=False, help="report folder to write (never around --data); required but with --identify-loop")
     p.add_argument("--payloads", type=payload_list("--payloads"), default=None,
                    help="payloads to compare, kg, separated by commas (default: all six, 0,0.2,...,1)")
     p.add_argument("--band-deg", type=finite_float("--band-deg", 0.0, 15.0, lo_open=True), default=None,
@@ -48,9 +58,16 @@ def register(sub) -> None:
                         "on the open-loop steps, and runs far longer where that twin oscillates)")
     p.add_argument("--imu-filter-s", type=finite_float("--imu-filter-s", 0.0), default=None,
                    help="what-if: the twin IMU's filter time constant, s (default: the twin config's)")
+    p.add_argument("--loop", choices=("identified", "thesis"), default="identified",
+                   help="identified: the group's law fitted on the recorded controller signals (default); "
+                        "thesis: neckid's outer loop at the thesis gains, 20 ms, engaged at once")
     p.add_argument("--loop-config", default=None, metavar="FILE.yaml",
-                   help="outer-loop YAML (OuterLoopConfig keys); default: the group's set-up as the "
-                        "recordings show it (thesis gains, 20 ms period, engaged at once)")
+                   help="with --loop identified: a law YAML (default the shipped "
+                        "configs/control/spring-group-loop.yaml); with --loop thesis: an outer-loop YAML "
+                        "(OuterLoopConfig keys)")
+    p.add_argument("--identify-loop", default=None, metavar="FILE.yaml",
+                   help="fit the group's law on the recorded controller signals of --data, write it to "
+                        "FILE.yaml (refused if it exists, unless --force) and print the fit; no twin run")
     p.add_argument("--seed", type=seed_int(), default=0, help="seed of the twin (default 0)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=run)
@@ -62,6 +79,10 @@ def run(args) -> int:
     from neckid.outputs import check_output_folder, output_folder
     from neckid.report import settling as st
 
+    if args.identify_loop:
+        return _identify(args)
+    if args.out is None:
+        raise InputError("--out: required for the settling run (only --identify-loop runs without it)")
     if args.twin_config is None:  # the shipped preset, wherever neckid runs from (package data in a wheel)
         args.twin_config = str(configs_dir() / "twin" / "spring.yaml")
     sources = [("--data", args.data), ("--twin-config", args.twin_config), ("--loop-config", args.loop_config)]
@@ -73,8 +94,12 @@ def run(args) -> int:
     twin_cfg = load_twin_config_for(args.twin_config, "spring")
     if args.imu_filter_s is not None:
         twin_cfg = twin_cfg.replace(imu={"filter_time_constant_s": args.imu_filter_s})
-    loop = st.GROUP_LOOP
-    if args.loop_config:
+    loop, law = st.GROUP_LOOP, None
+    if args.loop == "identified":
+        from neckid.control.identify import load_identified_law
+
+        law = load_identified_law(args.loop_config or configs_dir() / st.GROUP_LAW_CONFIG)
+    elif args.loop_config:
         from neckid.control.outer_loop import load_outer_loop_config
 
         loop = load_outer_loop_config(args.loop_config)
@@ -84,12 +109,15 @@ def run(args) -> int:
     targets = [(float(r.inclination_target_deg), float(r.orientation_target_deg))
                for r in recorded[recorded["payload_kg"] == payloads[0]].itertuples()]
     twin, twin_segs = st.twin_settling(payloads, band_deg=band, progress=True, targets_deg=targets,
-                                       geometry="spring", twin_config=twin_cfg, loop_config=loop, seed=args.seed)
+                                       geometry="spring", twin_config=twin_cfg, loop_config=loop, seed=args.seed,
+                                       law=law)
     table = st.compare_settling(recorded, twin)
     summary = st.summarise(table)
     info = {"data": str(args.data), "band_deg": band, "payloads_kg": payloads, "seed": args.seed,
             "twin_config": str(args.twin_config), "imu_filter_time_constant_s": twin_cfg.imu.filter_time_constant_s,
-            "loop": {k: getattr(loop, k) for k in loop.__dataclass_fields__},
+            "loop_kind": args.loop,
+            "loop": (law.as_dict() if law is not None else {k: getattr(loop, k) for k in loop.__dataclass_fields__}),
+            "diverge_margin_deg": st.DIVERGE_MARGIN_DEG if law is not None else None,
             "recorded_imu_lag": st.imu_lag_fit(args.data)}
     with output_folder(args.out, command="neckid settling", force=args.force, sources=sources) as work:
         st.write_settling_report(work, table, summary, info, rec_segs, twin_segs)
@@ -100,4 +128,41 @@ def run(args) -> int:
     else:
         print((out / "settling.md").read_text(), end="")
         print(f"wrote {', '.join(files.values())}")
+    return 0
+
+
+def _identify(args) -> int:
+    """--identify-loop: fit the group's law and write it (neckid/report/loop_id.py)."""
+    from neckid.report.loop_id import identify_group_loop, write_identified_law
+
+    dest = Path(args.identify_loop)
+    if dest.suffix not in (".yaml", ".yml"):
+        raise InputError(f"--identify-loop {str(dest)!r}: expected a .yaml file")
+    if dest.exists() and not args.force:
+        raise InputError(f"--identify-loop {str(dest)!r}: exists; give --force to replace it")
+    if not Path(args.data).is_dir():
+        raise InputError(f"--data {args.data!r}: not a folder (the HumaSoft recordings, data/humasoft "
+                         "in a clone of neckid)")
+    result = identify_group_loop(args.data)
+    write_identified_law(dest, result, f"neckid settling --data {args.data} --identify-loop {dest} --force")
+    pooled, thesis = result["pooled"], result["thesis"]
+    summary = {"law": result["law"].as_dict(), "rms_deg": pooled["rms_deg"],
+               "held_out_rms_deg_max": pooled["held_out_rms_deg_max"],
+               "structures_rms_deg": {k: v["rms_deg"] for k, v in result["structures"].items()},
+               "gain_at_20_rad_s": pooled["gain_at_20_rad_s"], "thesis_gain_at_20_rad_s": thesis["gain_at_20_rad_s"],
+               "file": str(dest)}
+    if args.json:
+        emit_json(summary)
+    else:
+        b = ", ".join(f"{x:.5g}" for x in pooled["b"])
+        print(f"group law ({result['structure']}, {result['segments']} segments): b = [{b}], a = {pooled['a']:.5g}; "
+              f"first command {pooled['first_gain']:.4f} x error, ki {pooled['ki_per_s']:.4f} /s")
+        print(f"fit RMS {pooled['rms_deg']:.4f} deg (held-out segment worst {pooled['held_out_rms_deg_max']:.4f}); "
+              + "; ".join(f"{k}: {v['rms_deg']:.4f}" for k, v in result["structures"].items()))
+        for r in result["per_payload"]:
+            print(f"  {r['payload_kg']:g} kg: b0 {r['b'][0]:.4f}, a {r['a']:.4f}, ki {r['ki_per_s']:.4f} /s, "
+                  f"RMS {r['rms_deg']:.4f} deg")
+        print(f"|C| at 20 rad/s: {pooled['gain_at_20_rad_s']:.3f} (phase {pooled['phase_at_20_rad_s_deg']:.1f} deg); "
+              f"thesis FOPI: {thesis['gain_at_20_rad_s']:.3f} (phase {thesis['phase_at_20_rad_s_deg']:.1f} deg)")
+        print(f"wrote {dest}")
     return 0

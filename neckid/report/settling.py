@@ -131,7 +131,9 @@ from neckid.units import DEG2RAD, RAD2DEG
 
 __all__ = [
     "CLOSED_LOOP_GLOB",
+    "DIVERGE_MARGIN_DEG",
     "FINAL_WINDOW_S",
+    "GROUP_LAW_CONFIG",
     "GROUP_LOOP",
     "INCLINATION_BAND_DEG",
     "NEVER_SETTLE_DEG",
@@ -162,6 +164,13 @@ FINAL_WINDOW_S = 1.0
 RATIO_TOLERANCE = 0.30
 #: A settle tolerance the IMU's noise never meets: the loop then runs its whole timeout.
 NEVER_SETTLE_DEG = 1e-9
+#: The early stop of a twin segment under the identified law: the inclination error
+#: past its first value by this much (35 deg of inclination on a 15 deg step, where the
+#: recordings peak at 18 deg), deg.
+DIVERGE_MARGIN_DEG = 5.0
+#: The group's law identified from the recorded controller signals (neckid.report.loop_id),
+#: under the configs folder.
+GROUP_LAW_CONFIG = "control/spring-group-loop.yaml"
 #: The closed-loop recordings under a data folder (data/humasoft).
 CLOSED_LOOP_GLOB = "spring-closed-loop/frontier_test_*gr.csv"
 
@@ -272,12 +281,15 @@ def segment_settling(seg: Segment, band_deg: float = INCLINATION_BAND_DEG) -> di
     t, inc, ori = seg.time_s, seg.inclination_deg, seg.orientation_deg
     ori_final = final_value(t, ori, period=360.0)
     peak = float(np.max(inc))
+    if seg.note.startswith("not settled"):  # stopped early as diverging: its trace ends outside the band
+        row = {**row, "inclination_settling_s": float("nan"), "orientation_settling_s": float("nan")}
     return {**row,
             "inclination_settling_s": settling_time(t, inc, seg.inclination_target_deg, band_deg,
                                                     min_hold_s=FINAL_WINDOW_S),
             "orientation_settling_s": settling_time(
                 t, ori, ori_final, orientation_band_deg(band_deg, seg.inclination_target_deg), period=360.0,
                 min_hold_s=FINAL_WINDOW_S),
+            **row,
             "final_inclination_deg": final_value(t, inc),
             "final_orientation_deg": ori_final,
             "orientation_offset_deg": float(_wrapped(np.array(ori_final - seg.orientation_target_deg), 360.0)),
@@ -366,10 +378,36 @@ class _TracedPlant:
         return imu
 
 
+def _law_segments(neck, payload_kg: float, targets_deg, law, segment_s: float,
+                  diverge_margin_deg: float) -> list[Segment]:
+    """:func:`twin_segments` under an identified law (:class:`neckid.control.identify.LawLoop`),
+    commanded through the CC IK of the neck's geometry, the group's IK (:mod:`neckid.report.loop_id`)."""
+    from neckid.control.identify import LawLoop
+    from neckid.ik.analytical import ConstantCurvatureIK
+
+    loop = LawLoop(ConstantCurvatureIK(neck.geometry), law, diverge_margin_deg=diverge_margin_deg)
+    out = []
+    for k, (inc, ori) in enumerate(targets_deg):
+        sim = neck.simulator(payload_kg=payload_kg)
+        try:
+            run = loop.run(sim, float(inc), float(ori), segment_s)
+        except InputError as exc:  # the target's first command refused before any reading
+            out.append(Segment(f"twin {neck.geometry.name}", float(payload_kg), k, float(inc), float(ori),
+                               np.zeros(0), np.zeros(0), np.zeros(0), note=f"refused at 0.00 s: {exc}"))
+            continue
+        note = run.refused
+        if math.isfinite(run.diverged_at_s):
+            note = f"not settled (diverged at {run.diverged_at_s:.2f} s: error past the first by {diverge_margin_deg:g} deg)"
+        out.append(Segment(f"twin {neck.geometry.name}", float(payload_kg), k, float(inc), float(ori),
+                           run.time_s, run.inclination_deg, run.orientation_deg, note=note))
+    return out
+
+
 def twin_segments(payload_kg: float, *, targets_deg: Sequence[tuple[float, float]] = ((15.0, 0.0), (15.0, 45.0),
                                                                                       (15.0, 90.0)),
                   geometry="spring", twin_config=None, loop_config: OuterLoopConfig = GROUP_LOOP,
-                  ik=None, segment_s: float = 5.0, seed: int = 0) -> list[Segment]:
+                  ik=None, segment_s: float = 5.0, seed: int = 0, law=None,
+                  diverge_margin_deg: float = DIVERGE_MARGIN_DEG) -> list[Segment]:
     """The twin's closed-loop steps: one fresh simulator at rest per target (module docstring).
 
     Args:
@@ -378,8 +416,11 @@ def twin_segments(payload_kg: float, *, targets_deg: Sequence[tuple[float, float
         twin_config: a :class:`neckid.twin.TwinConfig` (None: configs/twin/<neck>.yaml).
         loop_config: the outer loop; its ``timeout_s`` is set to ``segment_s`` and its
             settle test switched off, so each run lasts the segment.
-        ik: the IK the loop corrects (default: the neck's analytical IK, the group's).
+        ik: the IK the loop corrects (default: the neck's analytical IK).
         seed: the twin's seed (manufacturing offsets, IMU noise).
+        law: an :class:`neckid.control.identify.IdentifiedLaw`: run it instead of the
+            outer loop (``loop_config`` and ``ik`` unused), through the CC IK, with the
+            early stop of ``diverge_margin_deg`` (a segment stopped there is "not settled").
 
     A target or a correction the twin refuses (a cable past its tension limit)
     ends that segment: it keeps its samples up to the refusal, ``note`` says when
@@ -389,6 +430,8 @@ def twin_segments(payload_kg: float, *, targets_deg: Sequence[tuple[float, float
     from neckid.twin import VirtualNeck
 
     neck = VirtualNeck(geometry, config=twin_config, seed=seed)
+    if law is not None:
+        return _law_segments(neck, payload_kg, targets_deg, law, segment_s, diverge_margin_deg)
     ik = ik if ik is not None else analytical_ik(neck.geometry)
     hold = min(loop_config.settle_hold_s, 0.5 * segment_s)
     cfg = replace(loop_config, timeout_s=float(segment_s), settle_hold_s=hold, settle_tolerance_deg=NEVER_SETTLE_DEG)
@@ -482,8 +525,9 @@ def _markdown(table: pd.DataFrame, summary: dict[str, Any], info: dict[str, Any]
               " rec overshoot % | twin overshoot % |"),
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for _, r in table.iterrows():
-        refused = str(r.get("note", "")).startswith("refused")
-        twin_inc = "refused" if refused else f(r["inclination_settling_s_twin"])
+        note = str(r.get("note", ""))
+        twin_inc = ("refused" if note.startswith("refused") else
+                    "diverged" if note.startswith("not settled") else f(r["inclination_settling_s_twin"]))
         lines.append(f"| {r['payload_kg']:g} | {r['orientation_target_deg']:g} | "
                      f"{f(r['inclination_settling_s_recorded'])} | {twin_inc} | "
                      f"{f(r['inclination_ratio'])} | {f(r['orientation_settling_s_recorded'])} | "

@@ -1,0 +1,185 @@
+"""The HumaSoft group's outer loop, identified from its recorded controller signals.
+
+The closed-loop recordings of the spring neck
+(data/humasoft/spring-closed-loop/frontier_test_*gr.csv, thesis Section 6.4.1,
+Figure 6.11) carry, every 20 ms, the error the controller saw
+(``inclination_error`` = target - IMU inclination, to 0.01 deg) and the motor
+position targets it sent (``control_signal_m1..3``, in the closed-loop encoder
+unit, :data:`neckid.datasets.humasoft_sources.CLOSED_LOOP_DEG_PER_UNIT` deg of
+motor shaft per unit). This module turns those targets back into the pose that
+was commanded and fits the law from error to commanded pose
+(:func:`neckid.control.identify.fit_law`). Only the controller's own signals
+enter: this is the group's set-up as recorded, not a fit of the plant on the
+validation files (the twin's plant stays calibrated on held poses and open-loop
+steps, :mod:`neckid.twin.calibrate`, :mod:`neckid.twin.step_fit`).
+
+The group's IK. The ``kinematics_*`` columns (the group's forward kinematics of
+the encoders) are reproduced by the constant-curvature model of the spring
+neck's geometry (:class:`neckid.ik.analytical.ConstantCurvatureIK`, the spring
+ignored; thesis Section 4.2) to 0.05 to 0.07 deg RMS, and by the spring's static
+model (:class:`~neckid.ik.analytical.SpringIK`) only to 0.28 to 0.77 deg; so the
+commanded pose is the CC forward kinematics of the control signals
+(:func:`commanded_poses`), and the twin is commanded through the same CC IK.
+
+What the signals show (``neckid settling --identify-loop``, figures in
+configs/control/spring-group-loop.yaml):
+
+* only the inclination is controlled: the commanded orientation equals the
+  target orientation in every row (within 0.05 deg once the commanded inclination
+  exceeds 1 deg);
+* there is no feed-forward of the target: the first command of every segment is
+  0.325 times the first error, in all 18 segments (u = C(z) e from rest, not
+  target + C(z) e);
+* an integer PI fits the commands to 0.041 deg RMS (simulated from the errors
+  alone); a fractional integral (Grünwald-Letnikov, lambda 0.5 to 0.95) fits worse
+  (0.43 deg at 0.95, 0.88 at 0.9); one more real pole (``pi-filter``) halves the
+  residual of the first 0.1 s, 0.022 deg RMS: the data pick that law.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from neckid.control.identify import STRUCTURES, IdentifiedLaw, LawFit, fit_law
+from neckid.control.outer_loop import THESIS_OUTER_LOOP
+from neckid.errors import InputError
+from neckid.units import DEG2RAD
+
+__all__ = ["ControllerSegment", "commanded_poses", "controller_segments", "identify_group_loop",
+           "thesis_frequency_response", "write_identified_law"]
+
+_CS = ("control_signal_m1", "control_signal_m2", "control_signal_m3")
+
+
+@dataclass(frozen=True)
+class ControllerSegment:
+    """One step of a recording from the controller's side, one row per 20 ms:
+    the error it saw and the pose it commanded, deg."""
+
+    source: str
+    payload_kg: float
+    index: int
+    inclination_target_deg: float
+    orientation_target_deg: float
+    error_deg: np.ndarray
+    commanded_inclination_deg: np.ndarray
+    commanded_orientation_deg: np.ndarray
+
+
+def commanded_poses(control_signal: np.ndarray, geometry="spring"):
+    """The pose commanded by closed-loop motor targets (n, 3) in the recorded unit:
+    the CC forward kinematics of the spring neck (module docstring), deg."""
+    from neckid.datasets.humasoft_sources import CLOSED_LOOP_DEG_PER_UNIT
+    from neckid.ik.analytical import ConstantCurvatureIK
+    from neckid.necks.presets import get_neck
+
+    ik = ConstantCurvatureIK(get_neck(geometry))
+    r = ik.forward(np.asarray(control_signal, float) * CLOSED_LOOP_DEG_PER_UNIT * DEG2RAD)
+    return np.asarray(r.inclination_deg, float), np.asarray(r.orientation_deg, float)
+
+
+def controller_segments(data_dir: str | os.PathLike) -> list[ControllerSegment]:
+    """Every segment of the closed-loop recordings, from the controller's side."""
+    from neckid.csvio import read_numeric_csv
+    from neckid.datasets.humasoft import payload_from_name
+    from neckid.report.settling import closed_loop_files
+
+    out = []
+    for path in closed_loop_files(data_dir):
+        t = read_numeric_csv(path, required=("time", "inclination_target", "orientation_target",
+                                             "inclination_error", *_CS), extra="ignore",
+                             label=f"humasoft file {path.name}")
+        time = t["time"]
+        inc_t, ori_t = t["inclination_target"], t["orientation_target"]
+        new = np.r_[True, (np.diff(time) <= 0) | (np.diff(inc_t) != 0) | (np.diff(ori_t) != 0)]
+        seg = np.cumsum(new) - 1
+        inc_c, ori_c = commanded_poses(np.column_stack([t[c] for c in _CS]))
+        payload = float(payload_from_name(path) or 0.0)
+        for k in range(int(seg.max()) + 1):
+            m = seg == k
+            out.append(ControllerSegment(path.name, payload, k, float(inc_t[m][0]), float(ori_t[m][0]),
+                                         np.asarray(t["inclination_error"][m], float), inc_c[m], ori_c[m]))
+    return out
+
+
+def thesis_frequency_response(omega_rad_s) -> np.ndarray:
+    """The thesis's outer-loop FOPI kp + ki (j omega)^-lambda (Section 6.4.1), complex."""
+    w = np.asarray(omega_rad_s, float)
+    g = THESIS_OUTER_LOOP
+    return g["kp"] + g["ki"] * (1j * w) ** (-g["lam"])
+
+
+def _law_row(fit: LawFit) -> dict[str, Any]:
+    law = fit.law
+    c20 = complex(law.frequency_response(20.0))
+    return {**law.as_dict(), "rms_deg": fit.rms_deg,
+            "held_out_rms_deg_max": max(fit.held_out_rms_deg) if fit.held_out_rms_deg else float("nan"),
+            "held_out_rms_deg_mean": float(np.mean(fit.held_out_rms_deg)) if fit.held_out_rms_deg else float("nan"),
+            "first_gain": law.kp_high_frequency, "ki_per_s": law.ki_per_s,
+            "gain_at_20_rad_s": abs(c20), "phase_at_20_rad_s_deg": math.degrees(math.atan2(c20.imag, c20.real))}
+
+
+def identify_group_loop(data_dir: str | os.PathLike, *, structure: str = "pi-filter") -> dict[str, Any]:
+    """Fit the group's law pooled over all segments and per payload (module docstring).
+
+    Returns ``law`` (the pooled :class:`IdentifiedLaw`), ``pooled`` and
+    ``per_payload`` rows (coefficients, RMS, held-out RMS, gain and phase at the
+    thesis's 20 rad/s crossover), ``structures`` (the pooled fit of each of
+    :data:`~neckid.control.identify.STRUCTURES`, so the data pick one), ``thesis``
+    (the thesis FOPI's gain and phase at 20 rad/s) and ``orientation_follows_target_deg``
+    (the largest commanded-minus-target orientation where the commanded inclination
+    exceeds 1 deg).
+    """
+    if structure not in STRUCTURES:
+        raise InputError(f"--structure {structure!r}: expected one of {', '.join(STRUCTURES)}")
+    segs = controller_segments(data_dir)
+    errs = [s.error_deg for s in segs]
+    cmds = [s.commanded_inclination_deg for s in segs]
+    fits = {st: fit_law(errs, cmds, structure=st) for st in STRUCTURES}
+    per = []
+    for p in sorted({s.payload_kg for s in segs}):
+        mine = [s for s in segs if abs(s.payload_kg - p) < 1e-9]
+        f = fit_law([s.error_deg for s in mine], [s.commanded_inclination_deg for s in mine], structure=structure)
+        per.append({"payload_kg": p, **_law_row(f)})
+    dev = 0.0
+    for s in segs:
+        bent = s.commanded_inclination_deg > 1.0
+        if bent.any():
+            d = (s.commanded_orientation_deg[bent] - s.orientation_target_deg + 180.0) % 360.0 - 180.0
+            dev = max(dev, float(np.abs(d).max()))
+    first = [float(s.commanded_inclination_deg[0] / s.error_deg[0]) for s in segs if abs(s.error_deg[0]) > 1.0]
+    c = complex(thesis_frequency_response(20.0))
+    return {"law": fits[structure].law, "structure": structure, "segments": len(segs),
+            "pooled": _law_row(fits[structure]),
+            "structures": {st: _law_row(f) for st, f in fits.items()},
+            "per_payload": per,
+            "first_command_over_error": {"min": min(first), "max": max(first), "n": len(first)},
+            "orientation_follows_target_deg": dev,
+            "thesis": {**THESIS_OUTER_LOOP, "gain_at_20_rad_s": abs(c),
+                       "phase_at_20_rad_s_deg": math.degrees(math.atan2(c.imag, c.real))}}
+
+
+def write_identified_law(path: str | os.PathLike, result: dict[str, Any], command: str) -> None:
+    """Write the pooled law as YAML (a ``law:`` block that
+    :func:`neckid.control.identify.load_identified_law` reads) with the fit's figures."""
+    import yaml
+
+    from neckid.ik.folder import jsonable
+
+    law: IdentifiedLaw = result["law"]
+    head = ("# The HumaSoft group's outer loop on the spring neck, identified from the recorded\n"
+            "# controller signals of data/humasoft/spring-closed-loop (neckid/report/loop_id.py):\n"
+            "# commanded inclination u = C(z) e, e = target - IMU inclination (deg), every period_s;\n"
+            "# the commanded orientation is the target's; the pose goes through the CC IK of the\n"
+            "# spring geometry. Written by:\n"
+            f"#   {command}\n")
+    body = {"law": law.as_dict(),
+            "fit": jsonable({k: v for k, v in result.items() if k != "law"})}
+    with open(path, "w", encoding="utf-8") as f:
+        f.write(head)
+        yaml.safe_dump(body, f, sort_keys=False, default_flow_style=None, width=110)
