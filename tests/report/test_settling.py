@@ -208,3 +208,41 @@ def test_the_rocking_twin_under_the_group_loop_overshoots_more_than_the_recordin
     rec = st.recorded_settling(DATA, payloads_kg=[0.4]).iloc[0]
     assert seg.note == ""
     assert twin["overshoot_pct"] > 1.5 * rec["overshoot_pct"], (twin["overshoot_pct"], rec["overshoot_pct"])
+
+
+def test_a_segment_stopped_as_diverging_is_not_settled_even_if_it_ends_in_band():
+    t = np.arange(0.0, 2.0, 0.02)
+    inc = np.full_like(t, 15.2)
+    seg = st.Segment("twin spring", 0.4, 0, 15.0, 0.0, t, inc, np.zeros_like(t),
+                     note="not settled (diverged at 1.98 s: error past the first by 5 deg)")
+    row = st.segment_settling(seg)
+    assert math.isnan(row["inclination_settling_s"]) and math.isnan(row["orientation_settling_s"])
+    assert row["peak_inclination_deg"] == pytest.approx(15.2)
+    # The same trace without the note settles at once.
+    assert st.segment_settling(st.Segment("twin spring", 0.4, 0, 15.0, 0.0, t, inc, np.zeros_like(t)))[
+        "inclination_settling_s"] == 0.0
+
+
+def test_the_identified_law_drives_the_twin_through_the_cc_ik(monkeypatch):
+    # The first 0.1 s of a twin segment under the shipped law: the first command is
+    # b0 times the first error, sent as the CC IK's motor angles of (u, target orientation).
+    from neckid.control.identify import load_identified_law
+    from neckid.ik.analytical import ConstantCurvatureIK
+    from neckid.necks.presets import configs_dir, get_neck
+    from neckid.twin.simulator import NeckSimulator
+
+    law = load_identified_law(configs_dir() / st.GROUP_LAW_CONFIG)
+    sent = []
+    real = NeckSimulator.command
+
+    def command(self, theta):
+        sent.append(np.array(theta, float))
+        real(self, theta)
+
+    monkeypatch.setattr(NeckSimulator, "command", command)
+    (seg,) = st.twin_segments(0.0, targets_deg=((15.0, 45.0),), segment_s=0.1, twin_config=_quasi_static_spring(),
+                              law=law)
+    assert seg.note == "" and seg.time_s.size == 6 and seg.time_s[0] == 0.0
+    u0 = law.b[0] * (15.0 - seg.inclination_deg[0])
+    want = ConstantCurvatureIK(get_neck("spring")).motor_angles(np.array([u0]), np.array([45.0]))[0]
+    assert np.allclose(sent[0], want, atol=1e-9)
