@@ -10,15 +10,23 @@ law:
   a: 0.7492736470616516
   period_s: 0.02
   inclination_max_deg: 40.0
+  deg_per_unit: 42.78
+  motor_offset_units: 0.13354604715278173
+  rad_per_unit: 1.0
 fit:
   structure: pi-filter
   segments: 18
+  motor_offset_units: 0.13354604715278173
+  motor_offset_std_units: 0.00010105078883265256
   pooled:
     structure: pi-filter
     b: [0.32523167674664927, -0.5278254723486526, 0.21097944071663957]
     a: 0.7492736470616516
     period_s: 0.02
     inclination_max_deg: 40.0
+    deg_per_unit: 57.29577951308232
+    motor_offset_units: 0.0
+    rad_per_unit: 1.0
     rms_deg: 0.02239478226141059
     held_out_rms_deg_max: 0.03620742413025921
     held_out_rms_deg_mean: 0.02183950827827012
@@ -33,6 +41,9 @@ fit:
       a: 0.0
       period_s: 0.02
       inclination_max_deg: 40.0
+      deg_per_unit: 57.29577951308232
+      motor_offset_units: 0.0
+      rad_per_unit: 1.0
       rms_deg: 0.04116898329364992
       held_out_rms_deg_max: 0.04671003251918416
       held_out_rms_deg_mean: 0.04111619305776413
@@ -46,6 +57,9 @@ fit:
       a: 0.7492736470616516
       period_s: 0.02
       inclination_max_deg: 40.0
+      deg_per_unit: 57.29577951308232
+      motor_offset_units: 0.0
+      rad_per_unit: 1.0
       rms_deg: 0.02239478226141059
       held_out_rms_deg_max: 0.03620742413025921
       held_out_rms_deg_mean: 0.02183950827827012
@@ -60,6 +74,9 @@ fit:
     a: 0.7478777368355384
     period_s: 0.02
     inclination_max_deg: 40.0
+    deg_per_unit: 57.29577951308232
+    motor_offset_units: 0.0
+    rad_per_unit: 1.0
     rms_deg: 0.019558210649728625
     held_out_rms_deg_max: 0.026083415701891356
     held_out_rms_deg_mean: 0.019927097926224727
@@ -73,6 +90,9 @@ fit:
     a: 0.7480702620999297
     period_s: 0.02
     inclination_max_deg: 40.0
+    deg_per_unit: 57.29577951308232
+    motor_offset_units: 0.0
+    rad_per_unit: 1.0
     rms_deg: 0.019515894754012192
     held_out_rms_deg_max: 0.02743959937763603
     held_out_rms_deg_mean: 0.019896607332128505
@@ -86,6 +106,9 @@ fit:
     a: 0.7491309644823697
     period_s: 0.02
     inclination_max_deg: 40.0
+    deg_per_unit: 57.29577951308232
+    motor_offset_units: 0.0
+    rad_per_unit: 1.0
     rms_deg: 0.021682531665439757
     held_out_rms_deg_max: 0.02479419693440865
     held_out_rms_deg_mean: 0.021773528880518003
@@ -99,6 +122,9 @@ fit:
     a: 0.7492855521704549
     period_s: 0.02
     inclination_max_deg: 40.0
+    deg_per_unit: 57.29577951308232
+    motor_offset_units: 0.0
+    rad_per_unit: 1.0
     rms_deg: 0.0220211524284184
     held_out_rms_deg_max: 0.024943903962066503
     held_out_rms_deg_mean: 0.02211220680037554
@@ -112,6 +138,9 @@ fit:
     a: 0.7499507131260779
     period_s: 0.02
     inclination_max_deg: 40.0
+    deg_per_unit: 57.29577951308232
+    motor_offset_units: 0.0
+    rad_per_unit: 1.0
     rms_deg: 0.0227690929091142
     held_out_rms_deg_max: 0.024694052968620428
     held_out_rms_deg_mean: 0.022826066751965746
@@ -125,6 +154,9 @@ fit:
     a: 0.7511456639397842
     period_s: 0.02
     inclination_max_deg: 40.0
+    deg_per_unit: 57.29577951308232
+    motor_offset_units: 0.0
+    rad_per_unit: 1.0
     rms_deg: 0.023211470564282185
     held_out_rms_deg_max: 0.025807833351779448
     held_out_rms_deg_mean: 0.023278899500552192

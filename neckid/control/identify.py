@@ -21,8 +21,9 @@ sample), which the recordings show (the first command is ``b0 e[0]``).
 
 :class:`LawLoop` runs such a law on a :class:`neckid.plant.Plant`: every
 ``period_s`` it reads the IMU, takes the inclination error, steps the law and
-sends the pose (law output, target orientation) through the IK, so every motor
-target passes :func:`neckid.necks.limits.validate_motor_angles`. A run that
+sends the pose (law output, target orientation) through the IK and the
+controller's own unit map (:meth:`IdentifiedLaw.motor_targets_rad`), so every
+motor target passes :func:`neckid.necks.limits.validate_motor_angles`. A run that
 clearly diverges is stopped early (:attr:`LawLoopRun.diverged_at_s`): the error
 past its initial size plus ``diverge_margin_deg``, or a non-finite reading.
 """
@@ -64,6 +65,12 @@ class IdentifiedLaw:
 
     ``b`` holds the numerator b0, b1[, b2]; ``a`` the filter pole (0 for ``pi``);
     ``period_s`` the sample period the law was identified at.
+
+    The map from the commanded pose to the motor targets, as the controller's
+    software computed it: the IK's angles in degrees divided by ``deg_per_unit``,
+    plus ``motor_offset_units`` on every motor (a common-mode pretension), in the
+    controller's unit; a unit is ``rad_per_unit`` rad of the motor shaft. The
+    defaults (degrees per rad, no offset, 1) send the IK's angles unchanged.
     """
 
     structure: Literal["pi", "pi-filter"]
@@ -71,6 +78,9 @@ class IdentifiedLaw:
     a: Float = 0.0
     period_s: PosFloat = 0.02
     inclination_max_deg: NonNegFloat = 40.0
+    deg_per_unit: PosFloat = RAD2DEG
+    motor_offset_units: Float = 0.0
+    rad_per_unit: PosFloat = 1.0
 
     def __post_init__(self) -> None:
         from neckid.configio import FieldError
@@ -107,9 +117,16 @@ class IdentifiedLaw:
         den = np.polyval(self.denominator[::-1], zinv)
         return num / den
 
+    def motor_targets_rad(self, ik_angles_rad) -> np.ndarray:
+        """The motor targets (rad) the controller's software sends for the IK's angles (rad)."""
+        units = np.asarray(ik_angles_rad, float) * RAD2DEG / self.deg_per_unit + self.motor_offset_units
+        return units * self.rad_per_unit
+
     def as_dict(self) -> dict[str, Any]:
         return {"structure": self.structure, "b": [float(x) for x in self.b], "a": float(self.a),
-                "period_s": float(self.period_s), "inclination_max_deg": float(self.inclination_max_deg)}
+                "period_s": float(self.period_s), "inclination_max_deg": float(self.inclination_max_deg),
+                "deg_per_unit": float(self.deg_per_unit), "motor_offset_units": float(self.motor_offset_units),
+                "rad_per_unit": float(self.rad_per_unit)}
 
 
 def load_identified_law(path) -> IdentifiedLaw:
@@ -283,7 +300,8 @@ class LawLoop:
             u_cmd = min(max(u, 0.0), law.inclination_max_deg)
             cmds.append(u_cmd)
             try:
-                theta = self.ik.motor_angles(np.array([u_cmd]), np.array([float(orientation_deg)]), pay)
+                theta = law.motor_targets_rad(self.ik.motor_angles(np.array([u_cmd]),
+                                                                   np.array([float(orientation_deg)]), pay))
                 plant.command(validate_motor_angles(theta, self.ik.geometry.limits)[0])
             except InputError as exc:
                 refused = f"refused at {ts[-1]:.2f} s: {exc}"

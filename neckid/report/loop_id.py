@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -48,12 +48,17 @@ import numpy as np
 from neckid.control.identify import STRUCTURES, IdentifiedLaw, LawFit, fit_law
 from neckid.control.outer_loop import THESIS_OUTER_LOOP
 from neckid.errors import InputError
-from neckid.units import DEG2RAD
+from neckid.units import DEG2RAD, RAD2DEG
 
-__all__ = ["ControllerSegment", "commanded_poses", "controller_segments", "identify_group_loop",
+__all__ = ["DRIVE_RAD_PER_UNIT", "ControllerSegment", "commanded_poses", "motor_offset_units", "controller_segments", "identify_group_loop",
            "thesis_frequency_response", "write_identified_law"]
 
 _CS = ("control_signal_m1", "control_signal_m2", "control_signal_m3")
+
+#: What one recorded control unit is at the motor shaft, rad (module docstring: the
+#: closed-loop commands then need the open-loop files' plant gain; at 42.78 deg per
+#: unit, the unit of the group's own kinematics, they would need 1.3 to 1.4 times it).
+DRIVE_RAD_PER_UNIT = 1.0
 
 
 @dataclass(frozen=True)
@@ -69,6 +74,7 @@ class ControllerSegment:
     error_deg: np.ndarray
     commanded_inclination_deg: np.ndarray
     commanded_orientation_deg: np.ndarray
+    control_signal: np.ndarray
 
 
 def commanded_poses(control_signal: np.ndarray, geometry="spring"):
@@ -81,6 +87,24 @@ def commanded_poses(control_signal: np.ndarray, geometry="spring"):
     ik = ConstantCurvatureIK(get_neck(geometry))
     r = ik.forward(np.asarray(control_signal, float) * CLOSED_LOOP_DEG_PER_UNIT * DEG2RAD)
     return np.asarray(r.inclination_deg, float), np.asarray(r.orientation_deg, float)
+
+
+def motor_offset_units(control_signal: np.ndarray, geometry="spring") -> tuple[float, float]:
+    """The common-mode offset of closed-loop motor targets (n, 3) over the CC IK of the
+    pose they command, in the recorded unit: (mean, standard deviation over the rows).
+
+    The CC forward kinematics ignores a common-mode winding, so the targets are the CC
+    IK of their own pose plus this offset (a constant: the software's pretension)."""
+    from neckid.datasets.humasoft_sources import CLOSED_LOOP_DEG_PER_UNIT
+    from neckid.ik.analytical import ConstantCurvatureIK
+    from neckid.necks.presets import get_neck
+
+    ik = ConstantCurvatureIK(get_neck(geometry))
+    cs = np.asarray(control_signal, float)
+    inc, ori = commanded_poses(cs, geometry)
+    back = ik.motor_angles(inc, np.where(np.isfinite(ori), ori, 0.0)) * RAD2DEG / CLOSED_LOOP_DEG_PER_UNIT
+    off = (cs - back).mean(axis=1)
+    return float(off.mean()), float(off.std())
 
 
 def controller_segments(data_dir: str | os.PathLike) -> list[ControllerSegment]:
@@ -98,12 +122,14 @@ def controller_segments(data_dir: str | os.PathLike) -> list[ControllerSegment]:
         inc_t, ori_t = t["inclination_target"], t["orientation_target"]
         new = np.r_[True, (np.diff(time) <= 0) | (np.diff(inc_t) != 0) | (np.diff(ori_t) != 0)]
         seg = np.cumsum(new) - 1
-        inc_c, ori_c = commanded_poses(np.column_stack([t[c] for c in _CS]))
+        cs = np.column_stack([t[c] for c in _CS])
+        inc_c, ori_c = commanded_poses(cs)
         payload = float(payload_from_name(path) or 0.0)
         for k in range(int(seg.max()) + 1):
             m = seg == k
             out.append(ControllerSegment(path.name, payload, k, float(inc_t[m][0]), float(ori_t[m][0]),
-                                         np.asarray(t["inclination_error"][m], float), inc_c[m], ori_c[m]))
+                                         np.asarray(t["inclination_error"][m], float), inc_c[m], ori_c[m],
+                                         cs[m]))
     return out
 
 
@@ -124,7 +150,8 @@ def _law_row(fit: LawFit) -> dict[str, Any]:
             "gain_at_20_rad_s": abs(c20), "phase_at_20_rad_s_deg": math.degrees(math.atan2(c20.imag, c20.real))}
 
 
-def identify_group_loop(data_dir: str | os.PathLike, *, structure: str = "pi-filter") -> dict[str, Any]:
+def identify_group_loop(data_dir: str | os.PathLike, *, structure: str = "pi-filter",
+                        rad_per_unit: float = DRIVE_RAD_PER_UNIT) -> dict[str, Any]:
     """Fit the group's law pooled over all segments and per payload (module docstring).
 
     Returns ``law`` (the pooled :class:`IdentifiedLaw`), ``pooled`` and
@@ -154,7 +181,13 @@ def identify_group_loop(data_dir: str | os.PathLike, *, structure: str = "pi-fil
             dev = max(dev, float(np.abs(d).max()))
     first = [float(s.commanded_inclination_deg[0] / s.error_deg[0]) for s in segs if abs(s.error_deg[0]) > 1.0]
     c = complex(thesis_frequency_response(20.0))
-    return {"law": fits[structure].law, "structure": structure, "segments": len(segs),
+    offset, offset_std = motor_offset_units(np.vstack([s.control_signal for s in segs]))
+    from neckid.datasets.humasoft_sources import CLOSED_LOOP_DEG_PER_UNIT
+
+    law = replace(fits[structure].law, deg_per_unit=CLOSED_LOOP_DEG_PER_UNIT, motor_offset_units=offset,
+                  rad_per_unit=float(rad_per_unit))
+    return {"law": law, "structure": structure, "segments": len(segs),
+            "motor_offset_units": offset, "motor_offset_std_units": offset_std,
             "pooled": _law_row(fits[structure]),
             "structures": {st: _law_row(f) for st, f in fits.items()},
             "per_payload": per,

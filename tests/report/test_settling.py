@@ -223,9 +223,9 @@ def test_a_segment_stopped_as_diverging_is_not_settled_even_if_it_ends_in_band()
         "inclination_settling_s"] == 0.0
 
 
-def test_the_identified_law_drives_the_twin_through_the_cc_ik(monkeypatch):
+def test_the_identified_law_drives_the_twin_through_the_groups_cc_ik(monkeypatch):
     # The first 0.1 s of a twin segment under the shipped law: the first command is
-    # b0 times the first error, sent as the CC IK's motor angles of (u, target orientation).
+    # b0 times the first error, sent as the CC IK's motor angles of (u, target orientation)...
     from neckid.control.identify import load_identified_law
     from neckid.ik.analytical import ConstantCurvatureIK
     from neckid.necks.presets import configs_dir, get_neck
@@ -244,5 +244,8 @@ def test_the_identified_law_drives_the_twin_through_the_cc_ik(monkeypatch):
                               law=law)
     assert seg.note == "" and seg.time_s.size == 6 and seg.time_s[0] == 0.0
     u0 = law.b[0] * (15.0 - seg.inclination_deg[0])
-    want = ConstantCurvatureIK(get_neck("spring")).motor_angles(np.array([u0]), np.array([45.0]))[0]
+    cc = ConstantCurvatureIK(get_neck("spring")).motor_angles(np.array([u0]), np.array([45.0]))[0]
+    # ... in the controller's unit (CC degrees / 42.78, plus the common-mode offset), a unit a rad.
+    want = (np.degrees(cc) / law.deg_per_unit + law.motor_offset_units) * law.rad_per_unit
     assert np.allclose(sent[0], want, atol=1e-9)
+    assert law.deg_per_unit == pytest.approx(42.78) and law.motor_offset_units == pytest.approx(0.1335, abs=1e-3)
