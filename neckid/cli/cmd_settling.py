@@ -38,6 +38,7 @@ examples:
   neckid settling --data data/humasoft --out reports/settling-band05 --band-deg 0.5
   neckid settling --data data/humasoft --out reports/settling-imu015 --imu-filter-s 0.15
   neckid settling --data data/humasoft --out reports/settling-thesis --loop thesis
+  neckid settling --data data/humasoft --out reports/settling-fk-unit --drive-unit group-fk --payloads 0,0.2
   neckid settling --data data/humasoft --out reports/settling-rocking --twin-config configs/twin/spring-rocking.yaml
   neckid settling --data data/humasoft --identify-loop configs/control/spring-group-loop.yaml --force
 """
@@ -65,6 +66,10 @@ def register(sub) -> None:
                    help="with --loop identified: a law YAML (default the shipped "
                         "configs/control/spring-group-loop.yaml); with --loop thesis: an outer-loop YAML "
                         "(OuterLoopConfig keys)")
+    p.add_argument("--drive-unit", choices=("law", "rad", "group-fk"), default="law",
+                   help="with --loop identified: what one recorded control unit is at the motor shaft: the "
+                        "law file's (default; the shipped one: rad), rad, or group-fk (42.78 deg, the unit of "
+                        "the group's own kinematics columns); neckid/report/loop_id.py weighs the two")
     p.add_argument("--identify-loop", default=None, metavar="FILE.yaml",
                    help="fit the group's law on the recorded controller signals of --data, write it to "
                         "FILE.yaml (refused if it exists, unless --force) and print the fit; no twin run")
@@ -99,6 +104,13 @@ def run(args) -> int:
         from neckid.control.identify import load_identified_law
 
         law = load_identified_law(args.loop_config or configs_dir() / st.GROUP_LAW_CONFIG)
+        if args.drive_unit != "law":
+            from dataclasses import replace
+
+            from neckid.datasets.humasoft_sources import CLOSED_LOOP_DEG_PER_UNIT
+            from neckid.units import DEG2RAD
+
+            law = replace(law, rad_per_unit=1.0 if args.drive_unit == "rad" else CLOSED_LOOP_DEG_PER_UNIT * DEG2RAD)
     elif args.loop_config:
         from neckid.control.outer_loop import load_outer_loop_config
 

@@ -270,7 +270,7 @@ class LawLoop:
         """
         law = self.law
         T = law.period_s
-        n = int(round(duration_s / T)) + 1
+        n = round(duration_s / T) + 1
         num, den = law.numerator, law.denominator
         e_hist = np.zeros(num.size)
         u_hist = np.zeros(den.size - 1)

@@ -50,8 +50,17 @@ from neckid.control.outer_loop import THESIS_OUTER_LOOP
 from neckid.errors import InputError
 from neckid.units import DEG2RAD, RAD2DEG
 
-__all__ = ["DRIVE_RAD_PER_UNIT", "ControllerSegment", "commanded_poses", "motor_offset_units", "controller_segments", "identify_group_loop",
-           "thesis_frequency_response", "write_identified_law"]
+__all__ = [
+    "DRIVE_RAD_PER_UNIT",
+    "ControllerSegment",
+    "commanded_poses",
+    "controller_segments",
+    "drive_unit_check",
+    "identify_group_loop",
+    "motor_offset_units",
+    "thesis_frequency_response",
+    "write_identified_law",
+]
 
 _CS = ("control_signal_m1", "control_signal_m2", "control_signal_m3")
 
@@ -216,3 +225,51 @@ def write_identified_law(path: str | os.PathLike, result: dict[str, Any], comman
     with open(path, "w", encoding="utf-8") as f:
         f.write(head)
         yaml.safe_dump(body, f, sort_keys=False, default_flow_style=None, width=110)
+
+
+def drive_unit_check(data_dir: str | os.PathLike, settle_s: float = 2.0) -> dict[str, Any]:
+    """The plant gain (IMU inclination over the CC inclination the motor targets
+    command) in the open-loop files (targets in degrees) and in the closed-loop files
+    under the two readings of a control unit: 42.78 deg (the unit of the group's own
+    kinematics columns) or 1 rad. The same neck should show one gain at one payload.
+
+    Returns per file: ``payload_kg`` and the median gain over rows at least
+    ``settle_s`` (closed loop; open loop: its 0.5 s settling window) after their
+    command with a commanded inclination above 5 deg; for the closed-loop files
+    under both readings.
+    """
+    from pathlib import Path
+
+    from neckid.csvio import read_numeric_csv
+    from neckid.datasets.humasoft import payload_from_name
+    from neckid.datasets.humasoft_sources import CLOSED_LOOP_DEG_PER_UNIT, SETTLE_S
+
+    def _settled(time, *keys, settle_s=settle_s):
+        new = np.r_[True, (np.diff(time) <= 0) | np.any([np.diff(k) != 0 for k in keys], axis=0)]
+        start = np.maximum.accumulate(np.where(new, np.arange(time.size), 0))
+        dt = float(np.median(np.diff(time)[np.diff(time) > 0]))
+        return (np.arange(time.size) - start) * dt >= settle_s - 1e-9
+
+    out: dict[str, Any] = {"open_loop": [], "closed_loop": []}
+    for path in sorted(Path(data_dir).glob("spring-open-loop/spring_test_*gr.csv")):
+        t = read_numeric_csv(path, required=("time", "inclination_sensor", "target_motor1", "target_motor2",
+                                             "target_motor3"), extra="ignore", label=f"humasoft file {path.name}")
+        tm = np.column_stack([t[f"target_motor{k}"] for k in (1, 2, 3)])
+        inc, _ = commanded_poses(tm / CLOSED_LOOP_DEG_PER_UNIT)  # degrees: undo the closed-loop scale
+        keep = _settled(t["time"], *tm.T, settle_s=SETTLE_S["open-loop"]) & (inc > 5.0)
+        out["open_loop"].append({"file": path.name, "payload_kg": float(payload_from_name(path) or 0.0),
+                                 "gain": float(np.median(t["inclination_sensor"][keep] / inc[keep]))})
+    segs = controller_segments(data_dir)
+    for p in sorted({s.payload_kg for s in segs}):
+        g42, grad = [], []
+        for s in (s for s in segs if abs(s.payload_kg - p) < 1e-9):
+            n = s.error_deg.size
+            keep = np.arange(n) * 0.02 >= settle_s
+            imu = s.inclination_target_deg - s.error_deg
+            inc_rad, _ = commanded_poses(s.control_signal * RAD2DEG / CLOSED_LOOP_DEG_PER_UNIT)
+            keep &= s.commanded_inclination_deg > 5.0
+            g42.append(imu[keep] / s.commanded_inclination_deg[keep])
+            grad.append(imu[keep] / inc_rad[keep])
+        out["closed_loop"].append({"payload_kg": p, "gain_if_42_78_deg": float(np.median(np.concatenate(g42))),
+                                   "gain_if_rad": float(np.median(np.concatenate(grad)))})
+    return out
