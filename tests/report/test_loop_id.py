@@ -59,3 +59,16 @@ def test_the_shipped_law_reproduces_the_recorded_commands(result):
     seg = loop_id.controller_segments(DATA)[7]
     u = simulate_law(law, seg.error_deg)
     assert np.sqrt(np.mean((u - seg.commanded_inclination_deg) ** 2)) < 0.05
+
+
+def test_the_two_readings_of_a_control_unit_each_match_the_open_loop_gain_on_half_the_payloads():
+    # The open-loop files (targets in degrees) give the neck's gain; the closed-loop
+    # commands read at 42.78 deg per unit match it at 0 kg, read as rad at 1 kg.
+    r = loop_id.drive_unit_check(DATA)
+    ol = {row["payload_kg"]: row["gain"] for row in r["open_loop"]}
+    cl = {row["payload_kg"]: row for row in r["closed_loop"]}
+    assert 0.8 < ol[0.0] < 1.0 and 0.9 < ol[1.0] < 1.1
+    for row in cl.values():  # the readings differ by the unit ratio, 57.30 / 42.78
+        assert row["gain_if_42_78_deg"] / row["gain_if_rad"] == pytest.approx(57.2958 / 42.78, rel=0.02)
+    assert abs(cl[0.0]["gain_if_42_78_deg"] - ol[0.0]) < 0.1 < abs(cl[0.0]["gain_if_rad"] - ol[0.0])
+    assert abs(cl[1.0]["gain_if_rad"] - ol[1.0]) < 0.1 < abs(cl[1.0]["gain_if_42_78_deg"] - ol[1.0])
