@@ -43,7 +43,11 @@ LOADERS = {
     "trajectories": "from neckid.trajectories import load_trajectory as load",
     "train": "from neckid.models.config_train import load_train_config as load",
     "grid": "from neckid.search.config_grid import load_grid_config as load",
-    "control": "from neckid.control.outer_loop import load_outer_loop_config as load",
+    # configs/control: outer-loop configs, and identified laws (a top-level law: block).
+    "control": "from neckid.control.outer_loop import load_outer_loop_config as _o\n"
+               "from neckid.control.identify import load_identified_law as _i\n"
+               "from neckid.configio import load_yaml as _y\n"
+               "load = lambda p: (_i if 'law' in (_y(p) or {}) else _o)(p)",
     "demo": "from neckid.hardware.config import load_hardware_config as load",
 }
 

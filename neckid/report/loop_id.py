@@ -5,35 +5,62 @@ The closed-loop recordings of the spring neck
 Figure 6.11) carry, every 20 ms, the error the controller saw
 (``inclination_error`` = target - IMU inclination, to 0.01 deg) and the motor
 position targets it sent (``control_signal_m1..3``, in the closed-loop encoder
-unit, :data:`neckid.datasets.humasoft_sources.CLOSED_LOOP_DEG_PER_UNIT` deg of
-motor shaft per unit). This module turns those targets back into the pose that
-was commanded and fits the law from error to commanded pose
+unit). This module turns those targets back into the pose that was commanded
+and fits the law from error to commanded pose
 (:func:`neckid.control.identify.fit_law`). Only the controller's own signals
 enter: this is the group's set-up as recorded, not a fit of the plant on the
 validation files (the twin's plant stays calibrated on held poses and open-loop
-steps, :mod:`neckid.twin.calibrate`, :mod:`neckid.twin.step_fit`).
+steps, :mod:`neckid.twin.calibrate`, :mod:`neckid.twin.step_fit`, and nothing of
+it is touched here).
 
 The group's IK. The ``kinematics_*`` columns (the group's forward kinematics of
-the encoders) are reproduced by the constant-curvature model of the spring
-neck's geometry (:class:`neckid.ik.analytical.ConstantCurvatureIK`, the spring
-ignored; thesis Section 4.2) to 0.05 to 0.07 deg RMS, and by the spring's static
-model (:class:`~neckid.ik.analytical.SpringIK`) only to 0.28 to 0.77 deg; so the
-commanded pose is the CC forward kinematics of the control signals
-(:func:`commanded_poses`), and the twin is commanded through the same CC IK.
+the encoders, with :data:`neckid.datasets.humasoft_sources.CLOSED_LOOP_DEG_PER_UNIT`
+= 42.78 deg per unit) are reproduced by the constant-curvature model of the
+spring neck's geometry (:class:`neckid.ik.analytical.ConstantCurvatureIK`, the
+spring ignored; thesis Section 4.2) to 0.05 to 0.07 deg RMS, and by the spring's
+static model (:class:`~neckid.ik.analytical.SpringIK`) only to 0.28 to 0.77 deg;
+so the commanded pose is the CC forward kinematics of the control signals
+(:func:`commanded_poses`). The targets are exactly that pose's CC IK in degrees /
+42.78 plus one common-mode offset, 0.1335 units on every motor (standard
+deviation 1e-4 over all 4518 rows, :func:`motor_offset_units`; read as rad, the
+offset would vary by 0.0013 to 0.004): the group's software works in that unit.
+(The open-loop files were commanded by the spring's static model at 0 kg
+instead: its angles for 15 deg at orientation 10 are within 0.2 deg of theirs.)
+
+What one unit is at the motor shaft the files do not say; :func:`drive_unit_check`
+weighs the two readings by the plant gain (IMU inclination over commanded CC
+inclination), which the open-loop files (targets in degrees) give as 0.92 at 0 kg
+and 0.965 at 1 kg (targets 10 to 15.5 deg). The closed-loop commands give 0.93,
+0.77, 1.35, 1.31, 1.33, 1.31 at 0 to 1 kg read at 42.78 deg per unit, and 0.69,
+0.57, 1.01, 0.98, 0.99, 0.98 read as rad: the 42.78 reading matches at 0 kg, the
+rad reading from 0.4 kg on, and neither at every payload (the 0 and 0.2 kg files
+are the two whose encoders fit the 42.78 scale slightly off,
+:mod:`neckid.datasets.humasoft_sources`). The shipped law takes rad
+(:data:`DRIVE_RAD_PER_UNIT`, four of the six payloads); ``neckid settling
+--drive-unit group-fk`` runs the other reading.
 
 What the signals show (``neckid settling --identify-loop``, figures in
 configs/control/spring-group-loop.yaml):
 
 * only the inclination is controlled: the commanded orientation equals the
-  target orientation in every row (within 0.05 deg once the commanded inclination
+  target orientation in every row (within 2e-4 deg once the commanded inclination
   exceeds 1 deg);
 * there is no feed-forward of the target: the first command of every segment is
-  0.325 times the first error, in all 18 segments (u = C(z) e from rest, not
-  target + C(z) e);
-* an integer PI fits the commands to 0.041 deg RMS (simulated from the errors
-  alone); a fractional integral (Grünwald-Letnikov, lambda 0.5 to 0.95) fits worse
-  (0.43 deg at 0.95, 0.88 at 0.9); one more real pole (``pi-filter``) halves the
-  residual of the first 0.1 s, 0.022 deg RMS: the data pick that law.
+  0.3252 times the first error (0.32524 to 0.32524 over the 13 segments that start
+  more than 1 deg away; u = C(z) e from rest, not target + C(z) e);
+* the law: an integer PI fits the commands to 0.041 deg RMS (simulated from the
+  errors alone); a fractional integral (Grünwald-Letnikov, lambda 0.5 to 0.95)
+  fits worse (0.43 deg at 0.95, 0.88 at 0.9, 5.0 at 0.5); a PI with one more real
+  pole (``pi-filter``) fits to 0.022 deg RMS (held-out segments 0.022 mean, 0.036
+  worst): the data pick it. C(z) = (0.3252 - 0.5278 z^-1 + 0.2110 z^-2) /
+  ((1 - z^-1)(1 - 0.7493 z^-1)): first gain 0.325, integral gain 1.67 /s, pole
+  at 14.4 rad/s (0.069 s); fitted per payload, b0 0.3252 to 0.3253, pole 0.748 to
+  0.751, ki 1.672 to 1.674 /s, RMS 0.020 to 0.023 deg: one law at every payload;
+* against the thesis's FOPI (kp 2.99, ki 22.744, lambda 0.9, Section 6.4.1):
+  at its 20 rad/s crossover the thesis law has gain 3.57 and phase -25 deg, the
+  recorded one 0.331 and -17 deg: about 10.8 times lower gain (in commanded
+  degrees of the group's kinematics per degree of IMU error), i.e. about a
+  tenth of the thesis gains, with a near-integer integral.
 """
 
 from __future__ import annotations

@@ -42,13 +42,24 @@ The orientation's reference is its final value (circular mean of the last
 
 The twin side (:func:`twin_segments`) starts every segment from a fresh
 simulator at rest in the straight pose, as each recorded segment starts near
-zero inclination, commands the target through the group's analytical IK
-(:func:`neckid.ik.analytical.analytical_ik`, which the outer loop corrects) and
-records the IMU for the segment's 5 s (with configs/twin/spring-rocking.yaml
-the twin's head rocks, :mod:`neckid.twin.dynamics`; the default, configs/twin/spring.yaml,
-is quasi-static); the loop's own settle test is switched
-off (a tolerance of :data:`NEVER_SETTLE_DEG`) so that every run lasts the full
-segment, as a recorded one does.
+zero inclination, and records the IMU for the segment's 5 s (with
+configs/twin/spring-rocking.yaml the twin's head rocks, :mod:`neckid.twin.dynamics`;
+the default, configs/twin/spring.yaml, is quasi-static), under one of two loops:
+
+* ``law`` given (``neckid settling --loop identified``, the default): the group's
+  law as its recorded controller signals show it (:mod:`neckid.report.loop_id`,
+  configs/control/spring-group-loop.yaml): u = C(z) e on the inclination error,
+  a PI with one more pole, every 20 ms from the first sample, the target
+  orientation, motor targets = CC IK (degrees / 42.78) + 0.1335 units, a unit a
+  rad (:class:`neckid.control.identify.LawLoop`). A segment whose error grows
+  past its first value by :data:`DIVERGE_MARGIN_DEG` is stopped and reported
+  "not settled (diverged at t)";
+* ``law`` None (``--loop thesis``): neckid's outer loop
+  (:class:`~neckid.control.outer_loop.OuterLoop`) at the thesis gains,
+  :data:`GROUP_LOOP`, correcting the spring's analytical IK
+  (:func:`neckid.ik.analytical.analytical_ik`), its settle test switched off
+  (a tolerance of :data:`NEVER_SETTLE_DEG`) so that every run lasts the full
+  segment, as a recorded one does.
 
 Validation only: nothing of the twin is fitted on the closed-loop files. The
 spring twin's statics come from held poses (:mod:`neckid.twin.calibrate`), its head
@@ -174,8 +185,9 @@ GROUP_LAW_CONFIG = "control/spring-group-loop.yaml"
 #: The closed-loop recordings under a data folder (data/humasoft).
 CLOSED_LOOP_GLOB = "spring-closed-loop/frontier_test_*gr.csv"
 
-#: The group's loop as the recordings show it (module docstring): thesis gains, a
-#: 20 ms period, engaged from the first sample, run for the recorded 5 s segment.
+#: ``--loop thesis``: neckid's outer loop at the thesis gains with the recordings'
+#: timing (module docstring): a 20 ms period, engaged from the first sample, run for
+#: the recorded 5 s segment. (The group's own law is the identified one.)
 GROUP_LOOP = OuterLoopConfig(period_s=0.02, engage_after_s=0.0, timeout_s=5.0, correction_max_deg=8.0,
                              settle_tolerance_deg=NEVER_SETTLE_DEG, settle_hold_s=0.5)
 
