@@ -41,6 +41,7 @@ examples:
   neckid settling --data data/humasoft --out reports/settling-fk-unit --drive-unit group-fk --payloads 0,0.2
   neckid settling --data data/humasoft --out reports/settling-rocking --twin-config configs/twin/spring-rocking.yaml
   neckid settling --data data/humasoft --identify-loop configs/control/spring-group-loop.yaml --force
+  neckid settling --data data/humasoft --plant-check --twin-config configs/twin/spring-rocking.yaml
 """
 
 
@@ -70,6 +71,10 @@ def register(sub) -> None:
                    help="with --loop identified: what one recorded control unit is at the motor shaft: the "
                         "law file's (default; the shipped one: rad), rad, or group-fk (42.78 deg, the unit of "
                         "the group's own kinematics columns); neckid/report/loop_id.py weighs the two")
+    p.add_argument("--plant-check", action="store_true",
+                   help="no loop: send each recorded segment's settled motor targets (read at --drive-unit) "
+                        "open loop to the twin and print its inclination against the recorded one (the twin's "
+                        "plant under the group's own commands); needs no --out")
     p.add_argument("--identify-loop", default=None, metavar="FILE.yaml",
                    help="fit the group's law on the recorded controller signals of --data, write it to "
                         "FILE.yaml (refused if it exists, unless --force) and print the fit; no twin run")
@@ -86,6 +91,8 @@ def run(args) -> int:
 
     if args.identify_loop:
         return _identify(args)
+    if args.plant_check:
+        return _plant_check(args)
     if args.out is None:
         raise InputError("--out: required for the settling run (only --identify-loop runs without it)")
     if args.twin_config is None:  # the shipped preset, wherever neckid runs from (package data in a wheel)
@@ -177,4 +184,31 @@ def _identify(args) -> int:
         print(f"|C| at 20 rad/s: {pooled['gain_at_20_rad_s']:.3f} (phase {pooled['phase_at_20_rad_s_deg']:.1f} deg); "
               f"thesis FOPI: {thesis['gain_at_20_rad_s']:.3f} (phase {thesis['phase_at_20_rad_s_deg']:.1f} deg)")
         print(f"wrote {dest}")
+    return 0
+
+
+def _plant_check(args) -> int:
+    """--plant-check: the twin under the recorded settled motor targets (settling.twin_on_recorded_commands)."""
+    from neckid.cli.cmd_twin import load_twin_config_for
+    from neckid.datasets.humasoft_sources import CLOSED_LOOP_DEG_PER_UNIT
+    from neckid.necks.presets import configs_dir
+    from neckid.report import settling as st
+    from neckid.units import DEG2RAD
+
+    if not Path(args.data).is_dir():
+        raise InputError(f"--data {args.data!r}: not a folder (the HumaSoft recordings, data/humasoft "
+                         "in a clone of neckid)")
+    twin = args.twin_config or str(configs_dir() / "twin" / "spring.yaml")
+    unit = CLOSED_LOOP_DEG_PER_UNIT * DEG2RAD if args.drive_unit == "group-fk" else 1.0
+    df = st.twin_on_recorded_commands(args.data, rad_per_unit=unit, twin_config=load_twin_config_for(twin, "spring"),
+                                      seed=args.seed, payloads_kg=args.payloads)
+    if args.json:
+        emit_json({"twin_config": twin, "rad_per_unit": unit, "rows": df.to_dict(orient="records")})
+        return 0
+    print(f"twin {twin} under the recorded settled motor targets ({unit:.4f} rad per unit):")
+    print("| payload kg | orientation deg | recorded deg | twin deg | note |")
+    print("| --- | --- | --- | --- | --- |")
+    for r in df.itertuples():
+        print(f"| {r.payload_kg:g} | {r.orientation_target_deg:g} | {r.recorded_final_inclination_deg:.2f} | "
+              f"{r.twin_inclination_deg:.2f} | {r.note} |")
     return 0

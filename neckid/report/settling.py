@@ -160,6 +160,7 @@ __all__ = [
     "segment_settling",
     "settling_time",
     "summarise",
+    "twin_on_recorded_commands",
     "twin_segments",
     "twin_settling",
     "write_settling_report",
@@ -665,3 +666,44 @@ def imu_lag_fit(data_dir: str | os.PathLike, taus_s: Sequence[float] = (0.0, 0.0
     return {"taus_s": list(map(float, taus_s)), "rms_deg": dict(zip(map(float, taus_s), map(float, rms))),
             "best_tau_s": float(taus_s[int(np.argmin(rms))]), "best_per_segment_s": best_per,
             "window_s": window_s}
+
+
+def twin_on_recorded_commands(data_dir: str | os.PathLike, *, rad_per_unit: float = 1.0, twin_config=None,
+                              geometry="spring", seed: int = 0, hold_s: float = 3.0,
+                              payloads_kg: Sequence[float] | None = None) -> pd.DataFrame:
+    """The twin's statics under the recorded settled motor targets (a plant check).
+
+    Per recorded segment the mean ``control_signal_m*`` over its last
+    :data:`FINAL_WINDOW_S` (the settled command, read at ``rad_per_unit`` rad per
+    unit) is sent open loop to a fresh twin at the segment's payload; after
+    ``hold_s`` its IMU inclination is set against the recorded final one. Only the
+    controller's recorded output enters, so the difference is the twin's plant
+    (statics, payload), not the loop.
+
+    Returns one row per segment: payload, segment, recorded and twin final
+    inclination (deg, NaN where the twin refuses the command, ``note`` says why).
+    """
+    from neckid.kinematics.imu import pose_from_quaternion
+    from neckid.report.loop_id import controller_segments
+    from neckid.twin import VirtualNeck
+
+    neck = VirtualNeck(geometry, config=twin_config, seed=seed)
+    rows = []
+    for s in controller_segments(data_dir):
+        if payloads_kg is not None and not any(abs(s.payload_kg - p) < 1e-9 for p in payloads_kg):
+            continue
+        n_last = max(1, round(FINAL_WINDOW_S / 0.02))
+        theta = s.control_signal[-n_last:].mean(axis=0) * rad_per_unit
+        rec = float(np.mean(s.inclination_target_deg - s.error_deg[-n_last:]))
+        sim = neck.simulator(payload_kg=s.payload_kg)
+        note, twin = "", float("nan")
+        try:
+            sim.command(theta)
+            sim.advance(hold_s)
+            a, _ = pose_from_quaternion(sim.read_imu().quaternion_xyzw)
+            twin = float(a) * RAD2DEG
+        except InputError as exc:
+            note = f"refused: {exc}"
+        rows.append({"payload_kg": s.payload_kg, "segment": s.index, "orientation_target_deg": s.orientation_target_deg,
+                     "recorded_final_inclination_deg": rec, "twin_inclination_deg": twin, "note": note})
+    return pd.DataFrame(rows)
