@@ -249,3 +249,12 @@ def test_the_identified_law_drives_the_twin_through_the_groups_cc_ik(monkeypatch
     want = (np.degrees(cc) / law.deg_per_unit + law.motor_offset_units) * law.rad_per_unit
     assert np.allclose(sent[0], want, atol=1e-9)
     assert law.deg_per_unit == pytest.approx(42.78) and law.motor_offset_units == pytest.approx(0.1335, abs=1e-3)
+
+
+def test_the_plant_check_sends_the_recorded_settled_targets_to_the_twin():
+    # The recorded settled commands held the real neck at the 15 deg target; the
+    # twin's reading of the same targets is what its statics make of them.
+    df = st.twin_on_recorded_commands(DATA, payloads_kg=[0.4], twin_config=_quasi_static_spring())
+    assert list(df["segment"]) == [0, 1, 2]
+    assert np.allclose(df["recorded_final_inclination_deg"], 15.0, atol=0.2)
+    assert np.isfinite(df["twin_inclination_deg"]).all() and (df["note"] == "").all()
