@@ -31,7 +31,6 @@ past its initial size plus ``diverge_margin_deg``, or a non-finite reading.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -192,7 +191,7 @@ def _rms(law: IdentifiedLaw, errors, commands) -> float:
     return float(np.sqrt(np.mean(r ** 2)))
 
 
-def fit_law(errors: Sequence, commands: Sequence, *, structure: str = "pi-filter", period_s: float = 0.02,
+def fit_law(errors: list, commands: list, *, structure: str = "pi-filter", period_s: float = 0.02,
             held_out: bool = True) -> LawFit:
     """Least-squares fit of a law (module docstring) to segments of (error, command).
 
