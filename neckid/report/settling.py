@@ -75,6 +75,50 @@ Findings (band 1 deg, seed 0; the figures of ``neckid settling`` and of
   21 % overshoot from 0.4 kg on. The recorded closed loop shows no trace of the
   head's 7 to 11 Hz ringing that the open-loop steps show (standard deviation
   0.1 to 0.4 deg after 2 s below 1 kg);
+* the group's loop (:mod:`neckid.report.loop_id`, from the recorded controller
+  signals alone): u = C(z) e on the inclination error, C(z) = (0.3252 - 0.5278
+  z^-1 + 0.2110 z^-2) / ((1 - z^-1)(1 - 0.7493 z^-1)) every 20 ms from rest (first
+  gain 0.325, integral 1.67 /s; fit RMS 0.022 deg, held-out segments 0.036 worst;
+  the same law at every payload), the target orientation unchanged, no
+  feed-forward of the target: at 20 rad/s its gain is 0.331 against the thesis
+  FOPI's 3.57, about a tenth of the thesis gains;
+
+Under the identified law (``--loop identified``, the default; the motor targets
+as the group's software makes them, a unit read as a rad):
+
+* the quasi-static twin settles in 1.22 to 2.28 s at every payload (overshoot 4.6 to 6.8 %
+  below 1 kg, 17 % at 1 kg; recorded 1 to 21 %). Within 30 %: 8 of 18 segments
+  (orientation 9 of 18; per-payload medians 4 of 6, ratios 0.57 to 1.32). Ratios
+  twin / recorded at orientation 0 / 45 / 90: 0 kg 1.49 / 0.96 / 0.73, 0.2 kg
+  1.30 / 0.61 / 0.65, 0.4 kg 1.16 / 2.23 / 0.58, 0.6 kg 1.08 / 1.16 / 0.66, 0.8 kg
+  1.73 / 1.32 / 1.12; 1 kg: orientation 0 refused before its first reading (the
+  simulator: motor 2 at -12.3 rad along its path, past 8 rad; the recording
+  limit-cycles there, not settled either), 45 deg 1.10, 90 deg never settles (a
+  +-1 deg wander near the fold to the end; recorded 3.40 s). Under thesis gains
+  it was 7 of 18;
+* the rocking twin (configs/twin/spring-rocking.yaml) (run on 8 of the 18 segments: 24 to
+  45 min of twin time a segment on this loaded machine): no longer oscillates
+  below 1 kg, overshoot 0.1 to 0.4 % (recorded 1 to 16 %), settling 1.62 to 2.02 s;
+  ratios 0 kg 2.04 / 1.28 / 0.98 (orientation 0 / 45 / 90), 0.2 kg 1.80 / 0.80 at
+  0 / 45, 0.4 kg 1.62 at 0; 1 kg at 45 and 90 deg stopped as diverging at 0.50
+  and 0.58 s (the head falls past 35 deg: the slack-cable fold below, rocking).
+  Within 30 %: 3 of the 8 run (0 of 12 under the thesis gains);
+* why, from the plant (:func:`twin_on_recorded_commands`, ``neckid settling
+  --plant-check``): the recorded settled motor targets, which hold the real neck
+  at 15.0 deg (14.85 to 15.11), put the quasi-static twin at 9.9 / 14.5 / 18.4 deg
+  (orientation 0 / 45 / 90) at 0 kg, 11.5 / 17.5 / 21.6 at 0.2 kg, 7.1 / 8.3 /
+  12.2 at 0.4 kg, 6.9 / 7.9 / 11.7 at 0.6 kg, 5.7 / 6.8 / 10.7 at 0.8 kg and
+  19.7 / 21.2 / 22.2 at 1 kg (the rocking twin's statics the same to 0.4 deg below
+  1 kg); read at 42.78 deg per unit, 6.7 to 16.1 deg below 1 kg. The recorded neck
+  bends further with payload (it needs 10.7 deg of commanded CC pose at 0.4 to
+  1 kg, 12 to 21 deg at 0 to 0.2 kg); the twin bends less from 0 to 0.8 kg and
+  then folds at 1 kg. The identified loop integrates the twin to 15 deg anyway,
+  so its settling time follows its own plant gain and lag, nearly the same at
+  every payload (1.2 to 1.6 s), while the recorded ones spread 0.70 to 3.40 s
+  (and the 1 kg orientation 0 limit cycle).
+
+Under neckid's outer loop at the thesis gains (``--loop thesis``; the earlier figures):
+
 * the quasi-static twin (configs/twin/spring.yaml, the default: no dynamics, IMU
   0.5 s, drive 10 rad/s): 0.8 to 2.0 s, never an overshoot, nearly the same trace at
   every payload. With the fold fix below: within 30 % in 7 of 18 segments
@@ -104,14 +148,13 @@ Findings (band 1 deg, seed 0; the figures of ``neckid settling`` and of
   over with cable 2 at 64.6 N, past the 30 N limit. Within 30 %: 0 of the 12
   segments run (0 to 0.4 kg, and orientation 0 at 0.6 to 1 kg; the other six take
   tens of minutes each on the unstable oscillation and were not run to the end);
-* so the acceptance (every segment within 30 %) does not hold, for two named
-  reasons. (1) The loop: with the head's resonance that the open-loop steps show,
-  the project's loop at the thesis gains has no stability margin, while the
-  group's real loop is stable and slow (its motors move at 3 to 5 rad/s in the
-  closed-loop files against 34.5 rad/s in the step files): the group's effective
-  gain or output rate limit, which the files do not record, is not the thesis
-  gains as :class:`~neckid.control.outer_loop.OuterLoop` applies them. (2) The
-  statics at 1 kg: the twin's spring holds the head at 22.4 deg with all three
+* so the acceptance (every segment within 30 %) does not hold. (1) The loop,
+  now settled: the group's loop is about a tenth of the thesis gains and has no
+  feed-forward (the law above); under it the rocking twin no longer oscillates
+  below 1 kg. (2) The plant: under the group's own settled commands the twin's
+  statics are 0.5 to 9.3 deg off the recorded 15 deg at 0 to 0.8 kg and fold at
+  1 kg (the plant check above), and the twin's settling does not follow the
+  recorded spread over payloads and orientations. (3) The statics at 1 kg: the twin's spring holds the head at 22.4 deg with all three
   cables slack for IK commands of 15 to 25 deg (tilt stiffness 0.04 N m/rad near
   the fold), where the recorded 1 kg step rings at 6.35 Hz, i.e. K = I w^2 = 4.5
   N m/rad: the recorded neck stays on a taut cable, the twin's does not (the
@@ -553,6 +596,15 @@ def _markdown(table: pd.DataFrame, summary: dict[str, Any], info: dict[str, Any]
     lines += ["", (f"Inclination within {100 * summary['tolerance']:.0f} %: {summary['inclination_within']} of "
                    f"{summary['segments']} segments; orientation: {summary['orientation_within']}; per-payload "
                    f"medians: {summary['payloads_within']} of {len(summary['per_payload'])}."), ""]
+    if info.get("loop_kind") == "identified":
+        law = info["loop"]
+        lines += [(f"Loop: the group's law identified from the recorded controller signals "
+                   f"({law['structure']}, b = {', '.join(f'{x:.4f}' for x in law['b'])}, a = {law['a']:.4f}, "
+                   f"every {law['period_s']:g} s; {law['rad_per_unit']:.4f} rad per control unit); a twin segment "
+                   f"whose error grows {info.get('diverge_margin_deg', DIVERGE_MARGIN_DEG):g} deg past its first is "
+                   "stopped (diverged)."), ""]
+    elif info.get("loop_kind") == "thesis":
+        lines += ["Loop: neckid's outer loop at the thesis gains (kp 2.99, ki 22.744, lambda 0.9), 20 ms.", ""]
     lag = info.get("recorded_imu_lag")
     if lag:
         best = lag["best_tau_s"]
