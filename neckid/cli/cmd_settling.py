@@ -30,7 +30,8 @@ outer loop with the thesis gains (kp 2.99, ki 22.744, lambda 0.9) as OuterLoop a
 A twin segment under the identified law whose inclination error grows past its first value by
 5 deg is stopped and reported as "not settled (diverged at t)".
 
-The twin run takes minutes per payload (a 50 Hz loop, three 5 s segments each).
+The twin run takes minutes per segment (a 50 Hz loop for 5 s, each step a statics solve of the
+twin): 2 to 5 min for the quasi-static twin on a loaded 2-core machine, longer for the rocking one.
 
 examples:
   neckid settling --data data/humasoft --out reports/settling
