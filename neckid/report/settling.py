@@ -96,13 +96,14 @@ as the group's software makes them, a unit read as a rad):
   limit-cycles there, not settled either), 45 deg 1.10, 90 deg never settles (a
   +-1 deg wander near the fold to the end; recorded 3.40 s). Under thesis gains
   it was 7 of 18;
-* the rocking twin (configs/twin/spring-rocking.yaml) (run on 8 of the 18 segments: 24 to
-  45 min of twin time a segment on this loaded machine): no longer oscillates
-  below 1 kg, overshoot 0.1 to 0.4 % (recorded 1 to 16 %), settling 1.62 to 2.02 s;
-  ratios 0 kg 2.04 / 1.28 / 0.98 (orientation 0 / 45 / 90), 0.2 kg 1.80 / 0.80 at
-  0 / 45, 0.4 kg 1.62 at 0; 1 kg at 45 and 90 deg stopped as diverging at 0.50
-  and 0.58 s (the head falls past 35 deg: the slack-cable fold below, rocking).
-  Within 30 %: 3 of the 8 run (0 of 12 under the thesis gains);
+* the rocking twin (configs/twin/spring-rocking.yaml) no longer oscillates
+  below 1 kg: overshoot 0.1 to 1.5 % (recorded 1 to 20 %), settling 1.62 to 2.48 s.
+  Within 30 %: 6 of 18 segments (orientation 6; per-payload medians 2 of 6, ratios
+  1.01 to 1.83). Ratios at orientation 0 / 45 / 90: 0 kg 2.04 / 1.28 / 0.98, 0.2 kg
+  1.80 / 0.80 / 0.86, 0.4 kg 1.62 / 3.17 / 0.75, 0.6 kg 1.47 / 1.85 / 0.90, 0.8 kg
+  1.70 / 1.83 / 1.54; at 1 kg all three are stopped as diverging at 0.60 / 0.50 /
+  0.58 s (the head falls past 35 deg: the slack-cable fold below, rocking). Under
+  the thesis gains it was 0 of the 12 run;
 * why, from the plant (:func:`twin_on_recorded_commands`, ``neckid settling
   --plant-check``): the recorded settled motor targets, which hold the real neck
   at 15.0 deg (14.85 to 15.11), put the quasi-static twin at 9.9 / 14.5 / 18.4 deg
