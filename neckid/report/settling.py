@@ -61,7 +61,10 @@ the default, configs/twin/spring.yaml, is quasi-static), under one of two loops:
   (a tolerance of :data:`NEVER_SETTLE_DEG`) so that every run lasts the full
   segment, as a recorded one does.
 
-Validation only: nothing of the twin is fitted on the closed-loop files. The
+Validation only: nothing of the twin is fitted on the closed-loop files; what
+is fitted on them is the group's controller, from its own recorded input (the
+error) and output (the motor targets) alone (:mod:`neckid.report.loop_id`), never
+from the neck's response. The
 spring twin's statics come from held poses (:mod:`neckid.twin.calibrate`), its head
 dynamics, IMU lag and drive profile from the open-loop steps of
 data/humasoft/three-necks-step (:mod:`neckid.twin.step_fit`, configs/twin/spring-rocking.yaml).
@@ -110,13 +113,14 @@ as the group's software makes them, a unit read as a rad):
   (orientation 0 / 45 / 90) at 0 kg, 11.5 / 17.5 / 21.6 at 0.2 kg, 7.1 / 8.3 /
   12.2 at 0.4 kg, 6.9 / 7.9 / 11.7 at 0.6 kg, 5.7 / 6.8 / 10.7 at 0.8 kg and
   19.7 / 21.2 / 22.2 at 1 kg (the rocking twin's statics the same to 0.4 deg below
-  1 kg); read at 42.78 deg per unit, 6.7 to 16.1 deg below 1 kg. The recorded neck
+  1 kg); read at 42.78 deg per unit, 2.5 to 16.1 deg below 1 kg. The recorded neck
   bends further with payload (it needs 10.7 deg of commanded CC pose at 0.4 to
   1 kg, 12 to 21 deg at 0 to 0.2 kg); the twin bends less from 0 to 0.8 kg and
   then folds at 1 kg. The identified loop integrates the twin to 15 deg anyway,
   so its settling time follows its own plant gain and lag, nearly the same at
-  every payload (1.2 to 1.6 s), while the recorded ones spread 0.70 to 3.40 s
-  (and the 1 kg orientation 0 limit cycle).
+  every payload (quasi-static 1.22 to 1.56 s but 2.28 s at 0.8 kg orientation 0;
+  rocking 1.62 to 2.48 s), while the recorded ones spread 0.70 to 3.40 s (and the
+  1 kg orientation 0 limit cycle) with no order the twin shares.
 
 Under neckid's outer loop at the thesis gains (``--loop thesis``; the earlier figures):
 
