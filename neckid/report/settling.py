@@ -42,15 +42,29 @@ The orientation's reference is its final value (circular mean of the last
 
 The twin side (:func:`twin_segments`) starts every segment from a fresh
 simulator at rest in the straight pose, as each recorded segment starts near
-zero inclination, commands the target through the group's analytical IK
-(:func:`neckid.ik.analytical.analytical_ik`, which the outer loop corrects) and
-records the IMU for the segment's 5 s (with configs/twin/spring-rocking.yaml
-the twin's head rocks, :mod:`neckid.twin.dynamics`; the default, configs/twin/spring.yaml,
-is quasi-static); the loop's own settle test is switched
-off (a tolerance of :data:`NEVER_SETTLE_DEG`) so that every run lasts the full
-segment, as a recorded one does.
+zero inclination, and records the IMU for the segment's 5 s (with
+configs/twin/spring-rocking.yaml the twin's head rocks, :mod:`neckid.twin.dynamics`;
+the default, configs/twin/spring.yaml, is quasi-static), under one of two loops:
 
-Validation only: nothing of the twin is fitted on the closed-loop files. The
+* ``law`` given (``neckid settling --loop identified``, the default): the group's
+  law as its recorded controller signals show it (:mod:`neckid.report.loop_id`,
+  configs/control/spring-group-loop.yaml): u = C(z) e on the inclination error,
+  a PI with one more pole, every 20 ms from the first sample, the target
+  orientation, motor targets = CC IK (degrees / 42.78) + 0.1335 units, a unit a
+  rad (:class:`neckid.control.identify.LawLoop`). A segment whose error grows
+  past its first value by :data:`DIVERGE_MARGIN_DEG` is stopped and reported
+  "not settled (diverged at t)";
+* ``law`` None (``--loop thesis``): neckid's outer loop
+  (:class:`~neckid.control.outer_loop.OuterLoop`) at the thesis gains,
+  :data:`GROUP_LOOP`, correcting the spring's analytical IK
+  (:func:`neckid.ik.analytical.analytical_ik`), its settle test switched off
+  (a tolerance of :data:`NEVER_SETTLE_DEG`) so that every run lasts the full
+  segment, as a recorded one does.
+
+Validation only: nothing of the twin is fitted on the closed-loop files; what
+is fitted on them is the group's controller, from its own recorded input (the
+error) and output (the motor targets) alone (:mod:`neckid.report.loop_id`), never
+from the neck's response. The
 spring twin's statics come from held poses (:mod:`neckid.twin.calibrate`), its head
 dynamics, IMU lag and drive profile from the open-loop steps of
 data/humasoft/three-necks-step (:mod:`neckid.twin.step_fit`, configs/twin/spring-rocking.yaml).
@@ -64,6 +78,52 @@ Findings (band 1 deg, seed 0; the figures of ``neckid settling`` and of
   21 % overshoot from 0.4 kg on. The recorded closed loop shows no trace of the
   head's 7 to 11 Hz ringing that the open-loop steps show (standard deviation
   0.1 to 0.4 deg after 2 s below 1 kg);
+* the group's loop (:mod:`neckid.report.loop_id`, from the recorded controller
+  signals alone): u = C(z) e on the inclination error, C(z) = (0.3252 - 0.5278
+  z^-1 + 0.2110 z^-2) / ((1 - z^-1)(1 - 0.7493 z^-1)) every 20 ms from rest (first
+  gain 0.325, integral 1.67 /s; fit RMS 0.022 deg, held-out segments 0.036 worst;
+  the same law at every payload), the target orientation unchanged, no
+  feed-forward of the target: at 20 rad/s its gain is 0.331 against the thesis
+  FOPI's 3.57, about a tenth of the thesis gains;
+
+Under the identified law (``--loop identified``, the default; the motor targets
+as the group's software makes them, a unit read as a rad):
+
+* the quasi-static twin settles in 1.22 to 2.28 s at every payload (overshoot 4.6 to 6.8 %
+  below 1 kg, 17 % at 1 kg; recorded 1 to 21 %). Within 30 %: 8 of 18 segments
+  (orientation 9 of 18; per-payload medians 4 of 6, ratios 0.57 to 1.32). Ratios
+  twin / recorded at orientation 0 / 45 / 90: 0 kg 1.49 / 0.96 / 0.73, 0.2 kg
+  1.30 / 0.61 / 0.65, 0.4 kg 1.16 / 2.23 / 0.58, 0.6 kg 1.08 / 1.16 / 0.66, 0.8 kg
+  1.73 / 1.32 / 1.12; 1 kg: orientation 0 refused before its first reading (the
+  simulator: motor 2 at -12.3 rad along its path, past 8 rad; the recording
+  limit-cycles there, not settled either), 45 deg 1.10, 90 deg never settles (a
+  +-1 deg wander near the fold to the end; recorded 3.40 s). Under thesis gains
+  it was 7 of 18;
+* the rocking twin (configs/twin/spring-rocking.yaml) no longer oscillates
+  below 1 kg: overshoot 0.1 to 1.5 % (recorded 1 to 20 %), settling 1.62 to 2.48 s.
+  Within 30 %: 6 of 18 segments (orientation 6; per-payload medians 2 of 6, ratios
+  1.01 to 1.83). Ratios at orientation 0 / 45 / 90: 0 kg 2.04 / 1.28 / 0.98, 0.2 kg
+  1.80 / 0.80 / 0.86, 0.4 kg 1.62 / 3.17 / 0.75, 0.6 kg 1.47 / 1.85 / 0.90, 0.8 kg
+  1.70 / 1.83 / 1.54; at 1 kg all three are stopped as diverging at 0.60 / 0.50 /
+  0.58 s (the head falls past 35 deg: the slack-cable fold below, rocking). Under
+  the thesis gains it was 0 of the 12 run;
+* why, from the plant (:func:`twin_on_recorded_commands`, ``neckid settling
+  --plant-check``): the recorded settled motor targets, which hold the real neck
+  at 15.0 deg (14.85 to 15.11), put the quasi-static twin at 9.9 / 14.5 / 18.4 deg
+  (orientation 0 / 45 / 90) at 0 kg, 11.5 / 17.5 / 21.6 at 0.2 kg, 7.1 / 8.3 /
+  12.2 at 0.4 kg, 6.9 / 7.9 / 11.7 at 0.6 kg, 5.7 / 6.8 / 10.7 at 0.8 kg and
+  19.7 / 21.2 / 22.2 at 1 kg (the rocking twin's statics the same to 0.4 deg below
+  1 kg); read at 42.78 deg per unit, 2.5 to 16.1 deg below 1 kg. The recorded neck
+  bends further with payload (it needs 10.7 deg of commanded CC pose at 0.4 to
+  1 kg, 12 to 21 deg at 0 to 0.2 kg); the twin bends less from 0 to 0.8 kg and
+  then folds at 1 kg. The identified loop integrates the twin to 15 deg anyway,
+  so its settling time follows its own plant gain and lag, nearly the same at
+  every payload (quasi-static 1.22 to 1.56 s but 2.28 s at 0.8 kg orientation 0;
+  rocking 1.62 to 2.48 s), while the recorded ones spread 0.70 to 3.40 s (and the
+  1 kg orientation 0 limit cycle) with no order the twin shares.
+
+Under neckid's outer loop at the thesis gains (``--loop thesis``; the earlier figures):
+
 * the quasi-static twin (configs/twin/spring.yaml, the default: no dynamics, IMU
   0.5 s, drive 10 rad/s): 0.8 to 2.0 s, never an overshoot, nearly the same trace at
   every payload. With the fold fix below: within 30 % in 7 of 18 segments
@@ -93,14 +153,13 @@ Findings (band 1 deg, seed 0; the figures of ``neckid settling`` and of
   over with cable 2 at 64.6 N, past the 30 N limit. Within 30 %: 0 of the 12
   segments run (0 to 0.4 kg, and orientation 0 at 0.6 to 1 kg; the other six take
   tens of minutes each on the unstable oscillation and were not run to the end);
-* so the acceptance (every segment within 30 %) does not hold, for two named
-  reasons. (1) The loop: with the head's resonance that the open-loop steps show,
-  the project's loop at the thesis gains has no stability margin, while the
-  group's real loop is stable and slow (its motors move at 3 to 5 rad/s in the
-  closed-loop files against 34.5 rad/s in the step files): the group's effective
-  gain or output rate limit, which the files do not record, is not the thesis
-  gains as :class:`~neckid.control.outer_loop.OuterLoop` applies them. (2) The
-  statics at 1 kg: the twin's spring holds the head at 22.4 deg with all three
+* so the acceptance (every segment within 30 %) does not hold. (1) The loop,
+  now settled: the group's loop is about a tenth of the thesis gains and has no
+  feed-forward (the law above); under it the rocking twin no longer oscillates
+  below 1 kg. (2) The plant: under the group's own settled commands the twin's
+  statics are 0.5 to 9.3 deg off the recorded 15 deg at 0 to 0.8 kg and fold at
+  1 kg (the plant check above), and the twin's settling does not follow the
+  recorded spread over payloads and orientations. (3) The statics at 1 kg: the twin's spring holds the head at 22.4 deg with all three
   cables slack for IK commands of 15 to 25 deg (tilt stiffness 0.04 N m/rad near
   the fold), where the recorded 1 kg step rings at 6.35 Hz, i.e. K = I w^2 = 4.5
   N m/rad: the recorded neck stays on a taut cable, the twin's does not (the
@@ -131,7 +190,9 @@ from neckid.units import DEG2RAD, RAD2DEG
 
 __all__ = [
     "CLOSED_LOOP_GLOB",
+    "DIVERGE_MARGIN_DEG",
     "FINAL_WINDOW_S",
+    "GROUP_LAW_CONFIG",
     "GROUP_LOOP",
     "INCLINATION_BAND_DEG",
     "NEVER_SETTLE_DEG",
@@ -147,6 +208,7 @@ __all__ = [
     "segment_settling",
     "settling_time",
     "summarise",
+    "twin_on_recorded_commands",
     "twin_segments",
     "twin_settling",
     "write_settling_report",
@@ -162,11 +224,19 @@ FINAL_WINDOW_S = 1.0
 RATIO_TOLERANCE = 0.30
 #: A settle tolerance the IMU's noise never meets: the loop then runs its whole timeout.
 NEVER_SETTLE_DEG = 1e-9
+#: The early stop of a twin segment under the identified law: the inclination error
+#: past its first value by this much (35 deg of inclination on a 15 deg step, where the
+#: recordings peak at 18 deg), deg.
+DIVERGE_MARGIN_DEG = 5.0
+#: The group's law identified from the recorded controller signals (neckid.report.loop_id),
+#: under the configs folder.
+GROUP_LAW_CONFIG = "control/spring-group-loop.yaml"
 #: The closed-loop recordings under a data folder (data/humasoft).
 CLOSED_LOOP_GLOB = "spring-closed-loop/frontier_test_*gr.csv"
 
-#: The group's loop as the recordings show it (module docstring): thesis gains, a
-#: 20 ms period, engaged from the first sample, run for the recorded 5 s segment.
+#: ``--loop thesis``: neckid's outer loop at the thesis gains with the recordings'
+#: timing (module docstring): a 20 ms period, engaged from the first sample, run for
+#: the recorded 5 s segment. (The group's own law is the identified one.)
 GROUP_LOOP = OuterLoopConfig(period_s=0.02, engage_after_s=0.0, timeout_s=5.0, correction_max_deg=8.0,
                              settle_tolerance_deg=NEVER_SETTLE_DEG, settle_hold_s=0.5)
 
@@ -272,12 +342,15 @@ def segment_settling(seg: Segment, band_deg: float = INCLINATION_BAND_DEG) -> di
     t, inc, ori = seg.time_s, seg.inclination_deg, seg.orientation_deg
     ori_final = final_value(t, ori, period=360.0)
     peak = float(np.max(inc))
+    if seg.note.startswith("not settled"):  # stopped early as diverging: its trace ends outside the band
+        row = {**row, "inclination_settling_s": float("nan"), "orientation_settling_s": float("nan")}
     return {**row,
             "inclination_settling_s": settling_time(t, inc, seg.inclination_target_deg, band_deg,
                                                     min_hold_s=FINAL_WINDOW_S),
             "orientation_settling_s": settling_time(
                 t, ori, ori_final, orientation_band_deg(band_deg, seg.inclination_target_deg), period=360.0,
                 min_hold_s=FINAL_WINDOW_S),
+            **row,
             "final_inclination_deg": final_value(t, inc),
             "final_orientation_deg": ori_final,
             "orientation_offset_deg": float(_wrapped(np.array(ori_final - seg.orientation_target_deg), 360.0)),
@@ -366,10 +439,36 @@ class _TracedPlant:
         return imu
 
 
+def _law_segments(neck, payload_kg: float, targets_deg, law, segment_s: float,
+                  diverge_margin_deg: float) -> list[Segment]:
+    """:func:`twin_segments` under an identified law (:class:`neckid.control.identify.LawLoop`),
+    commanded through the CC IK of the neck's geometry, the group's IK (:mod:`neckid.report.loop_id`)."""
+    from neckid.control.identify import LawLoop
+    from neckid.ik.analytical import ConstantCurvatureIK
+
+    loop = LawLoop(ConstantCurvatureIK(neck.geometry), law, diverge_margin_deg=diverge_margin_deg)
+    out = []
+    for k, (inc, ori) in enumerate(targets_deg):
+        sim = neck.simulator(payload_kg=payload_kg)
+        try:
+            run = loop.run(sim, float(inc), float(ori), segment_s)
+        except InputError as exc:  # the target's first command refused before any reading
+            out.append(Segment(f"twin {neck.geometry.name}", float(payload_kg), k, float(inc), float(ori),
+                               np.zeros(0), np.zeros(0), np.zeros(0), note=f"refused at 0.00 s: {exc}"))
+            continue
+        note = run.refused
+        if math.isfinite(run.diverged_at_s):
+            note = f"not settled (diverged at {run.diverged_at_s:.2f} s: error past the first by {diverge_margin_deg:g} deg)"
+        out.append(Segment(f"twin {neck.geometry.name}", float(payload_kg), k, float(inc), float(ori),
+                           run.time_s, run.inclination_deg, run.orientation_deg, note=note))
+    return out
+
+
 def twin_segments(payload_kg: float, *, targets_deg: Sequence[tuple[float, float]] = ((15.0, 0.0), (15.0, 45.0),
                                                                                       (15.0, 90.0)),
                   geometry="spring", twin_config=None, loop_config: OuterLoopConfig = GROUP_LOOP,
-                  ik=None, segment_s: float = 5.0, seed: int = 0) -> list[Segment]:
+                  ik=None, segment_s: float = 5.0, seed: int = 0, law=None,
+                  diverge_margin_deg: float = DIVERGE_MARGIN_DEG) -> list[Segment]:
     """The twin's closed-loop steps: one fresh simulator at rest per target (module docstring).
 
     Args:
@@ -378,8 +477,11 @@ def twin_segments(payload_kg: float, *, targets_deg: Sequence[tuple[float, float
         twin_config: a :class:`neckid.twin.TwinConfig` (None: configs/twin/<neck>.yaml).
         loop_config: the outer loop; its ``timeout_s`` is set to ``segment_s`` and its
             settle test switched off, so each run lasts the segment.
-        ik: the IK the loop corrects (default: the neck's analytical IK, the group's).
+        ik: the IK the loop corrects (default: the neck's analytical IK).
         seed: the twin's seed (manufacturing offsets, IMU noise).
+        law: an :class:`neckid.control.identify.IdentifiedLaw`: run it instead of the
+            outer loop (``loop_config`` and ``ik`` unused), through the CC IK, with the
+            early stop of ``diverge_margin_deg`` (a segment stopped there is "not settled").
 
     A target or a correction the twin refuses (a cable past its tension limit)
     ends that segment: it keeps its samples up to the refusal, ``note`` says when
@@ -389,6 +491,8 @@ def twin_segments(payload_kg: float, *, targets_deg: Sequence[tuple[float, float
     from neckid.twin import VirtualNeck
 
     neck = VirtualNeck(geometry, config=twin_config, seed=seed)
+    if law is not None:
+        return _law_segments(neck, payload_kg, targets_deg, law, segment_s, diverge_margin_deg)
     ik = ik if ik is not None else analytical_ik(neck.geometry)
     hold = min(loop_config.settle_hold_s, 0.5 * segment_s)
     cfg = replace(loop_config, timeout_s=float(segment_s), settle_hold_s=hold, settle_tolerance_deg=NEVER_SETTLE_DEG)
@@ -482,8 +586,9 @@ def _markdown(table: pd.DataFrame, summary: dict[str, Any], info: dict[str, Any]
               " rec overshoot % | twin overshoot % |"),
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for _, r in table.iterrows():
-        refused = str(r.get("note", "")).startswith("refused")
-        twin_inc = "refused" if refused else f(r["inclination_settling_s_twin"])
+        note = str(r.get("note", ""))
+        twin_inc = ("refused" if note.startswith("refused") else
+                    "diverged" if note.startswith("not settled") else f(r["inclination_settling_s_twin"]))
         lines.append(f"| {r['payload_kg']:g} | {r['orientation_target_deg']:g} | "
                      f"{f(r['inclination_settling_s_recorded'])} | {twin_inc} | "
                      f"{f(r['inclination_ratio'])} | {f(r['orientation_settling_s_recorded'])} | "
@@ -496,6 +601,15 @@ def _markdown(table: pd.DataFrame, summary: dict[str, Any], info: dict[str, Any]
     lines += ["", (f"Inclination within {100 * summary['tolerance']:.0f} %: {summary['inclination_within']} of "
                    f"{summary['segments']} segments; orientation: {summary['orientation_within']}; per-payload "
                    f"medians: {summary['payloads_within']} of {len(summary['per_payload'])}."), ""]
+    if info.get("loop_kind") == "identified":
+        law = info["loop"]
+        lines += [(f"Loop: the group's law identified from the recorded controller signals "
+                   f"({law['structure']}, b = {', '.join(f'{x:.4f}' for x in law['b'])}, a = {law['a']:.4f}, "
+                   f"every {law['period_s']:g} s; {law['rad_per_unit']:.4f} rad per control unit); a twin segment "
+                   f"whose error grows {info.get('diverge_margin_deg', DIVERGE_MARGIN_DEG):g} deg past its first is "
+                   "stopped (diverged)."), ""]
+    elif info.get("loop_kind") == "thesis":
+        lines += ["Loop: neckid's outer loop at the thesis gains (kp 2.99, ki 22.744, lambda 0.9), 20 ms.", ""]
     lag = info.get("recorded_imu_lag")
     if lag:
         best = lag["best_tau_s"]
@@ -609,3 +723,44 @@ def imu_lag_fit(data_dir: str | os.PathLike, taus_s: Sequence[float] = (0.0, 0.0
     return {"taus_s": list(map(float, taus_s)), "rms_deg": dict(zip(map(float, taus_s), map(float, rms))),
             "best_tau_s": float(taus_s[int(np.argmin(rms))]), "best_per_segment_s": best_per,
             "window_s": window_s}
+
+
+def twin_on_recorded_commands(data_dir: str | os.PathLike, *, rad_per_unit: float = 1.0, twin_config=None,
+                              geometry="spring", seed: int = 0, hold_s: float = 3.0,
+                              payloads_kg: Sequence[float] | None = None) -> pd.DataFrame:
+    """The twin's statics under the recorded settled motor targets (a plant check).
+
+    Per recorded segment the mean ``control_signal_m*`` over its last
+    :data:`FINAL_WINDOW_S` (the settled command, read at ``rad_per_unit`` rad per
+    unit) is sent open loop to a fresh twin at the segment's payload; after
+    ``hold_s`` its IMU inclination is set against the recorded final one. Only the
+    controller's recorded output enters, so the difference is the twin's plant
+    (statics, payload), not the loop.
+
+    Returns one row per segment: payload, segment, recorded and twin final
+    inclination (deg, NaN where the twin refuses the command, ``note`` says why).
+    """
+    from neckid.kinematics.imu import pose_from_quaternion
+    from neckid.report.loop_id import controller_segments
+    from neckid.twin import VirtualNeck
+
+    neck = VirtualNeck(geometry, config=twin_config, seed=seed)
+    rows = []
+    for s in controller_segments(data_dir):
+        if payloads_kg is not None and not any(abs(s.payload_kg - p) < 1e-9 for p in payloads_kg):
+            continue
+        n_last = max(1, round(FINAL_WINDOW_S / 0.02))
+        theta = s.control_signal[-n_last:].mean(axis=0) * rad_per_unit
+        rec = float(np.mean(s.inclination_target_deg - s.error_deg[-n_last:]))
+        sim = neck.simulator(payload_kg=s.payload_kg)
+        note, twin = "", float("nan")
+        try:
+            sim.command(theta)
+            sim.advance(hold_s)
+            a, _ = pose_from_quaternion(sim.read_imu().quaternion_xyzw)
+            twin = float(a) * RAD2DEG
+        except InputError as exc:
+            note = f"refused: {exc}"
+        rows.append({"payload_kg": s.payload_kg, "segment": s.index, "orientation_target_deg": s.orientation_target_deg,
+                     "recorded_final_inclination_deg": rec, "twin_inclination_deg": twin, "note": note})
+    return pd.DataFrame(rows)
