@@ -153,18 +153,20 @@ def run(args) -> int:
 
 def _identify(args) -> int:
     """--identify-loop: fit the group's law and write it (neckid/report/loop_id.py)."""
+    from neckid.outputs import output_file
     from neckid.report.loop_id import identify_group_loop, write_identified_law
 
     dest = Path(args.identify_loop)
     if dest.suffix not in (".yaml", ".yml"):
         raise InputError(f"--identify-loop {str(dest)!r}: expected a .yaml file")
-    if dest.exists() and not args.force:
-        raise InputError(f"--identify-loop {str(dest)!r}: exists; give --force to replace it")
     if not Path(args.data).is_dir():
         raise InputError(f"--data {args.data!r}: not a folder (the HumaSoft recordings, data/humasoft "
                          "in a clone of neckid)")
-    result = identify_group_loop(args.data)
-    write_identified_law(dest, result, f"neckid settling --data {args.data} --identify-loop {dest} --force")
+    # the project's one-file output: an existing file refused unless --force, a missing
+    # folder named, the law written to a temporary sibling and renamed (never half a file)
+    with output_file(dest, command="neckid settling", force=args.force, option="--identify-loop") as tmp:
+        result = identify_group_loop(args.data)
+        write_identified_law(tmp, result, f"neckid settling --data {args.data} --identify-loop {dest} --force")
     pooled, thesis = result["pooled"], result["thesis"]
     summary = {"law": result["law"].as_dict(), "rms_deg": pooled["rms_deg"],
                "held_out_rms_deg_max": pooled["held_out_rms_deg_max"],
