@@ -3,13 +3,12 @@ plain forward pass of the unfolded net, without torch."""
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 import pytest
+from serving_helpers import random_learned
 
 from neckid.errors import InputError
-from neckid.ik.encoding import ENCODINGS, encode_pose, encoded_names
+from neckid.ik.encoding import ENCODINGS, encode_pose
 from neckid.ik.learned import LearnedIK
 from neckid.ik.mlp import mlp_forward
 from neckid.necks import get_neck
@@ -18,20 +17,7 @@ from neckid.necks.limits import validate_motor_angles
 THESIS = get_neck("thesis-soft")
 
 
-def _learned(encoding, payload, activation="logistic", seed=0, **kwargs):
-    """A LearnedIK of random weights and scaling (a trained net is not needed to test serving)."""
-    rng = np.random.default_rng(seed)
-    inputs = ["inclination_deg", "orientation_deg"] + (["payload_kg"] if payload else [])
-    k = len(encoded_names(inputs, encoding))
-    sizes = [k, 50, 50, 50, 3]
-    ws = [rng.normal(0, 1.5 / np.sqrt(a), (a, b)) for a, b in itertools.pairwise(sizes)]
-    bs = [rng.normal(0, 0.5, b) for b in sizes[1:]]
-    scaling = {"x_mean": rng.normal(0, 5, k), "x_scale": rng.uniform(1, 30, k),
-               "y_mean": rng.normal(0, 0.3, 3), "y_scale": rng.uniform(0.1, 0.5, 3)}
-    arch = {"direction": "inverse", "inputs": inputs, "orientation_encoding": encoding,
-            "activation": activation, "hidden": sizes[1:-1]}
-    ik = LearnedIK(arch, ws, bs, scaling, THESIS, "0" * 64, **kwargs)
-    return ik, (ws, bs, scaling, arch)
+_learned = random_learned
 
 
 def _oracle(parts, inc, ori, pay):

@@ -14,11 +14,12 @@ import math
 
 import numpy as np
 import pytest
+from serving_helpers import random_learned
 
 from neckid.errors import InputError
 from neckid.ik import ConstantCurvatureIK
 from neckid.ik.base import validate_pose, validate_poses
-from neckid.ik.encoding import ENCODINGS, encoded_names, pose_features_rad
+from neckid.ik.encoding import ENCODINGS, pose_features_rad
 from neckid.ik.learned import LearnedIK
 from neckid.ik.mlp import CompiledMLP, mlp_forward
 from neckid.necks import get_neck
@@ -31,17 +32,7 @@ PMAX = THESIS.limits.payload_max_kg
 
 def _learned(encoding: str, payload: bool, seed: int = 0) -> LearnedIK:
     """A LearnedIK of random weights (serving needs no trained net), logistic (50, 50, 50)."""
-    rng = np.random.default_rng(seed)
-    inputs = ["inclination_deg", "orientation_deg"] + (["payload_kg"] if payload else [])
-    k = len(encoded_names(inputs, encoding))
-    sizes = [k, 50, 50, 50, 3]
-    ws = [rng.normal(0, 1.5 / np.sqrt(a), (a, b)) for a, b in itertools.pairwise(sizes)]
-    bs = [rng.normal(0, 0.5, b) for b in sizes[1:]]
-    scaling = {"x_mean": rng.normal(0, 5, k), "x_scale": rng.uniform(1, 30, k),
-               "y_mean": rng.normal(0, 0.3, 3), "y_scale": rng.uniform(0.1, 0.5, 3)}
-    arch = {"direction": "inverse", "inputs": inputs, "orientation_encoding": encoding,
-            "activation": "logistic", "hidden": sizes[1:-1]}
-    return LearnedIK(arch, ws, bs, scaling, THESIS, "0" * 64)
+    return random_learned(encoding, payload, seed=seed)[0]
 
 
 def _edge_poses(n: int, seed: int = 3) -> list[tuple]:
