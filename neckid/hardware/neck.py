@@ -234,7 +234,7 @@ class CanNeck:
             try:
                 if self.mode == "pp":
                     d.set_profile(max(sh, 1e-3) * self.config.profile_velocity_rad_s,
-                                  max(sh, 1e-3) * self.config.profile_acceleration_rad_s2)
+                                  self._pp_acceleration(d, sh))
                 else:  # csp: a health check per move, the error register must be clear
                     reg = d.read_error_register()
                     if reg:
@@ -248,6 +248,24 @@ class CanNeck:
             self._pp_phase = 0
         else:
             self._goal = target.copy()
+
+    def _pp_acceleration(self, drive: IposDrive, share: float) -> float:
+        """The profile acceleration (0x6083) of ``drive``'s next pp move, rad/s^2.
+
+        From rest (statusword "target reached"), its share of the move, as the
+        velocity, so the three arrive together. A drive still moving keeps the full
+        acceleration: the drive brakes with 0x6083 too, so a lower one on a new
+        set-point taken in motion (the outer loop's corrections) stretches its
+        stopping distance, v^2 / (2 a), past the target: at 10 rad/s and the 5 %
+        share of a small correction, 3 rad/s^2 stops after 17 rad, far beyond the
+        position limit. With an acceleration never lowered while it moves, the
+        drive stops no later than its last target would have had it (within the
+        limits, as every target), and then turns to the new one.
+        """
+        full = self.config.profile_acceleration_rad_s2
+        if drive.statusword & SW_TARGET_REACHED:
+            return max(share, 1e-3) * full
+        return full
 
     def advance(self, duration_s: float) -> None:
         """Run the bus for ``duration_s`` (whole SYNC periods)."""
