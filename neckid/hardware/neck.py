@@ -22,8 +22,14 @@ Safety. Every set-point passes, before it is sent: finite and within the neck's
 limits (:func:`neckid.necks.limits.validate_motor_angles`) and, streamed, the
 rate limit ``geometry.limits.motor_velocity_max_rad_s`` times the SYNC period.
 The poses were checked by the IK (workspace) and, strict, by its training
-domain. Any fault (an EMCY, a lost heartbeat, missing TPDOs, an SDO abort or
-timeout, bus error frames, a silent IMU, a refused target) quick-stops all
+domain. A pp move taken while a drive still moves keeps that drive's full
+acceleration, so no drive brakes past its last target (see
+:meth:`CanNeck._pp_acceleration`). A motor past its position limit anyway (a
+position loop overshooting a target near it) is a fault of its own: the drive's
+software limit (0x607D) trips it, and the host names the motor, the position and
+the limit. Any fault (an EMCY, a lost heartbeat, missing TPDOs, an SDO abort or
+timeout, bus error frames, a silent IMU, a refused target, a motor past its
+limit) quick-stops all
 three drives in the next SYNC period, disables them, puts them in NMT
 PRE-OPERATIONAL, and raises :class:`HardwareFault`; no set-point follows it.
 Leaving the ``with`` block (Ctrl-C included) shuts down the same way.
@@ -160,6 +166,8 @@ class CanNeck:
                        for nid in self.config.node_ids]
         self.cycles = 0
         self._cpr = counts_per_rad(self.config)
+        # The drives' software position limit 0x607D, counts (as IposDrive.configure writes it).
+        self._limit_counts = int(rad_to_counts(self.limits.motor_position_max_rad, self.config))
         self._setpoint = np.zeros(3)          # last set-point sent (rad)
         self._goal = np.zeros(3)              # csp: where the stream is heading
         self._stream_v = 0.0                  # csp: progress speed along the move (rad/s of the lead axis)
@@ -466,6 +474,14 @@ class CanNeck:
             self._faults.append(Fault("bus-error", None, t,
                                       f"{self._errors.count - self._errors_seen} error frames in one SYNC period"))
         self._errors_seen = self._errors.count
+        lim = self.limits.motor_position_max_rad
+        for i, d in enumerate(self.drives):
+            # The drive faults on its own software limit (0x607D, in counts); the host
+            # names the motor, its position and the limit (an EMCY carries neither).
+            if abs(d.position_counts) > self._limit_counts:
+                self._faults.append(Fault("position-limit", d.node_id, t,
+                                          f"motor {i + 1} at {d.position_rad:.4f} rad: past the neck's "
+                                          f"position limit of +-{lim} rad"))
         if self.imu is not None:
             age = t + self._imu_offset - self._imu_time_s()
             if age > cfg.imu_timeout_s:

@@ -20,8 +20,10 @@ host scales them per move so that the three axes arrive together.
 The CiA 402 state machine is the standard one (CiA 402-2 Figure 4) as the iPOS
 implements it, with two simplifications: QUICK STOP ACTIVE stays until the host
 disables the voltage (quick stop option code 6: stop, then stay), and a software
-position limit, like an over-current or a following error, puts the drive in
-FAULT (the motor is held, then unpowered) until the host resets it.
+position limit (0x607D: a target beyond it, or the motor itself past it after a
+SYNC period), like an over-current or a following error, puts the drive in FAULT
+(the motor is held, at the nearest position within the limits, then unpowered)
+until the host resets it.
 """
 
 from __future__ import annotations
@@ -131,8 +133,15 @@ class TwinAxes:
 
     def hold(self) -> None:
         """All axes hold where they are (their target becomes their position)."""
-        self._targets = np.array(self._read[0], float)
+        self._targets = np.array([self._within(x) for x in self._read[0]], float)
         self._dirty = True
+
+    def _within(self, rad: float) -> float:
+        """A position to hold, within the neck's position limit: a motor a fault found
+        past it (the drive's software limit) is held at the limit, the nearest target
+        the twin takes (it refuses any other, as every command)."""
+        lim = self.sim.neck.geometry.limits.motor_position_max_rad
+        return min(max(rad, -lim), lim)
 
 
 class _TwinAxis:
@@ -146,7 +155,7 @@ class _TwinAxis:
         self._g.sim.axes[self.index].set_profile(velocity_rad_s, acceleration_rad_s2)
 
     def reset(self) -> None:
-        self._g._set(self.index, self._g._read[0][self.index])
+        self._g._set(self.index, self._g._within(self._g._read[0][self.index]))
 
     @property
     def target_rad(self) -> float:
@@ -406,16 +415,26 @@ class SimulatedIpos:
                 self.axis.set_target(target / self._cpr)
                 self.set_point_ack = True
 
-    def _within_limits(self, t_s: float, target: int) -> bool:
+    def _within_limits(self, t_s: float, counts: int) -> bool:
+        """``counts`` (a target, or the position actual) within the software position
+        limits 0x607D; beyond them the drive faults (EMCY 0xFF06 / 0xFF07)."""
         lo = int(self._get(OBJ["software_limit"], 1))
         hi = int(self._get(OBJ["software_limit"], 2))
-        if target > hi:
+        if counts > hi:
             self.fault(t_s, EMCY_SOFT_LIMIT_POSITIVE, ERR_REG_GENERIC | ERR_REG_PROFILE)
             return False
-        if target < lo:
+        if counts < lo:
             self.fault(t_s, EMCY_SOFT_LIMIT_NEGATIVE, ERR_REG_GENERIC | ERR_REG_PROFILE)
             return False
         return True
+
+    def check_position(self, t_s: float) -> None:
+        """The software position limit on the motor itself, after the neck advanced:
+        a powered motor past 0x607D (a position loop that overshoots a target near the
+        limit, a motor back-driven by its cable) puts the drive in FAULT, as the
+        iPOS's software limits do; it stays there until the host resets it."""
+        if self.node.nmt.state == "OPERATIONAL" and self.state in ("OPERATION ENABLED", "QUICK STOP ACTIVE"):
+            self._within_limits(t_s, int(round(self.axis.position_rad * self._cpr)))
 
     def report(self, t_s: float) -> None:
         """After the neck advanced: heartbeat when due, then the TPDOs (last, so
@@ -545,6 +564,8 @@ class VirtualRig:
             self.syncs += 1
             t = self.time_s
             self._inject(t)
+            for d in self.drives:
+                d.check_position(t)
             for d in self.drives:
                 d.report(t)
 

@@ -11,6 +11,9 @@ manufacturing offsets) and offers the two ways to run it:
 
 from __future__ import annotations
 
+import sys
+from dataclasses import replace
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -53,8 +56,13 @@ class VirtualNeck:
                warm_start: SettleResult | tuple[np.ndarray, np.ndarray] | None = None,
                keep_shape: bool = False, check_tension: bool = True,
                free_length_offsets_m: np.ndarray | None = None,
-               tip_moment_n_m: np.ndarray | None = None) -> SettleResult:
+               tip_moment_n_m: np.ndarray | None = None, within_limits: bool = True) -> SettleResult:
         """Settled pose for motor angles (3,) or (n, 3), rad, and payloads (scalar or (n,)), kg.
+
+        ``within_limits`` False: the angles are where the motors are, not a command
+        (the simulator's own motion, which a motor past the drives' software limit
+        may leave beyond the position limit until its drive faults); only their
+        shape and finiteness are checked then.
 
         Raises:
             InputError: NaN/inf, an angle beyond the neck's position limit
@@ -64,6 +72,10 @@ class VirtualNeck:
                 ``geometry.limits.payload_max_kg``.
         """
         limits = self.geometry.limits
+        if not within_limits:
+            # The one check with the position limit lifted (the motion is physical); the
+            # largest float keeps NaN and inf refused.
+            limits = replace(limits, motor_position_max_rad=sys.float_info.max)
         theta_rad = validate_motor_angles(motor_angles_rad, limits)
         pay = validate_payload(payload_kg, theta_rad.shape[0], limits.payload_max_kg)
         ws = None

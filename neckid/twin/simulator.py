@@ -154,8 +154,11 @@ class NeckSimulator:
             n = theta_rad.shape[0]
             ws = (np.broadcast_to(warm.base_force_n[-1:], (n, 3)),
                   np.broadcast_to(warm.base_moment_n_m[-1:], (n, 3)))
+        # The motors' own angles (or a command validated before): a motor a fault found
+        # past the position limit is still simulated there (the drives' software limit
+        # stops it, neckid.hardware.simulated).
         return self.neck.settle(theta_rad, np.full(theta_rad.shape[0], p), warm_start=ws,
-                                check_tension=check, free_length_offsets_m=offsets)
+                                check_tension=check, free_length_offsets_m=offsets, within_limits=False)
 
     def _warm(self, theta_rad: np.ndarray):
         """Warm start for the statics at angles (n, 3): the base wrench interpolated
