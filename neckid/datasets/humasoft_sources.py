@@ -20,7 +20,8 @@ repeats every number):
   ``motor_target*`` columns, which are the group's IK output in degrees: over the
   settled rows, the least-squares gain from target to encoder is 0.97 to 1.01
   per file (:func:`target_gain`); any other unit would show as a gain far from 1.
-* closed loop: there is no motor target (the outer IMU loop drives the motors),
+* closed loop: there is no ``target_motor*`` column (the outer IMU loop drives
+  the motors; its targets, ``control_signal_m*``, are in the unit in question),
   but every row carries ``kinematics_inclination/orientation``, the group's
   forward kinematics *of these encoders*. In the open-loop files that column is a
   smooth function of the encoders in degrees: a quadratic in the differential
@@ -28,15 +29,27 @@ repeats every number):
   the closed-loop encoders times a factor s, it reproduces their own kinematics
   column to 0.005 to 0.02 deg RMS at s = 42.76 to 42.89 (per file), and misses it
   by 11 to 17 deg RMS at s = 1 (degrees) and by 3.8 to 5.9 deg RMS at s = 57.30
-  (radians). So the closed-loop encoders are neither degrees nor plain radians:
-  they are radians times 0.747 (s / 57.30), the values near 2 of
-  data/humasoft/README.md; :data:`CLOSED_LOOP_DEG_PER_UNIT` is the fit over all six
-  files. The two files that fit slightly off (0 g: 42.83, 200 g: 42.89) are also
-  the ones the per-source consistency report (:mod:`neckid.report.realdata_lopo`)
-  flags.
+  (radians). So the group's kinematics read one closed-loop encoder unit as
+  42.78 deg, i.e. 0.7466 rad (s / 57.30): a reading times 0.7466 is radians in
+  those kinematics (the values near 2 of data/humasoft/README.md are about
+  1.5 rad); :data:`CLOSED_LOOP_DEG_PER_UNIT` is the fit over all six files. The
+  two files that fit slightly off (0 g: 42.83, 200 g: 42.89) are also the ones
+  the per-source consistency report (:mod:`neckid.report.realdata_lopo`) flags.
+  The encoders are in the unit of the controller's ``control_signal_m*``
+  targets (they follow them: per motor, encoder = g x signal + o with g 0.95 to
+  1.08 over all rows, median difference within 0.002 units), the unit
+  :mod:`neckid.report.loop_id` calls a control unit.
 
-The closed-loop files record no motor targets, so their ``cmd_theta*_rad`` are the
-(converted) encoder readings, as the importer's manifest says.
+What one unit is at the motor shaft the files do not say: 42.78 deg is the unit
+of the group's kinematics, and :mod:`neckid.report.loop_id` weighs it against
+1 rad by the plant gain (neither reading fits every payload; its identified law
+takes 1 rad, ``DRIVE_RAD_PER_UNIT``). This module reads the encoders at 42.78 deg
+per unit, the reading under which each row's motor angles and its own
+kinematics column agree, as they do in the open-loop files.
+
+The closed-loop files record no pose-by-pose motor targets (the controller's change
+every 20 ms), so their ``cmd_theta*_rad`` are the (converted) encoder readings, as
+the importer's manifest says.
 """
 
 from __future__ import annotations
@@ -60,8 +73,10 @@ __all__ = ["KINDS", "CLOSED_LOOP_DEG_PER_UNIT", "SETTLE_S", "source_kind", "fit_
 #: (the importer's own rules apply: degrees, 0.5 s window).
 KINDS = ("open-loop", "closed-loop", "step", "other")
 
-#: Degrees of motor output shaft per closed-loop encoder unit: the least-squares
-#: fit of :func:`closed_loop_scale` over the six closed-loop files (module docstring).
+#: Degrees per closed-loop encoder unit in the group's kinematics (0.7466 rad): the
+#: least-squares fit of :func:`closed_loop_scale` over the six closed-loop files; the
+#: degrees of motor output shaft neckid reads them as (module docstring: the unit at
+#: the shaft itself is not settled by the files).
 CLOSED_LOOP_DEG_PER_UNIT = 42.78
 
 #: Rows earlier than this after their pose's command are the transient (seconds):
@@ -195,8 +210,8 @@ def read_source(path: str | os.PathLike, *, payload_kg: float | None = None,
                 encoder_unit=("deg of the motor output shaft (gain from the motor targets ~1)"
                               if kind in ("open-loop", "step") else
                               "deg (assumed: no signature of a known kind)" if kind == "other" else
-                              f"{scale:g} deg per unit (radians x {scale * DEG2RAD:.3f}), fitted "
-                              "against the file's own kinematics_* columns"))
+                              f"{scale:g} deg ({scale * DEG2RAD:.4f} rad) per unit, the group's "
+                              "kinematics' reading, fitted against the file's own kinematics_* columns"))
     if scale != 1.0:
         cols = [*MOTOR_COLUMNS, *CMD_MOTOR_COLUMNS]
         frame[cols] = frame[cols] * scale
