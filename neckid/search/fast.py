@@ -235,6 +235,36 @@ class _Stack:
         return [t[:, o:o + b].view(-1, 1, b) for o, b in self._b_at]
 
 
+#: torch's Adam step count at which its bias corrections 1 - beta^t are exactly 1 in
+#: float64 (beta^(2^40) underflows to 0 for every beta < 1 - 1e-10)
+NO_CORRECTION = 2.0 ** 40
+
+
+def _adam_step(P: torch.Tensor, GR: torch.Tensor, moments: list[torch.Tensor], count: torch.Tensor,
+               step: float, b1: float, b2: float, eps: float) -> None:
+    """scikit-learn's Adam update of the whole stack, in one fused pass (``AdamOptimizer``):
+
+        m = b1 m + (1 - b1) g,  v = b2 v + (1 - b2) g^2,
+        p -= step * m / (sqrt(v) + eps),  step = lr sqrt(1 - b2^t) / (1 - b1^t).
+
+    ``torch._fused_adam_`` computes p -= (lr / bc1) m / (sqrt(v) / sqrt(bc2) + eps) with
+    bc = 1 - beta^t from its step counter. The two differ only in where epsilon meets the
+    bias correction: scikit-learn's step equals torch's with eps_t = eps / sqrt(bc2),
+    since lr sqrt(bc2) / bc1 * m / (sqrt(v) + eps) = (lr / bc1) m / (sqrt(v) / sqrt(bc2)
+    + eps / sqrt(bc2)). Simpler and exact: hold torch's counter at
+    :data:`NO_CORRECTION`, where bc1 = bc2 = 1 exactly, and pass scikit-learn's step
+    size as the rate (``count`` holds the constant, a float32 scalar tensor, as torch's
+    optimizers keep their step counts): the kernel then computes scikit-learn's formula term for term
+    (its first moment as a lerp, m + (1 - b1) (g - m): the same value to rounding).
+    One pass instead of the seven of mul_/add_/mul_/addcmul_/sqrt/add_/addcdiv_.
+    """
+    import torch
+
+    M, V = moments
+    torch._fused_adam_([P], [GR], [M], [V], [], [count], lr=step, beta1=b1,
+                       beta2=b2, weight_decay=0.0, eps=eps, amsgrad=False, maximize=False)
+
+
 def constant_twins(jobs: Sequence[FitJob]) -> dict[int, int]:
     """``{j: a}``: sgd job ``j`` with ``learning_rate="constant"`` whose fit is a prefix of
     job ``a``'s, the same spec and rows with ``learning_rate="adaptive"``.
@@ -361,6 +391,7 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
         b1, b2, eps = spec0.beta_1, spec0.beta_2, spec0.epsilon
         moments = [torch.zeros_like(P), torch.zeros_like(P)]
         step_t = 0
+        step_count = torch.tensor(NO_CORRECTION)
     else:
         mom, nesterov = spec0.momentum, spec0.nesterovs_momentum
         moments = [torch.zeros_like(P)]
@@ -371,20 +402,31 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
     act_ = {"logistic": torch.Tensor.sigmoid_, "tanh": torch.Tensor.tanh_,
             "relu": torch.Tensor.relu_, "identity": None}[activation]
 
-    def column(values: np.ndarray) -> torch.Tensor:
-        return torch.tensor(values[alive], dtype=dtype).view(-1, 1)
+    sizes = sorted({e - s for s, e in batches})
+
+    def scales() -> None:
+        """Per network and batch size: the factor c on the output error and c * alpha on
+        the weights, so that the backward pass writes c * gradient (the gradient is
+        linear in the output error): c = 1 / batch for adam, c = -lr / batch for sgd,
+        whose update needs -lr * gradient (its velocity carries the rate)."""
+        nonlocal scale, decay
+        rate = np.ones(len(alive)) if solver == "adam" else -lr[alive]
+        scale = {nb: torch.tensor(rate / nb, dtype=dtype).view(-1, 1, 1) for nb in sizes}
+        decay = {nb: torch.tensor(rate * alpha[alive] / nb, dtype=dtype).view(-1, 1) for nb in sizes}
 
     def settle() -> None:
-        """Views and per-network columns of the rows alive now."""
-        nonlocal W, B, GW, GB, decay, lr_col
+        """Views and per-network columns of the rows alive now (built once here, not per
+        step: a view costs about as much Python time as a small layer's arithmetic)."""
+        nonlocal W, B, GW, GB, WT, Pw, GRw
         W, B, GW, GB = layout.W(P), layout.B(P), layout.W(GR), layout.B(GR)
-        # the gradient's L2 part alpha W / batch, one column per batch size
-        decay = {nb: column(alpha / nb) for nb in {e - s for s, e in batches}}
-        lr_col = column(lr)
+        WT = [w.transpose(1, 2) for w in W]
+        Pw, GRw = P[:, :nw], GR[:, :nw]
+        scales()
 
-    W = B = GW = GB = []  # type: ignore[var-annotated]
+    W = B = GW = GB = WT = []  # type: ignore[var-annotated]
+    Pw = GRw = P
+    scale: dict[int, torch.Tensor] = {}
     decay: dict[int, torch.Tensor] = {}
-    lr_col = column(lr)
     settle()
 
     first: dict[int, FittedMLP] = {}
@@ -427,20 +469,25 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
                         if i != L - 1 and act_ is not None:
                             act_(a)
                         acts.append(a)
-                    delta = a.sub_(YE[:, s:e]).view(Ga, -1)  # the output is not needed any more
-                    torch.linalg.vecdot(delta, delta, out=ssq[b])
-                    Pw = P[:, :nw]
-                    torch.linalg.vecdot(Pw, Pw, out=l2acc[b])
-                    delta = delta.view(Ga, nb, n_out)
-                    # gradients (a^T delta + alpha W) / nb and mean(delta), into GR
-                    torch.mul(Pw, decay[nb], out=GR[:, :nw])
-                    inv = 1.0 / nb
+                    delta = a.sub_(YE[:, s:e])         # the output is not needed any more
+                    torch.linalg.vecdot(delta.view(Ga, -1), delta.view(Ga, -1), out=ssq[b])
+                    # ||W|| (squared in float64 per epoch): a norm reduction, where vecdot
+                    # costs a product pass and a sum over all the weights
+                    torch.linalg.vector_norm(Pw, dim=1, out=l2acc[b])
+                    delta.mul_(scale[nb])              # c * error: the pass below writes c * gradient
+                    # c * (alpha W + a^T delta) and c * sum(delta), into GR
+                    torch.mul(Pw, decay[nb], out=GRw)
                     for i in range(L - 1, -1, -1):
-                        # (an in-place baddbmm_ into the strided view loops per network)
-                        GW[i].add_(torch.bmm(acts[i].transpose(1, 2), delta), alpha=inv)
+                        if i == L - 1:
+                            # the thin output layer: delta^T a (n_out rows) is ~3x faster in
+                            # MKL than a^T delta (n_out columns), then added transposed
+                            GW[i].add_(torch.bmm(delta.transpose(1, 2), acts[i]).transpose(1, 2))
+                        else:
+                            # (an in-place baddbmm_ into the strided view loops per network)
+                            GW[i].add_(torch.bmm(acts[i].transpose(1, 2), delta))
                         torch.sum(delta, dim=1, keepdim=True, out=GB[i])
                         if i > 0:
-                            delta = torch.bmm(delta, W[i].transpose(1, 2))
+                            delta = torch.bmm(delta, WT[i])
                             z = acts[i]
                             # delta *= f'(x) from the output z, in place, in one pass
                             # (torch's own derivative kernels, as autograd runs them)
@@ -449,26 +496,25 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
                             elif activation == "tanh":
                                 torch.ops.aten.tanh_backward.grad_input(delta, z, grad_input=delta)
                             elif activation == "relu":
-                                delta.mul_(z > 0)
-                    GR[:, nw:].mul_(inv)
+                                torch.ops.aten.threshold_backward.grad_input(delta, z, 0, grad_input=delta)
                     if solver == "adam":
                         step_t += 1
                         step = spec0.learning_rate_init * math.sqrt(1.0 - b2 ** step_t) / (1.0 - b1 ** step_t)
-                        M, V = moments
-                        M.mul_(b1).add_(GR, alpha=1.0 - b1)
-                        V.mul_(b2).addcmul_(GR, GR, value=1.0 - b2)
-                        P.addcdiv_(M, V.sqrt().add_(eps), value=-step)
+                        # one fused pass: m, v, then p -= step * m / (sqrt(v) + eps); torch's
+                        # bias corrections are 1 at the step count NO_CORRECTION, so this is
+                        # scikit-learn's formula with its step size (see _adam_step)
+                        _adam_step(P, GR, moments, step_count, step, b1, b2, eps)
                     else:
                         VEL = moments[0]
-                        gl = GR.mul_(lr_col)              # lr * grad (GR is rewritten next step)
-                        VEL.mul_(mom).sub_(gl)
+                        gl = GR                           # -lr * grad (GR is rewritten next step)
+                        torch.add(gl, VEL, alpha=mom, out=VEL)   # velocity = momentum v - lr g
                         if nesterov:                      # p + (momentum * velocity - lr * grad)
-                            P.add_(VEL, alpha=mom).sub_(gl)
+                            P.add_(gl.add_(VEL, alpha=mom))
                         else:
                             P.add_(VEL)
                 t_samples += n
                 ssq_e = ssq.double().sum(0)
-                l2_e = l2acc.double().sum(0)
+                l2_e = (l2acc.double() ** 2).sum(0)
                 loss = ((0.5 / n_out) * ssq_e + 0.5 * torch.from_numpy(alpha[alive]) * l2_e).numpy() / n
                 stop_rows = []
                 lr_changed = False
@@ -509,7 +555,7 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
                     alive = alive[keep]
                     settle()
                 elif lr_changed:
-                    lr_col = column(lr)
+                    scales()
             harvest(np.arange(len(alive)))
     finally:
         torch.set_flush_denormal(False) if flush else None
