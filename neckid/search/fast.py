@@ -455,12 +455,17 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
                 Ga = len(alive)
                 XE = torch.from_numpy(np.take(Xn, order, axis=0))   # (Ga, n, n_in)
                 YE = torch.from_numpy(np.take(Yn, order, axis=0))   # (Ga, n, n_out)
-                # per-batch sums of squares, summed in float64 once per epoch
+                # per-batch norms of the errors and of the weights, squared and summed
+                # in float64 once per epoch (a norm is one reduction pass, where vecdot
+                # costs a product pass and a sum)
                 ssq = torch.empty(len(batches), Ga, dtype=dtype)
                 l2acc = torch.empty(len(batches), Ga, dtype=dtype)
+                # the epoch's views made in four calls, not four per step
+                xs, ys = XE.split(bs, dim=1), YE.split(bs, dim=1)   # gen_batches' batches
+                ssq_b, l2_b = ssq.unbind(0), l2acc.unbind(0)
                 for b, (s, e) in enumerate(batches):
                     nb = e - s
-                    a = XE[:, s:e]                    # (Ga, nb, n_in)
+                    a = xs[b]                          # (Ga, nb, n_in)
                     acts = [a]
                     for i in range(L):
                         # bmm then the bias: torch's baddbmm with a broadcast bias takes a
@@ -469,11 +474,9 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
                         if i != L - 1 and act_ is not None:
                             act_(a)
                         acts.append(a)
-                    delta = a.sub_(YE[:, s:e])         # the output is not needed any more
-                    torch.linalg.vecdot(delta.view(Ga, -1), delta.view(Ga, -1), out=ssq[b])
-                    # ||W|| (squared in float64 per epoch): a norm reduction, where vecdot
-                    # costs a product pass and a sum over all the weights
-                    torch.linalg.vector_norm(Pw, dim=1, out=l2acc[b])
+                    delta = a.sub_(ys[b])              # the output is not needed any more
+                    torch.linalg.vector_norm(delta, dim=(1, 2), out=ssq_b[b])
+                    torch.linalg.vector_norm(Pw, dim=1, out=l2_b[b])
                     delta.mul_(scale[nb])              # c * error: the pass below writes c * gradient
                     # c * (alpha W + a^T delta) and c * sum(delta), into GR
                     torch.mul(Pw, decay[nb], out=GRw)
@@ -513,7 +516,7 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
                         else:
                             P.add_(VEL)
                 t_samples += n
-                ssq_e = ssq.double().sum(0)
+                ssq_e = (ssq.double() ** 2).sum(0)
                 l2_e = (l2acc.double() ** 2).sum(0)
                 loss = ((0.5 / n_out) * ssq_e + 0.5 * torch.from_numpy(alpha[alive]) * l2_e).numpy() / n
                 stop_rows = []
