@@ -60,6 +60,14 @@ own learning rate and stopping epoch, where a torch optimizer and scheduler hold
 one rate per parameter group. The torch trainer's networks are stacked with
 :class:`neckid.models.model_mlp.StackedMLP` instead.
 
+The arithmetic is scikit-learn's operation for operation except where the result is
+the same to rounding: the gradient is written already scaled (see :func:`fit_batched`),
+the Adam update is torch's fused kernel held at bias correction 1 with scikit-learn's
+step size (:func:`_adam_step`: the same formula, one pass instead of seven), and the L2
+and error sums are norms squared in float64. The float32 and float64 paths are one
+code: float64 still reproduces scikit-learn's loss curves to 1e-9 and weights to 1e-10
+(tests/search/test_fast_path.py).
+
 Not reproduced: ``early_stopping=True`` (the validation split), ``lbfgs``,
 sample weights. ``dtype=torch.float32`` is the fast default for searches (the
 same algorithm in single precision: scores agree with float64 to a few 1e-4);
@@ -212,7 +220,7 @@ class _Stack:
     are views of it, and the gradients and optimizer moments are tensors of the same
     layout: an update step is a handful of whole-stack operations, not a few per layer
     (scikit-learn's updates are elementwise, so the layout changes no number), and the
-    L2 norm of every network's weights is one row-wise dot product.
+    L2 norm of every network's weights is one row-wise norm reduction.
     """
 
     def __init__(self, units: Sequence[int]) -> None:
@@ -300,12 +308,23 @@ def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: 
     Networks that stop (the ``tol``/``n_iter_no_change`` rule) leave the stack, so
     the work done is the sum of the epochs each network runs, as in scikit-learn.
 
-    One step is, for the whole stack: a gather of the batch rows, per layer one
-    ``baddbmm`` and an in-place activation forward, one ``baddbmm_`` (weight
-    gradients, written into the flat gradient), one sum (bias gradients) and one
-    ``bmm`` plus the in-place derivative backward, then the update on the flat
-    tensors (:class:`_Stack`). No value leaves the stack during an epoch (the losses
-    accumulate in float64 tensors and are read once per epoch).
+    One step is, for the whole stack: per layer one ``bmm``, the bias add and the
+    in-place activation forward; the output error scaled once by c (1 / batch for
+    adam, -lr / batch for sgd: the gradient is linear in it, so the backward pass
+    writes c * gradient and no pass over the parameters rescales it); per layer one
+    ``bmm`` added into the flat gradient (over the weight-decay term c * alpha * W
+    written first), one sum (bias gradients) and one ``bmm`` plus the in-place
+    derivative backward; then the update on the flat tensors (:class:`_Stack`): adam
+    in one fused pass (:func:`_adam_step`), sgd in three (velocity, update, parameters).
+    No value leaves the stack during an epoch (the error and weight norms accumulate
+    per batch and are squared and summed in float64 once per epoch).
+
+    The products are most of the time: on the Table 5.3 grid's (50, 100, 50) stack of
+    10 networks the ``bmm`` calls alone take 60 % of the CPU time of a fit, 54 % for
+    (50, 50, 50), 35 % for (100,) and 27 % for (10, 10) (the small stacks are bound by
+    the ~45 torch calls of a step, hence the views built once per change of the stack).
+    float32 and float64 run the same code: the fused update keeps float64 within the
+    tests' 1e-9 of scikit-learn's loss curves.
 
     Args:
         X: inputs, shape (n, n_features); Y: targets, shape (n, n_outputs).

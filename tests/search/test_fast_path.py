@@ -103,3 +103,45 @@ def test_constant_sgd_is_read_from_its_adaptive_twin(data):
         sk = MLPRegressor(learning_rate="constant", **base).fit(X[tr], Y[tr])
     assert both[1].n_iter == sk.n_iter_
     np.testing.assert_allclose(both[1].coefs[0], sk.coefs_[0], atol=1e-10)
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_fused_adam_step_is_sklearns_formula(dtype):
+    """The one-pass update (torch's fused kernel at bias correction 1) against scikit-learn's
+    AdamOptimizer formula in float64 numpy (the oracle): m, v and p agree to the rounding
+    of ``dtype``, the same budget the seven-pass torch update (the one it replaces) meets.
+    With torch's own step counter the corrections would apply twice: far outside it."""
+    import math
+
+    from neckid.search.fast import NO_CORRECTION, _adam_step
+
+    rng = np.random.default_rng(0)
+    G, S, T = 3, 257, 12
+    b1, b2, eps, lr = 0.9, 0.999, 1e-8, 1e-3
+    P0 = rng.uniform(-0.3, 0.3, (G, S))
+    grads = rng.normal(0, 1e-2, (T, G, S)) * rng.uniform(0, 1, (1, G, S))
+    P = torch.tensor(P0, dtype=dtype)
+    moments = [torch.zeros_like(P), torch.zeros_like(P)]
+    Pu, Mu, Vu = P.clone(), torch.zeros_like(P), torch.zeros_like(P)      # seven passes
+    Pt, mt = P.clone(), [torch.zeros_like(P), torch.zeros_like(P)]         # torch's counter
+    Po, Mo, Vo = P0.copy(), np.zeros_like(P0), np.zeros_like(P0)
+    count = torch.tensor(NO_CORRECTION)
+    for t in range(1, T + 1):
+        g = torch.tensor(grads[t - 1], dtype=dtype)
+        step = lr * math.sqrt(1 - b2 ** t) / (1 - b1 ** t)
+        _adam_step(P, g, moments, count, step, b1, b2, eps)
+        _adam_step(Pt, g, mt, torch.tensor(float(t)), step, b1, b2, eps)
+        Mu.mul_(b1).add_(g, alpha=1 - b1)
+        Vu.mul_(b2).addcmul_(g, g, value=1 - b2)
+        Pu.addcdiv_(Mu, Vu.sqrt().add_(eps), value=-step)
+        gd = g.double().numpy()
+        Mo = b1 * Mo + (1 - b1) * gd
+        Vo = b2 * Vo + (1 - b2) * gd ** 2
+        Po = Po - step * Mo / (np.sqrt(Vo) + eps)
+    assert float(count) == NO_CORRECTION           # the kernel does not advance the counter
+    budget = 2 * T * torch.finfo(dtype).eps        # a few roundings per step, relative to the scale
+    for fused, unfused, oracle in ((P, Pu, Po), (moments[0], Mu, Mo), (moments[1], Vu, Vo)):
+        scale = np.abs(oracle).max()
+        assert np.abs(fused.double().numpy() - oracle).max() <= budget * scale
+        assert np.abs(unfused.double().numpy() - oracle).max() <= budget * scale
+    assert np.abs(Pt.double().numpy() - Po).max() > 1e3 * budget * np.abs(Po).max()
