@@ -63,7 +63,9 @@ one rate per parameter group. The torch trainer's networks are stacked with
 The arithmetic is scikit-learn's operation for operation except where the result is
 the same to rounding: the gradient is written already scaled (see :func:`fit_batched`),
 the Adam update is torch's fused kernel held at bias correction 1 with scikit-learn's
-step size (:func:`_adam_step`: the same formula, one pass instead of seven), and the L2
+step size (:func:`_adam_step`: the same formula, one pass instead of seven), the SGD
+update torch's fused momentum kernel with the rates folded into the gradient
+(:func:`_sgd_step`: one pass instead of five), and the L2
 and error sums are norms squared in float64. The float32 and float64 paths are one
 code: float64 still reproduces scikit-learn's loss curves to 1e-9 and weights to 1e-10
 (tests/search/test_fast_path.py).
@@ -248,8 +250,9 @@ class _Stack:
 NO_CORRECTION = 2.0 ** 40
 
 
-def _adam_step(P: torch.Tensor, GR: torch.Tensor, moments: list[torch.Tensor], count: torch.Tensor,
-               step: float, b1: float, b2: float, eps: float) -> None:
+def _adam_step(P: Sequence[torch.Tensor], GR: Sequence[torch.Tensor], M: Sequence[torch.Tensor],
+               V: Sequence[torch.Tensor], count: torch.Tensor, step: float, b1: float, b2: float,
+               eps: float) -> None:
     """scikit-learn's Adam update of the whole stack, in one fused pass (``AdamOptimizer``):
 
         m = b1 m + (1 - b1) g,  v = b2 v + (1 - b2) g^2,
@@ -265,12 +268,40 @@ def _adam_step(P: torch.Tensor, GR: torch.Tensor, moments: list[torch.Tensor], c
     optimizers keep their step counts): the kernel then computes scikit-learn's formula term for term
     (its first moment as a lerp, m + (1 - b1) (g - m): the same value to rounding).
     One pass instead of the seven of mul_/add_/mul_/addcmul_/sqrt/add_/addcdiv_.
+
+    The arguments are lists of tensors, one network's row each (:func:`_rows`): the
+    kernel's vector body and scalar tail round differently, and which elements fall in
+    the tail depends on the tensor's length, so a row per network keeps every network's
+    update independent of the stack it is in (the constant twins of
+    :func:`constant_twins` are read bit for bit; a whole (G, P) tensor gave 1-ulp
+    differences between a network stacked and alone).
     """
     import torch
 
-    M, V = moments
-    torch._fused_adam_([P], [GR], [M], [V], [], [count], lr=step, beta1=b1,
+    torch._fused_adam_(list(P), list(GR), list(M), list(V), [], [count] * len(P), lr=step, beta1=b1,
                        beta2=b2, weight_decay=0.0, eps=eps, amsgrad=False, maximize=False)
+
+
+def _rows(*tensors: torch.Tensor) -> list[tuple[torch.Tensor, ...]]:
+    """Each (G, P) tensor as its G rows (views), for the fused updates."""
+    return [t.unbind(0) for t in tensors]
+
+
+def _sgd_step(P: Sequence[torch.Tensor], GR: Sequence[torch.Tensor], VEL: Sequence[torch.Tensor],
+              momentum: float, nesterov: bool) -> None:
+    """scikit-learn's momentum update of the whole stack in one fused pass
+    (``SGDOptimizer``): v = momentum v - lr g, then p += momentum v - lr g (Nesterov) or
+    p += v, with ``GR`` holding lr * g (each network's own rate, folded into the gradient).
+
+    ``torch._fused_sgd_`` at rate 1 and no dampening keeps b = momentum b + GR and does
+    p -= GR + momentum b (Nesterov) or p -= b: with b = -v that is the same update, term
+    for term (a negation is exact). torch's rate cannot hold a rate per network, so it is 1
+    and the rates live in ``GR``; ``VEL`` holds b = -v. Lists of rows as in :func:`_adam_step`.
+    """
+    import torch
+
+    torch._fused_sgd_(list(P), list(GR), list(VEL), weight_decay=0.0, momentum=momentum, lr=1.0, dampening=0.0,
+                      nesterov=nesterov, maximize=False, is_first_step=False)
 
 
 def constant_twins(jobs: Sequence[FitJob]) -> dict[int, int]:
@@ -315,7 +346,7 @@ def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: 
     ``bmm`` added into the flat gradient (over the weight-decay term c * alpha * W
     written first), one sum (bias gradients) and one ``bmm`` plus the in-place
     derivative backward; then the update on the flat tensors (:class:`_Stack`): adam
-    in one fused pass (:func:`_adam_step`), sgd in three (velocity, update, parameters).
+    in one fused pass (:func:`_adam_step`), sgd too (:func:`_sgd_step`).
     No value leaves the stack during an epoch (the error and weight norms accumulate
     per batch and are squared and summed in float64 once per epoch).
 
@@ -426,24 +457,26 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
     def scales() -> None:
         """Per network and batch size: the factor c on the output error and c * alpha on
         the weights, so that the backward pass writes c * gradient (the gradient is
-        linear in the output error): c = 1 / batch for adam, c = -lr / batch for sgd,
-        whose update needs -lr * gradient (its velocity carries the rate)."""
+        linear in the output error): c = 1 / batch for adam, c = lr / batch for sgd,
+        whose update needs lr * gradient (its velocity carries the rate)."""
         nonlocal scale, decay
-        rate = np.ones(len(alive)) if solver == "adam" else -lr[alive]
+        rate = np.ones(len(alive)) if solver == "adam" else lr[alive]
         scale = {nb: torch.tensor(rate / nb, dtype=dtype).view(-1, 1, 1) for nb in sizes}
         decay = {nb: torch.tensor(rate * alpha[alive] / nb, dtype=dtype).view(-1, 1) for nb in sizes}
 
     def settle() -> None:
         """Views and per-network columns of the rows alive now (built once here, not per
         step: a view costs about as much Python time as a small layer's arithmetic)."""
-        nonlocal W, B, GW, GB, WT, Pw, GRw
+        nonlocal W, B, GW, GB, WT, Pw, GRw, rows
         W, B, GW, GB = layout.W(P), layout.B(P), layout.W(GR), layout.B(GR)
         WT = [w.transpose(1, 2) for w in W]
         Pw, GRw = P[:, :nw], GR[:, :nw]
+        rows = _rows(P, GR, *moments)
         scales()
 
     W = B = GW = GB = WT = []  # type: ignore[var-annotated]
     Pw = GRw = P
+    rows: list[tuple[torch.Tensor, ...]] = []
     scale: dict[int, torch.Tensor] = {}
     decay: dict[int, torch.Tensor] = {}
     settle()
@@ -525,15 +558,9 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
                         # one fused pass: m, v, then p -= step * m / (sqrt(v) + eps); torch's
                         # bias corrections are 1 at the step count NO_CORRECTION, so this is
                         # scikit-learn's formula with its step size (see _adam_step)
-                        _adam_step(P, GR, moments, step_count, step, b1, b2, eps)
+                        _adam_step(*rows, step_count, step, b1, b2, eps)
                     else:
-                        VEL = moments[0]
-                        gl = GR                           # -lr * grad (GR is rewritten next step)
-                        torch.add(gl, VEL, alpha=mom, out=VEL)   # velocity = momentum v - lr g
-                        if nesterov:                      # p + (momentum * velocity - lr * grad)
-                            P.add_(gl.add_(VEL, alpha=mom))
-                        else:
-                            P.add_(VEL)
+                        _sgd_step(*rows, mom, nesterov)
                 t_samples += n
                 ssq_e = (ssq.double() ** 2).sum(0)
                 l2_e = (l2acc.double() ** 2).sum(0)

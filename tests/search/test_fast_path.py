@@ -113,7 +113,7 @@ def test_fused_adam_step_is_sklearns_formula(dtype):
     With torch's own step counter the corrections would apply twice: far outside it."""
     import math
 
-    from neckid.search.fast import NO_CORRECTION, _adam_step
+    from neckid.search.fast import NO_CORRECTION, _adam_step, _rows
 
     rng = np.random.default_rng(0)
     G, S, T = 3, 257, 12
@@ -129,8 +129,8 @@ def test_fused_adam_step_is_sklearns_formula(dtype):
     for t in range(1, T + 1):
         g = torch.tensor(grads[t - 1], dtype=dtype)
         step = lr * math.sqrt(1 - b2 ** t) / (1 - b1 ** t)
-        _adam_step(P, g, moments, count, step, b1, b2, eps)
-        _adam_step(Pt, g, mt, torch.tensor(float(t)), step, b1, b2, eps)
+        _adam_step(*_rows(P, g, *moments), count, step, b1, b2, eps)
+        _adam_step(*_rows(Pt, g, *mt), torch.tensor(float(t)), step, b1, b2, eps)
         Mu.mul_(b1).add_(g, alpha=1 - b1)
         Vu.mul_(b2).addcmul_(g, g, value=1 - b2)
         Pu.addcdiv_(Mu, Vu.sqrt().add_(eps), value=-step)
