@@ -341,7 +341,7 @@ def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: 
 
     One step is, for the whole stack: per layer one ``bmm``, the bias add and the
     in-place activation forward; the output error scaled once by c (1 / batch for
-    adam, -lr / batch for sgd: the gradient is linear in it, so the backward pass
+    adam, lr / batch for sgd: the gradient is linear in it, so the backward pass
     writes c * gradient and no pass over the parameters rescales it); per layer one
     ``bmm`` added into the flat gradient (over the weight-decay term c * alpha * W
     written first), one sum (bias gradients) and one ``bmm`` plus the in-place
