@@ -60,6 +60,16 @@ own learning rate and stopping epoch, where a torch optimizer and scheduler hold
 one rate per parameter group. The torch trainer's networks are stacked with
 :class:`neckid.models.model_mlp.StackedMLP` instead.
 
+The arithmetic is scikit-learn's operation for operation except where the result is
+the same to rounding: the gradient is written already scaled (see :func:`fit_batched`),
+the Adam update is torch's fused kernel held at bias correction 1 with scikit-learn's
+step size (:func:`_adam_step`: the same formula, one pass instead of seven), the SGD
+update torch's fused momentum kernel with the rates folded into the gradient
+(:func:`_sgd_step`: one pass instead of five), and the L2
+and error sums are norms squared in float64. The float32 and float64 paths are one
+code: float64 still reproduces scikit-learn's loss curves to 1e-9 and weights to 1e-10
+(tests/search/test_fast_path.py).
+
 Not reproduced: ``early_stopping=True`` (the validation split), ``lbfgs``,
 sample weights. ``dtype=torch.float32`` is the fast default for searches (the
 same algorithm in single precision: scores agree with float64 to a few 1e-4);
@@ -212,7 +222,7 @@ class _Stack:
     are views of it, and the gradients and optimizer moments are tensors of the same
     layout: an update step is a handful of whole-stack operations, not a few per layer
     (scikit-learn's updates are elementwise, so the layout changes no number), and the
-    L2 norm of every network's weights is one row-wise dot product.
+    L2 norm of every network's weights is one row-wise norm reduction.
     """
 
     def __init__(self, units: Sequence[int]) -> None:
@@ -233,6 +243,65 @@ class _Stack:
 
     def B(self, t: torch.Tensor) -> list[torch.Tensor]:
         return [t[:, o:o + b].view(-1, 1, b) for o, b in self._b_at]
+
+
+#: torch's Adam step count at which its bias corrections 1 - beta^t are exactly 1 in
+#: float64 (beta^(2^40) underflows to 0 for every beta < 1 - 1e-10)
+NO_CORRECTION = 2.0 ** 40
+
+
+def _adam_step(P: Sequence[torch.Tensor], GR: Sequence[torch.Tensor], M: Sequence[torch.Tensor],
+               V: Sequence[torch.Tensor], count: torch.Tensor, step: float, b1: float, b2: float,
+               eps: float) -> None:
+    """scikit-learn's Adam update of the whole stack, in one fused pass (``AdamOptimizer``):
+
+        m = b1 m + (1 - b1) g,  v = b2 v + (1 - b2) g^2,
+        p -= step * m / (sqrt(v) + eps),  step = lr sqrt(1 - b2^t) / (1 - b1^t).
+
+    ``torch._fused_adam_`` computes p -= (lr / bc1) m / (sqrt(v) / sqrt(bc2) + eps) with
+    bc = 1 - beta^t from its step counter. The two differ only in where epsilon meets the
+    bias correction: scikit-learn's step equals torch's with eps_t = eps / sqrt(bc2),
+    since lr sqrt(bc2) / bc1 * m / (sqrt(v) + eps) = (lr / bc1) m / (sqrt(v) / sqrt(bc2)
+    + eps / sqrt(bc2)). Simpler and exact: hold torch's counter at
+    :data:`NO_CORRECTION`, where bc1 = bc2 = 1 exactly, and pass scikit-learn's step
+    size as the rate (``count`` holds the constant, a float32 scalar tensor, as torch's
+    optimizers keep their step counts): the kernel then computes scikit-learn's formula term for term
+    (its first moment as a lerp, m + (1 - b1) (g - m): the same value to rounding).
+    One pass instead of the seven of mul_/add_/mul_/addcmul_/sqrt/add_/addcdiv_.
+
+    The arguments are lists of tensors, one network's row each (:func:`_rows`): the
+    kernel's vector body and scalar tail round differently, and which elements fall in
+    the tail depends on the tensor's length, so a row per network keeps every network's
+    update independent of the stack it is in (the constant twins of
+    :func:`constant_twins` are read bit for bit; a whole (G, P) tensor gave 1-ulp
+    differences between a network stacked and alone).
+    """
+    import torch
+
+    torch._fused_adam_(list(P), list(GR), list(M), list(V), [], [count] * len(P), lr=step, beta1=b1,
+                       beta2=b2, weight_decay=0.0, eps=eps, amsgrad=False, maximize=False)
+
+
+def _rows(*tensors: torch.Tensor) -> list[tuple[torch.Tensor, ...]]:
+    """Each (G, P) tensor as its G rows (views), for the fused updates."""
+    return [t.unbind(0) for t in tensors]
+
+
+def _sgd_step(P: Sequence[torch.Tensor], GR: Sequence[torch.Tensor], VEL: Sequence[torch.Tensor],
+              momentum: float, nesterov: bool) -> None:
+    """scikit-learn's momentum update of the whole stack in one fused pass
+    (``SGDOptimizer``): v = momentum v - lr g, then p += momentum v - lr g (Nesterov) or
+    p += v, with ``GR`` holding lr * g (each network's own rate, folded into the gradient).
+
+    ``torch._fused_sgd_`` at rate 1 and no dampening keeps b = momentum b + GR and does
+    p -= GR + momentum b (Nesterov) or p -= b: with b = -v that is the same update, term
+    for term (a negation is exact). torch's rate cannot hold a rate per network, so it is 1
+    and the rates live in ``GR``; ``VEL`` holds b = -v. Lists of rows as in :func:`_adam_step`.
+    """
+    import torch
+
+    torch._fused_sgd_(list(P), list(GR), list(VEL), weight_decay=0.0, momentum=momentum, lr=1.0, dampening=0.0,
+                      nesterov=nesterov, maximize=False, is_first_step=False)
 
 
 def constant_twins(jobs: Sequence[FitJob]) -> dict[int, int]:
@@ -270,12 +339,23 @@ def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: 
     Networks that stop (the ``tol``/``n_iter_no_change`` rule) leave the stack, so
     the work done is the sum of the epochs each network runs, as in scikit-learn.
 
-    One step is, for the whole stack: a gather of the batch rows, per layer one
-    ``baddbmm`` and an in-place activation forward, one ``baddbmm_`` (weight
-    gradients, written into the flat gradient), one sum (bias gradients) and one
-    ``bmm`` plus the in-place derivative backward, then the update on the flat
-    tensors (:class:`_Stack`). No value leaves the stack during an epoch (the losses
-    accumulate in float64 tensors and are read once per epoch).
+    One step is, for the whole stack: per layer one ``bmm``, the bias add and the
+    in-place activation forward; the output error scaled once by c (1 / batch for
+    adam, lr / batch for sgd: the gradient is linear in it, so the backward pass
+    writes c * gradient and no pass over the parameters rescales it); per layer one
+    ``bmm`` added into the flat gradient (over the weight-decay term c * alpha * W
+    written first), one sum (bias gradients) and one ``bmm`` plus the in-place
+    derivative backward; then the update on the flat tensors (:class:`_Stack`): adam
+    in one fused pass (:func:`_adam_step`), sgd too (:func:`_sgd_step`).
+    No value leaves the stack during an epoch (the error and weight norms accumulate
+    per batch and are squared and summed in float64 once per epoch).
+
+    The products are most of the time: on the Table 5.3 grid's (50, 100, 50) stack of
+    10 networks the ``bmm`` calls alone take 60 % of the CPU time of a fit, 54 % for
+    (50, 50, 50), 35 % for (100,) and 27 % for (10, 10) (the small stacks are bound by
+    the ~45 torch calls of a step, hence the views built once per change of the stack).
+    float32 and float64 run the same code: the fused update keeps float64 within the
+    tests' 1e-9 of scikit-learn's loss curves.
 
     Args:
         X: inputs, shape (n, n_features); Y: targets, shape (n, n_outputs).
@@ -361,6 +441,7 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
         b1, b2, eps = spec0.beta_1, spec0.beta_2, spec0.epsilon
         moments = [torch.zeros_like(P), torch.zeros_like(P)]
         step_t = 0
+        step_count = torch.tensor(NO_CORRECTION)
     else:
         mom, nesterov = spec0.momentum, spec0.nesterovs_momentum
         moments = [torch.zeros_like(P)]
@@ -371,20 +452,33 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
     act_ = {"logistic": torch.Tensor.sigmoid_, "tanh": torch.Tensor.tanh_,
             "relu": torch.Tensor.relu_, "identity": None}[activation]
 
-    def column(values: np.ndarray) -> torch.Tensor:
-        return torch.tensor(values[alive], dtype=dtype).view(-1, 1)
+    sizes = sorted({e - s for s, e in batches})
+
+    def scales() -> None:
+        """Per network and batch size: the factor c on the output error and c * alpha on
+        the weights, so that the backward pass writes c * gradient (the gradient is
+        linear in the output error): c = 1 / batch for adam, c = lr / batch for sgd,
+        whose update needs lr * gradient (its velocity carries the rate)."""
+        nonlocal scale, decay
+        rate = np.ones(len(alive)) if solver == "adam" else lr[alive]
+        scale = {nb: torch.tensor(rate / nb, dtype=dtype).view(-1, 1, 1) for nb in sizes}
+        decay = {nb: torch.tensor(rate * alpha[alive] / nb, dtype=dtype).view(-1, 1) for nb in sizes}
 
     def settle() -> None:
-        """Views and per-network columns of the rows alive now."""
-        nonlocal W, B, GW, GB, decay, lr_col
+        """Views and per-network columns of the rows alive now (built once here, not per
+        step: a view costs about as much Python time as a small layer's arithmetic)."""
+        nonlocal W, B, GW, GB, WT, Pw, GRw, rows
         W, B, GW, GB = layout.W(P), layout.B(P), layout.W(GR), layout.B(GR)
-        # the gradient's L2 part alpha W / batch, one column per batch size
-        decay = {nb: column(alpha / nb) for nb in {e - s for s, e in batches}}
-        lr_col = column(lr)
+        WT = [w.transpose(1, 2) for w in W]
+        Pw, GRw = P[:, :nw], GR[:, :nw]
+        rows = _rows(P, GR, *moments)
+        scales()
 
-    W = B = GW = GB = []  # type: ignore[var-annotated]
+    W = B = GW = GB = WT = []  # type: ignore[var-annotated]
+    Pw = GRw = P
+    rows: list[tuple[torch.Tensor, ...]] = []
+    scale: dict[int, torch.Tensor] = {}
     decay: dict[int, torch.Tensor] = {}
-    lr_col = column(lr)
     settle()
 
     first: dict[int, FittedMLP] = {}
@@ -413,12 +507,17 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
                 Ga = len(alive)
                 XE = torch.from_numpy(np.take(Xn, order, axis=0))   # (Ga, n, n_in)
                 YE = torch.from_numpy(np.take(Yn, order, axis=0))   # (Ga, n, n_out)
-                # per-batch sums of squares, summed in float64 once per epoch
+                # per-batch norms of the errors and of the weights, squared and summed
+                # in float64 once per epoch (a norm is one reduction pass, where vecdot
+                # costs a product pass and a sum)
                 ssq = torch.empty(len(batches), Ga, dtype=dtype)
                 l2acc = torch.empty(len(batches), Ga, dtype=dtype)
+                # the epoch's views made in four calls, not four per step
+                xs, ys = XE.split(bs, dim=1), YE.split(bs, dim=1)   # gen_batches' batches
+                ssq_b, l2_b = ssq.unbind(0), l2acc.unbind(0)
                 for b, (s, e) in enumerate(batches):
                     nb = e - s
-                    a = XE[:, s:e]                    # (Ga, nb, n_in)
+                    a = xs[b]                          # (Ga, nb, n_in)
                     acts = [a]
                     for i in range(L):
                         # bmm then the bias: torch's baddbmm with a broadcast bias takes a
@@ -427,20 +526,23 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
                         if i != L - 1 and act_ is not None:
                             act_(a)
                         acts.append(a)
-                    delta = a.sub_(YE[:, s:e]).view(Ga, -1)  # the output is not needed any more
-                    torch.linalg.vecdot(delta, delta, out=ssq[b])
-                    Pw = P[:, :nw]
-                    torch.linalg.vecdot(Pw, Pw, out=l2acc[b])
-                    delta = delta.view(Ga, nb, n_out)
-                    # gradients (a^T delta + alpha W) / nb and mean(delta), into GR
-                    torch.mul(Pw, decay[nb], out=GR[:, :nw])
-                    inv = 1.0 / nb
+                    delta = a.sub_(ys[b])              # the output is not needed any more
+                    torch.linalg.vector_norm(delta, dim=(1, 2), out=ssq_b[b])
+                    torch.linalg.vector_norm(Pw, dim=1, out=l2_b[b])
+                    delta.mul_(scale[nb])              # c * error: the pass below writes c * gradient
+                    # c * (alpha W + a^T delta) and c * sum(delta), into GR
+                    torch.mul(Pw, decay[nb], out=GRw)
                     for i in range(L - 1, -1, -1):
-                        # (an in-place baddbmm_ into the strided view loops per network)
-                        GW[i].add_(torch.bmm(acts[i].transpose(1, 2), delta), alpha=inv)
+                        if i == L - 1:
+                            # the thin output layer: delta^T a (n_out rows) is ~3x faster in
+                            # MKL than a^T delta (n_out columns), then added transposed
+                            GW[i].add_(torch.bmm(delta.transpose(1, 2), acts[i]).transpose(1, 2))
+                        else:
+                            # (an in-place baddbmm_ into the strided view loops per network)
+                            GW[i].add_(torch.bmm(acts[i].transpose(1, 2), delta))
                         torch.sum(delta, dim=1, keepdim=True, out=GB[i])
                         if i > 0:
-                            delta = torch.bmm(delta, W[i].transpose(1, 2))
+                            delta = torch.bmm(delta, WT[i])
                             z = acts[i]
                             # delta *= f'(x) from the output z, in place, in one pass
                             # (torch's own derivative kernels, as autograd runs them)
@@ -449,26 +551,19 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
                             elif activation == "tanh":
                                 torch.ops.aten.tanh_backward.grad_input(delta, z, grad_input=delta)
                             elif activation == "relu":
-                                delta.mul_(z > 0)
-                    GR[:, nw:].mul_(inv)
+                                torch.ops.aten.threshold_backward.grad_input(delta, z, 0, grad_input=delta)
                     if solver == "adam":
                         step_t += 1
                         step = spec0.learning_rate_init * math.sqrt(1.0 - b2 ** step_t) / (1.0 - b1 ** step_t)
-                        M, V = moments
-                        M.mul_(b1).add_(GR, alpha=1.0 - b1)
-                        V.mul_(b2).addcmul_(GR, GR, value=1.0 - b2)
-                        P.addcdiv_(M, V.sqrt().add_(eps), value=-step)
+                        # one fused pass: m, v, then p -= step * m / (sqrt(v) + eps); torch's
+                        # bias corrections are 1 at the step count NO_CORRECTION, so this is
+                        # scikit-learn's formula with its step size (see _adam_step)
+                        _adam_step(*rows, step_count, step, b1, b2, eps)
                     else:
-                        VEL = moments[0]
-                        gl = GR.mul_(lr_col)              # lr * grad (GR is rewritten next step)
-                        VEL.mul_(mom).sub_(gl)
-                        if nesterov:                      # p + (momentum * velocity - lr * grad)
-                            P.add_(VEL, alpha=mom).sub_(gl)
-                        else:
-                            P.add_(VEL)
+                        _sgd_step(*rows, mom, nesterov)
                 t_samples += n
-                ssq_e = ssq.double().sum(0)
-                l2_e = l2acc.double().sum(0)
+                ssq_e = (ssq.double() ** 2).sum(0)
+                l2_e = (l2acc.double() ** 2).sum(0)
                 loss = ((0.5 / n_out) * ssq_e + 0.5 * torch.from_numpy(alpha[alive]) * l2_e).numpy() / n
                 stop_rows = []
                 lr_changed = False
@@ -509,7 +604,7 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
                     alive = alive[keep]
                     settle()
                 elif lr_changed:
-                    lr_col = column(lr)
+                    scales()
             harvest(np.arange(len(alive)))
     finally:
         torch.set_flush_denormal(False) if flush else None
