@@ -202,6 +202,8 @@ __all__ = [
     "compare_settling",
     "final_value",
     "imu_lag_fit",
+    "lopo_statics_frame",
+    "lopo_statics_twin",
     "orientation_band_deg",
     "read_closed_loop_segments",
     "recorded_settling",
@@ -233,6 +235,10 @@ DIVERGE_MARGIN_DEG = 5.0
 GROUP_LAW_CONFIG = "control/spring-group-loop.yaml"
 #: The closed-loop recordings under a data folder (data/humasoft).
 CLOSED_LOOP_GLOB = "spring-closed-loop/frontier_test_*gr.csv"
+#: Held poses per file of a leave-one-payload-out statics fit (:func:`lopo_statics_twin`):
+#: the 70-pose open-loop files thinned to 18 (as configs/twin/spring-loaded-zero.yaml
+#: was fitted), the 3-pose closed-loop and 1-pose step files whole.
+LOPO_POSES_PER_FILE = 18
 
 #: ``--loop thesis``: neckid's outer loop at the thesis gains with the recordings'
 #: timing (module docstring): a 20 ms period, engaged from the first sample, run for
@@ -764,3 +770,72 @@ def twin_on_recorded_commands(data_dir: str | os.PathLike, *, rad_per_unit: floa
         rows.append({"payload_kg": s.payload_kg, "segment": s.index, "orientation_target_deg": s.orientation_target_deg,
                      "recorded_final_inclination_deg": rec, "twin_inclination_deg": twin, "note": note})
     return pd.DataFrame(rows)
+
+
+def lopo_statics_frame(data_dir: str | os.PathLike, held_out_kg: float, *, rad_per_unit: float = 1.0,
+                       geometry="spring") -> pd.DataFrame:
+    """The settled rows one leave-one-payload-out fold of the statics may see.
+
+    Every spring recording under ``data_dir``
+    (:func:`neckid.report.realdata_lopo.spring_sources`: open loop, closed loop,
+    step) read by the importer, less the closed-loop file of ``held_out_kg``, whose
+    settling the fold predicts (the open-loop and step files at that payload stay:
+    they are other sessions). The closed-loop motor columns are read at
+    ``rad_per_unit`` rad per recorded unit, the drive unit the loop runs the twin
+    under (:class:`neckid.control.identify.IdentifiedLaw`), instead of the
+    importer's 42.78 deg (:mod:`neckid.datasets.humasoft_sources`): the twin must be
+    fitted in the unit it is commanded in.
+
+    Raises:
+        InputError: no closed-loop recording at ``held_out_kg``.
+    """
+    from neckid.datasets.humasoft import import_humasoft, payload_from_name
+    from neckid.datasets.humasoft_sources import CLOSED_LOOP_DEG_PER_UNIT
+    from neckid.datasets.schema import MOTOR_COLUMNS
+    from neckid.necks.presets import get_neck
+    from neckid.report.realdata_lopo import spring_sources
+
+    closed = {p.name: float(payload_from_name(p) or 0.0) for p in closed_loop_files(data_dir)}
+    held = [n for n, p in closed.items() if abs(p - held_out_kg) < 1e-9]
+    if not held:
+        raise InputError(f"held-out payload {held_out_kg:g} kg: no closed-loop recording at it (recorded: "
+                         f"{', '.join(f'{p:g}' for p in sorted(set(closed.values())))} kg)")
+    paths = [p for p in spring_sources(data_dir) if p.name not in held]
+    frame = import_humasoft(paths, geometry=get_neck(geometry)).frame.copy()
+    cl = frame["source"].isin(list(closed)).to_numpy()
+    frame.loc[cl, list(MOTOR_COLUMNS)] *= rad_per_unit * RAD2DEG / CLOSED_LOOP_DEG_PER_UNIT
+    return frame
+
+
+def lopo_statics_twin(data_dir: str | os.PathLike, held_out_kg: float, base_config, *,
+                      rad_per_unit: float = 1.0, geometry="spring", poses_per_file: int = LOPO_POSES_PER_FILE,
+                      max_nfev: int = 10) -> dict[str, Any]:
+    """The twin of one leave-one-payload-out fold: its statics refitted on held poses only.
+
+    :func:`neckid.twin.calibrate.fit_twin` refits
+    :data:`~neckid.twin.calibrate.FAST_FIT` (bending scale, winch scale) on the
+    settled states of :func:`lopo_statics_frame` (at most ``poses_per_file`` per
+    file), started from ``base_config``'s values, with the bounds of
+    :func:`neckid.report.transfer.calibrate_on` (bending within a factor 2, winch
+    0.8 to 1.25). No settling time enters, and no row of the held-out payload's
+    closed-loop file.
+
+    Returns ``config`` (``base_config`` with the fitted values, its imperfections
+    and IMU kept, for :func:`twin_segments`), ``calibration``
+    (:class:`~neckid.twin.calibrate.CalibrationResult`), ``report`` (residual per
+    payload and file), ``files`` (the recordings fitted) and ``held_out_kg``.
+    """
+    from neckid.necks.presets import get_neck
+    from neckid.twin.calibrate import FAST_FIT, fit_twin, residual_report, steady_states_from_frame
+
+    geo = get_neck(geometry)
+    train = lopo_statics_frame(data_dir, held_out_kg, rad_per_unit=rad_per_unit, geometry=geo)
+    steady = steady_states_from_frame(train, poses_per_file=poses_per_file)
+    b0 = base_config.rod.bending_scale
+    cal = fit_twin(geo, steady, base_config, fit=FAST_FIT,
+                   bounds={"bending_scale": (b0 / 2.0, b0 * 2.0), "winch_radius_scale": (0.8, 1.25)},
+                   max_nfev=max_nfev)
+    config = base_config.replace(rod={"bending_scale": cal.params["bending_scale"]},
+                                 imperfections={"winch_radius_scale": cal.params["winch_radius_scale"]})
+    return {"config": config, "calibration": cal, "report": residual_report(cal, steady),
+            "files": list(dict.fromkeys(steady.file_names())), "held_out_kg": float(held_out_kg)}

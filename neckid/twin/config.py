@@ -80,13 +80,19 @@ class CableConfig:
     friction/hysteresis band of the cable path (a play operator on the paid-out
     length, used by the time-stepped simulator, which has a history).
     ``pretension_m`` shortens every free length at motor angle 0 (assembly
-    pretension).
+    pretension). ``zero_under_payload``: where the cables are zeroed. False (the
+    default): on the straight, unloaded neck, so a payload's weight compresses the
+    backbone and leaves every cable slack at motor angle 0 by that compression
+    (about 5.6 mm, 0.59 rad of winch, at 1 kg on the spring neck). True: on the
+    straight neck carrying its platform and payload, as a session whose motors
+    are zeroed with the head mounted (:func:`neckid.twin.statics.loaded_zero_slack_m`).
     """
 
     stiffness_n_m: PosFloat = 3000.0
     max_tension_n: PosFloat = 80.0
     play_m: NonNegFloat = 2e-4
     pretension_m: NonNegFloat = 0.0
+    zero_under_payload: Bool = False
 
 
 @schema

@@ -19,7 +19,7 @@ from neckid.necks.limits import validate_motor_angles
 from neckid.necks.presets import get_neck
 from neckid.twin.config import TwinConfig, load_twin_config
 from neckid.twin.imperfections import AsBuilt, as_built
-from neckid.twin.statics import SettleResult, rod_params, settle, validate_payload
+from neckid.twin.statics import SettleResult, loaded_zero_slack_m, rod_params, settle, validate_payload
 
 __all__ = ["VirtualNeck"]
 
@@ -45,6 +45,7 @@ class VirtualNeck:
         self.built: AsBuilt = as_built(self.geometry, self.config.imperfections,
                                        self.config.cables, rng)
         self.rod = rod_params(self.geometry, self.config)
+        self._zero_slack: dict[float, np.ndarray] = {}  # payload -> (3,) m, cables.zero_under_payload
 
     def __repr__(self) -> str:
         return f"VirtualNeck({self.geometry.name!r}, seed={self.seed})"
@@ -70,8 +71,18 @@ class VirtualNeck:
         if warm_start is not None:
             ws = ((warm_start.base_force_n, warm_start.base_moment_n_m)
                   if isinstance(warm_start, SettleResult) else warm_start)
+        slack = self._zero_slack_for(pay) if self.config.cables.zero_under_payload else None
         return settle(self.geometry, self.config, self.built, self.rod, theta_rad, pay,
-                      free_length_offsets_m, ws, keep_shape, check_tension, tip_moment_n_m)
+                      free_length_offsets_m, ws, keep_shape, check_tension, tip_moment_n_m, slack)
+
+    def _zero_slack_for(self, payload_kg: np.ndarray) -> np.ndarray:
+        # One straight solve per payload for the neck's lifetime: a simulator settles
+        # the same payload at every step.
+        new = [p for p in np.unique(payload_kg) if float(p) not in self._zero_slack]
+        if new:
+            rows = loaded_zero_slack_m(self.geometry, self.config, self.built, self.rod, np.array(new))
+            self._zero_slack.update({float(p): r for p, r in zip(new, rows)})
+        return np.array([self._zero_slack[float(p)] for p in payload_kg]).reshape(-1, 3)
 
     def simulator(self, payload_kg: float = 0.0, dt_s: float | None = None):
         """A time-stepped simulation of this neck, seeded from the neck's seed."""

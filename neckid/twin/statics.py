@@ -35,7 +35,8 @@ from neckid.twin.imperfections import AsBuilt
 from neckid.twin.loads import cable_state, platform_wrench
 from neckid.twin.rod import RodParams, solve_rod
 
-__all__ = ["SettleResult", "check_tensions", "platform_mass_kg", "rod_params", "settle", "validate_payload"]
+__all__ = ["SettleResult", "check_tensions", "loaded_zero_slack_m", "platform_mass_kg", "rod_params", "settle",
+           "validate_payload"]
 
 _STEEL_DENSITY = 7850.0  # kg/m^3, ASTM A228 music wire
 
@@ -129,11 +130,36 @@ def validate_payload(payload_kg: ArrayLike, n: int, max_kg: float) -> np.ndarray
     return np.broadcast_to(p, (n,)).copy()
 
 
+def loaded_zero_slack_m(geometry: NeckGeometry, config: TwinConfig, built: AsBuilt, params: RodParams,
+                        payload_kg: np.ndarray) -> np.ndarray:
+    """How much shorter each cable path is on the neck carrying its weight than at assembly, m.
+
+    The as-built zero free lengths (:func:`neckid.twin.imperfections.as_built`) are
+    the cable lengths of the straight, unloaded neck. Per payload (n,), the neck is
+    solved with every cable slack, under the platform's and payload's weight alone
+    (straight, unless the payload's centre of mass is off the axis), and the
+    anchor-to-anchor length of each cable there is set against its length at
+    assembly: the difference (n, 3) is the slack a cable zeroed at assembly has at
+    motor angle 0 under that payload (``cables.zero_under_payload`` takes it up).
+    """
+    pay = np.asarray(payload_kg, float).reshape(-1)
+    uniq, inv = np.unique(pay, return_inverse=True)
+    # every cable 1 m longer than its path: no tension, only the weight loads the rod
+    slack_cfg = config.replace(cables={"zero_under_payload": False})
+    res = settle(geometry, slack_cfg, built, params, np.zeros((uniq.size, 3)), uniq,
+                 np.ones((uniq.size, 3)), None, False, False, None)
+    if not res.converged.all():
+        raise InputError(f"payload {float(uniq[~res.converged][0]):g} kg: the neck under its own weight does "
+                         "not settle (cannot zero the cables under the payload)")
+    assembly = built.zero_free_lengths_m + config.cables.pretension_m
+    return (assembly[None, :] - res.cable_lengths_m)[inv]
+
+
 def settle(geometry: NeckGeometry, config: TwinConfig, built: AsBuilt, params: RodParams,
            theta_rad: np.ndarray, payload: np.ndarray, free_length_offsets: np.ndarray | None = None,
            warm_start: tuple[np.ndarray, np.ndarray] | None = None,
            keep_shape: bool = False, check_tension: bool = True,
-           tip_moment_n_m: np.ndarray | None = None) -> SettleResult:
+           tip_moment_n_m: np.ndarray | None = None, zero_slack_m: np.ndarray | None = None) -> SettleResult:
     """Solve the statics for validated motor angles (n, 3) and payloads (n,).
 
     Args:
@@ -146,9 +172,15 @@ def settle(geometry: NeckGeometry, config: TwinConfig, built: AsBuilt, params: R
         tip_moment_n_m: (n, 3) an extra external moment on the platform, base
             frame, N m (the probe of :func:`neckid.twin.dynamics.tilt_stiffness`);
             None for none.
+        zero_slack_m: (n, 3) :func:`loaded_zero_slack_m` of these payloads, used when
+            ``cables.zero_under_payload`` (None: computed here; a caller that
+            solves one payload many times passes it, :class:`neckid.twin.VirtualNeck`).
     """
     n = theta_rad.shape[0]
     free = built.zero_free_lengths_m[None, :] - theta_rad * built.winch_radii_m[None, :]
+    if config.cables.zero_under_payload:
+        free = free - (loaded_zero_slack_m(geometry, config, built, params, payload)
+                       if zero_slack_m is None else zero_slack_m)
     if free_length_offsets is not None:
         free = free + free_length_offsets
     if (free <= 0.0).any():
