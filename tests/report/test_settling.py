@@ -258,3 +258,28 @@ def test_the_plant_check_sends_the_recorded_settled_targets_to_the_twin():
     assert list(df["segment"]) == [0, 1, 2]
     assert np.allclose(df["recorded_final_inclination_deg"], 15.0, atol=0.2)
     assert np.isfinite(df["twin_inclination_deg"]).all() and (df["note"] == "").all()
+
+
+def test_a_leave_one_payload_out_fold_never_sees_the_held_out_closed_loop_file():
+    from neckid.datasets.humasoft import import_humasoft
+    from neckid.datasets.humasoft_sources import CLOSED_LOOP_DEG_PER_UNIT
+    from neckid.necks import get_neck
+
+    motors = ["theta1_rad", "theta2_rad", "theta3_rad"]
+    frame = st.lopo_statics_frame(DATA, 0.4, rad_per_unit=1.0)
+    sources = set(frame["source"])
+    assert "frontier_test_400gr.csv" not in sources
+    # the other closed-loop sessions and the open-loop / step files at 0.4 kg stay
+    assert {f"frontier_test_{g}gr.csv" for g in ("000", "200", "600", "800", "1000")} <= sources
+    assert {"test_spring_400gr.csv", "spring_test_0gr.csv", "spring_test_1000gr.csv"} <= sources
+    assert not ((frame["payload_kg"].round(6) == 0.4) & frame["source"].str.startswith("frontier")).any()
+    # closed-loop motor angles in the drive unit (1 rad per recorded unit), the others as imported
+    ref = import_humasoft([DATA / "spring-closed-loop" / "frontier_test_600gr.csv",
+                           DATA / "three-necks-step" / "test_spring_400gr.csv"], geometry=get_neck("spring")).frame
+    got = frame[frame["source"].isin(ref["source"].unique())].sort_values(["source", "t_s"])
+    ref = ref.sort_values(["source", "t_s"])
+    cl = (ref["source"] == "frontier_test_600gr.csv").to_numpy()
+    scale = np.where(cl, 180.0 / math.pi / CLOSED_LOOP_DEG_PER_UNIT, 1.0)[:, None]
+    assert np.allclose(got[motors].to_numpy(), ref[motors].to_numpy() * scale, rtol=1e-12)
+    with pytest.raises(InputError, match="0.3 kg"):
+        st.lopo_statics_frame(DATA, 0.3)

@@ -73,3 +73,27 @@ def test_the_simulator_settles_the_same_loaded_zero_as_the_batch_statics():
     sim.advance(3.0)
     batch = neck.settle(theta, 0.6, check_tension=False)
     assert sim.state.inclination_rad[-1] == pytest.approx(batch.inclination_rad[0], abs=2e-3)
+
+
+def test_the_fit_recovers_the_bending_and_winch_scales_of_a_loaded_zero_twin():
+    from neckid.ik.analytical import ConstantCurvatureIK
+    from neckid.twin.calibrate import SteadyStates, fit_twin
+
+    geo = get_neck("spring")
+    truth = TwinConfig().replace(cables={"zero_under_payload": True, "stiffness_n_m": 9.7e4},
+                                 rod={"bending_scale": 1.2},
+                                 imperfections={"winch_radius_scale": 0.97}).ideal()
+    ik = ConstantCurvatureIK(geo)
+    inc = np.array([10.0, 20.0, 15.0, 25.0, 10.0, 20.0, 15.0, 25.0])
+    ori = np.array([0.0, 60.0, 150.0, 270.0, 30.0, 100.0, 200.0, 320.0])
+    pay = np.array([0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0])
+    theta = np.asarray(ik.motor_angles(inc, ori), float) + 0.15
+    res = VirtualNeck(geo, truth, seed=0).settle(theta, pay, check_tension=False)
+    assert res.converged.all()
+    data = SteadyStates(theta, pay, np.degrees(res.inclination_rad), np.degrees(res.orientation_rad), "synthetic")
+    start = truth.replace(rod={"bending_scale": 1.45}, imperfections={"winch_radius_scale": 1.05})
+    fit = fit_twin(geo, data, start, fit=("bending_scale", "winch_radius_scale"), max_nfev=20)
+    assert fit.initial_rms_deg > 0.3
+    assert fit.params["winch_radius_scale"] == pytest.approx(0.97, rel=0.01)
+    assert fit.params["bending_scale"] == pytest.approx(1.2, rel=0.05)
+    assert fit.rms_deg < 0.02
