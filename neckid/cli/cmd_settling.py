@@ -41,6 +41,8 @@ examples:
   neckid settling --data data/humasoft --out reports/settling-thesis --loop thesis
   neckid settling --data data/humasoft --out reports/settling-fk-unit --drive-unit group-fk --payloads 0,0.2
   neckid settling --data data/humasoft --out reports/settling-rocking --twin-config configs/twin/spring-rocking.yaml
+  neckid settling --data data/humasoft --out reports/settling-lz --twin-config configs/twin/spring-loaded-zero-rocking.yaml
+  neckid settling --data data/humasoft --out reports/settling-lopo --twin-config configs/twin/spring-loaded-zero-rocking.yaml --lopo-statics
   neckid settling --data data/humasoft --identify-loop configs/control/spring-group-loop.yaml --force
   neckid settling --data data/humasoft --plant-check --twin-config configs/twin/spring-rocking.yaml
 """
@@ -72,6 +74,11 @@ def register(sub) -> None:
                    help="with --loop identified: what one recorded control unit is at the motor shaft: the "
                         "law file's (default; the shipped one: rad), rad, or group-fk (42.78 deg, the unit of "
                         "the group's own kinematics columns); neckid/report/loop_id.py weighs the two")
+    p.add_argument("--lopo-statics", action="store_true",
+                   help="per payload, refit the twin's bending and winch scales on the held poses of the "
+                        "open-loop, step and the OTHER payloads' closed-loop recordings (read at the drive unit) "
+                        "before running it: a leave-one-payload-out prediction (neckid/report/settling.py "
+                        "lopo_statics_twin); settling times are never fitted")
     p.add_argument("--plant-check", action="store_true",
                    help="no loop: send each recorded segment's settled motor targets (read at --drive-unit) "
                         "open loop to the twin and print its inclination against the recorded one (the twin's "
@@ -128,9 +135,23 @@ def run(args) -> int:
     payloads = sorted(set(recorded["payload_kg"]))
     targets = [(float(r.inclination_target_deg), float(r.orientation_target_deg))
                for r in recorded[recorded["payload_kg"] == payloads[0]].itertuples()]
-    twin, twin_segs = st.twin_settling(payloads, band_deg=band, progress=True, targets_deg=targets,
-                                       geometry="spring", twin_config=twin_cfg, loop_config=loop, seed=args.seed,
-                                       law=law)
+    run_kw = dict(band_deg=band, targets_deg=targets, geometry="spring", loop_config=loop, seed=args.seed, law=law)
+    folds = None
+    if args.lopo_statics:
+        import pandas as pd
+
+        parts, twin_segs, folds = [], [], []
+        for p in payloads:  # each payload's twin fitted without that payload's closed-loop file
+            fold = st.lopo_statics_twin(args.data, p, twin_cfg, rad_per_unit=law.rad_per_unit if law else 1.0)
+            cal = fold["calibration"]
+            folds.append({"held_out_kg": p, **cal.params, "rms_deg": cal.rms_deg, "max_abs_deg": cal.max_abs_deg,
+                          "poses": cal.n_poses, "files": fold["files"]})
+            df, segs = st.twin_settling([p], twin_config=fold["config"], **run_kw)
+            parts.append(df)
+            twin_segs.extend(segs)
+        twin = pd.concat(parts, ignore_index=True)
+    else:
+        twin, twin_segs = st.twin_settling(payloads, progress=True, twin_config=twin_cfg, **run_kw)
     table = st.compare_settling(recorded, twin)
     summary = st.summarise(table)
     info = {"data": str(args.data), "band_deg": band, "payloads_kg": payloads, "seed": args.seed,
@@ -138,7 +159,7 @@ def run(args) -> int:
             "loop_kind": args.loop,
             "loop": (law.as_dict() if law is not None else {k: getattr(loop, k) for k in loop.__dataclass_fields__}),
             "diverge_margin_deg": st.DIVERGE_MARGIN_DEG if law is not None else None,
-            "recorded_imu_lag": st.imu_lag_fit(args.data)}
+            "recorded_imu_lag": st.imu_lag_fit(args.data), "lopo_statics": folds}
     with output_folder(args.out, command="neckid settling", force=args.force, sources=sources) as work:
         st.write_settling_report(work, table, summary, info, rec_segs, twin_segs)
     out = Path(args.out)

@@ -616,6 +616,14 @@ def _markdown(table: pd.DataFrame, summary: dict[str, Any], info: dict[str, Any]
                    "stopped (diverged)."), ""]
     elif info.get("loop_kind") == "thesis":
         lines += ["Loop: neckid's outer loop at the thesis gains (kp 2.99, ki 22.744, lambda 0.9), 20 ms.", ""]
+    if info.get("lopo_statics"):
+        lines += ["Statics refitted per payload, leaving that payload's closed-loop file out "
+                  "(lopo_statics_twin; held poses only):", "",
+                  "| held out kg | bending scale | winch scale | poses | RMS deg | max deg |",
+                  "| --- | --- | --- | --- | --- | --- |"]
+        lines += [f"| {r['held_out_kg']:g} | {r['bending_scale']:.4f} | {r['winch_radius_scale']:.4f} | "
+                  f"{r['poses']} | {r['rms_deg']:.2f} | {r['max_abs_deg']:.2f} |" for r in info["lopo_statics"]]
+        lines.append("")
     lag = info.get("recorded_imu_lag")
     if lag:
         best = lag["best_tau_s"]

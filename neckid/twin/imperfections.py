@@ -12,6 +12,8 @@ The cables are assumed zeroed at assembly on the straight neck: the free length
 at motor angle 0 is the as-built geometric length |B_i - A_i| of the straight,
 unloaded neck (minus ``pretension_m``), so the as-built neck stands straight at
 zero motor angles whatever its offsets.
+(With ``cables.zero_under_payload`` the statics take up the slack the payload's
+weight leaves at zero motor angles: :func:`neckid.twin.statics.loaded_zero_slack_m`.)
 """
 
 from __future__ import annotations
