@@ -122,6 +122,48 @@ as the group's software makes them, a unit read as a rad):
   rocking 1.62 to 2.48 s), while the recorded ones spread 0.70 to 3.40 s (and the
   1 kg orientation 0 limit cycle) with no order the twin shares.
 
+Are the closed-loop sessions the neck of the other recordings? (Plant gain g = IMU
+inclination over the CC inclination of the settled encoders, which equal the settled
+control signals to 0.1 %.) Unit-free, since a unit is one common factor: within one
+session g at orientation 0 over g at 45 / 90 deg is 1.03 to 1.05 in the open loop at 0 kg
+and 1.03 to 1.06 in the 0.4 to 1 kg closed-loop files, but 1.40 / 1.35 at 0 kg and
+1.45 / 1.38 at 0.2 kg; from 0.2 to 0.4 kg the closed-loop g jumps by x1.74 to x1.83
+where the step files give x1.06. The unit that would give each segment the open-loop
+gain of its payload is 58.5 to 64.5 deg per unit in all 12 segments at 0.4 to 1 kg (1 rad
+= 57.3) but 33.8 to 58.9 within the 0 and 0.2 kg files: those two sessions fit no unit
+and no neck of the other recordings (a premise problem for 6 of the 18 segments). The
+42.78 deg of the kinematics columns is what the group's software assumed; under it the
+0.4 to 1 kg sessions would need g = 1.29 to 1.40, above any open-loop or step pose.
+
+Why the spring twin missed the plant (``--plant-check`` above): configs/twin/spring.yaml
+zeroes the cables on the straight unloaded neck, so the weight of platform and payload
+(the spring compresses 0.68 mm at 0 kg, 5.59 mm at 1 kg) leaves every cable slack at
+motor angle 0 by 0.07 to 0.59 rad of winch: the twin bends less with payload and folds at
+1 kg, where the open-loop recordings bend as far at 1 kg as at 0 kg. With the cables
+zeroed on the loaded neck (``cables.zero_under_payload``,
+:func:`neckid.twin.statics.loaded_zero_slack_m`) and refitted on the same open-loop and
+step held poses, the residual falls from 3.78 to 1.52 deg RMS (cable path 9.7e4 N/m) or
+1.73 deg (3000 N/m, configs/twin/spring-loaded-zero-rocking.yaml, where the step ringing
+also fits with a 44 mm rocking pivot; at 9.7e4 N/m it would need 0.37 m); that twin, which
+never saw a closed-loop file, holds the recorded settled commands of all 12 segments at 0.4
+to 1 kg at 13.6 to 15.6 deg (recorded 15.0; read at 42.78 deg per unit: 10.1 to 11.6), the
+0 and 0.2 kg ones at 13.2 to 24.0. Refitting its bending and winch scales also on the other
+payloads' closed-loop states (:func:`lopo_statics_twin`, ``--lopo-statics``) moves them by
+1 to 3 %: the 0.4 to 1 kg states are already fitted (0.23 to 1.27 deg RMS), the 0 and 0.2 kg
+ones cannot be (2.9 and 6.5 deg RMS when trained on): their error depends on the orientation.
+
+Under the identified law with configs/twin/spring-loaded-zero-rocking.yaml (seed 0): within
+30 % in 7 of 18 segments (per-payload medians 5 of 6, ratios 0.79 to 1.37); ratios at
+orientation 0 / 45 / 90: 0 kg 1.96 / 1.24 / 0.94, 0.2 kg 1.81 / 0.88 / 0.78, 0.4 kg diverged /
+diverged / 0.66, 0.6 kg 1.36 / diverged / 0.77, 0.8 kg 1.24 / 1.37 / 1.27, 1 kg (recorded limit
+cycle) / 1.54 / 0.49; overshoot 0 to 1 % where the recording has 1 to 21 %, and three segments
+(0.4 kg at 0 and 45, 0.6 kg at 45) grow into a 3 to 4 Hz oscillation. What remains is the
+loop's lag: in every recorded segment the encoders follow the control signals 0.22 to 0.30 s
+late (best pure delay of the differential motor angles, first 1.5 s), the IMU stays near 0
+for 0.3 s, then rises faster than the twin and overshoots, as a PI winds up over a dead time;
+the twin's drives, fitted on the open-loop steps (90 % of a 1.9 rad step in 0.04 to 0.09 s),
+have no such lag.
+
 Under neckid's outer loop at the thesis gains (``--loop thesis``; the earlier figures):
 
 * the quasi-static twin (configs/twin/spring.yaml, the default: no dynamics, IMU
