@@ -16,6 +16,11 @@
 # (1000 g); steps 2.32 / 1.53 / 0.61 / 2.10 / 0.85 / 5.15 (0..1000 g). The same fit with the cables
 # zeroed unloaded: RMS 3.78, max 8.03 deg. Freeing cable stiffness and payload COM height as well
 # gave RMS 1.41 with the COM height at its bound and the stiffness at 3.3e3 N/m: not kept.
+# The held poses cannot tell the cable stiffness above about 3000 N/m; the step ringing can, and
+# prefers 3000 N/m (configs/twin/spring-loaded-zero-rocking.yaml, its header says why): this
+# quasi-static file keeps spring.yaml's 9.7e4 N/m, the held poses' best fit.
+# Under the recorded settled closed-loop commands read at 1 rad per unit, this twin (which never
+# saw a closed-loop file) holds the 12 segments at 0.4..1 kg at 14.0..15.3 deg (recorded 15.0).
 neck: spring
 rod:
   n_segments: 16
