@@ -60,7 +60,9 @@ def register(sub) -> None:
     p.add_argument("--twin-config", default=None, metavar="FILE.yaml",
                    help="twin config of the spring neck (default: the shipped configs/twin/spring.yaml, "
                         "quasi-static; configs/twin/spring-rocking.yaml adds the head's rocking fitted "
-                        "on the open-loop steps, and runs far longer where that twin oscillates)")
+                        "on the open-loop steps, and runs far longer where that twin oscillates; "
+                        "configs/twin/spring-loaded-zero[-rocking].yaml zero the cables on the loaded neck, "
+                        "neckid/report/settling.py says why)")
     p.add_argument("--imu-filter-s", type=finite_float("--imu-filter-s", 0.0), default=None,
                    help="what-if: the twin IMU's filter time constant, s (default: the twin config's)")
     p.add_argument("--loop", choices=("identified", "thesis"), default="identified",
