@@ -162,7 +162,13 @@ loop's lag: in every recorded segment the encoders follow the control signals 0.
 late (best pure delay of the differential motor angles, first 1.5 s), the IMU stays near 0
 for 0.3 s, then rises faster than the twin and overshoots, as a PI winds up over a dead time;
 the twin's drives, fitted on the open-loop steps (90 % of a 1.9 rad step in 0.04 to 0.09 s),
-have no such lag.
+have no such lag. With every command reaching the twin's motors 0.28 s late (a what-if, the
+measured median, nothing fitted on settling) the twin overshoots 0.5 to 13 % and the 0.4 kg
+divergence goes, but the count stays 7 of 18: the recorded times themselves scatter across
+orientations at one payload (0.4 kg: 1.22 / 0.70 / 2.20 s; 1 kg: not settled / 1.18 / 3.40 s)
+where the plant is symmetric to 6 %, so any prediction of one settling time per payload hits
+at most 14 of 18 within 30 %, and the 1 kg orientation-0 recording never settles: 18 of 18
+is out of reach of any twin.
 
 Under neckid's outer loop at the thesis gains (``--loop thesis``; the earlier figures):
 
