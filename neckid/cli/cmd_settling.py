@@ -42,6 +42,7 @@ examples:
   neckid settling --data data/humasoft --out reports/settling-fk-unit --drive-unit group-fk --payloads 0,0.2
   neckid settling --data data/humasoft --out reports/settling-rocking --twin-config configs/twin/spring-rocking.yaml
   neckid settling --data data/humasoft --out reports/settling-lz --twin-config configs/twin/spring-loaded-zero-rocking.yaml
+  neckid settling --data data/humasoft --out reports/settling-delay --twin-config configs/twin/spring-loaded-zero-rocking.yaml --command-delay-s 0.28
   neckid settling --data data/humasoft --out reports/settling-lopo --twin-config configs/twin/spring-loaded-zero-rocking.yaml --lopo-statics
   neckid settling --data data/humasoft --identify-loop configs/control/spring-group-loop.yaml --force
   neckid settling --data data/humasoft --plant-check --twin-config configs/twin/spring-rocking.yaml
@@ -76,6 +77,10 @@ def register(sub) -> None:
                    help="with --loop identified: what one recorded control unit is at the motor shaft: the "
                         "law file's (default; the shipped one: rad), rad, or group-fk (42.78 deg, the unit of "
                         "the group's own kinematics columns); neckid/report/loop_id.py weighs the two")
+    p.add_argument("--command-delay-s", type=finite_float("--command-delay-s", 0.0, 2.5), default=0.0,
+                   help="what-if, with --loop identified: every command reaches the twin's motors this much "
+                        "later, s (default 0; the recordings' motors follow the controller 0.28 s late, "
+                        "neckid/report/settling.py command_delay_fit)")
     p.add_argument("--lopo-statics", action="store_true",
                    help="per payload, refit the twin's bending and winch scales on the held poses of the "
                         "open-loop, step and the OTHER payloads' closed-loop recordings (read at the drive unit) "
@@ -137,7 +142,10 @@ def run(args) -> int:
     payloads = sorted(set(recorded["payload_kg"]))
     targets = [(float(r.inclination_target_deg), float(r.orientation_target_deg))
                for r in recorded[recorded["payload_kg"] == payloads[0]].itertuples()]
-    run_kw = dict(band_deg=band, targets_deg=targets, geometry="spring", loop_config=loop, seed=args.seed, law=law)
+    if args.command_delay_s > 0.0 and law is None:
+        raise InputError("--command-delay-s: only with --loop identified (the group's law)")
+    run_kw = dict(band_deg=band, targets_deg=targets, geometry="spring", loop_config=loop, seed=args.seed, law=law,
+                  command_delay_s=args.command_delay_s)
     folds = None
     if args.lopo_statics:
         import pandas as pd
@@ -161,7 +169,8 @@ def run(args) -> int:
             "loop_kind": args.loop,
             "loop": (law.as_dict() if law is not None else {k: getattr(loop, k) for k in loop.__dataclass_fields__}),
             "diverge_margin_deg": st.DIVERGE_MARGIN_DEG if law is not None else None,
-            "recorded_imu_lag": st.imu_lag_fit(args.data), "lopo_statics": folds}
+            "recorded_imu_lag": st.imu_lag_fit(args.data), "lopo_statics": folds,
+            "command_delay_s": args.command_delay_s}
     with output_folder(args.out, command="neckid settling", force=args.force, sources=sources) as work:
         st.write_settling_report(work, table, summary, info, rec_segs, twin_segs)
     out = Path(args.out)

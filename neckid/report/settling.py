@@ -247,6 +247,7 @@ __all__ = [
     "RATIO_TOLERANCE",
     "Segment",
     "closed_loop_files",
+    "command_delay_fit",
     "compare_settling",
     "final_value",
     "imu_lag_fit",
@@ -493,8 +494,37 @@ class _TracedPlant:
         return imu
 
 
+class _DelayedPlant:
+    """A :class:`neckid.plant.Plant` whose motors receive each command ``periods`` commands
+    late (the recorded encoders follow the control signals 0.22 to 0.30 s late,
+    :func:`command_delay_fit`); until then they hold where they are."""
+
+    def __init__(self, plant, periods: int) -> None:
+        self.plant = plant
+        self.periods = int(periods)
+        self._queue: list[np.ndarray] = []
+
+    @property
+    def time_s(self) -> float:
+        return self.plant.time_s
+
+    def command(self, motor_targets_rad) -> None:
+        self._queue.append(np.asarray(motor_targets_rad, float))
+        if len(self._queue) > self.periods:
+            self.plant.command(self._queue.pop(0))
+
+    def advance(self, duration_s: float) -> None:
+        self.plant.advance(duration_s)
+
+    def read_encoders(self):
+        return self.plant.read_encoders()
+
+    def read_imu(self):
+        return self.plant.read_imu()
+
+
 def _law_segments(neck, payload_kg: float, targets_deg, law, segment_s: float,
-                  diverge_margin_deg: float) -> list[Segment]:
+                  diverge_margin_deg: float, command_delay_s: float = 0.0) -> list[Segment]:
     """:func:`twin_segments` under an identified law (:class:`neckid.control.identify.LawLoop`),
     commanded through the CC IK of the neck's geometry, the group's IK (:mod:`neckid.report.loop_id`)."""
     from neckid.control.identify import LawLoop
@@ -504,6 +534,8 @@ def _law_segments(neck, payload_kg: float, targets_deg, law, segment_s: float,
     out = []
     for k, (inc, ori) in enumerate(targets_deg):
         sim = neck.simulator(payload_kg=payload_kg)
+        if command_delay_s > 0.0:
+            sim = _DelayedPlant(sim, round(command_delay_s / law.period_s))
         try:
             run = loop.run(sim, float(inc), float(ori), segment_s)
         except InputError as exc:  # the target's first command refused before any reading
@@ -522,7 +554,7 @@ def twin_segments(payload_kg: float, *, targets_deg: Sequence[tuple[float, float
                                                                                       (15.0, 90.0)),
                   geometry="spring", twin_config=None, loop_config: OuterLoopConfig = GROUP_LOOP,
                   ik=None, segment_s: float = 5.0, seed: int = 0, law=None,
-                  diverge_margin_deg: float = DIVERGE_MARGIN_DEG) -> list[Segment]:
+                  diverge_margin_deg: float = DIVERGE_MARGIN_DEG, command_delay_s: float = 0.0) -> list[Segment]:
     """The twin's closed-loop steps: one fresh simulator at rest per target (module docstring).
 
     Args:
@@ -536,6 +568,9 @@ def twin_segments(payload_kg: float, *, targets_deg: Sequence[tuple[float, float
         law: an :class:`neckid.control.identify.IdentifiedLaw`: run it instead of the
             outer loop (``loop_config`` and ``ik`` unused), through the CC IK, with the
             early stop of ``diverge_margin_deg`` (a segment stopped there is "not settled").
+        command_delay_s: with ``law``, a what-if: every command reaches the twin's motors
+            this much later (rounded to loop periods; the recordings' own delay is
+            :func:`command_delay_fit`'s); 0 for none.
 
     A target or a correction the twin refuses (a cable past its tension limit)
     ends that segment: it keeps its samples up to the refusal, ``note`` says when
@@ -545,8 +580,12 @@ def twin_segments(payload_kg: float, *, targets_deg: Sequence[tuple[float, float
     from neckid.twin import VirtualNeck
 
     neck = VirtualNeck(geometry, config=twin_config, seed=seed)
+    if not (math.isfinite(command_delay_s) and 0.0 <= command_delay_s <= 0.5 * segment_s):
+        raise InputError(f"command delay {command_delay_s:g} s: must be within [0, {0.5 * segment_s:g}] s")
     if law is not None:
-        return _law_segments(neck, payload_kg, targets_deg, law, segment_s, diverge_margin_deg)
+        return _law_segments(neck, payload_kg, targets_deg, law, segment_s, diverge_margin_deg, command_delay_s)
+    if command_delay_s > 0.0:
+        raise InputError("command delay: only with the identified law (--loop identified)")
     ik = ik if ik is not None else analytical_ik(neck.geometry)
     hold = min(loop_config.settle_hold_s, 0.5 * segment_s)
     cfg = replace(loop_config, timeout_s=float(segment_s), settle_hold_s=hold, settle_tolerance_deg=NEVER_SETTLE_DEG)
@@ -895,3 +934,48 @@ def lopo_statics_twin(data_dir: str | os.PathLike, held_out_kg: float, base_conf
                                  imperfections={"winch_radius_scale": cal.params["winch_radius_scale"]})
     return {"config": config, "calibration": cal, "report": residual_report(cal, steady),
             "files": list(dict.fromkeys(steady.file_names())), "held_out_kg": float(held_out_kg)}
+
+
+def command_delay_fit(data_dir: str | os.PathLike, *, max_delay_s: float = 0.4,
+                      window_s: float = 1.5) -> dict[str, Any]:
+    """How late the recorded motors follow the group controller's commands.
+
+    Per closed-loop segment, over its first ``window_s``: the differential
+    encoder angles (each row less its mean over the three motors, so the
+    common-mode winding drops out) against the differential ``control_signal_m*``
+    shifted by whole samples, 0 to ``max_delay_s``; the shift of least RMS is the
+    segment's delay. Both columns are in the same recorded unit, so no unit enters.
+
+    Returns ``delays_s`` (per segment, file order), ``median_s``, and ``rms_at_best``
+    and ``rms_at_zero`` (medians over the segments, recorded units).
+    """
+    from neckid.csvio import read_numeric_csv
+
+    enc_cols = ("encoder1", "encoder2", "encoder3")
+    cs_cols = ("control_signal_m1", "control_signal_m2", "control_signal_m3")
+    delays, best_rms, zero_rms = [], [], []
+    for path in closed_loop_files(data_dir):
+        t = read_numeric_csv(path, required=("time", "inclination_target", "orientation_target", *enc_cols, *cs_cols),
+                             extra="ignore", label=f"humasoft file {path.name}")
+        time = t["time"]
+        new = np.r_[True, (np.diff(time) <= 0) | (np.diff(t["inclination_target"]) != 0)
+                    | (np.diff(t["orientation_target"]) != 0)]
+        seg = np.cumsum(new) - 1
+        dt = float(np.median(np.diff(time)[np.diff(time) > 0]))
+        enc = np.column_stack([t[c] for c in enc_cols])
+        cs = np.column_stack([t[c] for c in cs_cols])
+        for k in range(int(seg.max()) + 1):
+            rows = np.flatnonzero(seg == k)
+            rows = rows[: int(round(window_s / dt))]
+            e = enc[rows] - enc[rows].mean(axis=1, keepdims=True)
+            c = cs[rows] - cs[rows].mean(axis=1, keepdims=True)
+            rms = []
+            for s in range(int(round(max_delay_s / dt)) + 1):
+                shifted = np.r_[np.repeat(c[:1], s, axis=0), c[: len(c) - s]]
+                rms.append(float(np.sqrt(np.mean((e - shifted) ** 2))))
+            j = int(np.argmin(rms))
+            delays.append(round(j * dt, 9))
+            best_rms.append(rms[j])
+            zero_rms.append(rms[0])
+    return {"delays_s": delays, "median_s": float(np.median(delays)), "rms_at_best": float(np.median(best_rms)),
+            "rms_at_zero": float(np.median(zero_rms))}

@@ -283,3 +283,39 @@ def test_a_leave_one_payload_out_fold_never_sees_the_held_out_closed_loop_file()
     assert np.allclose(got[motors].to_numpy(), ref[motors].to_numpy() * scale, rtol=1e-12)
     with pytest.raises(InputError, match="0.3 kg"):
         st.lopo_statics_frame(DATA, 0.3)
+
+
+def test_the_recorded_motors_follow_the_controller_about_0_28_s_late():
+    # Both columns are in the recorded unit: the delay is unit-free. Every segment's best
+    # shift is 0.22 to 0.30 s and it halves the misfit of no shift.
+    fit = st.command_delay_fit(DATA)
+    assert len(fit["delays_s"]) == 18
+    assert 0.22 - 1e-9 <= min(fit["delays_s"]) and max(fit["delays_s"]) <= 0.30 + 1e-9
+    assert fit["median_s"] == pytest.approx(0.28)
+    assert fit["rms_at_best"] < 0.5 * fit["rms_at_zero"]
+
+
+def test_a_delayed_plant_passes_each_command_on_k_commands_late():
+    class Recorder:
+        time_s = 0.0
+
+        def __init__(self):
+            self.got = []
+
+        def command(self, theta):
+            self.got.append(np.asarray(theta, float).copy())
+
+    rec = Recorder()
+    plant = st._DelayedPlant(rec, 3)
+    for k in range(6):
+        plant.command(np.full(3, float(k)))
+        # nothing reaches the motors for the first 3 commands, then command k - 3
+        assert len(rec.got) == max(0, k - 2)
+    assert [float(g[0]) for g in rec.got] == [0.0, 1.0, 2.0]
+
+
+def test_a_command_delay_is_refused_out_of_range_or_without_the_law():
+    with pytest.raises(InputError, match="command delay -0.1 s"):
+        st.twin_segments(0.0, targets_deg=((15.0, 0.0),), segment_s=1.0, command_delay_s=-0.1)
+    with pytest.raises(InputError, match="only with the identified law"):
+        st.twin_segments(0.0, targets_deg=((15.0, 0.0),), segment_s=1.0, command_delay_s=0.1)
