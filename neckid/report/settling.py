@@ -159,12 +159,14 @@ diverged / 0.66, 0.6 kg 1.36 / diverged / 0.77, 0.8 kg 1.24 / 1.37 / 1.27, 1 kg 
 cycle) / 1.54 / 0.49; overshoot 0 to 1 % where the recording has 1 to 21 %, and three segments
 (0.4 kg at 0 and 45, 0.6 kg at 45) grow into a 3 to 4 Hz oscillation. What remains is the
 loop's lag: in every recorded segment the encoders follow the control signals 0.22 to 0.30 s
-late (best pure delay of the differential motor angles, first 1.5 s), the IMU stays near 0
+late (best pure delay of the differential motor angles, first 1.5 s: :func:`command_delay_fit`),
+the IMU stays near 0
 for 0.3 s, then rises faster than the twin and overshoots, as a PI winds up over a dead time;
 the twin's drives, fitted on the open-loop steps (90 % of a 1.9 rad step in 0.04 to 0.09 s),
-have no such lag. With every command reaching the twin's motors 0.28 s late (a what-if, the
-measured median, nothing fitted on settling) the twin overshoots 0.5 to 13 % and the 0.4 kg
-divergence goes, but the count stays 7 of 18: the recorded times themselves scatter across
+have no such lag. With every command reaching the twin's motors 0.28 s late (a what-if,
+``--command-delay-s 0.28``, the measured median, nothing fitted on settling) the twin overshoots
+0.5 to 13 % and the 0.4 kg divergence goes, the per-payload medians come within 30 % at all six
+payloads (ratios 0.72 to 1.22), but the segments stay 7 of 18: the recorded times themselves scatter across
 orientations at one payload (0.4 kg: 1.22 / 0.70 / 2.20 s; 1 kg: not settled / 1.18 / 3.40 s)
 where the plant is symmetric to 6 %, so any prediction of one settling time per payload hits
 at most 14 of 18 within 30 %, and the 1 kg orientation-0 recording never settles: 18 of 18
