@@ -21,6 +21,9 @@
 # quasi-static file keeps spring.yaml's 9.7e4 N/m, the held poses' best fit.
 # Under the recorded settled closed-loop commands read at 1 rad per unit, this twin (which never
 # saw a closed-loop file) holds the 12 segments at 0.4..1 kg at 14.0..15.3 deg (recorded 15.0).
+# Not yet run through `neckid settling` to the end: with its stiff taut cables the loop run took
+# 110 s at 0 kg and over 35 min at 1 kg on a loaded 2-core machine (spring-loaded-zero-rocking.yaml
+# at 3000 N/m: 75 to 115 s per payload).
 neck: spring
 rod:
   n_segments: 16
