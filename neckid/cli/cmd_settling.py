@@ -41,6 +41,9 @@ examples:
   neckid settling --data data/humasoft --out reports/settling-thesis --loop thesis
   neckid settling --data data/humasoft --out reports/settling-fk-unit --drive-unit group-fk --payloads 0,0.2
   neckid settling --data data/humasoft --out reports/settling-rocking --twin-config configs/twin/spring-rocking.yaml
+  neckid settling --data data/humasoft --out reports/settling-lz --twin-config configs/twin/spring-loaded-zero-rocking.yaml
+  neckid settling --data data/humasoft --out reports/settling-delay --twin-config configs/twin/spring-loaded-zero-rocking.yaml --command-delay-s 0.28
+  neckid settling --data data/humasoft --out reports/settling-lopo --twin-config configs/twin/spring-loaded-zero-rocking.yaml --lopo-statics
   neckid settling --data data/humasoft --identify-loop configs/control/spring-group-loop.yaml --force
   neckid settling --data data/humasoft --plant-check --twin-config configs/twin/spring-rocking.yaml
 """
@@ -58,7 +61,9 @@ def register(sub) -> None:
     p.add_argument("--twin-config", default=None, metavar="FILE.yaml",
                    help="twin config of the spring neck (default: the shipped configs/twin/spring.yaml, "
                         "quasi-static; configs/twin/spring-rocking.yaml adds the head's rocking fitted "
-                        "on the open-loop steps, and runs far longer where that twin oscillates)")
+                        "on the open-loop steps, and runs far longer where that twin oscillates; "
+                        "configs/twin/spring-loaded-zero[-rocking].yaml zero the cables on the loaded neck, "
+                        "neckid/report/settling.py says why)")
     p.add_argument("--imu-filter-s", type=finite_float("--imu-filter-s", 0.0), default=None,
                    help="what-if: the twin IMU's filter time constant, s (default: the twin config's)")
     p.add_argument("--loop", choices=("identified", "thesis"), default="identified",
@@ -72,6 +77,15 @@ def register(sub) -> None:
                    help="with --loop identified: what one recorded control unit is at the motor shaft: the "
                         "law file's (default; the shipped one: rad), rad, or group-fk (42.78 deg, the unit of "
                         "the group's own kinematics columns); neckid/report/loop_id.py weighs the two")
+    p.add_argument("--command-delay-s", type=finite_float("--command-delay-s", 0.0, 2.5), default=0.0,
+                   help="what-if, with --loop identified: every command reaches the twin's motors this much "
+                        "later, s (default 0; the recordings' motors follow the controller 0.28 s late, "
+                        "neckid/report/settling.py command_delay_fit)")
+    p.add_argument("--lopo-statics", action="store_true",
+                   help="per payload, refit the twin's bending and winch scales on the held poses of the "
+                        "open-loop, step and the OTHER payloads' closed-loop recordings (read at the drive unit) "
+                        "before running it: a leave-one-payload-out prediction (neckid/report/settling.py "
+                        "lopo_statics_twin); settling times are never fitted")
     p.add_argument("--plant-check", action="store_true",
                    help="no loop: send each recorded segment's settled motor targets (read at --drive-unit) "
                         "open loop to the twin and print its inclination against the recorded one (the twin's "
@@ -128,9 +142,26 @@ def run(args) -> int:
     payloads = sorted(set(recorded["payload_kg"]))
     targets = [(float(r.inclination_target_deg), float(r.orientation_target_deg))
                for r in recorded[recorded["payload_kg"] == payloads[0]].itertuples()]
-    twin, twin_segs = st.twin_settling(payloads, band_deg=band, progress=True, targets_deg=targets,
-                                       geometry="spring", twin_config=twin_cfg, loop_config=loop, seed=args.seed,
-                                       law=law)
+    if args.command_delay_s > 0.0 and law is None:
+        raise InputError("--command-delay-s: only with --loop identified (the group's law)")
+    run_kw = dict(band_deg=band, targets_deg=targets, geometry="spring", loop_config=loop, seed=args.seed, law=law,
+                  command_delay_s=args.command_delay_s)
+    folds = None
+    if args.lopo_statics:
+        import pandas as pd
+
+        parts, twin_segs, folds = [], [], []
+        for p in payloads:  # each payload's twin fitted without that payload's closed-loop file
+            fold = st.lopo_statics_twin(args.data, p, twin_cfg, rad_per_unit=law.rad_per_unit if law else 1.0)
+            cal = fold["calibration"]
+            folds.append({"held_out_kg": p, **cal.params, "rms_deg": cal.rms_deg, "max_abs_deg": cal.max_abs_deg,
+                          "poses": cal.n_poses, "files": fold["files"]})
+            df, segs = st.twin_settling([p], twin_config=fold["config"], **run_kw)
+            parts.append(df)
+            twin_segs.extend(segs)
+        twin = pd.concat(parts, ignore_index=True)
+    else:
+        twin, twin_segs = st.twin_settling(payloads, progress=True, twin_config=twin_cfg, **run_kw)
     table = st.compare_settling(recorded, twin)
     summary = st.summarise(table)
     info = {"data": str(args.data), "band_deg": band, "payloads_kg": payloads, "seed": args.seed,
@@ -138,7 +169,8 @@ def run(args) -> int:
             "loop_kind": args.loop,
             "loop": (law.as_dict() if law is not None else {k: getattr(loop, k) for k in loop.__dataclass_fields__}),
             "diverge_margin_deg": st.DIVERGE_MARGIN_DEG if law is not None else None,
-            "recorded_imu_lag": st.imu_lag_fit(args.data)}
+            "recorded_imu_lag": st.imu_lag_fit(args.data), "lopo_statics": folds,
+            "command_delay_s": args.command_delay_s}
     with output_folder(args.out, command="neckid settling", force=args.force, sources=sources) as work:
         st.write_settling_report(work, table, summary, info, rec_segs, twin_segs)
     out = Path(args.out)

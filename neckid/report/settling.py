@@ -122,6 +122,56 @@ as the group's software makes them, a unit read as a rad):
   rocking 1.62 to 2.48 s), while the recorded ones spread 0.70 to 3.40 s (and the
   1 kg orientation 0 limit cycle) with no order the twin shares.
 
+Are the closed-loop sessions the neck of the other recordings? (Plant gain g = IMU
+inclination over the CC inclination of the settled encoders, which equal the settled
+control signals to 0.1 %.) Unit-free, since a unit is one common factor: within one
+session g at orientation 0 over g at 45 / 90 deg is 1.03 to 1.05 in the open loop at 0 kg
+and 1.03 to 1.06 in the 0.4 to 1 kg closed-loop files, but 1.40 / 1.35 at 0 kg and
+1.45 / 1.38 at 0.2 kg; from 0.2 to 0.4 kg the closed-loop g jumps by x1.74 to x1.83
+where the step files give x1.06. The unit that would give each segment the open-loop
+gain of its payload is 58.5 to 64.5 deg per unit in all 12 segments at 0.4 to 1 kg (1 rad
+= 57.3) but 33.8 to 58.9 within the 0 and 0.2 kg files: those two sessions fit no unit
+and no neck of the other recordings (a premise problem for 6 of the 18 segments). The
+42.78 deg of the kinematics columns is what the group's software assumed; under it the
+0.4 to 1 kg sessions would need g = 1.29 to 1.40, above any open-loop or step pose.
+
+Why the spring twin missed the plant (``--plant-check`` above): configs/twin/spring.yaml
+zeroes the cables on the straight unloaded neck, so the weight of platform and payload
+(the spring compresses 0.68 mm at 0 kg, 5.59 mm at 1 kg) leaves every cable slack at
+motor angle 0 by 0.07 to 0.59 rad of winch: the twin bends less with payload and folds at
+1 kg, where the open-loop recordings bend as far at 1 kg as at 0 kg. With the cables
+zeroed on the loaded neck (``cables.zero_under_payload``,
+:func:`neckid.twin.statics.loaded_zero_slack_m`) and refitted on the same open-loop and
+step held poses, the residual falls from 3.78 to 1.52 deg RMS (cable path 9.7e4 N/m) or
+1.73 deg (3000 N/m, configs/twin/spring-loaded-zero-rocking.yaml, where the step ringing
+also fits with a 44 mm rocking pivot; at 9.7e4 N/m it would need 0.37 m); that twin, which
+never saw a closed-loop file, holds the recorded settled commands of all 12 segments at 0.4
+to 1 kg at 13.6 to 15.6 deg (recorded 15.0; read at 42.78 deg per unit: 10.1 to 11.6), the
+0 and 0.2 kg ones at 13.2 to 24.0. Refitting its bending and winch scales also on the other
+payloads' closed-loop states (:func:`lopo_statics_twin`, ``--lopo-statics``) moves them by
+1 to 3 %: the 0.4 to 1 kg states are already fitted (0.23 to 1.27 deg RMS), the 0 and 0.2 kg
+ones cannot be (2.9 and 6.5 deg RMS when trained on): their error depends on the orientation.
+
+Under the identified law with configs/twin/spring-loaded-zero-rocking.yaml (seed 0): within
+30 % in 7 of 18 segments (per-payload medians 5 of 6, ratios 0.79 to 1.37); ratios at
+orientation 0 / 45 / 90: 0 kg 1.96 / 1.24 / 0.94, 0.2 kg 1.81 / 0.88 / 0.78, 0.4 kg diverged /
+diverged / 0.66, 0.6 kg 1.36 / diverged / 0.77, 0.8 kg 1.24 / 1.37 / 1.27, 1 kg (recorded limit
+cycle) / 1.54 / 0.49; overshoot 0 to 1 % where the recording has 1 to 21 %, and three segments
+(0.4 kg at 0 and 45, 0.6 kg at 45) grow into a 3 to 4 Hz oscillation. What remains is the
+loop's lag: in every recorded segment the encoders follow the control signals 0.22 to 0.30 s
+late (best pure delay of the differential motor angles, first 1.5 s: :func:`command_delay_fit`),
+the IMU stays near 0
+for 0.3 s, then rises faster than the twin and overshoots, as a PI winds up over a dead time;
+the twin's drives, fitted on the open-loop steps (90 % of a 1.9 rad step in 0.04 to 0.09 s),
+have no such lag. With every command reaching the twin's motors 0.28 s late (a what-if,
+``--command-delay-s 0.28``, the measured median, nothing fitted on settling) the twin overshoots
+0.5 to 13 % and the 0.4 kg divergence goes, the per-payload medians come within 30 % at all six
+payloads (ratios 0.72 to 1.22), but the segments stay 7 of 18: the recorded times themselves scatter across
+orientations at one payload (0.4 kg: 1.22 / 0.70 / 2.20 s; 1 kg: not settled / 1.18 / 3.40 s)
+where the plant is symmetric to 6 %, so any prediction of one settling time per payload hits
+at most 14 of 18 within 30 %, and the 1 kg orientation-0 recording never settles: 18 of 18
+is out of reach of any twin.
+
 Under neckid's outer loop at the thesis gains (``--loop thesis``; the earlier figures):
 
 * the quasi-static twin (configs/twin/spring.yaml, the default: no dynamics, IMU
@@ -199,9 +249,12 @@ __all__ = [
     "RATIO_TOLERANCE",
     "Segment",
     "closed_loop_files",
+    "command_delay_fit",
     "compare_settling",
     "final_value",
     "imu_lag_fit",
+    "lopo_statics_frame",
+    "lopo_statics_twin",
     "orientation_band_deg",
     "read_closed_loop_segments",
     "recorded_settling",
@@ -233,6 +286,10 @@ DIVERGE_MARGIN_DEG = 5.0
 GROUP_LAW_CONFIG = "control/spring-group-loop.yaml"
 #: The closed-loop recordings under a data folder (data/humasoft).
 CLOSED_LOOP_GLOB = "spring-closed-loop/frontier_test_*gr.csv"
+#: Held poses per file of a leave-one-payload-out statics fit (:func:`lopo_statics_twin`):
+#: the 70-pose open-loop files thinned to 18 (as configs/twin/spring-loaded-zero.yaml
+#: was fitted), the 3-pose closed-loop and 1-pose step files whole.
+LOPO_POSES_PER_FILE = 18
 
 #: ``--loop thesis``: neckid's outer loop at the thesis gains with the recordings'
 #: timing (module docstring): a 20 ms period, engaged from the first sample, run for
@@ -439,8 +496,37 @@ class _TracedPlant:
         return imu
 
 
+class _DelayedPlant:
+    """A :class:`neckid.plant.Plant` whose motors receive each command ``periods`` commands
+    late (the recorded encoders follow the control signals 0.22 to 0.30 s late,
+    :func:`command_delay_fit`); until then they hold where they are."""
+
+    def __init__(self, plant, periods: int) -> None:
+        self.plant = plant
+        self.periods = int(periods)
+        self._queue: list[np.ndarray] = []
+
+    @property
+    def time_s(self) -> float:
+        return self.plant.time_s
+
+    def command(self, motor_targets_rad) -> None:
+        self._queue.append(np.asarray(motor_targets_rad, float))
+        if len(self._queue) > self.periods:
+            self.plant.command(self._queue.pop(0))
+
+    def advance(self, duration_s: float) -> None:
+        self.plant.advance(duration_s)
+
+    def read_encoders(self):
+        return self.plant.read_encoders()
+
+    def read_imu(self):
+        return self.plant.read_imu()
+
+
 def _law_segments(neck, payload_kg: float, targets_deg, law, segment_s: float,
-                  diverge_margin_deg: float) -> list[Segment]:
+                  diverge_margin_deg: float, command_delay_s: float = 0.0) -> list[Segment]:
     """:func:`twin_segments` under an identified law (:class:`neckid.control.identify.LawLoop`),
     commanded through the CC IK of the neck's geometry, the group's IK (:mod:`neckid.report.loop_id`)."""
     from neckid.control.identify import LawLoop
@@ -450,6 +536,8 @@ def _law_segments(neck, payload_kg: float, targets_deg, law, segment_s: float,
     out = []
     for k, (inc, ori) in enumerate(targets_deg):
         sim = neck.simulator(payload_kg=payload_kg)
+        if command_delay_s > 0.0:
+            sim = _DelayedPlant(sim, round(command_delay_s / law.period_s))
         try:
             run = loop.run(sim, float(inc), float(ori), segment_s)
         except InputError as exc:  # the target's first command refused before any reading
@@ -468,7 +556,7 @@ def twin_segments(payload_kg: float, *, targets_deg: Sequence[tuple[float, float
                                                                                       (15.0, 90.0)),
                   geometry="spring", twin_config=None, loop_config: OuterLoopConfig = GROUP_LOOP,
                   ik=None, segment_s: float = 5.0, seed: int = 0, law=None,
-                  diverge_margin_deg: float = DIVERGE_MARGIN_DEG) -> list[Segment]:
+                  diverge_margin_deg: float = DIVERGE_MARGIN_DEG, command_delay_s: float = 0.0) -> list[Segment]:
     """The twin's closed-loop steps: one fresh simulator at rest per target (module docstring).
 
     Args:
@@ -482,6 +570,9 @@ def twin_segments(payload_kg: float, *, targets_deg: Sequence[tuple[float, float
         law: an :class:`neckid.control.identify.IdentifiedLaw`: run it instead of the
             outer loop (``loop_config`` and ``ik`` unused), through the CC IK, with the
             early stop of ``diverge_margin_deg`` (a segment stopped there is "not settled").
+        command_delay_s: with ``law``, a what-if: every command reaches the twin's motors
+            this much later (rounded to loop periods; the recordings' own delay is
+            :func:`command_delay_fit`'s); 0 for none.
 
     A target or a correction the twin refuses (a cable past its tension limit)
     ends that segment: it keeps its samples up to the refusal, ``note`` says when
@@ -491,8 +582,12 @@ def twin_segments(payload_kg: float, *, targets_deg: Sequence[tuple[float, float
     from neckid.twin import VirtualNeck
 
     neck = VirtualNeck(geometry, config=twin_config, seed=seed)
+    if not (math.isfinite(command_delay_s) and 0.0 <= command_delay_s <= 0.5 * segment_s):
+        raise InputError(f"command delay {command_delay_s:g} s: must be within [0, {0.5 * segment_s:g}] s")
     if law is not None:
-        return _law_segments(neck, payload_kg, targets_deg, law, segment_s, diverge_margin_deg)
+        return _law_segments(neck, payload_kg, targets_deg, law, segment_s, diverge_margin_deg, command_delay_s)
+    if command_delay_s > 0.0:
+        raise InputError("command delay: only with the identified law (--loop identified)")
     ik = ik if ik is not None else analytical_ik(neck.geometry)
     hold = min(loop_config.settle_hold_s, 0.5 * segment_s)
     cfg = replace(loop_config, timeout_s=float(segment_s), settle_hold_s=hold, settle_tolerance_deg=NEVER_SETTLE_DEG)
@@ -610,6 +705,14 @@ def _markdown(table: pd.DataFrame, summary: dict[str, Any], info: dict[str, Any]
                    "stopped (diverged)."), ""]
     elif info.get("loop_kind") == "thesis":
         lines += ["Loop: neckid's outer loop at the thesis gains (kp 2.99, ki 22.744, lambda 0.9), 20 ms.", ""]
+    if info.get("lopo_statics"):
+        lines += ["Statics refitted per payload, leaving that payload's closed-loop file out "
+                  "(lopo_statics_twin; held poses only):", "",
+                  "| held out kg | bending scale | winch scale | poses | RMS deg | max deg |",
+                  "| --- | --- | --- | --- | --- | --- |"]
+        lines += [f"| {r['held_out_kg']:g} | {r['bending_scale']:.4f} | {r['winch_radius_scale']:.4f} | "
+                  f"{r['poses']} | {r['rms_deg']:.2f} | {r['max_abs_deg']:.2f} |" for r in info["lopo_statics"]]
+        lines.append("")
     lag = info.get("recorded_imu_lag")
     if lag:
         best = lag["best_tau_s"]
@@ -764,3 +867,117 @@ def twin_on_recorded_commands(data_dir: str | os.PathLike, *, rad_per_unit: floa
         rows.append({"payload_kg": s.payload_kg, "segment": s.index, "orientation_target_deg": s.orientation_target_deg,
                      "recorded_final_inclination_deg": rec, "twin_inclination_deg": twin, "note": note})
     return pd.DataFrame(rows)
+
+
+def lopo_statics_frame(data_dir: str | os.PathLike, held_out_kg: float, *, rad_per_unit: float = 1.0,
+                       geometry="spring") -> pd.DataFrame:
+    """The settled rows one leave-one-payload-out fold of the statics may see.
+
+    Every spring recording under ``data_dir``
+    (:func:`neckid.report.realdata_lopo.spring_sources`: open loop, closed loop,
+    step) read by the importer, less the closed-loop file of ``held_out_kg``, whose
+    settling the fold predicts (the open-loop and step files at that payload stay:
+    they are other sessions). The closed-loop motor columns are read at
+    ``rad_per_unit`` rad per recorded unit, the drive unit the loop runs the twin
+    under (:class:`neckid.control.identify.IdentifiedLaw`), instead of the
+    importer's 42.78 deg (:mod:`neckid.datasets.humasoft_sources`): the twin must be
+    fitted in the unit it is commanded in.
+
+    Raises:
+        InputError: no closed-loop recording at ``held_out_kg``.
+    """
+    from neckid.datasets.humasoft import import_humasoft, payload_from_name
+    from neckid.datasets.humasoft_sources import CLOSED_LOOP_DEG_PER_UNIT
+    from neckid.datasets.schema import MOTOR_COLUMNS
+    from neckid.necks.presets import get_neck
+    from neckid.report.realdata_lopo import spring_sources
+
+    closed = {p.name: float(payload_from_name(p) or 0.0) for p in closed_loop_files(data_dir)}
+    held = [n for n, p in closed.items() if abs(p - held_out_kg) < 1e-9]
+    if not held:
+        raise InputError(f"held-out payload {held_out_kg:g} kg: no closed-loop recording at it (recorded: "
+                         f"{', '.join(f'{p:g}' for p in sorted(set(closed.values())))} kg)")
+    paths = [p for p in spring_sources(data_dir) if p.name not in held]
+    frame = import_humasoft(paths, geometry=get_neck(geometry)).frame.copy()
+    cl = frame["source"].isin(list(closed)).to_numpy()
+    frame.loc[cl, list(MOTOR_COLUMNS)] *= rad_per_unit * RAD2DEG / CLOSED_LOOP_DEG_PER_UNIT
+    return frame
+
+
+def lopo_statics_twin(data_dir: str | os.PathLike, held_out_kg: float, base_config, *,
+                      rad_per_unit: float = 1.0, geometry="spring", poses_per_file: int = LOPO_POSES_PER_FILE,
+                      max_nfev: int = 10) -> dict[str, Any]:
+    """The twin of one leave-one-payload-out fold: its statics refitted on held poses only.
+
+    :func:`neckid.twin.calibrate.fit_twin` refits
+    :data:`~neckid.twin.calibrate.FAST_FIT` (bending scale, winch scale) on the
+    settled states of :func:`lopo_statics_frame` (at most ``poses_per_file`` per
+    file), started from ``base_config``'s values, with the bounds of
+    :func:`neckid.report.transfer.calibrate_on` (bending within a factor 2, winch
+    0.8 to 1.25). No settling time enters, and no row of the held-out payload's
+    closed-loop file.
+
+    Returns ``config`` (``base_config`` with the fitted values, its imperfections
+    and IMU kept, for :func:`twin_segments`), ``calibration``
+    (:class:`~neckid.twin.calibrate.CalibrationResult`), ``report`` (residual per
+    payload and file), ``files`` (the recordings fitted) and ``held_out_kg``.
+    """
+    from neckid.necks.presets import get_neck
+    from neckid.twin.calibrate import FAST_FIT, fit_twin, residual_report, steady_states_from_frame
+
+    geo = get_neck(geometry)
+    train = lopo_statics_frame(data_dir, held_out_kg, rad_per_unit=rad_per_unit, geometry=geo)
+    steady = steady_states_from_frame(train, poses_per_file=poses_per_file)
+    b0 = base_config.rod.bending_scale
+    cal = fit_twin(geo, steady, base_config, fit=FAST_FIT,
+                   bounds={"bending_scale": (b0 / 2.0, b0 * 2.0), "winch_radius_scale": (0.8, 1.25)},
+                   max_nfev=max_nfev)
+    config = base_config.replace(rod={"bending_scale": cal.params["bending_scale"]},
+                                 imperfections={"winch_radius_scale": cal.params["winch_radius_scale"]})
+    return {"config": config, "calibration": cal, "report": residual_report(cal, steady),
+            "files": list(dict.fromkeys(steady.file_names())), "held_out_kg": float(held_out_kg)}
+
+
+def command_delay_fit(data_dir: str | os.PathLike, *, max_delay_s: float = 0.4,
+                      window_s: float = 1.5) -> dict[str, Any]:
+    """How late the recorded motors follow the group controller's commands.
+
+    Per closed-loop segment, over its first ``window_s``: the differential
+    encoder angles (each row less its mean over the three motors, so the
+    common-mode winding drops out) against the differential ``control_signal_m*``
+    shifted by whole samples, 0 to ``max_delay_s``; the shift of least RMS is the
+    segment's delay. Both columns are in the same recorded unit, so no unit enters.
+
+    Returns ``delays_s`` (per segment, file order), ``median_s``, and ``rms_at_best``
+    and ``rms_at_zero`` (medians over the segments, recorded units).
+    """
+    from neckid.csvio import read_numeric_csv
+
+    enc_cols = ("encoder1", "encoder2", "encoder3")
+    cs_cols = ("control_signal_m1", "control_signal_m2", "control_signal_m3")
+    delays, best_rms, zero_rms = [], [], []
+    for path in closed_loop_files(data_dir):
+        t = read_numeric_csv(path, required=("time", "inclination_target", "orientation_target", *enc_cols, *cs_cols),
+                             extra="ignore", label=f"humasoft file {path.name}")
+        time = t["time"]
+        new = np.r_[True, (np.diff(time) <= 0) | (np.diff(t["inclination_target"]) != 0)
+                    | (np.diff(t["orientation_target"]) != 0)]
+        seg = np.cumsum(new) - 1
+        dt = float(np.median(np.diff(time)[np.diff(time) > 0]))
+        enc = np.column_stack([t[c] for c in enc_cols])
+        cs = np.column_stack([t[c] for c in cs_cols])
+        for k in range(int(seg.max()) + 1):
+            rows = np.flatnonzero(seg == k)
+            rows = rows[: int(round(window_s / dt))]
+            e = enc[rows] - enc[rows].mean(axis=1, keepdims=True)
+            c = cs[rows] - cs[rows].mean(axis=1, keepdims=True)
+            rms = []
+            for s in range(int(round(max_delay_s / dt)) + 1):
+                shifted = np.r_[np.repeat(c[:1], s, axis=0), c[: len(c) - s]]
+                rms.append(float(np.sqrt(np.mean((e - shifted) ** 2))))
+            j = int(np.argmin(rms))
+            delays.append(round(j * dt, 9))
+            best_rms.append(rms[j])
+            zero_rms.append(rms[0])
+    return {"delays_s": delays, "median_s": float(np.median(delays)), "rms_at_best": float(np.median(best_rms)),
+            "rms_at_zero": float(np.median(zero_rms))}

@@ -258,3 +258,64 @@ def test_the_plant_check_sends_the_recorded_settled_targets_to_the_twin():
     assert list(df["segment"]) == [0, 1, 2]
     assert np.allclose(df["recorded_final_inclination_deg"], 15.0, atol=0.2)
     assert np.isfinite(df["twin_inclination_deg"]).all() and (df["note"] == "").all()
+
+
+def test_a_leave_one_payload_out_fold_never_sees_the_held_out_closed_loop_file():
+    from neckid.datasets.humasoft import import_humasoft
+    from neckid.datasets.humasoft_sources import CLOSED_LOOP_DEG_PER_UNIT
+    from neckid.necks import get_neck
+
+    motors = ["theta1_rad", "theta2_rad", "theta3_rad"]
+    frame = st.lopo_statics_frame(DATA, 0.4, rad_per_unit=1.0)
+    sources = set(frame["source"])
+    assert "frontier_test_400gr.csv" not in sources
+    # the other closed-loop sessions and the open-loop / step files at 0.4 kg stay
+    assert {f"frontier_test_{g}gr.csv" for g in ("000", "200", "600", "800", "1000")} <= sources
+    assert {"test_spring_400gr.csv", "spring_test_0gr.csv", "spring_test_1000gr.csv"} <= sources
+    assert not ((frame["payload_kg"].round(6) == 0.4) & frame["source"].str.startswith("frontier")).any()
+    # closed-loop motor angles in the drive unit (1 rad per recorded unit), the others as imported
+    ref = import_humasoft([DATA / "spring-closed-loop" / "frontier_test_600gr.csv",
+                           DATA / "three-necks-step" / "test_spring_400gr.csv"], geometry=get_neck("spring")).frame
+    got = frame[frame["source"].isin(ref["source"].unique())].sort_values(["source", "t_s"])
+    ref = ref.sort_values(["source", "t_s"])
+    cl = (ref["source"] == "frontier_test_600gr.csv").to_numpy()
+    scale = np.where(cl, 180.0 / math.pi / CLOSED_LOOP_DEG_PER_UNIT, 1.0)[:, None]
+    assert np.allclose(got[motors].to_numpy(), ref[motors].to_numpy() * scale, rtol=1e-12)
+    with pytest.raises(InputError, match="0.3 kg"):
+        st.lopo_statics_frame(DATA, 0.3)
+
+
+def test_the_recorded_motors_follow_the_controller_about_0_28_s_late():
+    # Both columns are in the recorded unit: the delay is unit-free. Every segment's best
+    # shift is 0.22 to 0.30 s and it halves the misfit of no shift.
+    fit = st.command_delay_fit(DATA)
+    assert len(fit["delays_s"]) == 18
+    assert 0.22 - 1e-9 <= min(fit["delays_s"]) and max(fit["delays_s"]) <= 0.30 + 1e-9
+    assert fit["median_s"] == pytest.approx(0.28)
+    assert fit["rms_at_best"] < 0.5 * fit["rms_at_zero"]
+
+
+def test_a_delayed_plant_passes_each_command_on_k_commands_late():
+    class Recorder:
+        time_s = 0.0
+
+        def __init__(self):
+            self.got = []
+
+        def command(self, theta):
+            self.got.append(np.asarray(theta, float).copy())
+
+    rec = Recorder()
+    plant = st._DelayedPlant(rec, 3)
+    for k in range(6):
+        plant.command(np.full(3, float(k)))
+        # nothing reaches the motors for the first 3 commands, then command k - 3
+        assert len(rec.got) == max(0, k - 2)
+    assert [float(g[0]) for g in rec.got] == [0.0, 1.0, 2.0]
+
+
+def test_a_command_delay_is_refused_out_of_range_or_without_the_law():
+    with pytest.raises(InputError, match="command delay -0.1 s"):
+        st.twin_segments(0.0, targets_deg=((15.0, 0.0),), segment_s=1.0, command_delay_s=-0.1)
+    with pytest.raises(InputError, match="only with the identified law"):
+        st.twin_segments(0.0, targets_deg=((15.0, 0.0),), segment_s=1.0, command_delay_s=0.1)
