@@ -96,13 +96,24 @@ class _Axis:
         return self.target_rad - self.position_rad
 
 
-def test_a_motor_past_its_limit_is_a_drive_fault_that_stops_all_three():
+@contextlib.contextmanager
+def _overshooting_rig(overshoot_rad: float = 0.1):
+    """A started host on a rig whose drives overshoot every target by ``overshoot_rad``."""
     channel = f"test-limit-{uuid.uuid4().hex[:8]}"
-    rig = VirtualRig(None, channel, motion=_OvershootingAxes(0.1))
+    rig = VirtualRig(None, channel, motion=_OvershootingAxes(overshoot_rad))
     host = can.Bus(interface="virtual", channel=channel)
     neck = CanNeck(GEOMETRY, host, None, clock="sync")
     try:
         neck.start()
+        yield neck, rig
+    finally:
+        neck.shutdown()
+        host.shutdown()
+        rig.close()
+
+
+def test_a_motor_past_its_limit_is_a_drive_fault_that_stops_all_three():
+    with _overshooting_rig() as (neck, rig):
         target = np.array([LIMIT - 0.05, 0.5, -0.5])  # valid: within the limit
         neck.command(target)
         with pytest.raises(HardwareFault) as info:
@@ -124,25 +135,12 @@ def test_a_motor_past_its_limit_is_a_drive_fault_that_stops_all_three():
         with pytest.raises(InputError):
             neck.command(target)
         assert rig.drives[0].state == "FAULT"
-    finally:
-        neck.shutdown()
-        host.shutdown()
-        rig.close()
 
 
 def test_a_motor_within_its_limit_runs_on():
     """The same overshooting drive on a target 0.2 rad inside the limit: no fault."""
-    channel = f"test-limit-{uuid.uuid4().hex[:8]}"
-    rig = VirtualRig(None, channel, motion=_OvershootingAxes(0.1))
-    host = can.Bus(interface="virtual", channel=channel)
-    neck = CanNeck(GEOMETRY, host, None, clock="sync")
-    try:
-        neck.start()
+    with _overshooting_rig() as (neck, rig):
         neck.command(np.array([LIMIT - 0.2, 0.5, -0.5]))
         neck.advance(0.5)
         assert neck.read_encoders()[0][0] == pytest.approx(LIMIT - 0.1, abs=1e-3)
         assert [d.state for d in rig.drives] == ["OPERATION ENABLED"] * 3
-    finally:
-        neck.shutdown()
-        host.shutdown()
-        rig.close()
