@@ -90,6 +90,7 @@ __all__ = [
 ]
 
 _CS = ("control_signal_m1", "control_signal_m2", "control_signal_m3")
+_ENC = ("encoder1", "encoder2", "encoder3")
 
 #: What one recorded control unit is at the motor shaft, rad (module docstring: the
 #: closed-loop commands then need the open-loop files' plant gain; at 42.78 deg per
@@ -100,7 +101,16 @@ DRIVE_RAD_PER_UNIT = 1.0
 @dataclass(frozen=True)
 class ControllerSegment:
     """One step of a recording from the controller's side, one row per 20 ms:
-    the error it saw and the pose it commanded, deg."""
+    the error it saw and the pose it commanded, deg.
+
+    ``control_signal`` (the motor targets it sent) and ``encoder`` (the motors'
+    readings) are (n, 3) in the recorded control unit
+    (:mod:`neckid.datasets.humasoft_sources`: the encoders are in the unit of the
+    targets). ``period_s`` is the file's sample period (the median positive step of
+    its ``time`` column) and ``time_s`` each row's time since the segment's first
+    row (row count times ``period_s``, to 1e-9 s, as
+    :func:`neckid.report.settling.read_closed_loop_segments` counts it).
+    """
 
     source: str
     payload_kg: float
@@ -111,6 +121,9 @@ class ControllerSegment:
     commanded_inclination_deg: np.ndarray
     commanded_orientation_deg: np.ndarray
     control_signal: np.ndarray
+    encoder: np.ndarray
+    period_s: float
+    time_s: np.ndarray
 
 
 def commanded_poses(control_signal: np.ndarray, geometry="spring"):
@@ -144,7 +157,13 @@ def motor_offset_units(control_signal: np.ndarray, geometry="spring") -> tuple[f
 
 
 def controller_segments(data_dir: str | os.PathLike) -> list[ControllerSegment]:
-    """Every segment of the closed-loop recordings, from the controller's side."""
+    """Every segment of the closed-loop recordings, from the controller's side.
+
+    The one split of those files (data/humasoft/spring-closed-loop): a segment starts
+    where the target inclination or orientation changes or the clock restarts, and
+    holds every row up to the next start, none trimmed (callers take their own
+    windows by ``time_s``).
+    """
     from neckid.csvio import read_numeric_csv
     from neckid.datasets.humasoft import payload_from_name
     from neckid.report.settling import closed_loop_files
@@ -152,20 +171,23 @@ def controller_segments(data_dir: str | os.PathLike) -> list[ControllerSegment]:
     out = []
     for path in closed_loop_files(data_dir):
         t = read_numeric_csv(path, required=("time", "inclination_target", "orientation_target",
-                                             "inclination_error", *_CS), extra="ignore",
+                                             "inclination_error", *_CS, *_ENC), extra="ignore",
                              label=f"humasoft file {path.name}")
         time = t["time"]
         inc_t, ori_t = t["inclination_target"], t["orientation_target"]
         new = np.r_[True, (np.diff(time) <= 0) | (np.diff(inc_t) != 0) | (np.diff(ori_t) != 0)]
         seg = np.cumsum(new) - 1
+        period_s = float(np.median(np.diff(time)[np.diff(time) > 0]))
         cs = np.column_stack([t[c] for c in _CS])
+        enc = np.column_stack([t[c] for c in _ENC])
         inc_c, ori_c = commanded_poses(cs)
         payload = float(payload_from_name(path) or 0.0)
         for k in range(int(seg.max()) + 1):
             m = seg == k
+            time_s = np.round(np.arange(int(m.sum())) * period_s, 9)
             out.append(ControllerSegment(path.name, payload, k, float(inc_t[m][0]), float(ori_t[m][0]),
                                          np.asarray(t["inclination_error"][m], float), inc_c[m], ori_c[m],
-                                         cs[m]))
+                                         cs[m], enc[m], period_s, time_s))
     return out
 
 
@@ -290,8 +312,7 @@ def drive_unit_check(data_dir: str | os.PathLike, settle_s: float = 2.0) -> dict
     for p in sorted({s.payload_kg for s in segs}):
         g42, grad = [], []
         for s in (s for s in segs if abs(s.payload_kg - p) < 1e-9):
-            n = s.error_deg.size
-            keep = np.arange(n) * 0.02 >= settle_s
+            keep = s.time_s >= settle_s - 1e-9
             imu = s.inclination_target_deg - s.error_deg
             inc_rad, _ = commanded_poses(s.control_signal * RAD2DEG / CLOSED_LOOP_DEG_PER_UNIT)
             keep &= s.commanded_inclination_deg > 5.0

@@ -942,7 +942,8 @@ def command_delay_fit(data_dir: str | os.PathLike, *, max_delay_s: float = 0.4,
                       window_s: float = 1.5) -> dict[str, Any]:
     """How late the recorded motors follow the group controller's commands.
 
-    Per closed-loop segment, over its first ``window_s``: the differential
+    Per closed-loop segment (:func:`neckid.report.loop_id.controller_segments`),
+    over its first ``window_s``: the differential
     encoder angles (each row less its mean over the three motors, so the
     common-mode winding drops out) against the differential ``control_signal_m*``
     shifted by whole samples, 0 to ``max_delay_s``; the shift of least RMS is the
@@ -951,33 +952,21 @@ def command_delay_fit(data_dir: str | os.PathLike, *, max_delay_s: float = 0.4,
     Returns ``delays_s`` (per segment, file order), ``median_s``, and ``rms_at_best``
     and ``rms_at_zero`` (medians over the segments, recorded units).
     """
-    from neckid.csvio import read_numeric_csv
+    from neckid.report.loop_id import controller_segments
 
-    enc_cols = ("encoder1", "encoder2", "encoder3")
-    cs_cols = ("control_signal_m1", "control_signal_m2", "control_signal_m3")
     delays, best_rms, zero_rms = [], [], []
-    for path in closed_loop_files(data_dir):
-        t = read_numeric_csv(path, required=("time", "inclination_target", "orientation_target", *enc_cols, *cs_cols),
-                             extra="ignore", label=f"humasoft file {path.name}")
-        time = t["time"]
-        new = np.r_[True, (np.diff(time) <= 0) | (np.diff(t["inclination_target"]) != 0)
-                    | (np.diff(t["orientation_target"]) != 0)]
-        seg = np.cumsum(new) - 1
-        dt = float(np.median(np.diff(time)[np.diff(time) > 0]))
-        enc = np.column_stack([t[c] for c in enc_cols])
-        cs = np.column_stack([t[c] for c in cs_cols])
-        for k in range(int(seg.max()) + 1):
-            rows = np.flatnonzero(seg == k)
-            rows = rows[: int(round(window_s / dt))]
-            e = enc[rows] - enc[rows].mean(axis=1, keepdims=True)
-            c = cs[rows] - cs[rows].mean(axis=1, keepdims=True)
-            rms = []
-            for s in range(int(round(max_delay_s / dt)) + 1):
-                shifted = np.r_[np.repeat(c[:1], s, axis=0), c[: len(c) - s]]
-                rms.append(float(np.sqrt(np.mean((e - shifted) ** 2))))
-            j = int(np.argmin(rms))
-            delays.append(round(j * dt, 9))
-            best_rms.append(rms[j])
-            zero_rms.append(rms[0])
+    for seg in controller_segments(data_dir):
+        dt = seg.period_s
+        n = int(round(window_s / dt))
+        e = seg.encoder[:n] - seg.encoder[:n].mean(axis=1, keepdims=True)
+        c = seg.control_signal[:n] - seg.control_signal[:n].mean(axis=1, keepdims=True)
+        rms = []
+        for s in range(int(round(max_delay_s / dt)) + 1):
+            shifted = np.r_[np.repeat(c[:1], s, axis=0), c[: len(c) - s]]
+            rms.append(float(np.sqrt(np.mean((e - shifted) ** 2))))
+        j = int(np.argmin(rms))
+        delays.append(round(j * dt, 9))
+        best_rms.append(rms[j])
+        zero_rms.append(rms[0])
     return {"delays_s": delays, "median_s": float(np.median(delays)), "rms_at_best": float(np.median(best_rms)),
             "rms_at_zero": float(np.median(zero_rms))}

@@ -72,3 +72,45 @@ def test_the_two_readings_of_a_control_unit_each_match_the_open_loop_gain_on_hal
         assert row["gain_if_42_78_deg"] / row["gain_if_rad"] == pytest.approx(57.2958 / 42.78, rel=0.02)
     assert abs(cl[0.0]["gain_if_42_78_deg"] - ol[0.0]) < 0.1 < abs(cl[0.0]["gain_if_rad"] - ol[0.0])
     assert abs(cl[1.0]["gain_if_rad"] - ol[1.0]) < 0.1 < abs(cl[1.0]["gain_if_42_78_deg"] - ol[1.0])
+
+
+def test_the_controller_segments_are_the_importers_segments_with_every_row_and_the_encoders():
+    # The one split of the closed-loop files, checked against the strict importer's
+    # (neckid/datasets/humasoft.py, pose_id): same segments, same times since the step,
+    # and the IMU the importer reads is the target less the recorded error.
+    from neckid.csvio import read_numeric_csv
+    from neckid.report.settling import closed_loop_files, read_closed_loop_segments
+
+    segs = loop_id.controller_segments(DATA)
+    imported = [s for p in closed_loop_files(DATA) for s in read_closed_loop_segments(p)]
+    assert [(s.source, s.index) for s in segs] == [(s.source, s.index) for s in imported]
+    for s, r in zip(segs, imported):
+        assert s.period_s == pytest.approx(0.02, abs=1e-12)
+        assert np.array_equal(s.time_s, r.time_s)
+        assert np.abs(s.inclination_target_deg - s.error_deg - r.inclination_deg).max() < 1e-5
+    # No row trimmed or moved: per file the segments put back together are the file's columns.
+    for path in closed_loop_files(DATA):
+        t = read_numeric_csv(path, required=("encoder1", "encoder2", "encoder3", "control_signal_m1",
+                                             "control_signal_m2", "control_signal_m3"), extra="ignore")
+        mine = [s for s in segs if s.source == path.name]
+        assert np.array_equal(np.vstack([s.encoder for s in mine]),
+                              np.column_stack([t[f"encoder{k}"] for k in (1, 2, 3)]))
+        assert np.array_equal(np.vstack([s.control_signal for s in mine]),
+                              np.column_stack([t[f"control_signal_m{k}"] for k in (1, 2, 3)]))
+
+
+def test_the_drive_unit_check_gives_the_figures_of_its_own_split():
+    # drive_unit_check's figures as computed at commit bc6ecd1, before ControllerSegment
+    # carried the time base (then: row count times 0.02 s); the module docstring quotes them.
+    r = loop_id.drive_unit_check(DATA)
+    assert [(row["file"], row["payload_kg"]) for row in r["open_loop"]] == [
+        ("spring_test_0gr.csv", 0.0), ("spring_test_1000gr.csv", 1.0)]
+    assert [row["gain"] for row in r["open_loop"]] == pytest.approx([0.8924989001867684, 0.9817401900526022],
+                                                                     rel=1e-12)
+    assert [row["payload_kg"] for row in r["closed_loop"]] == [0.0, 0.2, 0.4, 0.6, 0.8, 1.0]
+    assert [row["gain_if_42_78_deg"] for row in r["closed_loop"]] == pytest.approx(
+        [0.9276228779662989, 0.7660679225927858, 1.353628128258191, 1.3147208219326845, 1.3315069789250138,
+         1.3126075064959428], rel=1e-12)
+    assert [row["gain_if_rad"] for row in r["closed_loop"]] == pytest.approx(
+        [0.690748708095068, 0.5697139761128823, 1.0093297094997622, 0.9802942174052541, 0.9928708923008952,
+         0.9787615827825878], rel=1e-12)

@@ -295,6 +295,17 @@ def test_the_recorded_motors_follow_the_controller_about_0_28_s_late():
     assert fit["rms_at_best"] < 0.5 * fit["rms_at_zero"]
 
 
+def test_the_command_delays_are_those_of_the_files_own_split():
+    # command_delay_fit's figures as computed at commit bc6ecd1, when it split the files
+    # itself (README.md and the module docstring quote 0.22 to 0.30 s, median 0.28 s);
+    # now on the segments of neckid.report.loop_id.controller_segments.
+    fit = st.command_delay_fit(DATA)
+    assert fit["delays_s"] == [0.3, 0.26, 0.26, 0.3, 0.24, 0.22, 0.3, 0.28, 0.3, 0.3, 0.28, 0.3, 0.28, 0.26, 0.26,
+                               0.3, 0.28, 0.3]
+    assert fit["rms_at_best"] == pytest.approx(0.14033953696420387, rel=1e-12)
+    assert fit["rms_at_zero"] == pytest.approx(0.32109299993968965, rel=1e-12)
+
+
 def test_a_delayed_plant_passes_each_command_on_k_commands_late():
     class Recorder:
         time_s = 0.0
