@@ -3,10 +3,11 @@
 The thesis's hyper-parameter search (Section 5.4.3, Table 5.3) is scikit-learn's
 ``GridSearchCV`` over ``MLPRegressor``: 16 configurations x k folds, each a
 separate, small, single-threaded numpy training. This module trains all the
-networks that share an architecture, a solver and a training-set size as *one*
-stack: the weights of G networks are (G, fan_in, fan_out) tensors, one
-``torch.bmm`` runs every network's batch, and one update step moves all of them.
-Nothing is shared between the networks but the arithmetic.
+networks that share an architecture and a training-set size as *one* stack,
+whatever their solver: the weights of G networks are (G, fan_in, fan_out) tensors,
+one ``torch.bmm`` runs every network's batch, and one fused update per optimizer
+group (the adam networks, the sgd networks) moves all of them. Nothing is shared
+between the networks but the arithmetic.
 
 What is reproduced from ``MLPRegressor`` (read from scikit-learn's
 ``_multilayer_perceptron.py`` and ``_stochastic_optimizers.py``; re-implemented):
@@ -97,6 +98,7 @@ __all__ = [
     "fit_batched",
     "fit_many",
     "group_key",
+    "opt_key",
     "predict_mlp",
     "r2_uniform",
 ]
@@ -185,12 +187,23 @@ class FitJob:
 
 
 def group_key(spec: MLPSpec, n_train: int) -> tuple:
-    """Jobs with equal keys share one stack: same shapes, optimizer constants and batch schedule."""
+    """Jobs with equal keys share one stack: the same shapes and batch schedule.
+
+    The solver is not in the key: adam and sgd networks of one shape share the
+    forward and backward passes (one ``bmm`` per layer for all of them), and each
+    optimizer group of the stack (:func:`opt_key`) takes its own fused update.
+    """
     bs = min(200, n_train) if spec.batch_size == "auto" else int(np.clip(spec.batch_size, 1, n_train))
-    opt = ((spec.learning_rate_init, spec.beta_1, spec.beta_2, spec.epsilon) if spec.solver == "adam"
-           else (spec.momentum, spec.nesterovs_momentum))
-    return (spec.hidden_layer_sizes, spec.activation, spec.solver, n_train, bs, spec.max_iter,
-            spec.shuffle, opt)
+    return (spec.hidden_layer_sizes, spec.activation, n_train, bs, spec.max_iter, spec.shuffle)
+
+
+def opt_key(spec: MLPSpec) -> tuple:
+    """The optimizer constants one fused update call shares: adam's rate and betas
+    (its step size lr sqrt(1 - b2^t) / (1 - b1^t) is one scalar per call), sgd's momentum
+    (the sgd rates are per network, folded into the gradient: :func:`_sgd_step`)."""
+    if spec.solver == "adam":
+        return ("adam", spec.learning_rate_init, spec.beta_1, spec.beta_2, spec.epsilon)
+    return ("sgd", spec.momentum, spec.nesterovs_momentum)
 
 
 def predict_mlp(coefs: Sequence[np.ndarray], intercepts: Sequence[np.ndarray], activation: str,
@@ -396,9 +409,8 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
     key = group_key(jobs[0].spec, n_train)
     for j in jobs:
         if group_key(j.spec, len(j.train_idx)) != key:
-            raise ValueError("fit_batched: jobs differ in architecture/solver/size; use fit_many")
-    hidden, activation, solver, n, bs, max_iter, do_shuffle, _ = key
-    spec0 = jobs[0].spec
+            raise ValueError("fit_batched: jobs differ in architecture/size/batches; use fit_many")
+    hidden, activation, n, bs, max_iter, do_shuffle = key
     X = np.asarray(X, float)
     Y = np.asarray(Y, float)
     if Y.ndim == 1:
@@ -425,6 +437,8 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
     sample_idx = np.tile(np.arange(n, dtype=np.int64), (G, 1))
 
     alive = np.arange(G)                        # job index of each row of the stack
+    adam = np.array([j.spec.solver == "adam" for j in jobs])
+    opts = [opt_key(j.spec) for j in jobs]
     alpha = np.array([j.spec.alpha for j in jobs], float)
     lr_init = np.array([j.spec.learning_rate_init for j in jobs], float)
     lr = lr_init.copy()
@@ -437,14 +451,12 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
     curves: list[list[float]] = [[] for _ in range(G)]
     result_W: list[list[np.ndarray] | None] = [None] * G
     result_B: list[list[np.ndarray] | None] = [None] * G
-    if solver == "adam":
-        b1, b2, eps = spec0.beta_1, spec0.beta_2, spec0.epsilon
-        moments = [torch.zeros_like(P), torch.zeros_like(P)]
-        step_t = 0
-        step_count = torch.tensor(NO_CORRECTION)
-    else:
-        mom, nesterov = spec0.momentum, spec0.nesterovs_momentum
-        moments = [torch.zeros_like(P)]
+    # the optimizer state, rows as P's: adam's two moments, sgd's velocity (a row of the
+    # state another solver keeps is zeros, never read)
+    moments = ([torch.zeros_like(P), torch.zeros_like(P)] if adam.any() else []) + \
+        ([torch.zeros_like(P)] if not adam.all() else [])
+    step_t = 0                                  # adam's t: every network steps every batch
+    step_count = torch.tensor(NO_CORRECTION)
     batches = [(s, min(s + bs, n)) for s in range(0, (n // bs) * bs, bs)]
     if (n // bs) * bs < n:
         batches.append(((n // bs) * bs, n))
@@ -460,23 +472,34 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
         linear in the output error): c = 1 / batch for adam, c = lr / batch for sgd,
         whose update needs lr * gradient (its velocity carries the rate)."""
         nonlocal scale, decay
-        rate = np.ones(len(alive)) if solver == "adam" else lr[alive]
+        rate = np.where(adam[alive], 1.0, lr[alive])
         scale = {nb: torch.tensor(rate / nb, dtype=dtype).view(-1, 1, 1) for nb in sizes}
         decay = {nb: torch.tensor(rate * alpha[alive] / nb, dtype=dtype).view(-1, 1) for nb in sizes}
 
     def settle() -> None:
         """Views and per-network columns of the rows alive now (built once here, not per
-        step: a view costs about as much Python time as a small layer's arithmetic)."""
-        nonlocal W, B, GW, GB, WT, Pw, GRw, rows
+        step: a view costs about as much Python time as a small layer's arithmetic), and
+        the rows of each optimizer group, one fused update call each."""
+        nonlocal W, B, GW, GB, WT, Pw, GRw, updates
         W, B, GW, GB = layout.W(P), layout.B(P), layout.W(GR), layout.B(GR)
         WT = [w.transpose(1, 2) for w in W]
         Pw, GRw = P[:, :nw], GR[:, :nw]
-        rows = _rows(P, GR, *moments)
+        p_rows, g_rows, m_rows = _rows(P), _rows(GR), _rows(*moments)
+        if adam.any() and not adam.all():
+            m_rows = [m_rows[:2], m_rows[2:]]
+        else:
+            m_rows = [m_rows, m_rows]
+        groups: dict[tuple, list[int]] = {}
+        for r, g in enumerate(alive):
+            groups.setdefault(opts[g], []).append(r)
+        updates = [(c, [p_rows[0][r] for r in rs], [g_rows[0][r] for r in rs],
+                    [[m[r] for r in rs] for m in m_rows[0 if c[0] == "adam" else 1]])
+                   for c, rs in groups.items()]
         scales()
 
     W = B = GW = GB = WT = []  # type: ignore[var-annotated]
     Pw = GRw = P
-    rows: list[tuple[torch.Tensor, ...]] = []
+    updates: list[tuple[tuple, list, list, list]] = []
     scale: dict[int, torch.Tensor] = {}
     decay: dict[int, torch.Tensor] = {}
     settle()
@@ -552,15 +575,18 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
                                 torch.ops.aten.tanh_backward.grad_input(delta, z, grad_input=delta)
                             elif activation == "relu":
                                 torch.ops.aten.threshold_backward.grad_input(delta, z, 0, grad_input=delta)
-                    if solver == "adam":
-                        step_t += 1
-                        step = spec0.learning_rate_init * math.sqrt(1.0 - b2 ** step_t) / (1.0 - b1 ** step_t)
-                        # one fused pass: m, v, then p -= step * m / (sqrt(v) + eps); torch's
-                        # bias corrections are 1 at the step count NO_CORRECTION, so this is
-                        # scikit-learn's formula with its step size (see _adam_step)
-                        _adam_step(*rows, step_count, step, b1, b2, eps)
-                    else:
-                        _sgd_step(*rows, mom, nesterov)
+                    step_t += 1
+                    for c, p_r, g_r, m_r in updates:
+                        if c[0] == "adam":
+                            _, lr0, b1, b2, eps = c
+                            step = lr0 * math.sqrt(1.0 - b2 ** step_t) / (1.0 - b1 ** step_t)
+                            # one fused pass: m, v, then p -= step * m / (sqrt(v) + eps);
+                            # torch's bias corrections are 1 at the step count
+                            # NO_CORRECTION, so this is scikit-learn's formula with its step
+                            # size (see _adam_step)
+                            _adam_step(p_r, g_r, *m_r, step_count, step, b1, b2, eps)
+                        else:
+                            _sgd_step(p_r, g_r, *m_r, c[1], c[2])
                 t_samples += n
                 ssq_e = (ssq.double() ** 2).sum(0)
                 l2_e = (l2acc.double() ** 2).sum(0)
@@ -576,13 +602,13 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
                         no_improve[g] = 0
                     if loss[r] < best_loss[g]:
                         best_loss[g] = loss[r]
-                    if solver == "sgd" and schedule[g] == "invscaling":
+                    if not adam[g] and schedule[g] == "invscaling":
                         lr[g] = lr_init[g] / (t_samples + 1) ** jobs[g].spec.power_t
                         lr_changed = True
                     if no_improve[g] > patience[g]:
                         if g in snap and g not in first:   # where a constant twin stops
                             first[g] = FittedMLP(jobs[g].spec, *params(r), list(curves[g]), int(n_iter[g]))
-                        if solver == "sgd" and schedule[g] == "adaptive" and lr[g] > 1e-6:
+                        if not adam[g] and schedule[g] == "adaptive" and lr[g] > 1e-6:
                             lr[g] /= 5.0
                             no_improve[g] = 0
                             lr_changed = True

@@ -13,7 +13,7 @@ Engines:
     (Section 5.4.3, Table 5.3); tasks spread over the cores by the runner.
 ``fast-mlp``
     the same ``MLPRegressor`` semantics, all the networks that share an
-    architecture and solver trained as one batched stack
+    architecture (adam and sgd alike) trained as one batched stack
     (:mod:`neckid.search.fast`); identical specs are trained once (with Adam,
     scikit-learn ignores ``learning_rate``, so ``adaptive`` and ``constant`` are the
     same fit: computed once, reported for both; with sgd, the ``constant`` fit is
@@ -335,7 +335,8 @@ def run_grid(config: GridConfig, dataset, *, progress: bool | None = None,
                 stack = [jobs[j] for j in idxs]
                 payloads.append({"X": X, "Y": Y, "jobs": stack, "dtype": config.dtype})
                 # the networks trained: a constant-rate sgd twin is read from its adaptive one
-                costs.append((len(idxs) - len(constant_twins(stack))) * (n_par + 2000) * key[3] * key[5])
+                costs.append((len(idxs) - len(constant_twins(stack))) * (n_par + 2000)
+                             * len(stack[0].train_idx) * stack[0].spec.max_iter)
                 members.append(idxs)
             bar = tqdm(total=len(payloads), desc=f"grid {config.name} (batched)", disable=not show)
             results = run_tasks(_task_fast, payloads, config.runner, costs=costs, progress=bar)

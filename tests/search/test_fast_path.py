@@ -57,6 +57,38 @@ def test_stack_equals_separate_fits(data):
         np.testing.assert_allclose(alone.coefs[0], t.coefs[0], atol=1e-12)
 
 
+def test_mixed_solver_stack_reproduces_sklearn(data):
+    """Adam and sgd networks of one shape share a stack (one forward and backward pass),
+    each optimizer group with its own fused update: two adam rates, three sgd schedules
+    (the constant one read from its adaptive twin), every network stopping on its own.
+    Each equals scikit-learn's fit of it alone, and the stack is one stack."""
+    from neckid.search.fast import group_key
+
+    X, Y = data
+    tr = np.arange(230)
+    base = {"hidden_layer_sizes": (6, 5), "activation": "logistic", "max_iter": 60, "tol": 3e-3,
+            "n_iter_no_change": 4}
+    params = [dict(solver="adam", learning_rate_init=1e-3, alpha=1e-4, random_state=1),
+              dict(solver="adam", learning_rate_init=3e-3, alpha=0.05, random_state=2),
+              dict(solver="sgd", learning_rate="adaptive", alpha=1e-4, random_state=3),
+              dict(solver="sgd", learning_rate="constant", alpha=1e-4, random_state=3),
+              dict(solver="sgd", learning_rate="invscaling", learning_rate_init=0.05, alpha=0.05,
+                   random_state=4),
+              dict(solver="adam", learning_rate_init=1e-3, alpha=0.05, random_state=5)]
+    jobs = [FitJob(MLPSpec(**base, **p), tr) for p in params]
+    assert len({group_key(j.spec, len(tr)) for j in jobs}) == 1
+    together = fit_batched(X, Y, jobs, dtype=torch.float64)
+    assert len({f.n_iter for f in together}) > 4        # they leave the stack at different epochs
+    for p, f in zip(params, together):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ConvergenceWarning)
+            sk = MLPRegressor(**base, **p).fit(X[tr], Y[tr])
+        assert f.n_iter == sk.n_iter_, p
+        np.testing.assert_allclose(f.loss_curve, sk.loss_curve_, rtol=1e-9, atol=1e-12)
+        for a, b in zip(f.coefs + f.intercepts, sk.coefs_ + sk.intercepts_):
+            np.testing.assert_allclose(a, b, atol=1e-10)
+
+
 def test_float32_close_to_float64(data):
     X, Y = data
     job = FitJob(MLPSpec(hidden_layer_sizes=(10, 10), activation="logistic", max_iter=20, tol=0.0,
@@ -88,7 +120,7 @@ def test_constant_sgd_is_read_from_its_adaptive_twin(data):
     X, Y = data
     tr = np.arange(240)
     base = {"hidden_layer_sizes": (6,), "activation": "logistic", "solver": "sgd", "alpha": 1e-4,
-            "max_iter": 80, "tol": 1e-3, "n_iter_no_change": 3, "random_state": 2}
+            "max_iter": 60, "tol": 3e-3, "n_iter_no_change": 3, "random_state": 2}
     const, adapt = (MLPSpec(learning_rate=lr, **base) for lr in ("constant", "adaptive"))
     other = MLPSpec(learning_rate="constant", **{**base, "random_state": 5})   # no twin: trained
     both = fit_batched(X, Y, [FitJob(adapt, tr), FitJob(const, tr), FitJob(other, tr)], dtype=torch.float64)
