@@ -101,6 +101,7 @@ __all__ = [
     "opt_key",
     "predict_mlp",
     "r2_uniform",
+    "stack_plan",
 ]
 
 ACTIVATIONS = ("identity", "logistic", "tanh", "relu")
@@ -195,6 +196,39 @@ def group_key(spec: MLPSpec, n_train: int) -> tuple:
     """
     bs = min(200, n_train) if spec.batch_size == "auto" else int(np.clip(spec.batch_size, 1, n_train))
     return (spec.hidden_layer_sizes, spec.activation, n_train, bs, spec.max_iter, spec.shuffle)
+
+
+#: the activations one step of a stack may hold (bytes) for the adam and sgd networks of
+#: one shape to share it: measured on the Table 5.3 grid (float32, batch 200, one
+#: thread), one stack of both solvers took 0.85x the CPU time of two stacks for (5, 5)
+#: and about 0.9x for (10, 10) (0.4 MB), but 1.16x for (100,) (1.7 MB) and 1.2x for
+#: (50, 100, 50) (3.3 MB): past the core's L2 cache (1.25 MB on the machine measured) a
+#: bigger stack loses more to memory traffic than it saves in calls
+MERGE_BYTES = 1 << 20
+
+
+def stack_plan(X_shape: tuple[int, int], jobs: Sequence[FitJob], itemsize: int = 4) -> list[list[int]]:
+    """Which jobs train together: indices per stack, one stack per :func:`group_key`,
+    split by solver where the stack's activations per step (trained networks x batch x
+    units x ``itemsize``) would pass :data:`MERGE_BYTES`. The split changes no number:
+    every network's arithmetic is its own (tests/search/test_fast_path.py)."""
+    n_features, n_outputs = X_shape
+    groups: dict[tuple, list[int]] = {}
+    for i, j in enumerate(jobs):
+        groups.setdefault(group_key(j.spec, len(j.train_idx)), []).append(i)
+    plan = []
+    for key, idxs in groups.items():
+        hidden, bs = key[0], key[3]
+        trained = len(idxs) - len(constant_twins([jobs[i] for i in idxs]))
+        units = n_features + sum(hidden) + n_outputs
+        by_solver: dict[str, list[int]] = {}
+        for i in idxs:
+            by_solver.setdefault(jobs[i].spec.solver, []).append(i)
+        if len(by_solver) > 1 and trained * bs * units * itemsize > MERGE_BYTES:
+            plan.extend(by_solver.values())
+        else:
+            plan.append(idxs)
+    return plan
 
 
 def opt_key(spec: MLPSpec) -> tuple:
@@ -643,15 +677,14 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
 
 def fit_many(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: Any = None,
              progress: Any = None) -> list[FittedMLP]:
-    """Train any jobs: grouped by :func:`group_key` and each group stacked (serially here).
+    """Train any jobs: in the stacks of :func:`stack_plan`, one after the other here.
 
-    Parallelism across groups is the runner's job (:mod:`neckid.search.runners`).
+    Parallelism across stacks is the runner's job (:mod:`neckid.search.runners`).
     """
-    groups: dict[tuple, list[int]] = {}
-    for i, j in enumerate(jobs):
-        groups.setdefault(group_key(j.spec, len(j.train_idx)), []).append(i)
+    X = np.asarray(X)
+    Y2 = np.asarray(Y).reshape(len(Y), -1)
     out: list[FittedMLP | None] = [None] * len(jobs)
-    for idxs in groups.values():
+    for idxs in stack_plan((X.shape[1], Y2.shape[1]), jobs, 4 if dtype is None else dtype.itemsize):
         for i, fitted in zip(idxs, fit_batched(X, Y, [jobs[i] for i in idxs], dtype=dtype,
                                                progress=progress)):
             out[i] = fitted

@@ -62,7 +62,7 @@ from neckid.search.config_grid import (
     train_config_for,
 )
 from neckid.units import RAD2DEG
-from neckid.search.fast import FitJob, MLPSpec, constant_twins, fit_batched, group_key, r2_uniform
+from neckid.search.fast import FitJob, MLPSpec, constant_twins, fit_batched, r2_uniform, stack_plan
 from neckid.search.folds import fold_note, make_folds
 from neckid.search.runners import run_tasks
 
@@ -325,21 +325,27 @@ def run_grid(config: GridConfig, dataset, *, progress: bool | None = None,
                         jobs.append(FitJob(spec, tr, tag=(i, k), test_idx=te))
                         owners.append([])
                     owners[unique[key]].append((i, k))
-            groups: dict[tuple, list[int]] = {}
-            for j, job in enumerate(jobs):
-                groups.setdefault(group_key(job.spec, len(job.train_idx)), []).append(j)
             payloads, costs, members = [], [], []
-            for key, idxs in groups.items():
-                units = [X.shape[1], *key[0], Y.shape[1]]
-                n_par = sum(a * b + b for a, b in zip(units[:-1], units[1:]))
+            itemsize = 8 if config.dtype == "float64" else 4
+            for idxs in stack_plan((X.shape[1], Y.shape[1]), jobs, itemsize):
                 stack = [jobs[j] for j in idxs]
+                units = [X.shape[1], *stack[0].spec.hidden_layer_sizes, Y.shape[1]]
+                n_par = sum(a * b + b for a, b in zip(units[:-1], units[1:]))
                 payloads.append({"X": X, "Y": Y, "jobs": stack, "dtype": config.dtype})
                 # the networks trained: a constant-rate sgd twin is read from its adaptive one
                 costs.append((len(idxs) - len(constant_twins(stack))) * (n_par + 2000)
                              * len(stack[0].train_idx) * stack[0].spec.max_iter)
                 members.append(idxs)
+            # GridSearchCV's refit, started early on the core the last stacks leave idle:
+            # the best of the configurations whose folds are all in (see _early_refit)
+            early: dict[str, Any] = {}
+            idle = None
+            if config.refit:
+                def idle(done: dict[int, dict]) -> None:
+                    _early_refit(config, X, Y, settings, owners, members, done, n_folds, early)
             bar = tqdm(total=len(payloads), desc=f"grid {config.name} (batched)", disable=not show)
-            results = run_tasks(_task_fast, payloads, config.runner, costs=costs, progress=bar)
+            results = run_tasks(_task_fast, payloads, config.runner, costs=costs, progress=bar,
+                                when_idle=idle)
             bar.close()
             for idxs, res in zip(members, results):
                 for j, r in zip(idxs, res["results"]):
@@ -425,15 +431,50 @@ def run_grid(config: GridConfig, dataset, *, progress: bool | None = None,
                         extra={"n_samples": int(len(frame)), "n_folds": n_folds,
                                "n_configs": len(settings)})
     if config.refit and config.engine != "train":
-        result.extra["refit"] = _refit(config, result, X, Y)
+        params = _refit_params(config, result.best_params)
+        ahead = early if config.engine == "fast-mlp" else {}
+        if ahead.get("params") == params:
+            result.extra["refit"] = dict(ahead["refit"], started_early=True)
+        else:
+            result.extra["refit"] = dict(_refit(config, params, X, Y), started_early=False)
     return result
 
 
-def _refit(config: GridConfig, result: GridResult, X: np.ndarray, Y: np.ndarray) -> dict[str, Any]:
-    """GridSearchCV's ``refit=True``: the best config trained on all rows."""
-    params = {**dict(config.estimator), **result.best_params}
+def _refit_params(config: GridConfig, best: dict[str, Any]) -> dict[str, Any]:
+    """The estimator parameters of a grid setting, as the refit trains them."""
+    params = {**dict(config.estimator), **best}
     params.setdefault("random_state", 0)
     params["hidden_layer_sizes"] = tuple(np.atleast_1d(params["hidden_layer_sizes"]).tolist())
+    return params
+
+
+def _early_refit(config: GridConfig, X: np.ndarray, Y: np.ndarray, settings: list[dict[str, Any]],
+                 owners: list[list[tuple[int, int]]], members: list[list[int]], done: dict[int, dict],
+                 n_folds: int, out: dict[str, Any]) -> None:
+    """The refit of the best setting so far, trained while the last stacks run.
+
+    Among the settings whose every fold is in ``done`` (finished stacks), the one
+    GridSearchCV would pick among them (highest mean score, the first on ties, NaN
+    last) is refitted on all rows into ``out``. :func:`run_grid` keeps it only if that
+    setting is also the best of the whole grid, and refits again otherwise: the refit
+    is the same fit either way (seeded, one thread), only its start moves.
+    """
+    scores: dict[int, list[float]] = {}
+    for t, res in done.items():
+        for j, r in zip(members[t], res["results"]):
+            for (i, k) in owners[j]:
+                scores.setdefault(i, []).append(r["r2"] if config.scoring == "r2" else -r["mse"])
+    complete = [(float(np.mean(v)), i) for i, v in scores.items() if len(v) == n_folds]
+    complete = [(m, i) for m, i in complete if not np.isnan(m)]
+    if not complete:
+        return
+    best = max(complete, key=lambda c: (c[0], -c[1]))[1]
+    params = _refit_params(config, settings[best])
+    out.update(params=params, refit=_refit(config, params, X, Y))
+
+
+def _refit(config: GridConfig, params: dict[str, Any], X: np.ndarray, Y: np.ndarray) -> dict[str, Any]:
+    """GridSearchCV's ``refit=True``: the best config trained on all rows."""
     t0 = time.perf_counter()
     rows = np.arange(len(X))
     if config.engine == "sklearn-mlp":

@@ -42,8 +42,13 @@ def _call(fn: Callable[[Any], dict], payload: Any, threads: int) -> dict:
         torch.set_num_threads(before)
 
 
+def _indexed(i: int, fn: Callable[[Any], dict], payload: Any, threads: int) -> tuple[int, dict]:
+    return i, _call(fn, payload, threads)
+
+
 def run_tasks(fn: Callable[[Any], dict], payloads: Sequence[Any], runner: RunnerConfig,
-              *, costs: Sequence[float] | None = None, progress: Any = None) -> list[dict]:
+              *, costs: Sequence[float] | None = None, progress: Any = None,
+              when_idle: Callable[[dict[int, dict]], None] | None = None) -> list[dict]:
     """Run ``fn(payload)`` for every payload; results in payload order.
 
     Args:
@@ -52,6 +57,12 @@ def run_tasks(fn: Callable[[Any], dict], payloads: Sequence[Any], runner: Runner
         runner: where to run.
         costs: optional relative costs; tasks start largest first (better packing).
         progress: optional tqdm-like object with ``update(1)``.
+        when_idle: optional ``when_idle(done)``, called at most once in this process
+            with the results finished so far (``{task index: result}``) as soon as a
+            local worker has nothing left to start while others still run: work for
+            the core that would idle until the last task ends. Local processes only
+            (one worker has no idle core; a Dask cluster's cores are not this
+            machine's); the tasks keep running meanwhile.
     """
     n = len(payloads)
     order = list(range(n))
@@ -68,11 +79,16 @@ def run_tasks(fn: Callable[[Any], dict], payloads: Sequence[Any], runner: Runner
             return results  # type: ignore[return-value]
         from joblib import Parallel, delayed
 
-        par = Parallel(n_jobs=workers, backend="loky", return_as="generator")
-        for i, res in zip(order, par(delayed(_call)(fn, payloads[i], 1) for i in order)):
-            results[i] = res
+        par = Parallel(n_jobs=workers, backend="loky", return_as="generator_unordered", batch_size=1)
+        done: dict[int, dict] = {}
+        for i, res in par(delayed(_indexed)(i, fn, payloads[i], 1) for i in order):
+            results[i] = done[i] = res
             if progress is not None:
                 progress.update(1)
+            # fewer tasks left than workers: every task has started and a core is free
+            if when_idle is not None and 0 < n - len(done) < workers:
+                when_idle(dict(done))
+                when_idle = None
         return results  # type: ignore[return-value]
     from dask.distributed import Client, LocalCluster, as_completed
 

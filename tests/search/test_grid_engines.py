@@ -132,3 +132,73 @@ def test_train_engine_stacks_a_depth_and_scores_as_alone(small_grid_dataset):
     for i, params in enumerate(expand_grid(cfg)):
         alone = train(train_config_from_dict(train_config_for(cfg, params, i)), ds, progress=False)
         assert res.table.loc[i, "mean_mse"] == pytest.approx(alone.metrics["mse"], rel=1e-9)
+
+
+def _refit_oracle(ds, res):
+    """GridSearchCV's best_estimator_: scikit-learn's MLPRegressor of the best setting
+    fitted on every row, scored on them."""
+    import warnings
+
+    from sklearn.neural_network import MLPRegressor
+
+    X = ds.frame[["inclination_deg", "orientation_deg"]].to_numpy()
+    Y = ds.frame[["theta1_rad", "theta2_rad", "theta3_rad"]].to_numpy()
+    params = dict(res.extra["refit"]["params"])
+    params["hidden_layer_sizes"] = tuple(params["hidden_layer_sizes"])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sk = MLPRegressor(**params).fit(X, Y)
+    return float(sk.score(X, Y))
+
+
+def test_refit_is_gridsearchcvs_whether_started_early_or_not(small_grid_dataset):
+    """The refit (GridSearchCV's refit=True) trains the best setting on every row. With two
+    workers it may start on the core the last stack leaves idle; either way it is
+    scikit-learn's fit of that setting (float64, to rounding)."""
+    one = _run(small_grid_dataset, refit=True)
+    two = _run(small_grid_dataset, refit=True, runner=dict(n_jobs=2))
+    assert one.extra["refit"]["started_early"] is False       # one worker: no idle core
+    for res in (one, two):
+        assert res.extra["refit"]["params"]["solver"] == res.best_params["solver"]
+        assert list(res.extra["refit"]["params"]["hidden_layer_sizes"]) == \
+            list(res.best_params["hidden_layer_sizes"])
+        assert res.extra["refit"]["train_r2"] == pytest.approx(_refit_oracle(small_grid_dataset, res), abs=1e-9)
+    assert two.extra["refit"]["train_r2"] == one.extra["refit"]["train_r2"]
+
+
+def test_an_early_refit_of_another_setting_is_not_kept(small_grid_dataset, monkeypatch):
+    """If the setting refitted early is not the grid's best (a later stack beat it), the
+    refit runs again on the best: a wrong guess costs time, never the result."""
+    from neckid.search import grid
+
+    calls = []
+
+    def wrong_guess(config, X, Y, settings, owners, members, done, n_folds, out):
+        calls.append(sorted(done))
+        out.update(params={"not": "the best"}, refit={"train_r2": -123.0})
+
+    monkeypatch.setattr(grid, "_early_refit", wrong_guess)
+    res = _run(small_grid_dataset, refit=True, runner=dict(n_jobs=2))
+    assert len(calls) == 1 and len(calls[0]) == 1              # called once, one stack of two done
+    assert res.extra["refit"]["started_early"] is False
+    assert res.extra["refit"]["train_r2"] == pytest.approx(_refit_oracle(small_grid_dataset, res), abs=1e-9)
+
+
+def test_early_refit_picks_the_best_complete_setting(small_grid_dataset):
+    """Only settings with every fold in are candidates; among them GridSearchCV's rule."""
+    from neckid.search import grid
+
+    cfg = grid_config_from_dict({**TINY, "refit": True})
+    settings = expand_grid(cfg)
+    X = small_grid_dataset.frame[["inclination_deg", "orientation_deg"]].to_numpy()
+    Y = small_grid_dataset.frame[["theta1_rad", "theta2_rad", "theta3_rad"]].to_numpy()
+    # two stacks of one job each: setting 0 complete (its 3 folds), setting 1 one fold only
+    owners = [[(0, 0), (0, 1), (0, 2)], [(1, 0)]]
+    members = [[0], [1]]
+    done = {0: {"results": [{"r2": 0.5, "mse": 1.0}]}, 1: {"results": [{"r2": 0.9, "mse": 0.1}]}}
+    out: dict = {}
+    grid._early_refit(cfg, X, Y, settings, owners, members, done, 3, out)
+    assert out["params"] == grid._refit_params(cfg, settings[0])
+    out2: dict = {}
+    grid._early_refit(cfg, X, Y, settings, owners, members, {1: done[1]}, 3, out2)
+    assert out2 == {}                                           # nothing complete: no guess
