@@ -102,6 +102,7 @@ __all__ = [
     "predict_mlp",
     "r2_uniform",
     "stack_plan",
+    "stack_seconds",
 ]
 
 ACTIVATIONS = ("identity", "logistic", "tanh", "relu")
@@ -229,6 +230,26 @@ def stack_plan(X_shape: tuple[int, int], jobs: Sequence[FitJob], itemsize: int =
         else:
             plan.append(idxs)
     return plan
+
+
+#: the cost model of one step of a stack (float32, batch 200, one thread), fitted to
+#: the Table 5.3 grid's stacks: a fixed cost per step (the ~45 torch calls; all of a
+#: (5, 5) stack's time), plus per network a cost per weight (the products) and per
+#: hidden unit (the activations and their derivatives over the batch)
+STEP_S, WEIGHT_S, UNIT_S = 280e-6, 23e-9, 0.49e-6
+
+
+def stack_seconds(jobs: Sequence[FitJob], n_features: int, n_outputs: int) -> float:
+    """Modelled seconds of one stack (:data:`STEP_S`), every network taken to run
+    ``max_iter`` epochs: for packing the stacks onto the cores, largest first."""
+    spec = jobs[0].spec
+    n = len(jobs[0].train_idx)
+    bs = group_key(spec, n)[3]
+    units = [n_features, *spec.hidden_layer_sizes, n_outputs]
+    weights = sum(a * b for a, b in zip(units[:-1], units[1:]))
+    trained = len(jobs) - len(constant_twins(jobs))
+    steps = math.ceil(n / bs) * spec.max_iter * bs / 200
+    return steps * (STEP_S + trained * (WEIGHT_S * weights + UNIT_S * sum(spec.hidden_layer_sizes)) * bs / 200)
 
 
 def opt_key(spec: MLPSpec) -> tuple:

@@ -62,7 +62,7 @@ from neckid.search.config_grid import (
     train_config_for,
 )
 from neckid.units import RAD2DEG
-from neckid.search.fast import FitJob, MLPSpec, constant_twins, fit_batched, r2_uniform, stack_plan
+from neckid.search.fast import FitJob, MLPSpec, fit_batched, r2_uniform, stack_plan, stack_seconds
 from neckid.search.folds import fold_note, make_folds
 from neckid.search.runners import run_tasks
 
@@ -329,12 +329,8 @@ def run_grid(config: GridConfig, dataset, *, progress: bool | None = None,
             itemsize = 8 if config.dtype == "float64" else 4
             for idxs in stack_plan((X.shape[1], Y.shape[1]), jobs, itemsize):
                 stack = [jobs[j] for j in idxs]
-                units = [X.shape[1], *stack[0].spec.hidden_layer_sizes, Y.shape[1]]
-                n_par = sum(a * b + b for a, b in zip(units[:-1], units[1:]))
                 payloads.append({"X": X, "Y": Y, "jobs": stack, "dtype": config.dtype})
-                # the networks trained: a constant-rate sgd twin is read from its adaptive one
-                costs.append((len(idxs) - len(constant_twins(stack))) * (n_par + 2000)
-                             * len(stack[0].train_idx) * stack[0].spec.max_iter)
+                costs.append(stack_seconds(stack, X.shape[1], Y.shape[1]))
                 members.append(idxs)
             # GridSearchCV's refit, started early on the core the last stacks leave idle:
             # the best of the configurations whose folds are all in (see _early_refit)
