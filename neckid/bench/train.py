@@ -222,6 +222,18 @@ def _grid(args, ds) -> dict[str, Any]:
                           n_jobs=args.n_jobs, refit=True)
         gs.fit(X, Y)
     sk_s = time.perf_counter() - t0
+    # the fast path again after the baseline, and the mean of the two runs as its time:
+    # the machine's speed drifts over the baseline's minutes (on a shared 2-core VM the
+    # same fast run took 133 - 190 s within one hour), and a run on each side of it
+    # cancels a steady drift to first order (an A-B-A design)
+    t0 = time.perf_counter()
+    again = run_grid(cfg, ds, progress=False, keep_curves=False)
+    fast_after_s = time.perf_counter() - t0
+    if not np.array_equal(again.table["mean_test_score"].to_numpy(), res.table["mean_test_score"].to_numpy(),
+                          equal_nan=True):
+        raise RuntimeError("bench train (a): the fast path's second run gave other scores (it is seeded)")
+    fast_s = 0.5 * (fast_s + fast_after_s)
+    out.update(fast_wall_s=fast_s, fast_before_s=out["fast_wall_s"], fast_after_s=fast_after_s)
     sk_scores = np.asarray(gs.cv_results_["mean_test_score"], float)
     fast_scores = res.table["mean_test_score"].to_numpy()
     diff = np.abs(fast_scores - sk_scores)
@@ -279,7 +291,9 @@ def _print_grid(g: dict[str, Any]) -> None:
     if "sklearn_wall_s" not in g:
         return
     print(f"    sklearn GridSearchCV {g['sklearn_wall_s']:.1f} s (best R^2 {g['sklearn_best_score']:.4f}, "
-          f"{g['sklearn_best']}); speed-up x{g['speedup']:.2f} (same process, same folds and cores)")
+          f"{g['sklearn_best']}); speed-up x{g['speedup']:.2f} (same process, same folds and cores; "
+          f"the fast path's time is the mean of its runs before and after the baseline, "
+          f"{g['fast_before_s']:.1f} and {g['fast_after_s']:.1f} s)")
     mx = g["max_abs_diff_faithful"]
     print(f"    {g['n_faithful']} of {g['n_configs']} configs within {g['tolerance']:g} R^2 of sklearn"
           + (f" (largest difference {mx:.3g})" if mx is not None else ""))
