@@ -3,10 +3,11 @@
 The thesis's hyper-parameter search (Section 5.4.3, Table 5.3) is scikit-learn's
 ``GridSearchCV`` over ``MLPRegressor``: 16 configurations x k folds, each a
 separate, small, single-threaded numpy training. This module trains all the
-networks that share an architecture, a solver and a training-set size as *one*
-stack: the weights of G networks are (G, fan_in, fan_out) tensors, one
-``torch.bmm`` runs every network's batch, and one update step moves all of them.
-Nothing is shared between the networks but the arithmetic.
+networks that share an architecture and a training-set size as *one* stack,
+whatever their solver: the weights of G networks are (G, fan_in, fan_out) tensors,
+one ``torch.bmm`` runs every network's batch, and one fused update per optimizer
+group (the adam networks, the sgd networks) moves all of them. Nothing is shared
+between the networks but the arithmetic.
 
 What is reproduced from ``MLPRegressor`` (read from scikit-learn's
 ``_multilayer_perceptron.py`` and ``_stochastic_optimizers.py``; re-implemented):
@@ -97,8 +98,11 @@ __all__ = [
     "fit_batched",
     "fit_many",
     "group_key",
+    "opt_key",
     "predict_mlp",
     "r2_uniform",
+    "stack_plan",
+    "stack_seconds",
 ]
 
 ACTIVATIONS = ("identity", "logistic", "tanh", "relu")
@@ -185,12 +189,76 @@ class FitJob:
 
 
 def group_key(spec: MLPSpec, n_train: int) -> tuple:
-    """Jobs with equal keys share one stack: same shapes, optimizer constants and batch schedule."""
+    """Jobs with equal keys share one stack: the same shapes and batch schedule.
+
+    The solver is not in the key: adam and sgd networks of one shape share the
+    forward and backward passes (one ``bmm`` per layer for all of them), and each
+    optimizer group of the stack (:func:`opt_key`) takes its own fused update.
+    """
     bs = min(200, n_train) if spec.batch_size == "auto" else int(np.clip(spec.batch_size, 1, n_train))
-    opt = ((spec.learning_rate_init, spec.beta_1, spec.beta_2, spec.epsilon) if spec.solver == "adam"
-           else (spec.momentum, spec.nesterovs_momentum))
-    return (spec.hidden_layer_sizes, spec.activation, spec.solver, n_train, bs, spec.max_iter,
-            spec.shuffle, opt)
+    return (spec.hidden_layer_sizes, spec.activation, n_train, bs, spec.max_iter, spec.shuffle)
+
+
+#: the activations one step of a stack may hold (bytes) for the adam and sgd networks of
+#: one shape to share it: measured on the Table 5.3 grid (float32, batch 200, one
+#: thread), one stack of both solvers took 0.85x the CPU time of two stacks for (5, 5)
+#: and about 0.9x for (10, 10) (0.4 MB), but 1.16x for (100,) (1.7 MB) and 1.2x for
+#: (50, 100, 50) (3.3 MB): past the core's L2 cache (1.25 MB on the machine measured) a
+#: bigger stack loses more to memory traffic than it saves in calls
+MERGE_BYTES = 1 << 20
+
+
+def stack_plan(X_shape: tuple[int, int], jobs: Sequence[FitJob], itemsize: int = 4) -> list[list[int]]:
+    """Which jobs train together: indices per stack, one stack per :func:`group_key`,
+    split by solver where the stack's activations per step (trained networks x batch x
+    units x ``itemsize``) would pass :data:`MERGE_BYTES`. The split changes no number:
+    every network's arithmetic is its own (tests/search/test_fast_path.py)."""
+    n_features, n_outputs = X_shape
+    groups: dict[tuple, list[int]] = {}
+    for i, j in enumerate(jobs):
+        groups.setdefault(group_key(j.spec, len(j.train_idx)), []).append(i)
+    plan = []
+    for key, idxs in groups.items():
+        hidden, bs = key[0], key[3]
+        trained = len(idxs) - len(constant_twins([jobs[i] for i in idxs]))
+        units = n_features + sum(hidden) + n_outputs
+        by_solver: dict[str, list[int]] = {}
+        for i in idxs:
+            by_solver.setdefault(jobs[i].spec.solver, []).append(i)
+        if len(by_solver) > 1 and trained * bs * units * itemsize > MERGE_BYTES:
+            plan.extend(by_solver.values())
+        else:
+            plan.append(idxs)
+    return plan
+
+
+#: the cost model of one step of a stack (float32, batch 200, one thread), fitted to
+#: the Table 5.3 grid's stacks: a fixed cost per step (the ~45 torch calls; all of a
+#: (5, 5) stack's time), plus per network a cost per weight (the products) and per
+#: hidden unit (the activations and their derivatives over the batch)
+STEP_S, WEIGHT_S, UNIT_S = 280e-6, 23e-9, 0.49e-6
+
+
+def stack_seconds(jobs: Sequence[FitJob], n_features: int, n_outputs: int) -> float:
+    """Modelled seconds of one stack (:data:`STEP_S`), every network taken to run
+    ``max_iter`` epochs: for packing the stacks onto the cores, largest first."""
+    spec = jobs[0].spec
+    n = len(jobs[0].train_idx)
+    bs = group_key(spec, n)[3]
+    units = [n_features, *spec.hidden_layer_sizes, n_outputs]
+    weights = sum(a * b for a, b in zip(units[:-1], units[1:]))
+    trained = len(jobs) - len(constant_twins(jobs))
+    steps = math.ceil(n / bs) * spec.max_iter * bs / 200
+    return steps * (STEP_S + trained * (WEIGHT_S * weights + UNIT_S * sum(spec.hidden_layer_sizes)) * bs / 200)
+
+
+def opt_key(spec: MLPSpec) -> tuple:
+    """The optimizer constants one fused update call shares: adam's rate and betas
+    (its step size lr sqrt(1 - b2^t) / (1 - b1^t) is one scalar per call), sgd's momentum
+    (the sgd rates are per network, folded into the gradient: :func:`_sgd_step`)."""
+    if spec.solver == "adam":
+        return ("adam", spec.learning_rate_init, spec.beta_1, spec.beta_2, spec.epsilon)
+    return ("sgd", spec.momentum, spec.nesterovs_momentum)
 
 
 def predict_mlp(coefs: Sequence[np.ndarray], intercepts: Sequence[np.ndarray], activation: str,
@@ -396,9 +464,8 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
     key = group_key(jobs[0].spec, n_train)
     for j in jobs:
         if group_key(j.spec, len(j.train_idx)) != key:
-            raise ValueError("fit_batched: jobs differ in architecture/solver/size; use fit_many")
-    hidden, activation, solver, n, bs, max_iter, do_shuffle, _ = key
-    spec0 = jobs[0].spec
+            raise ValueError("fit_batched: jobs differ in architecture/size/batches; use fit_many")
+    hidden, activation, n, bs, max_iter, do_shuffle = key
     X = np.asarray(X, float)
     Y = np.asarray(Y, float)
     if Y.ndim == 1:
@@ -425,6 +492,8 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
     sample_idx = np.tile(np.arange(n, dtype=np.int64), (G, 1))
 
     alive = np.arange(G)                        # job index of each row of the stack
+    adam = np.array([j.spec.solver == "adam" for j in jobs])
+    opts = [opt_key(j.spec) for j in jobs]
     alpha = np.array([j.spec.alpha for j in jobs], float)
     lr_init = np.array([j.spec.learning_rate_init for j in jobs], float)
     lr = lr_init.copy()
@@ -437,14 +506,12 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
     curves: list[list[float]] = [[] for _ in range(G)]
     result_W: list[list[np.ndarray] | None] = [None] * G
     result_B: list[list[np.ndarray] | None] = [None] * G
-    if solver == "adam":
-        b1, b2, eps = spec0.beta_1, spec0.beta_2, spec0.epsilon
-        moments = [torch.zeros_like(P), torch.zeros_like(P)]
-        step_t = 0
-        step_count = torch.tensor(NO_CORRECTION)
-    else:
-        mom, nesterov = spec0.momentum, spec0.nesterovs_momentum
-        moments = [torch.zeros_like(P)]
+    # the optimizer state, rows as P's: adam's two moments, sgd's velocity (a row of the
+    # state another solver keeps is zeros, never read)
+    moments = ([torch.zeros_like(P), torch.zeros_like(P)] if adam.any() else []) + \
+        ([torch.zeros_like(P)] if not adam.all() else [])
+    step_t = 0                                  # adam's t: every network steps every batch
+    step_count = torch.tensor(NO_CORRECTION)
     batches = [(s, min(s + bs, n)) for s in range(0, (n // bs) * bs, bs)]
     if (n // bs) * bs < n:
         batches.append(((n // bs) * bs, n))
@@ -460,23 +527,34 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
         linear in the output error): c = 1 / batch for adam, c = lr / batch for sgd,
         whose update needs lr * gradient (its velocity carries the rate)."""
         nonlocal scale, decay
-        rate = np.ones(len(alive)) if solver == "adam" else lr[alive]
+        rate = np.where(adam[alive], 1.0, lr[alive])
         scale = {nb: torch.tensor(rate / nb, dtype=dtype).view(-1, 1, 1) for nb in sizes}
         decay = {nb: torch.tensor(rate * alpha[alive] / nb, dtype=dtype).view(-1, 1) for nb in sizes}
 
     def settle() -> None:
         """Views and per-network columns of the rows alive now (built once here, not per
-        step: a view costs about as much Python time as a small layer's arithmetic)."""
-        nonlocal W, B, GW, GB, WT, Pw, GRw, rows
+        step: a view costs about as much Python time as a small layer's arithmetic), and
+        the rows of each optimizer group, one fused update call each."""
+        nonlocal W, B, GW, GB, WT, Pw, GRw, updates
         W, B, GW, GB = layout.W(P), layout.B(P), layout.W(GR), layout.B(GR)
         WT = [w.transpose(1, 2) for w in W]
         Pw, GRw = P[:, :nw], GR[:, :nw]
-        rows = _rows(P, GR, *moments)
+        p_rows, g_rows, m_rows = _rows(P), _rows(GR), _rows(*moments)
+        if adam.any() and not adam.all():
+            m_rows = [m_rows[:2], m_rows[2:]]
+        else:
+            m_rows = [m_rows, m_rows]
+        groups: dict[tuple, list[int]] = {}
+        for r, g in enumerate(alive):
+            groups.setdefault(opts[g], []).append(r)
+        updates = [(c, [p_rows[0][r] for r in rs], [g_rows[0][r] for r in rs],
+                    [[m[r] for r in rs] for m in m_rows[0 if c[0] == "adam" else 1]])
+                   for c, rs in groups.items()]
         scales()
 
     W = B = GW = GB = WT = []  # type: ignore[var-annotated]
     Pw = GRw = P
-    rows: list[tuple[torch.Tensor, ...]] = []
+    updates: list[tuple[tuple, list, list, list]] = []
     scale: dict[int, torch.Tensor] = {}
     decay: dict[int, torch.Tensor] = {}
     settle()
@@ -552,15 +630,18 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
                                 torch.ops.aten.tanh_backward.grad_input(delta, z, grad_input=delta)
                             elif activation == "relu":
                                 torch.ops.aten.threshold_backward.grad_input(delta, z, 0, grad_input=delta)
-                    if solver == "adam":
-                        step_t += 1
-                        step = spec0.learning_rate_init * math.sqrt(1.0 - b2 ** step_t) / (1.0 - b1 ** step_t)
-                        # one fused pass: m, v, then p -= step * m / (sqrt(v) + eps); torch's
-                        # bias corrections are 1 at the step count NO_CORRECTION, so this is
-                        # scikit-learn's formula with its step size (see _adam_step)
-                        _adam_step(*rows, step_count, step, b1, b2, eps)
-                    else:
-                        _sgd_step(*rows, mom, nesterov)
+                    step_t += 1
+                    for c, p_r, g_r, m_r in updates:
+                        if c[0] == "adam":
+                            _, lr0, b1, b2, eps = c
+                            step = lr0 * math.sqrt(1.0 - b2 ** step_t) / (1.0 - b1 ** step_t)
+                            # one fused pass: m, v, then p -= step * m / (sqrt(v) + eps);
+                            # torch's bias corrections are 1 at the step count
+                            # NO_CORRECTION, so this is scikit-learn's formula with its step
+                            # size (see _adam_step)
+                            _adam_step(p_r, g_r, *m_r, step_count, step, b1, b2, eps)
+                        else:
+                            _sgd_step(p_r, g_r, *m_r, c[1], c[2])
                 t_samples += n
                 ssq_e = (ssq.double() ** 2).sum(0)
                 l2_e = (l2acc.double() ** 2).sum(0)
@@ -576,13 +657,13 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
                         no_improve[g] = 0
                     if loss[r] < best_loss[g]:
                         best_loss[g] = loss[r]
-                    if solver == "sgd" and schedule[g] == "invscaling":
+                    if not adam[g] and schedule[g] == "invscaling":
                         lr[g] = lr_init[g] / (t_samples + 1) ** jobs[g].spec.power_t
                         lr_changed = True
                     if no_improve[g] > patience[g]:
                         if g in snap and g not in first:   # where a constant twin stops
                             first[g] = FittedMLP(jobs[g].spec, *params(r), list(curves[g]), int(n_iter[g]))
-                        if solver == "sgd" and schedule[g] == "adaptive" and lr[g] > 1e-6:
+                        if not adam[g] and schedule[g] == "adaptive" and lr[g] > 1e-6:
                             lr[g] /= 5.0
                             no_improve[g] = 0
                             lr_changed = True
@@ -617,15 +698,14 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
 
 def fit_many(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: Any = None,
              progress: Any = None) -> list[FittedMLP]:
-    """Train any jobs: grouped by :func:`group_key` and each group stacked (serially here).
+    """Train any jobs: in the stacks of :func:`stack_plan`, one after the other here.
 
-    Parallelism across groups is the runner's job (:mod:`neckid.search.runners`).
+    Parallelism across stacks is the runner's job (:mod:`neckid.search.runners`).
     """
-    groups: dict[tuple, list[int]] = {}
-    for i, j in enumerate(jobs):
-        groups.setdefault(group_key(j.spec, len(j.train_idx)), []).append(i)
+    X = np.asarray(X)
+    Y2 = np.asarray(Y).reshape(len(Y), -1)
     out: list[FittedMLP | None] = [None] * len(jobs)
-    for idxs in groups.values():
+    for idxs in stack_plan((X.shape[1], Y2.shape[1]), jobs, 4 if dtype is None else dtype.itemsize):
         for i, fitted in zip(idxs, fit_batched(X, Y, [jobs[i] for i in idxs], dtype=dtype,
                                                progress=progress)):
             out[i] = fitted
