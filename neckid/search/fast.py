@@ -248,7 +248,7 @@ def stack_seconds(jobs: Sequence[FitJob], n_features: int, n_outputs: int) -> fl
     units = [n_features, *spec.hidden_layer_sizes, n_outputs]
     weights = sum(a * b for a, b in zip(units[:-1], units[1:]))
     trained = len(jobs) - len(constant_twins(jobs))
-    steps = math.ceil(n / bs) * spec.max_iter * bs / 200
+    steps = math.ceil(n / bs) * spec.max_iter
     return steps * (STEP_S + trained * (WEIGHT_S * weights + UNIT_S * sum(spec.hidden_layer_sizes)) * bs / 200)
 
 
@@ -508,8 +508,8 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
     result_B: list[list[np.ndarray] | None] = [None] * G
     # the optimizer state, rows as P's: adam's two moments, sgd's velocity (a row of the
     # state another solver keeps is zeros, never read)
-    moments = ([torch.zeros_like(P), torch.zeros_like(P)] if adam.any() else []) + \
-        ([torch.zeros_like(P)] if not adam.all() else [])
+    na = 2 if adam.any() else 0                 # moments[:na] adam's, moments[na:] sgd's
+    moments = [torch.zeros_like(P) for _ in range(na + (0 if adam.all() else 1))]
     step_t = 0                                  # adam's t: every network steps every batch
     step_count = torch.tensor(NO_CORRECTION)
     batches = [(s, min(s + bs, n)) for s in range(0, (n // bs) * bs, bs)]
@@ -539,16 +539,12 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
         W, B, GW, GB = layout.W(P), layout.B(P), layout.W(GR), layout.B(GR)
         WT = [w.transpose(1, 2) for w in W]
         Pw, GRw = P[:, :nw], GR[:, :nw]
-        p_rows, g_rows, m_rows = _rows(P), _rows(GR), _rows(*moments)
-        if adam.any() and not adam.all():
-            m_rows = [m_rows[:2], m_rows[2:]]
-        else:
-            m_rows = [m_rows, m_rows]
+        p_rows, g_rows, m_rows = P.unbind(0), GR.unbind(0), _rows(*moments)
         groups: dict[tuple, list[int]] = {}
         for r, g in enumerate(alive):
             groups.setdefault(opts[g], []).append(r)
-        updates = [(c, [p_rows[0][r] for r in rs], [g_rows[0][r] for r in rs],
-                    [[m[r] for r in rs] for m in m_rows[0 if c[0] == "adam" else 1]])
+        updates = [(c, [p_rows[r] for r in rs], [g_rows[r] for r in rs],
+                    [[m[r] for r in rs] for m in (m_rows[:na] if c[0] == "adam" else m_rows[na:])])
                    for c, rs in groups.items()]
         scales()
 

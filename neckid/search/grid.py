@@ -389,9 +389,7 @@ def run_grid(config: GridConfig, dataset, *, progress: bool | None = None,
     rows = []
     for i, s in enumerate(settings):
         fr = per[i]
-        score_key = "r2" if config.scoring == "r2" else "mse"
-        sign = 1.0 if config.scoring == "r2" else -1.0
-        split_scores = [sign * r[score_key] for r in fr]
+        split_scores = [_fold_score(config, r) for r in fr]
         row: dict[str, Any] = {"label": ",".join(f"{k}={_label(v)}" for k, v in s.items()),
                                "params": s}
         for k, sc in enumerate(split_scores):
@@ -436,6 +434,11 @@ def run_grid(config: GridConfig, dataset, *, progress: bool | None = None,
     return result
 
 
+def _fold_score(config: GridConfig, r: dict[str, Any]) -> float:
+    """One fold's score as GridSearchCV ranks it: R^2, or minus the MSE."""
+    return float(r["r2"]) if config.scoring == "r2" else -float(r["mse"])
+
+
 def _refit_params(config: GridConfig, best: dict[str, Any]) -> dict[str, Any]:
     """The estimator parameters of a grid setting, as the refit trains them."""
     params = {**dict(config.estimator), **best}
@@ -459,7 +462,7 @@ def _early_refit(config: GridConfig, X: np.ndarray, Y: np.ndarray, settings: lis
     for t, res in done.items():
         for j, r in zip(members[t], res["results"]):
             for (i, k) in owners[j]:
-                scores.setdefault(i, []).append(r["r2"] if config.scoring == "r2" else -r["mse"])
+                scores.setdefault(i, []).append(_fold_score(config, r))
     complete = [(float(np.mean(v)), i) for i, v in scores.items() if len(v) == n_folds]
     complete = [(m, i) for m, i in complete if not np.isnan(m)]
     if not complete:
