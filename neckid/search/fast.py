@@ -537,6 +537,7 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
         the rows of each optimizer group, one fused update call each."""
         nonlocal W, B, GW, GB, WT, Pw, GRw, updates
         W, B, GW, GB = layout.W(P), layout.B(P), layout.W(GR), layout.B(GR)
+        bufs.clear()
         WT = [w.transpose(1, 2) for w in W]
         Pw, GRw = P[:, :nw], GR[:, :nw]
         p_rows, g_rows, m_rows = P.unbind(0), GR.unbind(0), _rows(*moments)
@@ -547,6 +548,22 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
                     [[m[r] for r in rs] for m in (m_rows[:na] if c[0] == "adam" else m_rows[na:])])
                    for c, rs in groups.items()]
         scales()
+
+    bufs: dict[int, tuple[list[torch.Tensor], list[torch.Tensor], list[torch.Tensor]]] = {}
+
+    def buffers(nb: int) -> tuple[list[torch.Tensor], list[torch.Tensor], list[torch.Tensor]]:
+        """Every product's output for a batch of nb rows, allocated once per stack size:
+        the same memory each step stays in the core's caches (a fresh tensor per product
+        lands at another heap address)."""
+        got = bufs.get(nb)
+        if got is None:
+            Ga = P.shape[0]
+            Z = [torch.empty(Ga, nb, units[i + 1], dtype=dtype) for i in range(L)]
+            D = [torch.empty(Ga, nb, units[i], dtype=dtype) for i in range(L)]
+            T = [torch.empty(Ga, units[i], units[i + 1], dtype=dtype) for i in range(L - 1)]
+            T.append(torch.empty(Ga, units[L], units[L - 1], dtype=dtype))
+            got = bufs[nb] = (Z, D, T)
+        return got
 
     W = B = GW = GB = WT = []  # type: ignore[var-annotated]
     Pw = GRw = P
@@ -593,10 +610,11 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
                     nb = e - s
                     a = xs[b]                          # (Ga, nb, n_in)
                     acts = [a]
+                    Z, D, T = buffers(nb)
                     for i in range(L):
                         # bmm then the bias: torch's baddbmm with a broadcast bias takes a
                         # per-network loop on CPU, several times slower for small layers
-                        a = torch.bmm(a, W[i]).add_(B[i])
+                        a = torch.bmm(a, W[i], out=Z[i]).add_(B[i])
                         if i != L - 1 and act_ is not None:
                             act_(a)
                         acts.append(a)
@@ -610,13 +628,13 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
                         if i == L - 1:
                             # the thin output layer: delta^T a (n_out rows) is ~3x faster in
                             # MKL than a^T delta (n_out columns), then added transposed
-                            GW[i].add_(torch.bmm(delta.transpose(1, 2), acts[i]).transpose(1, 2))
+                            GW[i].add_(torch.bmm(delta.transpose(1, 2), acts[i], out=T[i]).transpose(1, 2))
                         else:
                             # (an in-place baddbmm_ into the strided view loops per network)
-                            GW[i].add_(torch.bmm(acts[i].transpose(1, 2), delta))
+                            GW[i].add_(torch.bmm(acts[i].transpose(1, 2), delta, out=T[i]))
                         torch.sum(delta, dim=1, keepdim=True, out=GB[i])
                         if i > 0:
-                            delta = torch.bmm(delta, WT[i])
+                            delta = torch.bmm(delta, WT[i], out=D[i])
                             z = acts[i]
                             # delta *= f'(x) from the output z, in place, in one pass
                             # (torch's own derivative kernels, as autograd runs them)
