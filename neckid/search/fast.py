@@ -284,27 +284,43 @@ def _glorot(rs: np.random.RandomState, fan_in: int, fan_out: int, activation: st
 
 
 class _Stack:
-    """The parameters of G networks as one flat (G, P) tensor, weights first, then biases.
+    """The parameters of G networks as one flat (G, P) tensor: the first layer's biases,
+    every layer's weights, then the other layers' biases.
 
     Layer ``i``'s weights ``W[i]`` (G, fan_in, fan_out) and biases ``B[i]`` (G, 1, fan_out)
     are views of it, and the gradients and optimizer moments are tensors of the same
     layout: an update step is a handful of whole-stack operations, not a few per layer
     (scikit-learn's updates are elementwise, so the layout changes no number), and the
-    L2 norm of every network's weights is one row-wise norm reduction.
+    L2 norm of every network's weights is one row-wise norm reduction over
+    ``[:, weights]``. The first layer's biases sit just before its weights, so
+    ``W0aug`` (G, 1 + n_in, fan_out) is one contiguous matrix, biases as its row 0: with
+    a column of ones before the inputs, one product gives the first layer's output with
+    its bias, and one product its weight and bias gradients (the bias gradient, a sum of
+    the errors, is the ones column's row).
     """
 
     def __init__(self, units: Sequence[int]) -> None:
         self.units = list(units)
         shapes = list(zip(self.units[:-1], self.units[1:]))
         self.n_weights = sum(a * b for a, b in shapes)
-        self._w_at, self._b_at, at = [], [], 0
+        first = shapes[0][1]
+        self._b_at, self._w_at, at = [(0, first)], [], first
         for a, b in shapes:
             self._w_at.append((at, a, b))
             at += a * b
-        for _, b in shapes:
+        self.weights = slice(first, at)
+        for _, b in shapes[1:]:
             self._b_at.append((at, b))
             at += b
         self.size = at
+
+    def order(self, coefs: Sequence[np.ndarray], intercepts: Sequence[np.ndarray]) -> np.ndarray:
+        """One network's scikit-learn-layout parameters as a row of this layout."""
+        return np.concatenate([intercepts[0], *(w.ravel() for w in coefs), *intercepts[1:]])
+
+    def W0aug(self, t: torch.Tensor) -> torch.Tensor:
+        a, b = self.units[0], self.units[1]
+        return t[:, :(1 + a) * b].view(-1, 1 + a, b)
 
     def W(self, t: torch.Tensor) -> list[torch.Tensor]:
         return [t[:, o:o + a * b].view(-1, a, b) for o, a, b in self._w_at]
@@ -482,11 +498,12 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
     init = np.empty((G, layout.size))
     for g, rs in enumerate(states):
         drawn = [_glorot(rs, units[i], units[i + 1], activation) for i in range(L)]
-        init[g] = np.concatenate([w.ravel() for w, _ in drawn] + [b for _, b in drawn])
+        init[g] = layout.order([w for w, _ in drawn], [b for _, b in drawn])
     P = torch.tensor(init, dtype=dtype)           # parameters (G, size)
     GR = torch.zeros_like(P)                       # gradients, same layout
     nw = layout.n_weights
-    Xn = torch.tensor(X, dtype=dtype).numpy()      # rounded as torch rounds
+    # rounded as torch rounds, after a column of ones (the first layer's bias, _Stack)
+    Xn = torch.tensor(np.hstack([np.ones((len(X), 1)), X]), dtype=dtype).numpy()
     Yn = torch.tensor(Y, dtype=dtype).numpy()
     train_idx = np.stack([np.asarray(j.train_idx, dtype=np.int64) for j in jobs])  # (G, n)
     sample_idx = np.tile(np.arange(n, dtype=np.int64), (G, 1))
@@ -535,11 +552,12 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
         """Views and per-network columns of the rows alive now (built once here, not per
         step: a view costs about as much Python time as a small layer's arithmetic), and
         the rows of each optimizer group, one fused update call each."""
-        nonlocal W, B, GW, GB, WT, Pw, GRw, updates
+        nonlocal W, B, GW, GB, WT, Pw, GRw, W0, GW0, GB0, updates
         W, B, GW, GB = layout.W(P), layout.B(P), layout.W(GR), layout.B(GR)
+        W0, GW0, GB0 = layout.W0aug(P), layout.W0aug(GR), GB[0]
         bufs.clear()
         WT = [w.transpose(1, 2) for w in W]
-        Pw, GRw = P[:, :nw], GR[:, :nw]
+        Pw, GRw = P[:, layout.weights], GR[:, layout.weights]
         p_rows, g_rows, m_rows = P.unbind(0), GR.unbind(0), _rows(*moments)
         groups: dict[tuple, list[int]] = {}
         for r, g in enumerate(alive):
@@ -560,13 +578,13 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
             Ga = P.shape[0]
             Z = [torch.empty(Ga, nb, units[i + 1], dtype=dtype) for i in range(L)]
             D = [torch.empty(Ga, nb, units[i], dtype=dtype) for i in range(L)]
-            T = [torch.empty(Ga, units[i], units[i + 1], dtype=dtype) for i in range(L - 1)]
+            T = [torch.empty(Ga, units[i] + (i == 0), units[i + 1], dtype=dtype) for i in range(L - 1)]
             T.append(torch.empty(Ga, units[L], units[L - 1], dtype=dtype))
             got = bufs[nb] = (Z, D, T)
         return got
 
     W = B = GW = GB = WT = []  # type: ignore[var-annotated]
-    Pw = GRw = P
+    Pw = GRw = W0 = GW0 = GB0 = P
     updates: list[tuple[tuple, list, list, list]] = []
     scale: dict[int, torch.Tensor] = {}
     decay: dict[int, torch.Tensor] = {}
@@ -596,7 +614,7 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
                 # batch costs more than the small networks' arithmetic; numpy's take is
                 # the fastest gather of short rows)
                 Ga = len(alive)
-                XE = torch.from_numpy(np.take(Xn, order, axis=0))   # (Ga, n, n_in)
+                XE = torch.from_numpy(np.take(Xn, order, axis=0))   # (Ga, n, 1 + n_in)
                 YE = torch.from_numpy(np.take(Yn, order, axis=0))   # (Ga, n, n_out)
                 # per-batch norms of the errors and of the weights, squared and summed
                 # in float64 once per epoch (a norm is one reduction pass, where vecdot
@@ -608,13 +626,16 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
                 ssq_b, l2_b = ssq.unbind(0), l2acc.unbind(0)
                 for b, (s, e) in enumerate(batches):
                     nb = e - s
-                    a = xs[b]                          # (Ga, nb, n_in)
+                    a = xs[b]                          # (Ga, nb, 1 + n_in): ones, inputs
                     acts = [a]
                     Z, D, T = buffers(nb)
                     for i in range(L):
-                        # bmm then the bias: torch's baddbmm with a broadcast bias takes a
-                        # per-network loop on CPU, several times slower for small layers
-                        a = torch.bmm(a, W[i], out=Z[i]).add_(B[i])
+                        if i == 0:   # the bias is the ones column's weight row (_Stack)
+                            a = torch.bmm(a, W0, out=Z[0])
+                        else:
+                            # bmm then the bias: torch's baddbmm with a broadcast bias takes
+                            # a per-network loop on CPU, several times slower for small layers
+                            a = torch.bmm(a, W[i], out=Z[i]).add_(B[i])
                         if i != L - 1 and act_ is not None:
                             act_(a)
                         acts.append(a)
@@ -629,11 +650,16 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
                             # the thin output layer: delta^T a (n_out rows) is ~3x faster in
                             # MKL than a^T delta (n_out columns), then added transposed
                             GW[i].add_(torch.bmm(delta.transpose(1, 2), acts[i], out=T[i]).transpose(1, 2))
-                        else:
+                        elif i > 0:
                             # (an in-place baddbmm_ into the strided view loops per network)
                             GW[i].add_(torch.bmm(acts[i].transpose(1, 2), delta, out=T[i]))
-                        torch.sum(delta, dim=1, keepdim=True, out=GB[i])
+                        else:
+                            # weights and bias in one product (the ones column's row is the
+                            # bias gradient, which gets no weight decay)
+                            GB0.zero_()
+                            GW0.add_(torch.bmm(acts[0].transpose(1, 2), delta, out=T[0]))
                         if i > 0:
+                            torch.sum(delta, dim=1, keepdim=True, out=GB[i])
                             delta = torch.bmm(delta, WT[i], out=D[i])
                             z = acts[i]
                             # delta *= f'(x) from the output z, in place, in one pass
