@@ -546,18 +546,18 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
         nonlocal scale, decay
         rate = np.where(adam[alive], 1.0, lr[alive])
         scale = {nb: torch.tensor(rate / nb, dtype=dtype).view(-1, 1, 1) for nb in sizes}
-        decay = {nb: torch.tensor(rate * alpha[alive] / nb, dtype=dtype).view(-1, 1) for nb in sizes}
+        decay = {nb: torch.tensor(rate * alpha[alive] / nb, dtype=dtype).view(-1, 1, 1) for nb in sizes}
 
     def settle() -> None:
         """Views and per-network columns of the rows alive now (built once here, not per
         step: a view costs about as much Python time as a small layer's arithmetic), and
         the rows of each optimizer group, one fused update call each."""
-        nonlocal W, B, GW, GB, WT, Pw, GRw, W0, GW0, GB0, updates
+        nonlocal W, B, GW, GB, WT, Pw, W0, GB0, updates
         W, B, GW, GB = layout.W(P), layout.B(P), layout.W(GR), layout.B(GR)
-        W0, GW0, GB0 = layout.W0aug(P), layout.W0aug(GR), GB[0]
+        W0, GB0 = layout.W0aug(P), GB[0]
         bufs.clear()
         WT = [w.transpose(1, 2) for w in W]
-        Pw, GRw = P[:, layout.weights], GR[:, layout.weights]
+        Pw = P[:, layout.weights]
         p_rows, g_rows, m_rows = P.unbind(0), GR.unbind(0), _rows(*moments)
         groups: dict[tuple, list[int]] = {}
         for r, g in enumerate(alive):
@@ -584,7 +584,7 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
         return got
 
     W = B = GW = GB = WT = []  # type: ignore[var-annotated]
-    Pw = GRw = W0 = GW0 = GB0 = P
+    Pw = W0 = GB0 = P
     updates: list[tuple[tuple, list, list, list]] = []
     scale: dict[int, torch.Tensor] = {}
     decay: dict[int, torch.Tensor] = {}
@@ -644,20 +644,24 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
                     torch.linalg.vector_norm(Pw, dim=1, out=l2_b[b])
                     delta.mul_(scale[nb])              # c * error: the pass below writes c * gradient
                     # c * (alpha W + a^T delta) and c * sum(delta), into GR
-                    torch.mul(Pw, decay[nb], out=GRw)
+                    dec = decay[nb]
                     for i in range(L - 1, -1, -1):
                         if i == L - 1:
                             # the thin output layer: delta^T a (n_out rows) is ~3x faster in
                             # MKL than a^T delta (n_out columns), then added transposed
-                            GW[i].add_(torch.bmm(delta.transpose(1, 2), acts[i], out=T[i]).transpose(1, 2))
+                            torch.addcmul(torch.bmm(delta.transpose(1, 2), acts[i], out=T[i]).transpose(1, 2),
+                                          W[i], dec, out=GW[i])
                         elif i > 0:
-                            # (an in-place baddbmm_ into the strided view loops per network)
-                            GW[i].add_(torch.bmm(acts[i].transpose(1, 2), delta, out=T[i]))
+                            # c a^T delta + (c alpha) W in one pass into the strided
+                            # gradient view (an in-place baddbmm_ there loops per network)
+                            torch.addcmul(torch.bmm(acts[i].transpose(1, 2), delta, out=T[i]), W[i], dec,
+                                          out=GW[i])
                         else:
                             # weights and bias in one product (the ones column's row is the
                             # bias gradient, which gets no weight decay)
-                            GB0.zero_()
-                            GW0.add_(torch.bmm(acts[0].transpose(1, 2), delta, out=T[0]))
+                            g0 = torch.bmm(acts[0].transpose(1, 2), delta, out=T[0])
+                            GB0.copy_(g0[:, :1])
+                            torch.addcmul(g0[:, 1:], W[0], dec, out=GW[0])
                         if i > 0:
                             torch.sum(delta, dim=1, keepdim=True, out=GB[i])
                             delta = torch.bmm(delta, WT[i], out=D[i])
