@@ -332,13 +332,14 @@ def run_grid(config: GridConfig, dataset, *, progress: bool | None = None,
                 payloads.append({"X": X, "Y": Y, "jobs": stack, "dtype": config.dtype})
                 costs.append(stack_seconds(stack, X.shape[1], Y.shape[1]))
                 members.append(idxs)
-            # GridSearchCV's refit, started early on the core the last stacks leave idle:
-            # the best of the configurations whose folds are all in (see _early_refit)
+            # GridSearchCV's refit, started early beside the last stacks: the best of
+            # the configurations whose folds are all in (see _early_refit)
             early: dict[str, Any] = {}
             idle = None
             if config.refit:
-                def idle(done: dict[int, dict]) -> None:
+                def idle(done: dict[int, dict]) -> bool:
                     _early_refit(config, X, Y, settings, owners, members, done, n_folds, early)
+                    return bool(early)
             bar = tqdm(total=len(payloads), desc=f"grid {config.name} (batched)", disable=not show)
             results = run_tasks(_task_fast, payloads, config.runner, costs=costs, progress=bar,
                                 when_idle=idle)

@@ -48,7 +48,7 @@ def _indexed(i: int, fn: Callable[[Any], dict], payload: Any, threads: int) -> t
 
 def run_tasks(fn: Callable[[Any], dict], payloads: Sequence[Any], runner: RunnerConfig,
               *, costs: Sequence[float] | None = None, progress: Any = None,
-              when_idle: Callable[[dict[int, dict]], None] | None = None) -> list[dict]:
+              when_idle: Callable[[dict[int, dict]], bool] | None = None) -> list[dict]:
     """Run ``fn(payload)`` for every payload; results in payload order.
 
     Args:
@@ -57,12 +57,15 @@ def run_tasks(fn: Callable[[Any], dict], payloads: Sequence[Any], runner: Runner
         runner: where to run.
         costs: optional relative costs; tasks start largest first (better packing).
         progress: optional tqdm-like object with ``update(1)``.
-        when_idle: optional ``when_idle(done)``, called at most once in this process
-            with the results finished so far (``{task index: result}``) as soon as a
-            local worker has nothing left to start while others still run: work for
-            the core that would idle until the last task ends. Local processes only
-            (one worker has no idle core; a Dask cluster's cores are not this
-            machine's); the tasks keep running meanwhile.
+        when_idle: optional ``when_idle(done)``, called in this process with the
+            results finished so far (``{task index: result}``) each time a task
+            finishes once every task has started (no more tasks than workers are left),
+            until it returns True: work for the cores the last tasks leave idle. It
+            starts while the workers still run the last wave (the three processes share
+            the cores, which keeps both busy to the end), because when the packing is
+            tight the first idle core comes only seconds before the last task ends.
+            Local processes only (one worker has no idle core; a Dask cluster's cores
+            are not this machine's); the tasks keep running meanwhile.
     """
     n = len(payloads)
     order = list(range(n))
@@ -85,9 +88,8 @@ def run_tasks(fn: Callable[[Any], dict], payloads: Sequence[Any], runner: Runner
             results[i] = done[i] = res
             if progress is not None:
                 progress.update(1)
-            # fewer tasks left than workers: every task has started and a core is free
-            if when_idle is not None and 0 < n - len(done) < workers:
-                when_idle(dict(done))
+            # no more tasks left than workers: every task has started
+            if when_idle is not None and 0 < n - len(done) <= workers and when_idle(dict(done)):
                 when_idle = None
         return results  # type: ignore[return-value]
     from dask.distributed import Client, LocalCluster, as_completed
