@@ -423,14 +423,18 @@ def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: 
     Networks that stop (the ``tol``/``n_iter_no_change`` rule) leave the stack, so
     the work done is the sum of the epochs each network runs, as in scikit-learn.
 
-    One step is, for the whole stack: per layer one ``bmm``, the bias add and the
-    in-place activation forward; the output error scaled once by c (1 / batch for
-    adam, lr / batch for sgd: the gradient is linear in it, so the backward pass
-    writes c * gradient and no pass over the parameters rescales it); per layer one
-    ``bmm`` added into the flat gradient (over the weight-decay term c * alpha * W
-    written first), one sum (bias gradients) and one ``bmm`` plus the in-place
-    derivative backward; then the update on the flat tensors (:class:`_Stack`): adam
-    in one fused pass (:func:`_adam_step`), sgd too (:func:`_sgd_step`).
+    One step is, for the whole stack: per layer one ``bmm``, the bias add (none in
+    the first layer, whose bias is the weight row of a ones column before the inputs,
+    :class:`_Stack`) and the in-place activation forward; the output error scaled once
+    by c (1 / batch for adam, lr / batch for sgd: the gradient is linear in it, so the
+    backward pass writes c * gradient and no pass over the parameters rescales it);
+    per layer one ``bmm`` and one ``addcmul`` writing c * (a^T delta + alpha W) into
+    the flat gradient, one sum (bias gradients; the first layer's come out of its
+    product) and one ``bmm`` plus the in-place derivative backward; then the update on
+    the flat tensors: adam in one fused pass (:func:`_adam_step`), sgd too
+    (:func:`_sgd_step`). Every product writes into buffers allocated once per stack
+    size and batch size: the same memory each step, warm in the caches (a fresh
+    tensor per product lands elsewhere on the heap).
     No value leaves the stack during an epoch (the error and weight norms accumulate
     per batch and are squared and summed in float64 once per epoch).
 
@@ -501,7 +505,6 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
         init[g] = layout.order([w for w, _ in drawn], [b for _, b in drawn])
     P = torch.tensor(init, dtype=dtype)           # parameters (G, size)
     GR = torch.zeros_like(P)                       # gradients, same layout
-    nw = layout.n_weights
     # rounded as torch rounds, after a column of ones (the first layer's bias, _Stack)
     Xn = torch.tensor(np.hstack([np.ones((len(X), 1)), X]), dtype=dtype).numpy()
     Yn = torch.tensor(Y, dtype=dtype).numpy()
@@ -577,7 +580,7 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
         if got is None:
             Ga = P.shape[0]
             Z = [torch.empty(Ga, nb, units[i + 1], dtype=dtype) for i in range(L)]
-            D = [torch.empty(Ga, nb, units[i], dtype=dtype) for i in range(L)]
+            D = [torch.empty(Ga, nb, units[i] if i else 0, dtype=dtype) for i in range(L)]  # no D[0]
             T = [torch.empty(Ga, units[i] + (i == 0), units[i + 1], dtype=dtype) for i in range(L - 1)]
             T.append(torch.empty(Ga, units[L], units[L - 1], dtype=dtype))
             got = bufs[nb] = (Z, D, T)
@@ -643,7 +646,7 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
                     torch.linalg.vector_norm(delta, dim=(1, 2), out=ssq_b[b])
                     torch.linalg.vector_norm(Pw, dim=1, out=l2_b[b])
                     delta.mul_(scale[nb])              # c * error: the pass below writes c * gradient
-                    # c * (alpha W + a^T delta) and c * sum(delta), into GR
+                    # c * (a^T delta + alpha W) and c * sum(delta), into GR
                     dec = decay[nb]
                     for i in range(L - 1, -1, -1):
                         if i == L - 1:
