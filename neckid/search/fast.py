@@ -302,7 +302,6 @@ class _Stack:
     def __init__(self, units: Sequence[int]) -> None:
         self.units = list(units)
         shapes = list(zip(self.units[:-1], self.units[1:]))
-        self.n_weights = sum(a * b for a, b in shapes)
         first = shapes[0][1]
         self._b_at, self._w_at, at = [(0, first)], [], first
         for a, b in shapes:
@@ -555,9 +554,9 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
         """Views and per-network columns of the rows alive now (built once here, not per
         step: a view costs about as much Python time as a small layer's arithmetic), and
         the rows of each optimizer group, one fused update call each."""
-        nonlocal W, B, GW, GB, WT, Pw, W0, GB0, updates
+        nonlocal W, B, GW, GB, WT, Pw, W0, updates
         W, B, GW, GB = layout.W(P), layout.B(P), layout.W(GR), layout.B(GR)
-        W0, GB0 = layout.W0aug(P), GB[0]
+        W0 = layout.W0aug(P)
         bufs.clear()
         WT = [w.transpose(1, 2) for w in W]
         Pw = P[:, layout.weights]
@@ -587,7 +586,7 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
         return got
 
     W = B = GW = GB = WT = []  # type: ignore[var-annotated]
-    Pw = W0 = GB0 = P
+    Pw = W0 = P
     updates: list[tuple[tuple, list, list, list]] = []
     scale: dict[int, torch.Tensor] = {}
     decay: dict[int, torch.Tensor] = {}
@@ -663,7 +662,7 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
                             # weights and bias in one product (the ones column's row is the
                             # bias gradient, which gets no weight decay)
                             g0 = torch.bmm(acts[0].transpose(1, 2), delta, out=T[0])
-                            GB0.copy_(g0[:, :1])
+                            GB[0].copy_(g0[:, :1])
                             torch.addcmul(g0[:, 1:], W[0], dec, out=GW[0])
                         if i > 0:
                             torch.sum(delta, dim=1, keepdim=True, out=GB[i])

@@ -335,14 +335,14 @@ def run_grid(config: GridConfig, dataset, *, progress: bool | None = None,
             # GridSearchCV's refit, started early beside the last stacks: the best of
             # the configurations whose folds are all in (see _early_refit)
             early: dict[str, Any] = {}
-            idle = None
+            refit_early = None
             if config.refit:
-                def idle(done: dict[int, dict]) -> bool:
+                def refit_early(done: dict[int, dict]) -> bool:
                     _early_refit(config, X, Y, settings, owners, members, done, n_folds, early)
                     return bool(early)
             bar = tqdm(total=len(payloads), desc=f"grid {config.name} (batched)", disable=not show)
             results = run_tasks(_task_fast, payloads, config.runner, costs=costs, progress=bar,
-                                when_idle=idle)
+                                when_all_started=refit_early)
             bar.close()
             for idxs, res in zip(members, results):
                 for j, r in zip(idxs, res["results"]):

@@ -48,7 +48,7 @@ def _indexed(i: int, fn: Callable[[Any], dict], payload: Any, threads: int) -> t
 
 def run_tasks(fn: Callable[[Any], dict], payloads: Sequence[Any], runner: RunnerConfig,
               *, costs: Sequence[float] | None = None, progress: Any = None,
-              when_idle: Callable[[dict[int, dict]], bool] | None = None) -> list[dict]:
+              when_all_started: Callable[[dict[int, dict]], bool] | None = None) -> list[dict]:
     """Run ``fn(payload)`` for every payload; results in payload order.
 
     Args:
@@ -57,8 +57,8 @@ def run_tasks(fn: Callable[[Any], dict], payloads: Sequence[Any], runner: Runner
         runner: where to run.
         costs: optional relative costs; tasks start largest first (better packing).
         progress: optional tqdm-like object with ``update(1)``.
-        when_idle: optional ``when_idle(done)``, called in this process with the
-            results finished so far (``{task index: result}``) each time a task
+        when_all_started: optional ``when_all_started(done)``, called in this process
+            with the results finished so far (``{task index: result}``) each time a task
             finishes once every task has started (no more tasks than workers are left),
             until it returns True: work for the cores the last tasks leave idle. It
             starts while the workers still run the last wave (the three processes share
@@ -89,8 +89,9 @@ def run_tasks(fn: Callable[[Any], dict], payloads: Sequence[Any], runner: Runner
             if progress is not None:
                 progress.update(1)
             # no more tasks left than workers: every task has started
-            if when_idle is not None and 0 < n - len(done) <= workers and when_idle(dict(done)):
-                when_idle = None
+            if (when_all_started is not None and 0 < n - len(done) <= workers
+                    and when_all_started(dict(done))):
+                when_all_started = None
         return results  # type: ignore[return-value]
     from dask.distributed import Client, LocalCluster, as_completed
 
