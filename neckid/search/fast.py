@@ -328,9 +328,120 @@ class _Stack:
         return [t[:, o:o + b].view(-1, 1, b) for o, b in self._b_at]
 
 
+@dataclass
+class _StepPlan:
+    """What one step of a stack touches, but the batch's inputs and targets: every
+    product's output buffer and every product's operands, as views in the layouts of
+    :func:`column_major`, built once per stack size and batch size.
+
+    Layer ``i`` maps boundary ``i`` to ``i + 1``. ``Z[i]`` is its output (after the
+    activation; in place of the last, the output error), stored in boundary ``i + 1``'s
+    layout; ``D[i]`` (``i`` >= 1) the error at its input, in boundary ``i``'s. The
+    operand pairs are ``torch.bmm``'s: ``fwd[i]`` gives ``Z[i]`` before its bias
+    ``bias[i]``, ``delta[i]`` gives ``D[i]``; ``grad[i]`` is (X, Y, T, Tw): T = X Y is the
+    weight gradient or its transpose (:func:`_grad_rows_in`) and ``Tw`` its logical
+    (fan_in, fan_out) weight part; in layer 0, X or Y is None: the batch's inputs.
+    ``bsum[i]``: the batch dimension of ``Z``/``D`` and the bias gradient's view.
+    """
+
+    Z: list
+    D: list
+    W0f: Any
+    fwd: list
+    bias: list
+    delta: list
+    bsum: list
+    grad: list
+    grad0_bias: Any
+
+    @classmethod
+    def build(cls, cm: Sequence[bool], units: Sequence[int], nb: int, G: int, dtype: Any, W0: Any,
+              W: Sequence[Any], B: Sequence[Any], GW: Sequence[Any], GB: Sequence[Any]) -> "_StepPlan":
+        import torch
+
+        if not cm[0]:
+            raise ValueError("the step takes its inputs column-major (column_major)")
+        L = len(units) - 1
+
+        def store(j: int) -> torch.Tensor:   # a (nb, units[j]) matrix of each network
+            return torch.empty((G, units[j], nb) if cm[j] else (G, nb, units[j]), dtype=dtype)
+
+        def lg(t: torch.Tensor, j: int) -> torch.Tensor:    # its (nb, units[j]) view
+            return t.mT if cm[j] else t
+
+        def lgT(t: torch.Tensor, j: int) -> torch.Tensor:   # its (units[j], nb) view
+            return t if cm[j] else t.mT
+
+        Z = [store(i + 1) for i in range(L)]
+        D: list = [None] + [store(i) for i in range(1, L)]
+        err = [Z[L - 1] if i == L - 1 else D[i + 1] for i in range(L)]   # at layer i's output
+        fwd: list = [None]
+        bias: list = [None]
+        delta: list = [None]
+        bsum: list = [None]
+        for i in range(1, L):
+            fwd.append((W[i].mT, lgT(Z[i - 1], i)) if cm[i + 1] else (lg(Z[i - 1], i), W[i]))
+            bias.append(B[i].mT if cm[i + 1] else B[i])
+            delta.append((W[i], lgT(err[i], i + 1)) if cm[i] else (lg(err[i], i + 1), W[i].mT))
+            bsum.append((2, GB[i].mT) if cm[i + 1] else (1, GB[i]))
+        grad = []
+        grad0_bias = None
+        for i in range(L):
+            fan_in, fan_out = units[i] + (i == 0), units[i + 1]   # layer 0: the ones' row too
+            a = Z[i - 1] if i else None
+            if _grad_rows_in(fan_in, fan_out, cm[i], cm[i + 1]):
+                T = torch.empty(G, fan_in, fan_out, dtype=dtype)
+                X, Y = (lgT(a, i) if i else None), lg(err[i], i + 1)
+                Tw, Tb = (T[:, 1:], T[:, :1]) if i == 0 else (T, None)
+            else:
+                T = torch.empty(G, fan_out, fan_in, dtype=dtype)
+                X, Y = lgT(err[i], i + 1), (lg(a, i) if i else None)
+                Tw, Tb = (T[:, :, 1:].mT, T[:, :, :1].mT) if i == 0 else (T.mT, None)
+            grad.append((X, Y, T, Tw))
+            grad0_bias = Tb if i == 0 else grad0_bias
+        return cls(Z, D, W0.mT if cm[1] else W0, fwd, bias, delta, bsum, grad, grad0_bias)
+
+
 #: torch's Adam step count at which its bias corrections 1 - beta^t are exactly 1 in
 #: float64 (beta^(2^40) underflows to 0 for every beta < 1 - 1e-10)
 NO_CORRECTION = 2.0 ** 40
+
+
+def column_major(units: Sequence[int]) -> list[bool]:
+    """Which of a step's matrices are stored column-major: for each layer boundary ``j``
+    (the inputs, every hidden layer, the outputs), whether the batch's (nb, units[j])
+    activations and errors live as (G, units[j], nb) tensors rather than (G, nb, units[j]).
+
+    The layout changes no formula, only which dimension a product's kernel runs along:
+    a product with its output column-major is computed as its transpose. Measured per
+    product on the Table 5.3 grid's shapes (float32, batch 200, stacks of 10, one
+    thread, MKL's batched sgemm): a product whose second operand is column-major (a
+    transposed view) is the slow one, up to 2x for the weight gradients, and an output
+    100 or 50 wide wastes fewer vector lanes as the batch's 200 than as its width. The
+    rule that follows: the inputs and the first hidden layer column-major, then the
+    hidden layers alternate, so that of every hidden-to-hidden layer's three products
+    (forward, error, weight gradient) none has both operands in the slow order, and the
+    outputs as the last hidden layer. Per step of products, against all row-major:
+    (50, 100, 50) 1.19 ms against 1.39, (50, 50, 50) 0.73 against 0.85, (100,) 0.12
+    against 0.20 (the thin output layer's three products run 2 - 4x faster with the
+    batch as their long side).
+
+    It is a rule of the architecture alone, never of timings taken at run time: the
+    layout sets the order of float32 sums inside the products, so the same seed must
+    give the same layout.
+    """
+    L = len(units) - 1
+    cm = [True] + [j % 2 == 1 for j in range(1, L)]
+    return cm + [cm[-1]]
+
+
+def _grad_rows_in(fan_in: int, fan_out: int, cm_in: bool, cm_out: bool) -> bool:
+    """Whether layer's weight gradient is computed as a^T delta, (fan_in, fan_out) (else as
+    its transpose delta^T a): the product whose second operand is row-major, and where
+    both are alike, the one with the wider output rows (see :func:`column_major`)."""
+    if cm_in != cm_out:
+        return cm_in
+    return fan_out >= fan_in
 
 
 def _adam_step(P: Sequence[torch.Tensor], GR: Sequence[torch.Tensor], M: Sequence[torch.Tensor],
@@ -433,7 +544,9 @@ def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: 
     the flat tensors: adam in one fused pass (:func:`_adam_step`), sgd too
     (:func:`_sgd_step`). Every product writes into buffers allocated once per stack
     size and batch size: the same memory each step, warm in the caches (a fresh
-    tensor per product lands elsewhere on the heap).
+    tensor per product lands elsewhere on the heap), and every activation and error is
+    stored in the layout of :func:`column_major` (some as (units, batch), the inputs
+    too), which picks each product's faster kernel (:class:`_StepPlan`).
     No value leaves the stack during an epoch (the error and weight norms accumulate
     per batch and are squared and summed in float64 once per epoch).
 
@@ -507,6 +620,8 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
     # rounded as torch rounds, after a column of ones (the first layer's bias, _Stack)
     Xn = torch.tensor(np.hstack([np.ones((len(X), 1)), X]), dtype=dtype).numpy()
     Yn = torch.tensor(Y, dtype=dtype).numpy()
+    XnT, YnT = np.ascontiguousarray(Xn.T), np.ascontiguousarray(Yn.T)
+    cm = column_major(units)
     train_idx = np.stack([np.asarray(j.train_idx, dtype=np.int64) for j in jobs])  # (G, n)
     sample_idx = np.tile(np.arange(n, dtype=np.int64), (G, 1))
 
@@ -554,11 +669,10 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
         """Views and per-network columns of the rows alive now (built once here, not per
         step: a view costs about as much Python time as a small layer's arithmetic), and
         the rows of each optimizer group, one fused update call each."""
-        nonlocal W, B, GW, GB, WT, Pw, W0, updates
+        nonlocal W, B, GW, GB, Pw, W0, updates
         W, B, GW, GB = layout.W(P), layout.B(P), layout.W(GR), layout.B(GR)
         W0 = layout.W0aug(P)
-        bufs.clear()
-        WT = [w.transpose(1, 2) for w in W]
+        plans.clear()
         Pw = P[:, layout.weights]
         p_rows, g_rows, m_rows = P.unbind(0), GR.unbind(0), _rows(*moments)
         groups: dict[tuple, list[int]] = {}
@@ -569,23 +683,19 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
                    for c, rs in groups.items()]
         scales()
 
-    bufs: dict[int, tuple[list[torch.Tensor], list[torch.Tensor], list[torch.Tensor]]] = {}
+    plans: dict[int, _StepPlan] = {}
 
-    def buffers(nb: int) -> tuple[list[torch.Tensor], list[torch.Tensor], list[torch.Tensor]]:
-        """Every product's output for a batch of nb rows, allocated once per stack size:
-        the same memory each step stays in the core's caches (a fresh tensor per product
-        lands at another heap address)."""
-        got = bufs.get(nb)
+    def plan(nb: int) -> _StepPlan:
+        """Every product's output for a batch of nb rows, allocated once per stack size
+        (the same memory each step stays in the core's caches; a fresh tensor per product
+        lands at another heap address), and every product's operands as views in the
+        layouts of :func:`column_major`, built once with them."""
+        got = plans.get(nb)
         if got is None:
-            Ga = P.shape[0]
-            Z = [torch.empty(Ga, nb, units[i + 1], dtype=dtype) for i in range(L)]
-            D = [torch.empty(Ga, nb, units[i] if i else 0, dtype=dtype) for i in range(L)]  # no D[0]
-            T = [torch.empty(Ga, units[i] + (i == 0), units[i + 1], dtype=dtype) for i in range(L - 1)]
-            T.append(torch.empty(Ga, units[L], units[L - 1], dtype=dtype))
-            got = bufs[nb] = (Z, D, T)
+            got = plans[nb] = _StepPlan.build(cm, units, nb, P.shape[0], dtype, W0, W, B, GW, GB)
         return got
 
-    W = B = GW = GB = WT = []  # type: ignore[var-annotated]
+    W = B = GW = GB = []  # type: ignore[var-annotated]
     Pw = W0 = P
     updates: list[tuple[tuple, list, list, list]] = []
     scale: dict[int, torch.Tensor] = {}
@@ -616,31 +726,33 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
                 # batch costs more than the small networks' arithmetic; numpy's take is
                 # the fastest gather of short rows)
                 Ga = len(alive)
-                XE = torch.from_numpy(np.take(Xn, order, axis=0))   # (Ga, n, 1 + n_in)
-                YE = torch.from_numpy(np.take(Yn, order, axis=0))   # (Ga, n, n_out)
+                # the inputs column-major (column_major), as (1 + n_in, n) views of one
+                # (1 + n_in, Ga, n) gather; the targets in the outputs' layout
+                XE = torch.from_numpy(np.take(XnT, order, axis=1)).transpose(0, 1)
+                YE = (torch.from_numpy(np.take(YnT, order, axis=1)).transpose(0, 1) if cm[L]
+                      else torch.from_numpy(np.take(Yn, order, axis=0)))
                 # per-batch norms of the errors and of the weights, squared and summed
                 # in float64 once per epoch (a norm is one reduction pass, where vecdot
                 # costs a product pass and a sum)
                 ssq = torch.empty(len(batches), Ga, dtype=dtype)
                 l2acc = torch.empty(len(batches), Ga, dtype=dtype)
                 # the epoch's views made in four calls, not four per step
-                xs, ys = XE.split(bs, dim=1), YE.split(bs, dim=1)   # gen_batches' batches
+                xs, ys = XE.split(bs, dim=2), YE.split(bs, dim=2 if cm[L] else 1)   # gen_batches' batches
                 ssq_b, l2_b = ssq.unbind(0), l2acc.unbind(0)
                 for b, (s, e) in enumerate(batches):
                     nb = e - s
-                    a = xs[b]                          # (Ga, nb, 1 + n_in): ones, inputs
-                    acts = [a]
-                    Z, D, T = buffers(nb)
+                    x = xs[b]                          # the inputs after a row of ones, (1 + n_in, nb)
+                    pl = plan(nb)
+                    Z = pl.Z
+                    # forward; the first layer's bias is the ones' weight row (_Stack)
+                    a = torch.bmm(pl.W0f, x, out=Z[0]) if cm[1] else torch.bmm(x.mT, pl.W0f, out=Z[0])
                     for i in range(L):
-                        if i == 0:   # the bias is the ones column's weight row (_Stack)
-                            a = torch.bmm(a, W0, out=Z[0])
-                        else:
+                        if i:
                             # bmm then the bias: torch's baddbmm with a broadcast bias takes
                             # a per-network loop on CPU, several times slower for small layers
-                            a = torch.bmm(a, W[i], out=Z[i]).add_(B[i])
+                            a = torch.bmm(*pl.fwd[i], out=Z[i]).add_(pl.bias[i])
                         if i != L - 1 and act_ is not None:
                             act_(a)
-                        acts.append(a)
                     delta = a.sub_(ys[b])              # the output is not needed any more
                     torch.linalg.vector_norm(delta, dim=(1, 2), out=ssq_b[b])
                     torch.linalg.vector_norm(Pw, dim=1, out=l2_b[b])
@@ -648,26 +760,20 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
                     # c * (a^T delta + alpha W) and c * sum(delta), into GR
                     dec = decay[nb]
                     for i in range(L - 1, -1, -1):
-                        if i == L - 1:
-                            # the thin output layer: delta^T a (n_out rows) is ~3x faster in
-                            # MKL than a^T delta (n_out columns), then added transposed
-                            torch.addcmul(torch.bmm(delta.transpose(1, 2), acts[i], out=T[i]).transpose(1, 2),
-                                          W[i], dec, out=GW[i])
-                        elif i > 0:
-                            # c a^T delta + (c alpha) W in one pass into the strided
-                            # gradient view (an in-place baddbmm_ there loops per network)
-                            torch.addcmul(torch.bmm(acts[i].transpose(1, 2), delta, out=T[i]), W[i], dec,
-                                          out=GW[i])
+                        X_, Y_, T, Tw = pl.grad[i]
+                        if i == 0:   # the batch's inputs are one operand
+                            X_, Y_ = (x, Y_) if X_ is None else (X_, x.mT)
+                        # c a^T delta + (c alpha) W in one pass into the strided gradient
+                        # view (an in-place baddbmm_ there loops per network); the ones'
+                        # row of the first layer's is its bias gradient (no weight decay)
+                        torch.bmm(X_, Y_, out=T)
+                        torch.addcmul(Tw, W[i], dec, out=GW[i])
+                        if i == 0:
+                            GB[0].copy_(pl.grad0_bias)
                         else:
-                            # weights and bias in one product (the ones column's row is the
-                            # bias gradient, which gets no weight decay)
-                            g0 = torch.bmm(acts[0].transpose(1, 2), delta, out=T[0])
-                            GB[0].copy_(g0[:, :1])
-                            torch.addcmul(g0[:, 1:], W[0], dec, out=GW[0])
-                        if i > 0:
-                            torch.sum(delta, dim=1, keepdim=True, out=GB[i])
-                            delta = torch.bmm(delta, WT[i], out=D[i])
-                            z = acts[i]
+                            torch.sum(delta, dim=pl.bsum[i][0], keepdim=True, out=pl.bsum[i][1])
+                            delta = torch.bmm(*pl.delta[i], out=pl.D[i])
+                            z = Z[i - 1]
                             # delta *= f'(x) from the output z, in place, in one pass
                             # (torch's own derivative kernels, as autograd runs them)
                             if activation == "logistic":
