@@ -296,12 +296,17 @@ class _Stack:
     ``W0aug`` (G, 1 + n_in, fan_out) is one contiguous matrix, biases as its row 0: with
     a column of ones before the inputs, one product gives the first layer's output with
     its bias, and one product its weight and bias gradients (the bias gradient, a sum of
-    the errors, is the ones column's row).
+    the errors, is the ones column's row). A layer marked ``transposed`` stores its
+    weights as (fan_out, fan_in) rows, ``W[i]`` then a transposed view (any layer but
+    the first): the updates and the norm read them in any order.
     """
 
-    def __init__(self, units: Sequence[int]) -> None:
+    def __init__(self, units: Sequence[int], transposed: Sequence[bool] | None = None) -> None:
         self.units = list(units)
         shapes = list(zip(self.units[:-1], self.units[1:]))
+        self.transposed = [False] * len(shapes) if transposed is None else [bool(t) for t in transposed]
+        if self.transposed[0]:
+            raise ValueError("the first layer's weights stay (n_in, fan_out): [b0; W0] is one matrix")
         first = shapes[0][1]
         self._b_at, self._w_at, at = [(0, first)], [], first
         for a, b in shapes:
@@ -315,14 +320,17 @@ class _Stack:
 
     def order(self, coefs: Sequence[np.ndarray], intercepts: Sequence[np.ndarray]) -> np.ndarray:
         """One network's scikit-learn-layout parameters as a row of this layout."""
-        return np.concatenate([intercepts[0], *(w.ravel() for w in coefs), *intercepts[1:]])
+        return np.concatenate([intercepts[0], *((w.T if t else w).ravel() for w, t in zip(coefs, self.transposed)),
+                               *intercepts[1:]])
 
     def W0aug(self, t: torch.Tensor) -> torch.Tensor:
         a, b = self.units[0], self.units[1]
         return t[:, :(1 + a) * b].view(-1, 1 + a, b)
 
     def W(self, t: torch.Tensor) -> list[torch.Tensor]:
-        return [t[:, o:o + a * b].view(-1, a, b) for o, a, b in self._w_at]
+        """Each layer's (G, fan_in, fan_out) weights: a view, transposed where stored so."""
+        return [t[:, o:o + a * b].view(-1, b, a).mT if tr else t[:, o:o + a * b].view(-1, a, b)
+                for (o, a, b), tr in zip(self._w_at, self.transposed)]
 
     def B(self, t: torch.Tensor) -> list[torch.Tensor]:
         return [t[:, o:o + b].view(-1, 1, b) for o, b in self._b_at]
@@ -610,7 +618,11 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
 
     # Init exactly as MLPRegressor: one RandomState per network, init then shuffles.
     states = [np.random.RandomState(j.spec.random_state) for j in jobs]
-    layout = _Stack(units)
+    cm = column_major(units)
+    # a layer's weights stored as its gradient product writes them, so that the decay's
+    # addcmul runs over three alike tensors (a transposed operand costs it 2 - 5x)
+    layout = _Stack(units, [i > 0 and not _grad_rows_in(units[i], units[i + 1], cm[i], cm[i + 1])
+                            for i in range(L)])
     init = np.empty((G, layout.size))
     for g, rs in enumerate(states):
         drawn = [_glorot(rs, units[i], units[i + 1], activation) for i in range(L)]
@@ -621,7 +633,6 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
     Xn = torch.tensor(np.hstack([np.ones((len(X), 1)), X]), dtype=dtype).numpy()
     Yn = torch.tensor(Y, dtype=dtype).numpy()
     XnT, YnT = np.ascontiguousarray(Xn.T), np.ascontiguousarray(Yn.T)
-    cm = column_major(units)
     train_idx = np.stack([np.asarray(j.train_idx, dtype=np.int64) for j in jobs])  # (G, n)
     sample_idx = np.tile(np.arange(n, dtype=np.int64), (G, 1))
 
