@@ -530,6 +530,32 @@ def constant_twins(jobs: Sequence[FitJob]) -> dict[int, int]:
     return twins
 
 
+def _streams(states: Sequence[np.random.RandomState]) -> tuple[list[np.random.RandomState], np.ndarray]:
+    """The distinct generator states among ``states``: one generator per state, and the
+    index of each network's. Equal states draw equal shuffles from then on."""
+    reps: dict[tuple, int] = {}
+    streams, of = [], []
+    for rs in states:
+        _, keys, pos, has_gauss, gauss = rs.get_state()
+        k = reps.setdefault((keys.tobytes(), pos, has_gauss, gauss), len(streams))
+        if k == len(streams):
+            streams.append(rs)
+        of.append(k)
+    return streams, np.asarray(of, dtype=np.int64)
+
+
+def _epoch_order(train_idx: np.ndarray, sample_idx: np.ndarray, stream_of: np.ndarray) -> np.ndarray:
+    """Each network's training rows in its epoch's order: ``train_idx[g][sample_idx[s]]``
+    with ``s`` its stream; one gather per stream."""
+    if len(sample_idx) == 1:
+        return np.take(train_idx, sample_idx[0], axis=1)
+    order = np.empty_like(train_idx)
+    for k in np.unique(stream_of):
+        rows = np.flatnonzero(stream_of == k)
+        order[rows] = np.take(train_idx[rows], sample_idx[k], axis=1)
+    return order
+
+
 def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: Any = None,
                 progress: Any = None) -> list[FittedMLP]:
     """Train jobs that share :func:`group_key` as one stack of networks.
@@ -634,7 +660,11 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
     Yn = torch.tensor(Y, dtype=dtype).numpy()
     XnT, YnT = np.ascontiguousarray(Xn.T), np.ascontiguousarray(Yn.T)
     train_idx = np.stack([np.asarray(j.train_idx, dtype=np.int64) for j in jobs])  # (G, n)
-    sample_idx = np.tile(np.arange(n, dtype=np.int64), (G, 1))
+    # After the init the generators only shuffle, n samples an epoch, so networks whose
+    # generators are in one state now shuffle alike every epoch: one shuffle per stream
+    # (a grid with one random_state has one), not one per network
+    streams, stream_of = _streams(states)
+    sample_idx = np.tile(np.arange(n, dtype=np.int64), (len(streams), 1))
 
     alive = np.arange(G)                        # job index of each row of the stack
     adam = np.array([j.spec.solver == "adam" for j in jobs])
@@ -728,11 +758,11 @@ def _fit_stack(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], dtype: Any,
         with torch.no_grad():
             for epoch in range(max_iter):
                 if do_shuffle:
-                    for g in alive:
+                    for k in np.unique(stream_of[alive]):
                         perm = np.arange(n)
-                        states[g].shuffle(perm)
-                        sample_idx[g] = sample_idx[g][perm]
-                order = np.take_along_axis(train_idx[alive], sample_idx[alive], axis=1)
+                        streams[k].shuffle(perm)
+                        sample_idx[k] = sample_idx[k][perm]
+                order = _epoch_order(train_idx[alive], sample_idx, stream_of[alive])
                 # the epoch's rows in each network's order, gathered once (a gather per
                 # batch costs more than the small networks' arithmetic; numpy's take is
                 # the fastest gather of short rows)
