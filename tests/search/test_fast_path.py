@@ -25,6 +25,13 @@ CASES = [
          learning_rate="adaptive", max_iter=60),
     dict(hidden_layer_sizes=(7,), activation="tanh", solver="sgd", alpha=0.05, max_iter=200),
     dict(hidden_layer_sizes=(8,), activation="relu", solver="adam", alpha=0.05, max_iter=15, batch_size=64),
+    # deeper nets: the step's layouts alternate (neckid.search.fast.column_major), some
+    # layers keep transposed weights, and a first layer narrower than its inputs and
+    # the ones' row takes the transposed gradient product
+    dict(hidden_layer_sizes=(6, 9, 5), activation="logistic", solver="adam", alpha=1e-4, max_iter=10),
+    dict(hidden_layer_sizes=(4, 7, 3, 5), activation="tanh", solver="sgd", alpha=1e-4,
+         learning_rate="adaptive", max_iter=30),
+    dict(hidden_layer_sizes=(2, 6), activation="relu", solver="adam", alpha=1e-4, max_iter=10, batch_size=64),
 ]
 
 
