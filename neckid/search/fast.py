@@ -429,10 +429,11 @@ def column_major(units: Sequence[int]) -> list[bool]:
     rule that follows: the inputs and the first hidden layer column-major, then the
     hidden layers alternate, so that of every hidden-to-hidden layer's three products
     (forward, error, weight gradient) none has both operands in the slow order, and the
-    outputs as the last hidden layer. Per step of products, against all row-major:
-    (50, 100, 50) 1.19 ms against 1.39, (50, 50, 50) 0.73 against 0.85, (100,) 0.12
-    against 0.20 (the thin output layer's three products run 2 - 4x faster with the
-    batch as their long side).
+    outputs as the last hidden layer. Per step, the products and the decay's writes
+    (with each layer's weights stored as its gradient product writes them, see
+    :class:`_Stack`) against all row-major: (50, 100, 50) 1.21 ms against 1.50, (50, 50,
+    50) 0.72 against 0.87, (100,) 0.12 against 0.21 (the thin output layer's three
+    products run 2 - 4x faster with the batch as their long side).
 
     It is a rule of the architecture alone, never of timings taken at run time: the
     layout sets the order of float32 sums inside the products, so the same seed must
@@ -585,9 +586,9 @@ def fit_batched(X: np.ndarray, Y: np.ndarray, jobs: Sequence[FitJob], *, dtype: 
     per batch and are squared and summed in float64 once per epoch).
 
     The products are most of the time: on the Table 5.3 grid's (50, 100, 50) stack of
-    10 networks the ``bmm`` calls alone take 60 % of the CPU time of a fit, 54 % for
-    (50, 50, 50), 35 % for (100,) and 27 % for (10, 10) (the small stacks are bound by
-    the ~45 torch calls of a step, hence the views built once per change of the stack).
+    10 networks the ``bmm`` calls take about two thirds of the CPU time of a fit; the
+    small stacks ((5, 5), (10, 10)) are bound by the ~30 torch calls of a step, hence
+    the views built once per change of the stack (:class:`_StepPlan`).
     float32 and float64 run the same code: the fused update keeps float64 within the
     tests' 1e-9 of scikit-learn's loss curves.
 
