@@ -35,22 +35,29 @@ What is reproduced from ``MLPRegressor`` (read from scikit-learn's
   is the ``adaptive`` fit until that rule first fires (:func:`constant_twins`).
 * Scores: R^2 averaged uniformly over the outputs (``MLPRegressor.score``).
 
-Chaotic fits: on the full Table 5.3 grid (28,800 raw-degree samples, 116 batches
-an epoch, KFold without shuffling) the logistic SGD fits are chaotic. The two
-implementations' loss curves agree to 1e-16 for the first epochs, then their
-relative difference grows about x100 an epoch ((100,), sgd, constant, alpha 1e-4:
-1e-16 at epoch 5, 1e-9 at 8, 1e-3 at 10) until the fits are unrelated; that
-configuration's mean CV R^2 is -0.523 in scikit-learn and -0.961 here, and
-scikit-learn's own fit on inputs moved by one ulp (``np.nextafter``) gives
--0.614 (fold 0: -3.62, -4.86 here, -4.28 moved). No implementation that does not
-repeat numpy's floating-point operations in numpy's order can reproduce such a
-fit; ``neckid bench train`` names every configuration that parts and prints both
-loss curves and the one-ulp control. The Adam fits are not chaotic and agree.
-Float64 is no cure: in ((100,), sgd, adaptive, alpha 1e-4) the float64 curves part
-from scikit-learn's at epochs 8 - 10 (relative 1e-9) on every fold, float32's at
-epoch 1, and the fold-0 R^2 is -1.69 in scikit-learn, -0.74 here in float64 and
--3.77 in float32 (mean CV R^2 +0.039, +0.252, -0.345): three draws of one chaotic
-spread, so the float32 search keeps every configuration in float32.
+Chaotic fits: on the Table 5.3 grid (28,800 raw-degree samples, 116 batches an
+epoch, KFold without shuffling) the logistic SGD fits are chaotic. In float64 the two
+implementations' loss curves agree to 1e-15 for the first epochs, then their relative
+difference grows about x100 an epoch until the fits are unrelated; scikit-learn's own
+fit on inputs moved by one ulp (``np.nextafter``) parts from it in the same way and at
+the same epochs. Measured for ((100,), sgd, alpha 1e-4), constant and adaptive, run
+as a grid of their own: the float64 curves part (relative 1e-9) at epochs 8 - 11 on
+the five folds, the one-ulp refit's at 8 - 10, float32's at epoch 1 (3e-8, its
+rounding); fold 0 of ``constant`` is 4e-16 apart at epoch 5, 2e-9 at 8, 2e-3 at 10.
+The mean CV R^2 of ``constant`` is then -0.513 in scikit-learn, -0.655 one ulp
+away, -0.729 here in float64 and -0.723 in float32; of ``adaptive``, -0.077,
++0.106, -0.023 and +0.113. These are draws of one chaotic spread, and they move with
+anything that rounds otherwise. In the full grid, where other networks share the
+stack's batched products, the same float32 fits scored -0.327 and -0.042, and
+scikit-learn itself -0.523 and +0.039, on an earlier machine with the same library
+versions; on the machine of the figures above scikit-learn gives -0.513 with one BLAS
+thread or two, in process and in joblib's workers alike (presumably the BLAS
+kernels, which OpenBLAS chooses by CPU). No implementation that
+does not repeat numpy's floating-point operations in numpy's order, on the same
+kernels, can reproduce such a fit; ``neckid bench train`` names every configuration
+that parts, with both loss curves and the one-ulp control. The Adam fits are not
+chaotic and agree. Float64 is no cure, so the float32 search keeps every
+configuration in float32.
 
 Why this loop is not :mod:`neckid.models.trainer`'s (``torch.optim`` and
 ``torch.optim.lr_scheduler``): it must repeat scikit-learn's arithmetic, which
