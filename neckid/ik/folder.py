@@ -321,7 +321,10 @@ def read_model_folder(folder: str | Path, geometry=None) -> ModelFolder:
     folder = Path(folder)
     cfg_path = folder / CONFIG_FILE
     if not cfg_path.is_file():
-        raise ModelFolderError(f"model folder {folder}: no {CONFIG_FILE} (not a model folder)")
+        # a training run's folder holds its model in model/: name it rather than guess
+        inner = folder / "model"
+        hint = f"; the run's model folder is {inner}" if (inner / CONFIG_FILE).is_file() else ""
+        raise ModelFolderError(f"model folder {folder}: no {CONFIG_FILE} (not a model folder{hint})")
     try:
         text = cfg_path.read_text()
         config = json.loads(text)

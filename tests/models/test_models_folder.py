@@ -171,6 +171,15 @@ def test_not_a_folder_and_missing_weights(exported_folder, tmp_path):
         LearnedIK.load(f)
 
 
+def test_a_run_folder_names_the_model_folder_inside_it(exported_folder, tmp_path):
+    run = tmp_path / "run"
+    shutil.copytree(exported_folder, run / "model")
+    with pytest.raises(ModelFolderError,
+                       match=r"no config.json \(not a model folder; the run's model folder is .*run/model\)"):
+        LearnedIK.load(run)
+    assert LearnedIK.load(run / "model").geometry.name == "thesis-soft"
+
+
 def test_shape_mismatch_is_refused(exported_folder, tmp_path):
     f = _copy(exported_folder, tmp_path)
     _edit(f, lambda c: c["architecture"].__setitem__("hidden", [8, 9]))
