@@ -2,13 +2,17 @@
 
 Each benchmark is a module ``neckid/bench/<name>.py`` with ``DESCRIPTION``,
 ``add_arguments(parser)`` and ``run(args) -> dict``; it prints its own table and
-returns the figures (``--json`` prints them as JSON instead).
+returns the figures. With ``--json`` its table goes to stderr and stdout holds the
+figures as one JSON document, so that ``neckid bench X --json > figures.json`` is
+valid JSON.
 """
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import pkgutil
+import sys
 
 from neckid.cli.common import add_command, emit_json
 
@@ -42,7 +46,10 @@ def register(sub) -> None:
 
 
 def _run(module, args) -> int:
-    figures = module.run(args)
-    if args.json:
-        emit_json(figures)
+    if not args.json:
+        module.run(args)
+        return 0
+    with contextlib.redirect_stdout(sys.stderr):
+        figures = module.run(args)
+    emit_json(figures)
     return 0
