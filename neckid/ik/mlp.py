@@ -42,17 +42,24 @@ from neckid.errors import ConfigError
 __all__ = ["ACTIVATIONS", "CompiledMLP", "check_activation", "fold_affine", "mlp_forward"]
 
 #: The largest m * n * k of a product that OpenBLAS (0.3.31, the one numpy wheels
-#: bundle) still runs on the calling thread; measured: a (50, 51) @ (51, c) product,
-#: float64 or float32, stays on one thread up to c = 385 (m n k = 981,750) and uses
-#: OpenBLAS's own threads from c = 386 on, which cost more than they give at this
-#: size (ten times more wall time on a loaded machine) and fight with our own
-#: threads. Large batches use threads of our own instead.
+#: bundle) still ran on the calling thread on an Intel Xeon (its SkylakeX kernels):
+#: a (50, 51) @ (51, c) product, float64 or float32, stayed on one thread up to
+#: c = 385 (m n k = 981,750) and used OpenBLAS's own threads from c = 386 on, which
+#: cost more than they give at this size (ten times more wall time on a loaded
+#: machine) and fight with our own threads. Large batches use threads of our own
+#: instead. The threshold is the kernel's, not the library's: on an AMD EPYC
+#: (OpenBLAS's Haswell kernels) the same product threads from c = 208 (530,400) and a
+#: (3, 51) @ (51, 32) one already does, so a batch also holds OpenBLAS to one thread
+#: while it runs (:class:`_OneBlasThread`); the chunk size below stays what it was.
 _BLAS_SINGLE_THREAD_MNK = 983_040
-#: A chunk's products stay at two thirds of that (a margin for other OpenBLAS
-#: builds): 256 rows for a 50-unit net, whose activations (256 x 51 floats) stay in
-#: the L1/L2 caches. Measured on one thread: 192 to 384 rows take the same time
-#: (within 5 %), 128 rows 10 % more (per-call overhead).
+#: A chunk's products stay at two thirds of that: 256 rows for a 50-unit net, whose
+#: activations (256 x 51 floats) stay in the L1/L2 caches. Measured on one thread:
+#: 192 to 384 rows take the same time (within 5 %), 128 rows 10 % more (per-call
+#: overhead).
 _CHUNK_MNK = _BLAS_SINGLE_THREAD_MNK * 2 // 3
+#: The fewest rows for which a batch limits OpenBLAS's threads: the limit costs about
+#: 10 us (threadpoolctl's set and restore), a fifth of the arithmetic of 128 poses.
+_LIMIT_ROWS = 128
 #: A thread's block buffers (every layer's activations for one block of rows) stay
 #: within half of a 2 MiB L2 cache. Measured on one thread of a (50, 50, 50) net: 2
 #: to 6 chunks of 256 rows per block take the same time (within 2 %), 1 chunk 3 %
@@ -67,6 +74,53 @@ _ROWS_PER_THREAD = 16384
 #: ever passes plain float64 ndarrays; the dispatch is a measurable part of a 50-unit
 #: layer's cost).
 _DOT = getattr(np.dot, "_implementation", np.dot)
+
+
+class _OneBlasThread:
+    """A context that holds the BLAS libraries of this process (numpy's OpenBLAS, and
+    MKL or others where loaded) to one thread each, and restores their own count after.
+
+    A batch runs on threads of its own (:meth:`CompiledMLP.forward_filled`); where
+    OpenBLAS also starts its threads for a product, the cores are oversubscribed:
+    measured on a 2-core AMD EPYC, a (50, 50, 50) net's 1e6-pose float64 batch ran at
+    1.8 - 2.3 M poses/s with OpenBLAS free and 3.3 M with it held to one thread, on
+    half the CPU time. The limit is process-wide while any batch runs (BLAS thread
+    counts are global), so a product another thread computes meanwhile runs on one
+    thread too; nested and concurrent batches share one limit (a count), which is
+    lifted when the last ends. Without threadpoolctl (an install without it), nothing
+    is limited.
+    """
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._depth = 0
+        self._controller = None      # threadpoolctl's, made at the first batch
+        self._limiter = None
+
+    def __enter__(self) -> "_OneBlasThread":
+        with self._lock:
+            if self._depth == 0:
+                if self._controller is None:
+                    try:
+                        from threadpoolctl import ThreadpoolController
+                    except ImportError:  # pragma: no cover - threadpoolctl is a dependency
+                        self._controller = False
+                    else:
+                        self._controller = ThreadpoolController()
+                if self._controller:
+                    self._limiter = self._controller.limit(limits=1, user_api="blas")
+            self._depth += 1
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        with self._lock:
+            self._depth -= 1
+            if self._depth == 0 and self._limiter is not None:
+                self._limiter.restore_original_limits()
+                self._limiter = None
+
+
+_ONE_BLAS_THREAD = _OneBlasThread()
 
 
 def _default_threads() -> int:
@@ -438,23 +492,30 @@ class CompiledMLP:
         the number of threads.
         """
         res = np.empty((n, self.n_out))
-        if n:
-            c = min(self.chunk, n)
-            rows = c * max(1, min(self.block_chunks, -(-n // c)))  # the block grid
-            n_blocks = -(-n // rows)
-            workers = min(self.threads, max(1, n // _ROWS_PER_THREAD), n_blocks)
-            # next() on an itertools.count is atomic under the GIL: each block once
-            todo = itertools.count()
-            if workers == 1:
-                self._work(fill, n, c, rows, res, todo)
-            else:
-                with ThreadPoolExecutor(workers - 1) as pool:
-                    futures = [pool.submit(self._work, fill, n, c, rows, res, todo)
-                               for _ in range(workers - 1)]
-                    self._work(fill, n, c, rows, res, todo)
-                    for f in futures:
-                        f.result()
+        if n >= _LIMIT_ROWS:
+            with _ONE_BLAS_THREAD:
+                self._blocks(fill, n, res)
+        elif n:
+            self._blocks(fill, n, res)
         return res
+
+    def _blocks(self, fill: Callable[[int, int, np.ndarray], None], n: int, res: np.ndarray) -> None:
+        """:meth:`forward_filled`'s blocks, on this thread and the pool's."""
+        c = min(self.chunk, n)
+        rows = c * max(1, min(self.block_chunks, -(-n // c)))  # the block grid
+        n_blocks = -(-n // rows)
+        workers = min(self.threads, max(1, n // _ROWS_PER_THREAD), n_blocks)
+        # next() on an itertools.count is atomic under the GIL: each block once
+        todo = itertools.count()
+        if workers == 1:
+            self._work(fill, n, c, rows, res, todo)
+        else:
+            with ThreadPoolExecutor(workers - 1) as pool:
+                futures = [pool.submit(self._work, fill, n, c, rows, res, todo)
+                           for _ in range(workers - 1)]
+                self._work(fill, n, c, rows, res, todo)
+                for f in futures:
+                    f.result()
 
     def _work(self, fill: Callable[[int, int, np.ndarray], None], n: int, c: int, rows: int,
               res: np.ndarray, todo: Iterator[int]) -> None:

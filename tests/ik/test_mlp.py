@@ -174,3 +174,47 @@ def test_threaded_batches_equal_one_thread(activation):
     three = CompiledMLP(ws, bs, activation, threads=3, chunk=1000).forward(x)
     np.testing.assert_array_equal(three, one)
     np.testing.assert_allclose(one, mlp_forward(x, ws, bs, activation), rtol=0, atol=1e-12)
+
+
+def test_a_batch_holds_blas_to_one_thread_and_restores_it():
+    """While a batch runs on its own threads, BLAS runs on one (else OpenBLAS's threads
+    and ours oversubscribe the cores); after it, BLAS has its own count again, also
+    when batches run at once on several threads."""
+    import threading
+
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    def blas_threads() -> list[int]:
+        return [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
+
+    ws, bs = _net([2, 30, 30, 3], seed=4)
+    x = np.random.default_rng(3).normal(size=(3 * 16384, 2))
+    net = CompiledMLP(ws, bs, "tanh", threads=3)
+    seen: list[list[int]] = []
+
+    def fill(s, e, xrows):
+        seen.append(blas_threads())          # runs in the batch's threads
+        xrows[...] = x[s:e].T
+
+    with threadpool_limits(2, user_api="blas"):      # a count that is not 1, even on one core
+        before = blas_threads()
+        assert before and set(before) == {2}
+        out = net.forward_filled(len(x), fill)
+        assert blas_threads() == before
+        assert seen and all(set(s) == {1} for s in seen)
+        np.testing.assert_allclose(out, mlp_forward(x, ws, bs, "tanh"), rtol=0, atol=1e-12)
+        # concurrent batches: the limit holds until the last one ends
+        results = [None, None]
+
+        def run(k):
+            results[k] = net.forward(x)
+
+        threads = [threading.Thread(target=run, args=(k,)) for k in range(2)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        assert blas_threads() == before
+        np.testing.assert_array_equal(results[0], results[1])
+        small = net.forward(x[:10])                   # below the rows worth a limit
+        np.testing.assert_allclose(small, mlp_forward(x[:10], ws, bs, "tanh"), rtol=0, atol=1e-12)
