@@ -42,7 +42,7 @@ from neckid.errors import ConfigError
 __all__ = ["ACTIVATIONS", "CompiledMLP", "check_activation", "fold_affine", "mlp_forward"]
 
 #: The largest m * n * k of a product that OpenBLAS (0.3.31, the one numpy wheels
-#: bundle) still ran on the calling thread on an Intel Xeon (its SkylakeX kernels):
+#: bundle) still ran on the calling thread on an Intel Xeon (presumably its SkylakeX kernels):
 #: a (50, 51) @ (51, c) product, float64 or float32, stayed on one thread up to
 #: c = 385 (m n k = 981,750) and used OpenBLAS's own threads from c = 386 on, which
 #: cost more than they give at this size (ten times more wall time on a loaded
@@ -499,7 +499,8 @@ class CompiledMLP:
             self._blocks(fill, n, res)
         return res
 
-    def _blocks(self, fill: Callable[[int, int, np.ndarray], None], n: int, res: np.ndarray) -> None:
+    def _blocks(self, fill: Callable[[int, int, np.ndarray], None], n: int,
+                res: np.ndarray) -> None:
         """:meth:`forward_filled`'s blocks, on this thread and the pool's."""
         c = min(self.chunk, n)
         rows = c * max(1, min(self.block_chunks, -(-n // c)))  # the block grid
