@@ -105,12 +105,11 @@ def run(args) -> dict:
         "whole_run_vs_target_60s": wall * scale / TARGET_S,
         "poses_refused": int(poses["refused"].sum()),
     }
-    if not args.json:
-        print(f"evaluate {full.name} ({n}/{full.n_poses} poses x {len(payloads)} payloads) through the "
-              f"virtual CAN stack: {wall:.1f} s wall for {neck_s:.1f} s of neck time "
-              f"({figures['real_time_factor']:.2f}x real time, {figures['wall_s_per_pose']:.2f} s/pose)")
-        print(f"  baseline, the virtual neck without the bus: {direct:.1f} s; CAN stack / direct = "
-              f"{figures['can_stack_vs_direct_twin']:.2f}")
-        print(f"  whole run (estimated from {n} poses): {figures['whole_run_wall_s_estimate']:.0f} s = "
-              f"{figures['whole_run_vs_target_60s']:.2f} x the 60 s target")
+    print(f"evaluate {full.name} ({n}/{full.n_poses} poses x {len(payloads)} payloads) through the "
+          f"virtual CAN stack: {wall:.1f} s wall for {neck_s:.1f} s of neck time "
+          f"({figures['real_time_factor']:.2f}x real time, {figures['wall_s_per_pose']:.2f} s/pose)")
+    print(f"  baseline, the virtual neck without the bus: {direct:.1f} s; CAN stack / direct = "
+          f"{figures['can_stack_vs_direct_twin']:.2f}")
+    print(f"  whole run (estimated from {n} poses): {figures['whole_run_wall_s_estimate']:.0f} s = "
+          f"{figures['whole_run_vs_target_60s']:.2f} x the 60 s target")
     return figures

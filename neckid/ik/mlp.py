@@ -524,8 +524,8 @@ class CompiledMLP:
 
         A block of ``rows`` = q ``c``-column products runs layer by layer: one
         ``matmul`` per layer, over a (q, k, c) view of the block's buffers (numpy loops
-        over the q products inside, without the GIL, and each stays below OpenBLAS's
-        threading threshold), or over the whole block where even that product stays
+        over the q products inside, without the GIL, and each stays below
+        :data:`_CHUNK_MNK`), or over the whole block where even that product stays
         below it (the first and last layers of a narrow input and output); then one
         ufunc over the block. Eight calls into numpy per block of a three-layer net,
         where a call per chunk and layer spent more of a core on Python than on
